@@ -1,0 +1,31 @@
+//! rosbag2-compatible MCAP: writing, reading and recovering recordings.
+
+pub mod read;
+pub mod write;
+
+pub use read::{Recording, read_recording};
+pub use write::{BagWriter, QosProfile};
+
+/// Everything that can go wrong with a bag, naming the file.
+#[derive(Debug, thiserror::Error)]
+pub enum BagError {
+    #[error("{path} already exists; pass --force to overwrite it")]
+    Exists { path: String },
+    #[error("cannot create {path}: {source}")]
+    Create {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("cannot read {path}: {source}")]
+    Open {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("MCAP error in {path}: {source}")]
+    Mcap {
+        path: String,
+        source: mcap::McapError,
+    },
+    #[error("{path}: {message}")]
+    Content { path: String, message: String },
+}

@@ -1,0 +1,198 @@
+//! Writing MCAP with the rosbag2 conventions: profile `ros2`, one `ros2msg` schema per type
+//! (full text, dependencies appended), `cdr` channels carrying `offered_qos_profiles`,
+//! zstd chunks, statistics and summary.
+
+use super::BagError;
+use crate::msgs::{RosMessage, to_cdr};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+/// The QoS a topic is offered with (what rosbag2 records per channel).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct QosProfile {
+    pub reliable: bool,
+    pub transient_local: bool,
+    pub depth: u32,
+}
+
+impl QosProfile {
+    /// Reliable, volatile, keep-last `depth`: the sample streams.
+    pub fn stream(depth: u32) -> Self {
+        QosProfile {
+            reliable: true,
+            transient_local: false,
+            depth,
+        }
+    }
+    /// Reliable, transient local, keep-last 1: the latched state.
+    pub fn latched() -> Self {
+        QosProfile {
+            reliable: true,
+            transient_local: true,
+            depth: 1,
+        }
+    }
+
+    /// `offered_qos_profiles` in the integer form that rosbag2 of Humble and later reads
+    /// (metadata version <= 8 semantics; no `serialized_metadata` record is written).
+    pub fn to_rosbag2_yaml(&self) -> String {
+        let inf = "{sec: 9223372036, nsec: 854775807}";
+        format!(
+            "- history: 1\n  depth: {}\n  reliability: {}\n  durability: {}\n  deadline: {inf}\n  lifespan: {inf}\n  liveliness: 1\n  liveliness_lease_duration: {inf}\n  avoid_ros_namespace_conventions: false\n",
+            self.depth,
+            if self.reliable { 1 } else { 2 },
+            if self.transient_local { 1 } else { 2 },
+        )
+    }
+}
+
+/// An MCAP file being written.
+pub struct BagWriter {
+    writer: Option<mcap::Writer<BufWriter<File>>>,
+    path: PathBuf,
+    sequences: BTreeMap<u16, u32>,
+    messages: u64,
+}
+
+impl BagWriter {
+    /// Creates `path`; an existing file is an error unless `force`.
+    pub fn create(path: &Path, force: bool) -> Result<Self, BagError> {
+        let p = path.display().to_string();
+        if path.exists() && !force {
+            return Err(BagError::Exists { path: p });
+        }
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|source| BagError::Create {
+                path: p.clone(),
+                source,
+            })?;
+        }
+        let file = File::create(path).map_err(|source| BagError::Create {
+            path: p.clone(),
+            source,
+        })?;
+        let writer = mcap::WriteOptions::new()
+            .profile("ros2")
+            .library(concat!("rigsim ", env!("CARGO_PKG_VERSION")))
+            .compression(Some(mcap::Compression::Zstd))
+            .chunk_size(Some(1024 * 1024))
+            .create(BufWriter::new(file))
+            .map_err(|source| BagError::Mcap { path: p, source })?;
+        Ok(BagWriter {
+            writer: Some(writer),
+            path: path.to_path_buf(),
+            sequences: BTreeMap::new(),
+            messages: 0,
+        })
+    }
+
+    fn err(&self, source: mcap::McapError) -> BagError {
+        BagError::Mcap {
+            path: self.path.display().to_string(),
+            source,
+        }
+    }
+
+    fn w(&mut self) -> Result<&mut mcap::Writer<BufWriter<File>>, BagError> {
+        let p = self.path.display().to_string();
+        self.writer.as_mut().ok_or(BagError::Content {
+            path: p,
+            message: "the bag is already finished".into(),
+        })
+    }
+
+    /// Adds a topic of message type `T` and returns its channel id.
+    pub fn add_topic<T: RosMessage>(
+        &mut self,
+        topic: &str,
+        qos: QosProfile,
+    ) -> Result<u16, BagError> {
+        let schema = T::schema_text();
+        let w = self.w()?;
+        let sid = w.add_schema(T::TYPE_NAME, "ros2msg", schema.as_bytes());
+        let sid = sid.map_err(|e| self.err(e))?;
+        let meta = BTreeMap::from([
+            ("offered_qos_profiles".to_string(), qos.to_rosbag2_yaml()),
+            ("topic_type_hash".to_string(), String::new()),
+        ]);
+        let w = self.w()?;
+        let ch = w.add_channel(sid, topic, "cdr", &meta);
+        ch.map_err(|e| self.err(e))
+    }
+
+    /// Writes one message: CDR-encoded exactly as on the wire.
+    pub fn write<T: Serialize>(
+        &mut self,
+        channel: u16,
+        log_time_ns: u64,
+        publish_time_ns: u64,
+        msg: &T,
+    ) -> Result<(), BagError> {
+        let data = to_cdr(msg).map_err(|e| BagError::Content {
+            path: self.path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        self.write_raw(channel, log_time_ns, publish_time_ns, &data)
+    }
+
+    /// Writes an already encoded CDR payload.
+    pub fn write_raw(
+        &mut self,
+        channel: u16,
+        log_time_ns: u64,
+        publish_time_ns: u64,
+        data: &[u8],
+    ) -> Result<(), BagError> {
+        let seq = self.sequences.entry(channel).or_insert(0);
+        *seq = seq.wrapping_add(1);
+        let header = mcap::records::MessageHeader {
+            channel_id: channel,
+            sequence: *seq,
+            log_time: log_time_ns,
+            publish_time: publish_time_ns,
+        };
+        let w = self.w()?;
+        let r = w.write_to_known_channel(&header, data);
+        r.map_err(|e| self.err(e))?;
+        self.messages += 1;
+        Ok(())
+    }
+
+    /// Closes the current chunk and flushes it to disk, so that a crash after this point
+    /// loses nothing before it (`rigsim bag recover` reads such a file).
+    pub fn flush(&mut self) -> Result<(), BagError> {
+        let w = self.w()?;
+        let r = w.flush();
+        r.map_err(|e| self.err(e))
+    }
+
+    pub fn messages(&self) -> u64 {
+        self.messages
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Writes the summary, statistics and footer. Always call it; dropping the writer
+    /// finishes too, but cannot report errors.
+    pub fn finish(mut self) -> Result<u64, BagError> {
+        if let Some(mut w) = self.writer.take() {
+            w.finish().map_err(|e| self.err(e))?;
+        }
+        Ok(self.messages)
+    }
+}
+
+impl Drop for BagWriter {
+    fn drop(&mut self) {
+        if let Some(mut w) = self.writer.take() {
+            if let Err(e) = w.finish() {
+                eprintln!("rigsim: could not finish {}: {e}", self.path.display());
+            }
+        }
+    }
+}

@@ -1,0 +1,613 @@
+//! Run configuration: one TOML document, embedded defaults for the UNSW rig.
+//!
+//! [`RigConfig::default`] parses the embedded, commented file that `rigsim config
+//! --print-default` prints, so the printed file and the defaults can never drift apart.
+
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The commented default configuration (the UNSW rig).
+pub const DEFAULT_TOML: &str = include_str!("default_config.toml");
+
+/// Everything wrong with a configuration, with the offending field and value.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("cannot read config file {path}: {source}")]
+    Read {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("config {origin}: {message}")]
+    Parse { origin: String, message: String },
+    #[error("config field `{field}` = {value}: {allowed}")]
+    Invalid {
+        field: String,
+        value: String,
+        allowed: String,
+    },
+    #[error("override `{0}`: expected KEY=VALUE, e.g. `bearing.clearance_m=5e-6`")]
+    Override(String),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Preset {
+    Gearbox,
+    BearingBench,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum FaultKind {
+    #[default]
+    None,
+    InnerLocalized,
+    OuterLocalized,
+    InnerExtended,
+}
+
+impl FaultKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            FaultKind::None => "none",
+            FaultKind::InnerLocalized => "inner-localized",
+            FaultKind::OuterLocalized => "outer-localized",
+            FaultKind::InnerExtended => "inner-extended",
+        }
+    }
+    pub fn parse(s: &str) -> Result<Self, ConfigError> {
+        match s {
+            "none" => Ok(FaultKind::None),
+            "inner-localized" => Ok(FaultKind::InnerLocalized),
+            "outer-localized" => Ok(FaultKind::OuterLocalized),
+            "inner-extended" => Ok(FaultKind::InnerExtended),
+            other => Err(ConfigError::Invalid {
+                field: "fault.kind".into(),
+                value: format!("\"{other}\""),
+                allowed: "must be one of none, inner-localized, outer-localized, inner-extended"
+                    .into(),
+            }),
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RigSection {
+    pub preset: Preset,
+    pub shaft_speed_hz: f64,
+    pub load_torque_nm: f64,
+    pub gravity_m_s2: f64,
+    pub bench_radial_load_n: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BearingSection {
+    pub balls: u32,
+    pub ball_diameter_m: f64,
+    pub pitch_diameter_m: f64,
+    pub contact_angle_deg: f64,
+    pub hertz_constant_n_per_m1_5: f64,
+    pub clearance_m: f64,
+    pub slip_percent: f64,
+    pub shaft_mass_kg: f64,
+    pub pedestal_mass_kg: f64,
+    pub shaft_stiffness_n_per_m: f64,
+    pub shaft_damping_n_s_per_m: f64,
+    pub pedestal_stiffness_n_per_m: f64,
+    pub pedestal_damping_n_s_per_m: f64,
+    pub resonance_mass_kg: f64,
+    pub resonance_frequency_hz: f64,
+    pub resonance_damping_ratio: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GearSection {
+    pub pinion_teeth: u32,
+    pub gear_teeth: u32,
+    pub module_m: f64,
+    pub pressure_angle_deg: f64,
+    pub contact_ratio: f64,
+    pub mesh_stiffness_single_n_per_m: f64,
+    pub mesh_stiffness_double_n_per_m: f64,
+    pub mesh_damping_ratio: f64,
+    pub ste_mesh_m: Vec<f64>,
+    pub ste_pinion_runout_m: f64,
+    pub ste_gear_runout_m: f64,
+    pub pinion_mass_kg: f64,
+    pub gear_mass_kg: f64,
+    pub pinion_inertia_kg_m2: f64,
+    pub gear_inertia_kg_m2: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DriveSection {
+    pub motor_inertia_kg_m2: f64,
+    pub hub_inertia_kg_m2: f64,
+    pub flywheel_inertia_kg_m2: f64,
+    pub load_inertia_kg_m2: f64,
+    pub motor_shaft_stiffness_nm_per_rad: f64,
+    pub coupling_stiffness_nm_per_rad: f64,
+    pub coupling_damping_nm_s_per_rad: f64,
+    pub shaft_torsion_stiffness_nm_per_rad: f64,
+    pub shaft_torsion_damping_nm_s_per_rad: f64,
+    pub speed_control_stiffness_nm_per_rad: f64,
+    pub speed_control_damping_nm_s_per_rad: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CasingMode {
+    pub frequency_hz: f64,
+    pub damping_ratio: f64,
+    pub modal_mass_kg: f64,
+    /// Casing motion under the input-shaft and the output-shaft pedestals.
+    pub shape: [f64; 2],
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FaultSection {
+    pub kind: FaultKind,
+    pub bearing: usize,
+    pub onset_s: f64,
+    pub growth_per_s: f64,
+    pub spall_width_m: f64,
+    pub spall_depth_m: f64,
+    pub edge_fraction: f64,
+    pub exit_edge_fraction: f64,
+    pub position_deg: f64,
+    pub extent_deg: f64,
+    pub bucket_depth_m: f64,
+    pub bucket_edge_fraction: f64,
+    pub roughness_rms_m: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DaqSection {
+    pub sample_rate_hz: f64,
+    pub substeps: u32,
+    pub block_size: usize,
+    pub snr_db: f64,
+    pub noise_rms_m_s2: f64,
+    pub warmup_s: f64,
+    pub sensor_bearing: usize,
+    pub tacho_pulses_per_rev: u32,
+    pub frame_id: String,
+}
+
+/// The whole run configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RigConfig {
+    pub seed: u64,
+    pub rig: RigSection,
+    pub bearing: BearingSection,
+    pub gear: GearSection,
+    pub drive: DriveSection,
+    pub casing: Vec<CasingMode>,
+    pub fault: FaultSection,
+    pub daq: DaqSection,
+}
+
+impl Default for RigConfig {
+    fn default() -> Self {
+        // The embedded file is checked by a unit test; failing here is a build defect.
+        toml::from_str(DEFAULT_TOML).expect("embedded default config parses")
+    }
+}
+
+fn parse_err(origin: &str, e: impl std::fmt::Display) -> ConfigError {
+    ConfigError::Parse {
+        origin: origin.to_string(),
+        message: e.to_string().trim_end().to_string(),
+    }
+}
+
+/// Recursively lays `over` on top of `base` (tables merge, everything else replaces).
+fn merge(base: &mut toml::Value, over: toml::Value) {
+    match (base, over) {
+        (toml::Value::Table(b), toml::Value::Table(o)) => {
+            for (k, v) in o {
+                match b.get_mut(&k) {
+                    Some(slot) => merge(slot, v),
+                    None => {
+                        b.insert(k, v);
+                    }
+                }
+            }
+        }
+        (slot, v) => *slot = v,
+    }
+}
+
+impl RigConfig {
+    /// Builds a configuration from the defaults, an optional TOML text laid over them, and
+    /// `KEY=VALUE` overrides (TOML values; a bare word is taken as a string).
+    pub fn from_layers(
+        file: Option<(&str, &str)>,
+        overrides: &[String],
+    ) -> Result<Self, ConfigError> {
+        let mut value: toml::Value =
+            toml::from_str(DEFAULT_TOML).map_err(|e| parse_err("<embedded defaults>", e))?;
+        if let Some((origin, text)) = file {
+            let user: toml::Value = toml::from_str(text).map_err(|e| parse_err(origin, e))?;
+            // Catch unknown keys and wrong types against the file alone, so the message
+            // points into the user's file rather than the merged document.
+            check_partial(origin, &user)?;
+            merge(&mut value, user);
+        }
+        for ov in overrides {
+            let (key, raw) = ov
+                .split_once('=')
+                .ok_or_else(|| ConfigError::Override(ov.clone()))?;
+            let key = key.trim();
+            if key.is_empty() {
+                return Err(ConfigError::Override(ov.clone()));
+            }
+            let raw = raw.trim();
+            let parsed: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {raw}")) {
+                Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(raw.into())),
+                Err(_) => toml::Value::String(raw.to_string()),
+            };
+            let mut nested = parsed;
+            for part in key.split('.').rev() {
+                let mut t = toml::Table::new();
+                t.insert(part.to_string(), nested);
+                nested = toml::Value::Table(t);
+            }
+            check_partial(&format!("override `{ov}`"), &nested)?;
+            merge(&mut value, nested);
+        }
+        let cfg: RigConfig = value
+            .try_into()
+            .map_err(|e: toml::de::Error| parse_err("(merged)", e))?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Reads a TOML file laid over the defaults.
+    pub fn from_file(path: &Path, overrides: &[String]) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Self::from_layers(Some((&path.display().to_string(), &text)), overrides)
+    }
+
+    /// The configuration as TOML (carried in the `state` topic so a bag documents its run).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_default()
+    }
+
+    /// Checks every value against its physical range.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let mut v = Validator::default();
+        let r = &self.rig;
+        v.positive("rig.shaft_speed_hz", r.shaft_speed_hz);
+        v.non_negative("rig.load_torque_nm", r.load_torque_nm);
+        v.non_negative("rig.gravity_m_s2", r.gravity_m_s2);
+        v.non_negative("rig.bench_radial_load_n", r.bench_radial_load_n);
+        let b = &self.bearing;
+        if b.balls < 3 || b.balls > 64 {
+            v.fail("bearing.balls", b.balls, "must be between 3 and 64");
+        }
+        v.positive("bearing.ball_diameter_m", b.ball_diameter_m);
+        v.positive("bearing.pitch_diameter_m", b.pitch_diameter_m);
+        if b.ball_diameter_m >= b.pitch_diameter_m {
+            v.fail(
+                "bearing.ball_diameter_m",
+                b.ball_diameter_m,
+                &format!(
+                    "must be smaller than bearing.pitch_diameter_m ({})",
+                    b.pitch_diameter_m
+                ),
+            );
+        }
+        v.range("bearing.contact_angle_deg", b.contact_angle_deg, 0.0, 45.0);
+        v.positive(
+            "bearing.hertz_constant_n_per_m1_5",
+            b.hertz_constant_n_per_m1_5,
+        );
+        v.range("bearing.clearance_m", b.clearance_m, 0.0, 1e-3);
+        v.range("bearing.slip_percent", b.slip_percent, 0.0, 10.0);
+        for (f, x) in [
+            ("bearing.shaft_mass_kg", b.shaft_mass_kg),
+            ("bearing.pedestal_mass_kg", b.pedestal_mass_kg),
+            ("bearing.shaft_stiffness_n_per_m", b.shaft_stiffness_n_per_m),
+            (
+                "bearing.pedestal_stiffness_n_per_m",
+                b.pedestal_stiffness_n_per_m,
+            ),
+            ("bearing.resonance_mass_kg", b.resonance_mass_kg),
+            ("bearing.resonance_frequency_hz", b.resonance_frequency_hz),
+        ] {
+            v.positive(f, x);
+        }
+        v.non_negative("bearing.shaft_damping_n_s_per_m", b.shaft_damping_n_s_per_m);
+        v.non_negative(
+            "bearing.pedestal_damping_n_s_per_m",
+            b.pedestal_damping_n_s_per_m,
+        );
+        v.range(
+            "bearing.resonance_damping_ratio",
+            b.resonance_damping_ratio,
+            0.0,
+            1.0,
+        );
+        let g = &self.gear;
+        if g.pinion_teeth < 8 {
+            v.fail("gear.pinion_teeth", g.pinion_teeth, "must be at least 8");
+        }
+        if g.gear_teeth < 8 {
+            v.fail("gear.gear_teeth", g.gear_teeth, "must be at least 8");
+        }
+        v.positive("gear.module_m", g.module_m);
+        v.range("gear.pressure_angle_deg", g.pressure_angle_deg, 10.0, 35.0);
+        v.range("gear.contact_ratio", g.contact_ratio, 1.0, 2.0);
+        v.positive(
+            "gear.mesh_stiffness_single_n_per_m",
+            g.mesh_stiffness_single_n_per_m,
+        );
+        v.positive(
+            "gear.mesh_stiffness_double_n_per_m",
+            g.mesh_stiffness_double_n_per_m,
+        );
+        v.range("gear.mesh_damping_ratio", g.mesh_damping_ratio, 0.0, 1.0);
+        for (i, a) in g.ste_mesh_m.iter().enumerate() {
+            v.range(&format!("gear.ste_mesh_m[{i}]"), *a, 0.0, 1e-3);
+        }
+        v.range("gear.ste_pinion_runout_m", g.ste_pinion_runout_m, 0.0, 1e-3);
+        v.range("gear.ste_gear_runout_m", g.ste_gear_runout_m, 0.0, 1e-3);
+        for (f, x) in [
+            ("gear.pinion_mass_kg", g.pinion_mass_kg),
+            ("gear.gear_mass_kg", g.gear_mass_kg),
+            ("gear.pinion_inertia_kg_m2", g.pinion_inertia_kg_m2),
+            ("gear.gear_inertia_kg_m2", g.gear_inertia_kg_m2),
+        ] {
+            v.positive(f, x);
+        }
+        let d = &self.drive;
+        for (f, x) in [
+            ("drive.motor_inertia_kg_m2", d.motor_inertia_kg_m2),
+            ("drive.hub_inertia_kg_m2", d.hub_inertia_kg_m2),
+            ("drive.flywheel_inertia_kg_m2", d.flywheel_inertia_kg_m2),
+            ("drive.load_inertia_kg_m2", d.load_inertia_kg_m2),
+            (
+                "drive.motor_shaft_stiffness_nm_per_rad",
+                d.motor_shaft_stiffness_nm_per_rad,
+            ),
+            (
+                "drive.coupling_stiffness_nm_per_rad",
+                d.coupling_stiffness_nm_per_rad,
+            ),
+            (
+                "drive.shaft_torsion_stiffness_nm_per_rad",
+                d.shaft_torsion_stiffness_nm_per_rad,
+            ),
+            (
+                "drive.speed_control_stiffness_nm_per_rad",
+                d.speed_control_stiffness_nm_per_rad,
+            ),
+        ] {
+            v.positive(f, x);
+        }
+        for (f, x) in [
+            (
+                "drive.coupling_damping_nm_s_per_rad",
+                d.coupling_damping_nm_s_per_rad,
+            ),
+            (
+                "drive.shaft_torsion_damping_nm_s_per_rad",
+                d.shaft_torsion_damping_nm_s_per_rad,
+            ),
+            (
+                "drive.speed_control_damping_nm_s_per_rad",
+                d.speed_control_damping_nm_s_per_rad,
+            ),
+        ] {
+            v.non_negative(f, x);
+        }
+        if self.rig.preset == Preset::Gearbox && self.casing.len() != 2 {
+            v.fail(
+                "casing",
+                format!("{} modes", self.casing.len()),
+                "the gearbox model has exactly two casing modes ([[casing]] twice)",
+            );
+        }
+        for (i, c) in self.casing.iter().enumerate() {
+            v.positive(&format!("casing[{i}].frequency_hz"), c.frequency_hz);
+            v.range(
+                &format!("casing[{i}].damping_ratio"),
+                c.damping_ratio,
+                0.0,
+                1.0,
+            );
+            v.positive(&format!("casing[{i}].modal_mass_kg"), c.modal_mass_kg);
+        }
+        let f = &self.fault;
+        let nb = match self.rig.preset {
+            Preset::Gearbox => 4,
+            Preset::BearingBench => 1,
+        };
+        if f.bearing >= nb {
+            v.fail(
+                "fault.bearing",
+                f.bearing,
+                &format!("must be 0..={} for preset {:?}", nb - 1, self.rig.preset),
+            );
+        }
+        v.non_negative("fault.onset_s", f.onset_s);
+        v.non_negative("fault.growth_per_s", f.growth_per_s);
+        v.positive("fault.spall_depth_m", f.spall_depth_m);
+        v.range("fault.edge_fraction", f.edge_fraction, 1e-3, 0.5);
+        v.range("fault.exit_edge_fraction", f.exit_edge_fraction, 1e-3, 0.5);
+        v.range(
+            "fault.bucket_edge_fraction",
+            f.bucket_edge_fraction,
+            1e-3,
+            0.5,
+        );
+        v.range("fault.position_deg", f.position_deg, -360.0, 360.0);
+        v.range("fault.bucket_depth_m", f.bucket_depth_m, 0.0, 1e-3);
+        v.range("fault.roughness_rms_m", f.roughness_rms_m, 0.0, 1e-3);
+        if !(f.extent_deg > 0.0 && f.extent_deg <= 360.0) {
+            v.fail(
+                "fault.extent_deg",
+                f.extent_deg,
+                "must be in (0, 360]: the fault cannot be wider than the race",
+            );
+        }
+        // A spall wider than the race circumference (of the race it sits on) is impossible.
+        let race_d = match f.kind {
+            FaultKind::OuterLocalized => b.pitch_diameter_m + b.ball_diameter_m,
+            _ => b.pitch_diameter_m - b.ball_diameter_m,
+        };
+        if !(f.spall_width_m > 0.0 && f.spall_width_m < race_d) {
+            v.fail(
+                "fault.spall_width_m",
+                f.spall_width_m,
+                &format!(
+                    "must be in (0, {race_d:.4e}) m: a localized spall cannot be wider than the race"
+                ),
+            );
+        }
+        let q = &self.daq;
+        v.positive("daq.sample_rate_hz", q.sample_rate_hz);
+        let top = self.highest_resonance_hz();
+        if q.sample_rate_hz < 2.0 * top {
+            v.fail(
+                "daq.sample_rate_hz",
+                q.sample_rate_hz,
+                &format!(
+                    "must be at least twice the highest modelled resonance ({top} Hz), i.e. >= {}",
+                    2.0 * top
+                ),
+            );
+        }
+        if q.substeps == 0 || q.substeps > 64 {
+            v.fail("daq.substeps", q.substeps, "must be between 1 and 64");
+        }
+        if q.block_size == 0 || q.block_size > 10_000_000 {
+            v.fail(
+                "daq.block_size",
+                q.block_size,
+                "must be between 1 and 10000000",
+            );
+        }
+        v.range("daq.snr_db", q.snr_db, -40.0, 200.0);
+        v.non_negative("daq.noise_rms_m_s2", q.noise_rms_m_s2);
+        v.range("daq.warmup_s", q.warmup_s, 0.0, 60.0);
+        if q.sensor_bearing >= nb {
+            v.fail(
+                "daq.sensor_bearing",
+                q.sensor_bearing,
+                &format!("must be 0..={} for preset {:?}", nb - 1, self.rig.preset),
+            );
+        }
+        if q.tacho_pulses_per_rev == 0 || q.tacho_pulses_per_rev > 1024 {
+            v.fail(
+                "daq.tacho_pulses_per_rev",
+                q.tacho_pulses_per_rev,
+                "must be between 1 and 1024",
+            );
+        }
+        v.finish()
+    }
+
+    /// The highest resonance the model is built to carry (sprung mass, casing modes).
+    pub fn highest_resonance_hz(&self) -> f64 {
+        self.casing
+            .iter()
+            .map(|c| c.frequency_hz)
+            .fold(self.bearing.resonance_frequency_hz, f64::max)
+    }
+}
+
+/// Deserializes a partial document against the schema with every field optional, so that a
+/// typo or a wrong type in a user layer is reported with its own location.
+fn check_partial(origin: &str, v: &toml::Value) -> Result<(), ConfigError> {
+    let mut full: toml::Value =
+        toml::from_str(DEFAULT_TOML).map_err(|e| parse_err("<embedded defaults>", e))?;
+    merge(&mut full, v.clone());
+    full.try_into::<RigConfig>()
+        .map(|_| ())
+        .map_err(|e| parse_err(origin, e))
+}
+
+#[derive(Default)]
+struct Validator {
+    first: Option<ConfigError>,
+}
+
+impl Validator {
+    fn fail(&mut self, field: &str, value: impl std::fmt::Display, allowed: &str) {
+        if self.first.is_none() {
+            self.first = Some(ConfigError::Invalid {
+                field: field.to_string(),
+                value: value.to_string(),
+                allowed: allowed.to_string(),
+            });
+        }
+    }
+    fn positive(&mut self, field: &str, x: f64) {
+        if !(x.is_finite() && x > 0.0) {
+            self.fail(field, x, "must be a finite number > 0");
+        }
+    }
+    fn non_negative(&mut self, field: &str, x: f64) {
+        if !(x.is_finite() && x >= 0.0) {
+            self.fail(field, x, "must be a finite number >= 0");
+        }
+    }
+    fn range(&mut self, field: &str, x: f64, lo: f64, hi: f64) {
+        if !(x.is_finite() && x >= lo && x <= hi) {
+            self.fail(field, x, &format!("must be between {lo} and {hi}"));
+        }
+    }
+    fn finish(self) -> Result<(), ConfigError> {
+        match self.first {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn embedded_defaults_parse_and_validate() {
+        let c: RigConfig = toml::from_str(DEFAULT_TOML).unwrap();
+        c.validate().unwrap();
+        assert_eq!(c.daq.sample_rate_hz, 48000.0);
+        assert_eq!(c.rig.shaft_speed_hz, 10.0);
+        assert_eq!(c.daq.snr_db, 12.0);
+    }
+
+    #[test]
+    fn round_trip_through_toml() {
+        let c = RigConfig::default();
+        let back: RigConfig = toml::from_str(&c.to_toml()).unwrap();
+        assert_eq!(c, back);
+    }
+
+    #[test]
+    fn overrides_reach_nested_fields() {
+        let c = RigConfig::from_layers(
+            None,
+            &[
+                "bearing.clearance_m=5e-6".into(),
+                "fault.kind=inner-extended".into(),
+            ],
+        )
+        .unwrap();
+        assert_eq!(c.bearing.clearance_m, 5e-6);
+        assert_eq!(c.fault.kind, FaultKind::InnerExtended);
+    }
+}

@@ -1,0 +1,59 @@
+//! Analytic signal and the squared envelope spectrum.
+
+use rustfft::{FftPlanner, num_complex::Complex};
+
+/// Analytic signal by the FFT (negative frequencies removed), same length as `x`.
+pub fn analytic(x: &[f64]) -> Vec<Complex<f64>> {
+    let n = x.len();
+    let mut planner = FftPlanner::new();
+    let mut buf: Vec<Complex<f64>> = x.iter().map(|&v| Complex::new(v, 0.0)).collect();
+    planner.plan_fft_forward(n).process(&mut buf);
+    for (k, b) in buf.iter_mut().enumerate() {
+        let gain = if k == 0 || (n % 2 == 0 && k == n / 2) {
+            1.0
+        } else if k < n.div_ceil(2) {
+            2.0
+        } else {
+            0.0
+        };
+        *b *= gain / n as f64;
+    }
+    planner.plan_fft_inverse(n).process(&mut buf);
+    buf
+}
+
+/// Squared envelope spectrum: |DFT(|x_a|^2 - mean)| / n, bins k * fs / n for k < n / 2.
+pub fn squared_envelope_spectrum(x: &[f64]) -> Vec<f64> {
+    let n = x.len();
+    let a = analytic(x);
+    let env: Vec<f64> = a.iter().map(|c| c.norm_sqr()).collect();
+    let m = env.iter().sum::<f64>() / n as f64;
+    let mut buf: Vec<Complex<f64>> = env.iter().map(|&e| Complex::new(e - m, 0.0)).collect();
+    FftPlanner::new().plan_fft_forward(n).process(&mut buf);
+    buf[..n / 2].iter().map(|c| c.norm() / n as f64).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn am_signal_envelope_has_the_modulation_line() {
+        // (1 + 0.5 cos(2 pi 10 t)) cos(2 pi 1000 t): squared envelope has a 10 Hz line of
+        // amplitude |2 * 0.5 / 2| = 0.5 (from (1 + m cos)^2 = 1 + 2 m cos + ...)
+        let fs = 8000.0;
+        let n = 8000;
+        let x: Vec<f64> = (0..n)
+            .map(|i| {
+                let t = i as f64 / fs;
+                (1.0 + 0.5 * (2.0 * PI * 10.0 * t).cos()) * (2.0 * PI * 1000.0 * t).cos()
+            })
+            .collect();
+        let ses = squared_envelope_spectrum(&x);
+        assert!((ses[10] - 0.5).abs() < 1e-6, "{}", ses[10]);
+        // second harmonic from m^2/2 cos(2 w t): amplitude 0.125 / 2
+        assert!((ses[20] - 0.0625).abs() < 1e-6, "{}", ses[20]);
+        assert!(ses[15] < 1e-9);
+    }
+}

@@ -1,0 +1,261 @@
+//! rigsim command line: a thin front end over the library.
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use rigsim::config::{DEFAULT_TOML, FaultKind, RigConfig};
+use rigsim::offline::{SimulateOptions, simulate_to_bag};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+#[derive(Parser)]
+#[command(
+    name = "rigsim",
+    version,
+    about = "A virtual accelerometer for a gearbox test rig"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Simulate offline, as fast as possible, into an MCAP bag (rosbag2 layout).
+    Simulate(SimulateArgs),
+    /// Run the main job on the embedded defaults: a 10 s run with an extended inner-race
+    /// fault appearing after 3 s, written to bags/demo.mcap.
+    Demo {
+        /// simulated seconds
+        #[arg(long, default_value_t = 10.0)]
+        seconds: f64,
+    },
+    /// Print or check configuration files.
+    Config {
+        /// Print the full default configuration, with comments and units.
+        #[arg(long)]
+        print_default: bool,
+        /// Check a configuration file and print it merged with the defaults.
+        #[arg(long, value_name = "FILE")]
+        check: Option<PathBuf>,
+    },
+    /// Inspect bags.
+    Bag {
+        #[command(subcommand)]
+        command: BagCommand,
+    },
+}
+
+#[derive(Subcommand)]
+enum BagCommand {
+    /// Topics, types, message counts and the recorded rig state of a bag.
+    Info { bag: PathBuf },
+}
+
+#[derive(Args, Clone)]
+struct RigArgs {
+    /// Configuration file (TOML) laid over the embedded defaults.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Fault kind: none, inner-localized, outer-localized or inner-extended.
+    #[arg(long)]
+    fault: Option<String>,
+    /// Master seed (slip, roughness, noise).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Override any configuration field, e.g. --set fault.onset_s=2 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+}
+
+#[derive(Args)]
+struct SimulateArgs {
+    #[command(flatten)]
+    rig: RigArgs,
+    /// Simulated seconds.
+    #[arg(long, default_value_t = 10.0)]
+    seconds: f64,
+    /// Output MCAP file.
+    #[arg(long, value_name = "BAG")]
+    out: PathBuf,
+    /// Overwrite an existing output.
+    #[arg(long)]
+    force: bool,
+    /// Topic namespace.
+    #[arg(long, default_value = "/rig")]
+    namespace: String,
+    /// Stamp of the first sample, ns since the Unix epoch (default: now).
+    #[arg(long, value_name = "NS")]
+    start_time_ns: Option<u64>,
+}
+
+fn load_config(a: &RigArgs) -> Result<RigConfig> {
+    let mut overrides = a.set.clone();
+    if let Some(f) = &a.fault {
+        FaultKind::parse(f)?;
+        overrides.push(format!("fault.kind=\"{f}\""));
+    }
+    if let Some(s) = a.seed {
+        overrides.push(format!("seed={s}"));
+    }
+    let cfg = match &a.config {
+        Some(p) => RigConfig::from_file(p, &overrides)?,
+        None => RigConfig::from_layers(None, &overrides)?,
+    };
+    Ok(cfg)
+}
+
+fn now_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos() as u64)
+        .unwrap_or(0)
+}
+
+fn install_stop() -> Result<Arc<AtomicBool>> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    ctrlc::set_handler(move || {
+        if s.swap(true, Ordering::SeqCst) {
+            // second signal: the user insists
+            std::process::exit(130);
+        }
+    })
+    .context("cannot install the Ctrl-C / SIGTERM handler")?;
+    Ok(stop)
+}
+
+fn run_simulation(cfg: &RigConfig, opts: SimulateOptions) -> Result<()> {
+    let stop = install_stop()?;
+    let bar = ProgressBar::new((opts.seconds * 1000.0) as u64);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} simulating {msg} [{bar:30}] {elapsed_precise} eta {eta}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let start = std::time::Instant::now();
+    let summary = simulate_to_bag(cfg, &opts, &stop, |t| {
+        bar.set_position((t * 1000.0) as u64);
+        bar.set_message(format!("{t:.1} s"));
+    });
+    bar.finish_and_clear();
+    let summary = summary?;
+    let wall = start.elapsed().as_secs_f64();
+    eprintln!(
+        "{}wrote {} ({} messages, {:.2} s simulated in {:.2} s, {:.1}x real time, fault {}, seed {}, noise rms {:.3e} m/s^2)",
+        if summary.interrupted {
+            "interrupted; "
+        } else {
+            ""
+        },
+        opts.out.display(),
+        summary.messages,
+        summary.simulated_s,
+        wall,
+        summary.simulated_s / wall.max(1e-9),
+        cfg.fault.kind.as_str(),
+        cfg.seed,
+        summary.noise_rms_m_s2,
+    );
+    Ok(())
+}
+
+fn main() {
+    let cli = Cli::parse();
+    if let Err(e) = run(cli) {
+        eprintln!("rigsim: error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Simulate(a) => {
+            let cfg = load_config(&a.rig)?;
+            run_simulation(
+                &cfg,
+                SimulateOptions {
+                    out: a.out,
+                    seconds: a.seconds,
+                    force: a.force,
+                    namespace: a.namespace,
+                    anchor_ns: a.start_time_ns.unwrap_or_else(now_ns),
+                },
+            )
+        }
+        Command::Demo { seconds } => {
+            let cfg = RigConfig::from_layers(
+                None,
+                &[
+                    "fault.kind=\"inner-extended\"".into(),
+                    "fault.onset_s=3.0".into(),
+                ],
+            )?;
+            run_simulation(
+                &cfg,
+                SimulateOptions {
+                    out: PathBuf::from("bags/demo.mcap"),
+                    seconds,
+                    force: true,
+                    namespace: "/rig".into(),
+                    anchor_ns: now_ns(),
+                },
+            )
+        }
+        Command::Config {
+            print_default,
+            check,
+        } => {
+            if print_default {
+                print!("{DEFAULT_TOML}");
+                return Ok(());
+            }
+            match check {
+                Some(p) => {
+                    let cfg = RigConfig::from_file(&p, &[])?;
+                    print!("{}", cfg.to_toml());
+                    eprintln!("{}: valid", p.display());
+                    Ok(())
+                }
+                None => bail!("nothing to do: pass --print-default or --check FILE"),
+            }
+        }
+        Command::Bag {
+            command: BagCommand::Info { bag },
+        } => {
+            let rec = rigsim::bag::read_recording(&bag)?;
+            println!("bag: {}", bag.display());
+            for (t, ty, n) in &rec.topics {
+                println!("  {t:<24} {ty:<32} {n} messages");
+            }
+            if let (Some(a), Some(b)) = (rec.accel.first(), rec.accel.last()) {
+                let n: usize = rec.accel.iter().map(|m| m.samples.len()).sum();
+                let dur = (b.header.stamp.to_nanos() - a.header.stamp.to_nanos()) as f64 * 1e-9
+                    + b.samples.len() as f64 / b.sample_rate_hz;
+                println!(
+                    "  accel: {n} samples at {} Hz, {dur:.3} s",
+                    a.sample_rate_hz
+                );
+            }
+            if let Some(s) = &rec.state {
+                println!(
+                    "  rig: shaft {} Hz, load {} N m, fault {} on bearing {} (onset {} s), seed {}",
+                    s.shaft_speed_hz,
+                    s.load_torque_nm,
+                    s.fault_kind,
+                    s.fault_bearing,
+                    s.fault_onset_s,
+                    s.seed
+                );
+            }
+            if let Some(t) = &rec.truncated {
+                println!(
+                    "  warning: the file ends early or is damaged ({t}); the messages above are what could be read"
+                );
+            }
+            Ok(())
+        }
+    }
+}

@@ -1,0 +1,175 @@
+//! Rust mirrors of the `rigsim_msgs` interface package (`msgs/rigsim_msgs/msg/*.msg`), their
+//! CDR encoding (the bytes ROS 2 puts on the wire) and the rosbag2 `ros2msg` schema text.
+//!
+//! Field order and types follow the `.msg` files exactly: CDR carries no field names. The
+//! definitions are embedded from the package, so the schema in a bag is the package's text;
+//! a test decodes encoded messages with a decoder driven only by that text.
+
+use byteorder::LittleEndian;
+use serde::{Deserialize, Serialize, de::DeserializeOwned};
+
+pub const ACCEL_BLOCK_MSG: &str = include_str!("../msgs/rigsim_msgs/msg/AccelBlock.msg");
+pub const TACHO_BLOCK_MSG: &str = include_str!("../msgs/rigsim_msgs/msg/TachoBlock.msg");
+pub const RIG_STATE_MSG: &str = include_str!("../msgs/rigsim_msgs/msg/RigState.msg");
+/// `std_msgs/Header` (ROS 2 Humble and later).
+pub const HEADER_MSG: &str = "builtin_interfaces/Time stamp\nstring frame_id\n";
+/// `builtin_interfaces/Time`.
+pub const TIME_MSG: &str = "int32 sec\nuint32 nanosec\n";
+
+/// builtin_interfaces/Time
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct Time {
+    pub sec: i32,
+    pub nanosec: u32,
+}
+
+impl Time {
+    pub fn from_nanos(ns: u64) -> Time {
+        Time {
+            sec: (ns / 1_000_000_000) as i32,
+            nanosec: (ns % 1_000_000_000) as u32,
+        }
+    }
+    pub fn to_nanos(self) -> i64 {
+        self.sec as i64 * 1_000_000_000 + self.nanosec as i64
+    }
+}
+
+/// std_msgs/Header
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct Header {
+    pub stamp: Time,
+    pub frame_id: String,
+}
+
+/// rigsim_msgs/AccelBlock
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct AccelBlock {
+    pub header: Header,
+    pub first_sample_index: u64,
+    pub sample_rate_hz: f64,
+    pub unit: String,
+    pub samples: Vec<f32>,
+}
+
+/// rigsim_msgs/TachoBlock
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct TachoBlock {
+    pub header: Header,
+    pub first_sample_index: u64,
+    pub sample_rate_hz: f64,
+    pub pulses_per_rev: u32,
+    pub pulse_sample_positions: Vec<f64>,
+}
+
+/// rigsim_msgs/RigState
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct RigState {
+    pub header: Header,
+    pub shaft_speed_hz: f64,
+    pub load_torque_nm: f64,
+    pub fault_kind: String,
+    pub fault_bearing: u8,
+    pub fault_onset_s: f64,
+    pub fault_size_m: f64,
+    pub fault_depth_m: f64,
+    pub fault_roughness_rms_m: f64,
+    pub fault_growth_per_s: f64,
+    pub seed: u64,
+    pub config_toml: String,
+}
+
+/// A ROS 2 message type of this package.
+pub trait RosMessage: Serialize + DeserializeOwned {
+    /// `pkg/msg/Type`, as rosbag2 names schemas.
+    const TYPE_NAME: &'static str;
+    /// The `.msg` text.
+    const DEFINITION: &'static str;
+    /// Types it depends on, each once, depth first: (`pkg/Type`, definition).
+    const DEPENDENCIES: &'static [(&'static str, &'static str)];
+
+    /// The DDS type name, `pkg::msg::dds_::Type_`.
+    fn dds_type_name() -> String {
+        let mut parts = Self::TYPE_NAME.split('/');
+        let pkg = parts.next().unwrap_or_default();
+        let name = parts.last().unwrap_or_default();
+        format!("{pkg}::msg::dds_::{name}_")
+    }
+
+    /// The rosbag2 `ros2msg` schema: the definition, then each dependency after a line of
+    /// 80 '=' and `MSG: pkg/Type`.
+    fn schema_text() -> String {
+        let mut s = Self::DEFINITION.trim_end().to_string();
+        for (name, def) in Self::DEPENDENCIES {
+            s.push('\n');
+            s.push_str(&"=".repeat(80));
+            s.push_str("\nMSG: ");
+            s.push_str(name);
+            s.push('\n');
+            s.push_str(def.trim_end());
+        }
+        s.push('\n');
+        s
+    }
+}
+
+const HEADER_DEPS: &[(&str, &str)] = &[
+    ("std_msgs/Header", HEADER_MSG),
+    ("builtin_interfaces/Time", TIME_MSG),
+];
+
+impl RosMessage for AccelBlock {
+    const TYPE_NAME: &'static str = "rigsim_msgs/msg/AccelBlock";
+    const DEFINITION: &'static str = ACCEL_BLOCK_MSG;
+    const DEPENDENCIES: &'static [(&'static str, &'static str)] = HEADER_DEPS;
+}
+impl RosMessage for TachoBlock {
+    const TYPE_NAME: &'static str = "rigsim_msgs/msg/TachoBlock";
+    const DEFINITION: &'static str = TACHO_BLOCK_MSG;
+    const DEPENDENCIES: &'static [(&'static str, &'static str)] = HEADER_DEPS;
+}
+impl RosMessage for RigState {
+    const TYPE_NAME: &'static str = "rigsim_msgs/msg/RigState";
+    const DEFINITION: &'static str = RIG_STATE_MSG;
+    const DEPENDENCIES: &'static [(&'static str, &'static str)] = HEADER_DEPS;
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum CdrError {
+    #[error("CDR payload of {len} bytes is too short for the 4-byte encapsulation header")]
+    TooShort { len: usize },
+    #[error("CDR encapsulation {0:02x?} is not little-endian plain CDR (00 01 00 00)")]
+    Encapsulation([u8; 4]),
+    #[error("CDR decode of {type_name}: {message}")]
+    Decode { type_name: String, message: String },
+    #[error("CDR encode: {0}")]
+    Encode(String),
+}
+
+/// Encodes a message as ROS 2 does on the wire: `00 01 00 00` then little-endian CDR.
+pub fn to_cdr<T: Serialize>(msg: &T) -> Result<Vec<u8>, CdrError> {
+    let mut out = vec![0x00, 0x01, 0x00, 0x00];
+    let body = cdr_encoding::to_vec::<T, LittleEndian>(msg)
+        .map_err(|e| CdrError::Encode(e.to_string()))?;
+    out.extend_from_slice(&body);
+    Ok(out)
+}
+
+/// Decodes a CDR payload with its encapsulation header.
+pub fn from_cdr<T: RosMessage>(data: &[u8]) -> Result<T, CdrError> {
+    if data.len() < 4 {
+        return Err(CdrError::TooShort { len: data.len() });
+    }
+    let enc = [data[0], data[1], data[2], data[3]];
+    if enc[0] != 0 || enc[1] != 1 {
+        return Err(CdrError::Encapsulation(enc));
+    }
+    cdr_encoding::from_bytes::<T, LittleEndian>(&data[4..])
+        .map(|(m, _)| m)
+        .map_err(|e| CdrError::Decode {
+            type_name: T::TYPE_NAME.to_string(),
+            message: e.to_string(),
+        })
+}
+
+pub mod dynamic;

@@ -1,0 +1,170 @@
+//! Rolling-element bearing geometry, characteristic frequencies and the Hertzian contact.
+
+use std::f64::consts::PI;
+
+/// Geometry of a ball bearing with a rotating inner race and a fixed outer race.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BearingGeometry {
+    /// Ball positions (for a double-row bearing modelled in one plane: positions per row).
+    pub balls: u32,
+    pub ball_diameter_m: f64,
+    pub pitch_diameter_m: f64,
+    pub contact_angle_rad: f64,
+}
+
+/// Characteristic frequencies of a bearing, as multiples of the shaft speed ("orders").
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BearingOrders {
+    /// Fundamental train (cage) frequency.
+    pub ftf: f64,
+    /// Ball pass frequency, outer race.
+    pub bpfo: f64,
+    /// Ball pass frequency, inner race.
+    pub bpfi: f64,
+    /// Ball spin frequency (a ball defect strikes at 2 x BSF).
+    pub bsf: f64,
+}
+
+impl BearingOrders {
+    /// The frequencies in Hz for a shaft speed in Hz.
+    pub fn at(&self, shaft_hz: f64) -> BearingOrders {
+        BearingOrders {
+            ftf: self.ftf * shaft_hz,
+            bpfo: self.bpfo * shaft_hz,
+            bpfi: self.bpfi * shaft_hz,
+            bsf: self.bsf * shaft_hz,
+        }
+    }
+}
+
+impl BearingGeometry {
+    /// The Koyo 1205 of the UNSW rig, with the pitch chosen so that BPFI = 7.12 x shaft speed.
+    pub fn koyo_1205() -> Self {
+        BearingGeometry {
+            balls: 12,
+            ball_diameter_m: 7.144e-3,
+            pitch_diameter_m: 38.27e-3,
+            contact_angle_rad: 0.0,
+        }
+    }
+
+    /// (d/D) cos(alpha), the ratio every characteristic frequency depends on.
+    pub fn ratio(&self) -> f64 {
+        self.ball_diameter_m / self.pitch_diameter_m * self.contact_angle_rad.cos()
+    }
+
+    pub fn orders(&self) -> BearingOrders {
+        let r = self.ratio();
+        let z = self.balls as f64;
+        BearingOrders {
+            ftf: 0.5 * (1.0 - r),
+            bpfo: 0.5 * z * (1.0 - r),
+            bpfi: 0.5 * z * (1.0 + r),
+            bsf: self.pitch_diameter_m / (2.0 * self.ball_diameter_m) * (1.0 - r * r),
+        }
+    }
+
+    /// Cage angular speed for a shaft speed in rad/s (the inner race drives, outer fixed).
+    pub fn cage_speed_rad_s(&self, shaft_rad_s: f64) -> f64 {
+        0.5 * shaft_rad_s * (1.0 - self.ratio())
+    }
+
+    /// Radius of the inner raceway at the ball contact.
+    pub fn inner_race_radius_m(&self) -> f64 {
+        0.5 * (self.pitch_diameter_m - self.ball_diameter_m)
+    }
+
+    /// Radius of the outer raceway at the ball contact.
+    pub fn outer_race_radius_m(&self) -> f64 {
+        0.5 * (self.pitch_diameter_m + self.ball_diameter_m)
+    }
+
+    /// Angular spacing of the balls.
+    pub fn ball_spacing_rad(&self) -> f64 {
+        2.0 * PI / self.balls as f64
+    }
+}
+
+/// Hertzian point contact: force k_b * delta^1.5 for positive deflection, none otherwise.
+#[inline(always)]
+pub fn hertz_force(k_b: f64, delta_m: f64) -> f64 {
+    if delta_m > 0.0 {
+        k_b * delta_m * delta_m.sqrt()
+    } else {
+        0.0
+    }
+}
+
+/// Tangent stiffness of the Hertzian contact, d(force)/d(delta).
+#[inline]
+pub fn hertz_stiffness(k_b: f64, delta_m: f64) -> f64 {
+    if delta_m > 0.0 {
+        1.5 * k_b * delta_m.sqrt()
+    } else {
+        0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    // The orders only depend on (d/D)cos(alpha) and Z; the formulas are checked against the
+    // values they must produce for the rig (physics brief section 1.3), to 1e-3 of an order,
+    // which is the rounding of the published 7.12.
+    #[test]
+    fn koyo_1205_orders() {
+        let o = BearingGeometry::koyo_1205().orders();
+        assert!((o.bpfi - 7.12).abs() < 1e-3, "bpfi {}", o.bpfi);
+        assert!((o.bpfo - 4.880).abs() < 1e-3, "bpfo {}", o.bpfo);
+        assert!((o.ftf - 0.4067).abs() < 1e-3, "ftf {}", o.ftf);
+        assert!((o.bsf - 2.585).abs() < 1e-3, "bsf {}", o.bsf);
+        let hz = o.at(10.0);
+        assert!((hz.bpfi - 71.2).abs() < 0.01);
+    }
+
+    #[test]
+    fn orders_obey_the_textbook_identities() {
+        // BPFO + BPFI = Z and BPFO = Z * FTF hold for every geometry.
+        for (d, dp, a) in [
+            (7.94e-3, 39.04e-3, 0.0),
+            (8.4e-3, 71.5e-3, 0.27),
+            (5e-3, 30e-3, 0.1),
+        ] {
+            let g = BearingGeometry {
+                balls: 9,
+                ball_diameter_m: d,
+                pitch_diameter_m: dp,
+                contact_angle_rad: a,
+            };
+            let o = g.orders();
+            assert!((o.bpfo + o.bpfi - 9.0).abs() < 1e-12);
+            assert!((o.bpfo - 9.0 * o.ftf).abs() < 1e-12);
+            let r = g.ratio();
+            assert!((o.bsf - dp / (2.0 * d) * (1.0 - r * r)).abs() < 1e-12);
+            // cage speed is the FTF
+            assert!((g.cage_speed_rad_s(1.0) - o.ftf).abs() < 1e-12);
+        }
+        // CWRU drive-end 6205: published BPFI 5.4152, BPFO 3.5848, FTF 0.39828.
+        let cwru = BearingGeometry {
+            balls: 9,
+            ball_diameter_m: 0.3126 * 25.4e-3,
+            pitch_diameter_m: 1.537 * 25.4e-3,
+            contact_angle_rad: 0.0,
+        }
+        .orders();
+        assert!((cwru.bpfi - 5.4152).abs() < 2e-3);
+        assert!((cwru.bpfo - 3.5848).abs() < 2e-3);
+        assert!((cwru.ftf - 0.39828).abs() < 2e-4);
+    }
+
+    #[test]
+    fn hertz_law() {
+        assert_eq!(hertz_force(1e10, -1e-6), 0.0);
+        let f = hertz_force(1.89e10, 8.9e-6);
+        assert!((f - 1.89e10 * 8.9e-6f64.powf(1.5)).abs() < 1e-9 * f);
+        let h = 1e-12;
+        let num = (hertz_force(1.89e10, 1e-5 + h) - hertz_force(1.89e10, 1e-5 - h)) / (2.0 * h);
+        assert!((num - hertz_stiffness(1.89e10, 1e-5)).abs() < 1e-4 * num);
+    }
+}

@@ -1,0 +1,335 @@
+//! Bearing faults as a depth C_d seen by a ball at a given angle: localized spalls with a
+//! gradual entry and exit, and extended inner-race faults with a rough, bucket-shaped cavity.
+
+use super::bearing::BearingGeometry;
+use rand::Rng;
+use rand_distr::StandardNormal;
+use rustfft::{FftPlanner, num_complex::Complex};
+use std::f64::consts::PI;
+
+/// Which race carries the fault.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Race {
+    Inner,
+    Outer,
+}
+
+/// A localized spall (a slot across the race).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LocalizedSpall {
+    pub race: Race,
+    /// Length along the race at onset.
+    pub width_m: f64,
+    /// Physical depth; the ball drops at most to its geometric limit.
+    pub depth_m: f64,
+    /// Fraction of the spall over which the ball enters (the depth ramps down, smoothly).
+    pub edge_fraction: f64,
+    /// Fraction over which it leaves: short, since the ball strikes the far edge
+    /// (re-stressing impulse) rather than rolling out of the spall.
+    pub exit_edge_fraction: f64,
+    /// Start angle: fixed for the outer race, at t = 0 for the inner race (it turns with the shaft).
+    pub position_rad: f64,
+}
+
+/// An extended inner-race fault: rough surface on a bucket-shaped cavity.
+#[derive(Debug, Clone)]
+pub struct ExtendedFault {
+    /// Angular extent at onset.
+    pub extent_rad: f64,
+    pub bucket_depth_m: f64,
+    pub bucket_edge_fraction: f64,
+    pub position_rad: f64,
+    /// Roughness over the whole inner race (race-fixed angle), equally spaced, metres.
+    pub roughness_m: Vec<f64>,
+    /// Low-pass wavelength of the roughness, eq. (8) of the paper: pi sqrt(2 a D_b).
+    pub wavelength_m: f64,
+}
+
+#[derive(Debug, Clone)]
+pub enum FaultShape {
+    Localized(LocalizedSpall),
+    Extended(ExtendedFault),
+}
+
+/// A fault with its time history: good before `onset_s`, size growing linearly after it.
+#[derive(Debug, Clone)]
+pub struct BearingFault {
+    pub shape: FaultShape,
+    pub onset_s: f64,
+    /// Relative size growth per second after onset (size = size0 (1 + g (t - onset))).
+    pub growth_per_s: f64,
+}
+
+/// Per-step fault state, prepared once per time step and queried per ball.
+#[derive(Debug, Clone, Copy)]
+pub struct FaultNow {
+    active: bool,
+    /// Start angle of the fault in the pedestal frame.
+    start_rad: f64,
+    extent_rad: f64,
+    max_depth_m: f64,
+    /// ramp fractions at the low-angle and the high-angle end of the fault
+    edge_lo: f64,
+    edge_hi: f64,
+    /// Shaft angle (the inner-race coordinate offset).
+    shaft_rad: f64,
+}
+
+/// Depth of the geometric ball drop into a slot of width `b` for a ball of diameter `d`.
+pub fn ball_drop_depth_m(ball_diameter_m: f64, width_m: f64) -> f64 {
+    let r = 0.5 * ball_diameter_m;
+    let half = (0.5 * width_m).min(r);
+    r - (r * r - half * half).sqrt()
+}
+
+/// The angle a chord of length `width` spans on a race of radius `radius`.
+pub fn chord_angle_rad(width_m: f64, radius_m: f64) -> f64 {
+    2.0 * (0.5 * width_m / radius_m).clamp(-1.0, 1.0).asin()
+}
+
+/// Ramp profile over u in [0, 1] with ramps of `lo` and `hi` at the two ends; 1 on the
+/// flat bottom.
+#[inline]
+fn ramp_profile(u: f64, lo: f64, hi: f64) -> f64 {
+    if !(0.0..=1.0).contains(&u) {
+        return 0.0;
+    }
+    let w = if u < lo {
+        u / lo
+    } else if u > 1.0 - hi {
+        (1.0 - u) / hi
+    } else {
+        1.0
+    };
+    // smooth in value and slope: half a cosine from 0 to 1
+    0.5 * (1.0 - (PI * w).cos())
+}
+
+impl BearingFault {
+    fn growth(&self, t: f64) -> f64 {
+        1.0 + self.growth_per_s * (t - self.onset_s).max(0.0)
+    }
+
+    /// Prepares the fault geometry at time `t` for a shaft angle `shaft_rad`.
+    pub fn at(&self, geom: &BearingGeometry, t: f64, shaft_rad: f64) -> FaultNow {
+        let active = t >= self.onset_s;
+        let g = self.growth(t);
+        match &self.shape {
+            FaultShape::Localized(s) => {
+                let radius = match s.race {
+                    Race::Inner => geom.inner_race_radius_m(),
+                    Race::Outer => geom.outer_race_radius_m(),
+                };
+                let width = s.width_m * g;
+                let extent = chord_angle_rad(width, radius);
+                let depth = s
+                    .depth_m
+                    .min(ball_drop_depth_m(geom.ball_diameter_m, width));
+                // Relative to an outer-race spall the balls move towards higher angles, so they
+                // enter at the low end; an inner-race spall overtakes the balls, so they enter
+                // at the high end.
+                let (start, lo, hi) = match s.race {
+                    Race::Inner => (
+                        s.position_rad + shaft_rad,
+                        s.exit_edge_fraction,
+                        s.edge_fraction,
+                    ),
+                    Race::Outer => (s.position_rad, s.edge_fraction, s.exit_edge_fraction),
+                };
+                FaultNow {
+                    active,
+                    start_rad: start,
+                    extent_rad: extent,
+                    max_depth_m: depth,
+                    edge_lo: lo,
+                    edge_hi: hi,
+                    shaft_rad,
+                }
+            }
+            FaultShape::Extended(e) => FaultNow {
+                active,
+                start_rad: e.position_rad + shaft_rad,
+                extent_rad: (e.extent_rad * g).min(2.0 * PI),
+                max_depth_m: e.bucket_depth_m,
+                edge_lo: e.bucket_edge_fraction,
+                edge_hi: e.bucket_edge_fraction,
+                shaft_rad,
+            },
+        }
+    }
+
+    /// Depth C_d seen by a ball at pedestal-frame angle `phi` (>= 0, metres).
+    #[inline]
+    pub fn depth(&self, now: &FaultNow, phi: f64) -> f64 {
+        if !now.active {
+            return 0.0;
+        }
+        let d = (phi - now.start_rad).rem_euclid(2.0 * PI);
+        if d >= now.extent_rad {
+            return 0.0;
+        }
+        let u = d / now.extent_rad;
+        let shape = ramp_profile(u, now.edge_lo, now.edge_hi);
+        match &self.shape {
+            FaultShape::Localized(_) => now.max_depth_m * shape,
+            FaultShape::Extended(e) => {
+                // roughness is fixed to the race: look it up at the race coordinate
+                let n = e.roughness_m.len();
+                let x = (phi - now.shaft_rad).rem_euclid(2.0 * PI) / (2.0 * PI) * n as f64;
+                let i = (x as usize).min(n - 1);
+                let t = x - i as f64;
+                let r = e.roughness_m[i] * (1.0 - t) + e.roughness_m[(i + 1) % n] * t;
+                // the roughness fades in with the cavity so the ball meets no step at the rim
+                (now.max_depth_m * shape + r * shape).max(0.0)
+            }
+        }
+    }
+}
+
+impl ExtendedFault {
+    /// Generates the rough surface of the inner race: Gaussian heights, low-pass filtered
+    /// (zero phase, in the spatial-frequency domain) at the wavelength of eq. (8),
+    /// lambda = pi sqrt(2 a D_b) with a = rms roughness, then scaled to the rms `rms_m`.
+    pub fn generate<R: Rng>(
+        geom: &BearingGeometry,
+        extent_rad: f64,
+        bucket_depth_m: f64,
+        bucket_edge_fraction: f64,
+        position_rad: f64,
+        rms_m: f64,
+        rng: &mut R,
+    ) -> Self {
+        let circumference = 2.0 * PI * geom.inner_race_radius_m();
+        let wavelength = PI * (2.0 * rms_m.max(1e-9) * geom.ball_diameter_m).sqrt();
+        // at least 16 points per wavelength, a power of two for the FFT
+        let n = ((16.0 * circumference / wavelength).ceil() as usize)
+            .next_power_of_two()
+            .clamp(1024, 1 << 18);
+        let mut buf: Vec<Complex<f64>> = (0..n)
+            .map(|_| Complex::new(rng.sample::<f64, _>(StandardNormal), 0.0))
+            .collect();
+        let mut planner = FftPlanner::new();
+        planner.plan_fft_forward(n).process(&mut buf);
+        // spatial frequency of bin k: k / circumference (cycles per metre)
+        let cutoff = 1.0 / wavelength;
+        for (k, c) in buf.iter_mut().enumerate() {
+            let kk = if k <= n / 2 { k } else { n - k } as f64;
+            if kk / circumference > cutoff {
+                *c = Complex::new(0.0, 0.0);
+            }
+        }
+        buf[0] = Complex::new(0.0, 0.0); // zero mean: the bucket sets the mean depth
+        planner.plan_fft_inverse(n).process(&mut buf);
+        let mut r: Vec<f64> = buf.iter().map(|c| c.re).collect();
+        let rms = (r.iter().map(|x| x * x).sum::<f64>() / n as f64).sqrt();
+        if rms > 0.0 {
+            for x in &mut r {
+                *x *= rms_m / rms;
+            }
+        }
+        ExtendedFault {
+            extent_rad,
+            bucket_depth_m,
+            bucket_edge_fraction,
+            position_rad,
+            roughness_m: r,
+            wavelength_m: wavelength,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn ball_drop_is_geometric() {
+        // 7.144 mm ball into a 0.8 mm slot: r - sqrt(r^2 - 0.4^2) = 22.4 um
+        let h = ball_drop_depth_m(7.144e-3, 0.8e-3);
+        assert!((h - 22.43e-6).abs() < 0.05e-6, "{h}");
+    }
+
+    #[test]
+    fn spall_profile_enters_and_leaves_gradually() {
+        let g = BearingGeometry::koyo_1205();
+        let f = BearingFault {
+            shape: FaultShape::Localized(LocalizedSpall {
+                race: Race::Outer,
+                width_m: 0.8e-3,
+                depth_m: 0.6e-3,
+                edge_fraction: 0.2,
+                exit_edge_fraction: 0.2,
+                position_rad: 1.0,
+            }),
+            onset_s: 0.0,
+            growth_per_s: 0.0,
+        };
+        let now = f.at(&g, 0.0, 0.0);
+        let ext = chord_angle_rad(0.8e-3, g.outer_race_radius_m());
+        assert_eq!(f.depth(&now, 1.0 - 1e-6), 0.0);
+        assert!(f.depth(&now, 1.0 + 0.01 * ext) < 0.05 * 22.4e-6);
+        assert!(
+            (f.depth(&now, 1.0 + 0.5 * ext) - ball_drop_depth_m(g.ball_diameter_m, 0.8e-3)).abs()
+                < 1e-12
+        );
+        assert_eq!(f.depth(&now, 1.0 + 1.01 * ext), 0.0);
+        // before onset nothing
+        let late = BearingFault {
+            onset_s: 1.0,
+            ..f.clone()
+        };
+        assert_eq!(late.depth(&late.at(&g, 0.5, 0.0), 1.0 + 0.5 * ext), 0.0);
+    }
+
+    #[test]
+    fn inner_spall_turns_with_the_shaft() {
+        let g = BearingGeometry::koyo_1205();
+        let f = BearingFault {
+            shape: FaultShape::Localized(LocalizedSpall {
+                race: Race::Inner,
+                width_m: 0.8e-3,
+                depth_m: 0.6e-3,
+                edge_fraction: 0.2,
+                exit_edge_fraction: 0.02,
+                position_rad: 0.0,
+            }),
+            onset_s: 0.0,
+            growth_per_s: 0.0,
+        };
+        let ext = chord_angle_rad(0.8e-3, g.inner_race_radius_m());
+        let now = f.at(&g, 0.0, 2.0);
+        assert!(f.depth(&now, 2.0 + 0.5 * ext) > 0.0);
+        assert_eq!(f.depth(&now, 0.5 * ext), 0.0);
+    }
+
+    #[test]
+    fn roughness_has_the_set_rms_and_no_content_above_the_cutoff() {
+        let g = BearingGeometry::koyo_1205();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let e = ExtendedFault::generate(&g, 2.0 * PI / 3.0, 50e-6, 0.25, 0.0, 15e-6, &mut rng);
+        let n = e.roughness_m.len();
+        let rms = (e.roughness_m.iter().map(|x| x * x).sum::<f64>() / n as f64).sqrt();
+        assert!((rms - 15e-6).abs() < 1e-9);
+        // wavelength of eq. (8): pi sqrt(2 * 15 um * 7.144 mm) = 1.454 mm
+        assert!((e.wavelength_m - 1.4539e-3).abs() < 1e-6);
+        let mut buf: Vec<Complex<f64>> = e
+            .roughness_m
+            .iter()
+            .map(|&x| Complex::new(x, 0.0))
+            .collect();
+        FftPlanner::new().plan_fft_forward(n).process(&mut buf);
+        let circ = 2.0 * PI * g.inner_race_radius_m();
+        let above: f64 = buf
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| (*k.min(&(n - *k)) as f64) / circ > 1.01 / e.wavelength_m)
+            .map(|(_, c)| c.norm_sqr())
+            .sum();
+        assert!(above < 1e-20, "energy above cutoff {above}");
+        // another seed, another surface
+        let mut rng2 = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let e2 = ExtendedFault::generate(&g, 2.0 * PI / 3.0, 50e-6, 0.25, 0.0, 15e-6, &mut rng2);
+        assert_ne!(e.roughness_m, e2.roughness_m);
+    }
+}

@@ -1,0 +1,212 @@
+//! Gear mesh: time-varying mesh stiffness (periodic cubic spline over one mesh period) and
+//! the static transmission error.
+
+use std::f64::consts::PI;
+
+/// A periodic cubic spline through equally spaced samples of one period [0, 1).
+#[derive(Debug, Clone)]
+pub struct PeriodicSpline {
+    y: Vec<f64>,
+    /// Second derivatives at the knots (in units of 1/h^2 with h = 1/n).
+    m: Vec<f64>,
+}
+
+impl PeriodicSpline {
+    /// Fits the periodic interpolating spline (cyclic tridiagonal system, solved by the
+    /// Sherman-Morrison correction of the Thomas algorithm).
+    pub fn new(y: Vec<f64>) -> Self {
+        let n = y.len();
+        assert!(n >= 3, "a periodic spline needs at least 3 knots");
+        // With unit knot spacing: m[i-1] + 4 m[i] + m[i+1] = 6 (y[i+1] - 2 y[i] + y[i-1]).
+        let rhs: Vec<f64> = (0..n)
+            .map(|i| 6.0 * (y[(i + 1) % n] - 2.0 * y[i] + y[(i + n - 1) % n]))
+            .collect();
+        let m = solve_cyclic(1.0, 4.0, 1.0, &rhs);
+        PeriodicSpline { y, m }
+    }
+
+    /// Value at phase `u` (any real; wrapped to one period).
+    #[inline]
+    pub fn eval(&self, u: f64) -> f64 {
+        let n = self.y.len();
+        let x = u.rem_euclid(1.0) * n as f64;
+        let i = (x as usize).min(n - 1);
+        let t = x - i as f64;
+        let j = (i + 1) % n;
+        let (y0, y1, m0, m1) = (self.y[i], self.y[j], self.m[i], self.m[j]);
+        let a = 1.0 - t;
+        a * y0 + t * y1 + ((a * a * a - a) * m0 + (t * t * t - t) * m1) / 6.0
+    }
+
+    pub fn knots(&self) -> &[f64] {
+        &self.y
+    }
+}
+
+/// Solves the cyclic tridiagonal system with constant bands (a below, b diagonal, c above).
+fn solve_cyclic(a: f64, b: f64, c: f64, r: &[f64]) -> Vec<f64> {
+    let n = r.len();
+    let gamma = -b;
+    let mut diag = vec![b; n];
+    diag[0] = b - gamma;
+    diag[n - 1] = b - a * c / gamma;
+    let x = thomas(a, &diag, c, r);
+    let mut u = vec![0.0; n];
+    u[0] = gamma;
+    u[n - 1] = c;
+    let z = thomas(a, &diag, c, &u);
+    let fact = (x[0] + a * x[n - 1] / gamma) / (1.0 + z[0] + a * z[n - 1] / gamma);
+    x.iter().zip(&z).map(|(xi, zi)| xi - fact * zi).collect()
+}
+
+fn thomas(a: f64, diag: &[f64], c: f64, r: &[f64]) -> Vec<f64> {
+    let n = r.len();
+    let mut cp = vec![0.0; n];
+    let mut dp = vec![0.0; n];
+    cp[0] = c / diag[0];
+    dp[0] = r[0] / diag[0];
+    for i in 1..n {
+        let den = diag[i] - a * cp[i - 1];
+        cp[i] = c / den;
+        dp[i] = (r[i] - a * dp[i - 1]) / den;
+    }
+    let mut x = vec![0.0; n];
+    x[n - 1] = dp[n - 1];
+    for i in (0..n - 1).rev() {
+        x[i] = dp[i] - cp[i] * x[i + 1];
+    }
+    x
+}
+
+/// Mesh stiffness as a function of the mesh phase (0..1 over one tooth pitch).
+#[derive(Debug, Clone)]
+pub struct MeshStiffness {
+    spline: PeriodicSpline,
+}
+
+impl MeshStiffness {
+    /// Knots of the table; 64 per mesh period resolve the smoothed pair changes.
+    pub const TABLE_POINTS: usize = 64;
+
+    /// Builds the table for a spur pair: two pairs in contact for the fraction
+    /// (contact_ratio - 1) of the mesh period, one pair otherwise, with smooth changes over
+    /// 6 % of the period (tip relief and tooth compliance round the switch in FE tables).
+    pub fn from_contact_ratio(
+        contact_ratio: f64,
+        single_n_per_m: f64,
+        double_n_per_m: f64,
+    ) -> Self {
+        let n = Self::TABLE_POINTS;
+        let double_frac = (contact_ratio - 1.0).clamp(0.0, 1.0);
+        let ramp = 0.06;
+        let y = (0..n)
+            .map(|i| {
+                let u = i as f64 / n as f64;
+                // distance into the double-contact zone centred at u = double_frac / 2
+                let w = smooth_box(u, double_frac, ramp);
+                single_n_per_m + (double_n_per_m - single_n_per_m) * w
+            })
+            .collect();
+        MeshStiffness {
+            spline: PeriodicSpline::new(y),
+        }
+    }
+
+    /// Builds from an explicit table over one mesh period (equally spaced, periodic).
+    pub fn from_table(table_n_per_m: Vec<f64>) -> Self {
+        MeshStiffness {
+            spline: PeriodicSpline::new(table_n_per_m),
+        }
+    }
+
+    #[inline]
+    pub fn at_phase(&self, u: f64) -> f64 {
+        self.spline.eval(u)
+    }
+
+    /// Mean over one period (exact for the knots; the spline adds no mean of its own to
+    /// first order, and 64 knots make the difference negligible).
+    pub fn mean_n_per_m(&self) -> f64 {
+        let k = self.spline.knots();
+        k.iter().sum::<f64>() / k.len() as f64
+    }
+}
+
+/// 1 on [0, width), 0 elsewhere on the unit circle, with raised-cosine edges of width `ramp`.
+fn smooth_box(u: f64, width: f64, ramp: f64) -> f64 {
+    let u = u.rem_euclid(1.0);
+    let edge = |d: f64| -> f64 {
+        // d: signed distance from the edge into the box
+        if d >= ramp / 2.0 {
+            1.0
+        } else if d <= -ramp / 2.0 {
+            0.0
+        } else {
+            0.5 * (1.0 + (PI * d / ramp).sin())
+        }
+    };
+    let d_start = if u > 0.5 + width / 2.0 { u - 1.0 } else { u };
+    let d_end = width - u;
+    let d_end = if d_end < -0.5 { d_end + 1.0 } else { d_end };
+    edge(d_start).min(edge(d_end))
+}
+
+/// Static transmission error along the line of action, as a function of the pinion and
+/// gear angles.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TransmissionError {
+    pub mesh_harmonics_m: Vec<f64>,
+    pub pinion_runout_m: f64,
+    pub gear_runout_m: f64,
+    pub pinion_teeth: u32,
+}
+
+impl TransmissionError {
+    /// e(theta_pinion, theta_gear) in metres.
+    #[inline]
+    pub fn at(&self, theta_pinion: f64, theta_gear: f64) -> f64 {
+        let z = self.pinion_teeth as f64;
+        let mut e = 0.0;
+        for (k, a) in self.mesh_harmonics_m.iter().enumerate() {
+            // fixed, arbitrary phases so that harmonics do not all peak together
+            let h = (k + 1) as f64;
+            e += a * (h * z * theta_pinion + 0.7 * h).cos();
+        }
+        e + self.pinion_runout_m * theta_pinion.cos()
+            + self.gear_runout_m * (theta_gear + 1.3).cos()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spline_interpolates_and_reproduces_a_sine() {
+        let n = 32;
+        let y: Vec<f64> = (0..n)
+            .map(|i| (2.0 * PI * i as f64 / n as f64).sin())
+            .collect();
+        let s = PeriodicSpline::new(y.clone());
+        for (i, yi) in y.iter().enumerate() {
+            assert!((s.eval(i as f64 / n as f64) - yi).abs() < 1e-12);
+        }
+        // cubic spline error for a smooth periodic function ~ h^4 |f''''| / 384 (tiny here)
+        for k in 0..1000 {
+            let u = k as f64 / 1000.0;
+            assert!((s.eval(u) - (2.0 * PI * u).sin()).abs() < 1e-5);
+        }
+        assert!((s.eval(1.25) - s.eval(0.25)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn mesh_table_has_single_and_double_levels() {
+        let m = MeshStiffness::from_contact_ratio(1.668, 2.6e8, 3.6e8);
+        // middle of the double-contact zone, middle of the single zone
+        assert!((m.at_phase(0.334) - 3.6e8).abs() < 1e5);
+        assert!((m.at_phase(0.834) - 2.6e8).abs() < 1e5);
+        let mean = m.mean_n_per_m();
+        let expect = 2.6e8 + 1e8 * 0.668;
+        assert!((mean - expect).abs() < 0.01 * expect, "mean {mean}");
+    }
+}

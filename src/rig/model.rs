@@ -1,0 +1,693 @@
+//! The lumped-parameter model, assembled from a connectivity description: degrees of
+//! freedom with their masses, linear links (springs and dampers between linear combinations
+//! of DOF), Hertzian bearings and the gear mesh. M, C and K come out of this list, so the
+//! DOF partition can change without touching the integrator.
+
+use super::bearing::{BearingGeometry, hertz_force, hertz_stiffness};
+use super::fault::{BearingFault, ExtendedFault, FaultShape, LocalizedSpall, Race};
+use super::gear::{MeshStiffness, TransmissionError};
+use crate::config::{FaultKind, Preset, RigConfig};
+use nalgebra::DMatrix;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use std::f64::consts::PI;
+
+/// What kind of coordinate a DOF is (for gravity, documentation and plots).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DofKind {
+    /// rotation about the shaft axis, rad (the nominal rotation removed)
+    Torsion,
+    /// horizontal translation (perpendicular to the line of action), m
+    X,
+    /// vertical translation (along the line of action), m
+    Y,
+    /// modal coordinate of the casing, m at unit shape
+    CasingMode,
+}
+
+#[derive(Debug, Clone)]
+pub struct Dof {
+    pub name: String,
+    pub kind: DofKind,
+    /// kg, or kg m^2 for torsion
+    pub mass: f64,
+}
+
+/// A spring and damper acting on the combination s = sum(c_i q_i): energy k s^2 / 2.
+#[derive(Debug, Clone)]
+pub struct Link {
+    pub name: String,
+    pub terms: Vec<(usize, f64)>,
+    pub stiffness: f64,
+    pub damping: f64,
+}
+
+/// A bearing's contact set between its shaft (inner race) and pedestal (outer race) DOF.
+#[derive(Debug, Clone)]
+pub struct BearingContact {
+    pub name: String,
+    pub xs: usize,
+    pub ys: usize,
+    pub xp: usize,
+    pub yp: usize,
+    /// the sprung resonance mass on the pedestal
+    pub yb: usize,
+    pub geometry: BearingGeometry,
+    pub hertz_n_per_m1_5: f64,
+    pub clearance_m: f64,
+}
+
+/// The gear mesh along the line of action.
+#[derive(Debug, Clone)]
+pub struct GearMesh {
+    /// d(delta)/dq: the mesh deflection is delta = sum(c_i q_i) - e(t)
+    pub terms: Vec<(usize, f64)>,
+    pub stiffness: MeshStiffness,
+    pub damping_n_s_per_m: f64,
+    pub ste: TransmissionError,
+    pub pinion_dof: usize,
+    pub gear_dof: usize,
+    pub pinion_teeth: u32,
+    /// gear speed / pinion speed
+    pub speed_ratio: f64,
+}
+
+/// The assembled model: pure data, no state.
+#[derive(Debug, Clone)]
+pub struct Model {
+    pub dofs: Vec<Dof>,
+    pub links: Vec<Link>,
+    pub bearings: Vec<BearingContact>,
+    pub mesh: Option<GearMesh>,
+    /// constant generalized forces: gravity, drive and load torques, bench load
+    pub static_force: Vec<f64>,
+    pub shaft_speed_rad_s: f64,
+    pub fault: Option<(usize, BearingFault)>,
+    /// bearing whose sprung mass carries the accelerometer
+    pub sensor_bearing: usize,
+    /// DOF whose angle the tacho reads (plus the nominal rotation); none on the bench
+    pub tacho_dof: Option<usize>,
+    pub slip_sigma_rad: f64,
+}
+
+struct Builder {
+    dofs: Vec<Dof>,
+    links: Vec<Link>,
+}
+
+impl Builder {
+    fn dof(&mut self, name: &str, kind: DofKind, mass: f64) -> usize {
+        self.dofs.push(Dof {
+            name: name.to_string(),
+            kind,
+            mass,
+        });
+        self.dofs.len() - 1
+    }
+    fn link(&mut self, name: &str, terms: Vec<(usize, f64)>, k: f64, c: f64) {
+        self.links.push(Link {
+            name: name.to_string(),
+            terms,
+            stiffness: k,
+            damping: c,
+        });
+    }
+    fn between(&mut self, name: &str, a: usize, b: usize, k: f64, c: f64) {
+        self.link(name, vec![(a, 1.0), (b, -1.0)], k, c);
+    }
+    fn ground(&mut self, name: &str, a: usize, k: f64, c: f64) {
+        self.link(name, vec![(a, 1.0)], k, c);
+    }
+}
+
+fn geometry(cfg: &RigConfig) -> BearingGeometry {
+    BearingGeometry {
+        balls: cfg.bearing.balls,
+        ball_diameter_m: cfg.bearing.ball_diameter_m,
+        pitch_diameter_m: cfg.bearing.pitch_diameter_m,
+        contact_angle_rad: cfg.bearing.contact_angle_deg.to_radians(),
+    }
+}
+
+/// Adds the five DOF of a bearing/pedestal block and its internal links; returns the contact.
+fn add_bearing(b: &mut Builder, cfg: &RigConfig, i: usize) -> BearingContact {
+    let p = &cfg.bearing;
+    let xs = b.dof(&format!("b{i}.x_s"), DofKind::X, p.shaft_mass_kg);
+    let ys = b.dof(&format!("b{i}.y_s"), DofKind::Y, p.shaft_mass_kg);
+    let xp = b.dof(&format!("b{i}.x_p"), DofKind::X, p.pedestal_mass_kg);
+    let yp = b.dof(&format!("b{i}.y_p"), DofKind::Y, p.pedestal_mass_kg);
+    let yb = b.dof(&format!("b{i}.y_b"), DofKind::Y, p.resonance_mass_kg);
+    let w = 2.0 * PI * p.resonance_frequency_hz;
+    b.between(
+        &format!("b{i}.resonance"),
+        yb,
+        yp,
+        p.resonance_mass_kg * w * w,
+        2.0 * p.resonance_damping_ratio * p.resonance_mass_kg * w,
+    );
+    BearingContact {
+        name: format!("bearing {i}"),
+        xs,
+        ys,
+        xp,
+        yp,
+        yb,
+        geometry: geometry(cfg),
+        hertz_n_per_m1_5: p.hertz_constant_n_per_m1_5,
+        clearance_m: p.clearance_m,
+    }
+}
+
+impl Model {
+    /// Builds the model a configuration describes (the seed fixes the fault's roughness).
+    pub fn from_config(cfg: &RigConfig) -> Model {
+        let mut b = Builder {
+            dofs: Vec::new(),
+            links: Vec::new(),
+        };
+        let p = &cfg.bearing;
+        let g = cfg.rig.gravity_m_s2;
+        let mut bearings = Vec::new();
+        let mut mesh = None;
+        let mut tacho_dof = None;
+        let mut torques: Vec<(usize, f64)> = Vec::new();
+        let mut extra_forces: Vec<(usize, f64)> = Vec::new();
+        match cfg.rig.preset {
+            Preset::BearingBench => {
+                let bc = add_bearing(&mut b, cfg, 0);
+                b.ground(
+                    "b0.shaft_x",
+                    bc.xs,
+                    p.shaft_stiffness_n_per_m,
+                    p.shaft_damping_n_s_per_m,
+                );
+                b.ground(
+                    "b0.shaft_y",
+                    bc.ys,
+                    p.shaft_stiffness_n_per_m,
+                    p.shaft_damping_n_s_per_m,
+                );
+                b.ground(
+                    "b0.pedestal_x",
+                    bc.xp,
+                    p.pedestal_stiffness_n_per_m,
+                    p.pedestal_damping_n_s_per_m,
+                );
+                b.ground(
+                    "b0.pedestal_y",
+                    bc.yp,
+                    p.pedestal_stiffness_n_per_m,
+                    p.pedestal_damping_n_s_per_m,
+                );
+                extra_forces.push((bc.ys, -cfg.rig.bench_radial_load_n));
+                bearings.push(bc);
+            }
+            Preset::Gearbox => {
+                let d = &cfg.drive;
+                let gr = &cfg.gear;
+                let motor = b.dof("motor", DofKind::Torsion, d.motor_inertia_kg_m2);
+                let hub_in = b.dof("hub_in", DofKind::Torsion, d.hub_inertia_kg_m2);
+                let fly_in = b.dof("flywheel_in", DofKind::Torsion, d.flywheel_inertia_kg_m2);
+                let pinion = b.dof("pinion", DofKind::Torsion, gr.pinion_inertia_kg_m2);
+                let gear = b.dof("gear", DofKind::Torsion, gr.gear_inertia_kg_m2);
+                let fly_out = b.dof("flywheel_out", DofKind::Torsion, d.flywheel_inertia_kg_m2);
+                let hub_out = b.dof("hub_out", DofKind::Torsion, d.hub_inertia_kg_m2);
+                let load = b.dof("load", DofKind::Torsion, d.load_inertia_kg_m2);
+                let xg1 = b.dof("pinion.x", DofKind::X, gr.pinion_mass_kg);
+                let yg1 = b.dof("pinion.y", DofKind::Y, gr.pinion_mass_kg);
+                let xg2 = b.dof("gear.x", DofKind::X, gr.gear_mass_kg);
+                let yg2 = b.dof("gear.y", DofKind::Y, gr.gear_mass_kg);
+                b.ground(
+                    "speed_control",
+                    motor,
+                    d.speed_control_stiffness_nm_per_rad,
+                    d.speed_control_damping_nm_s_per_rad,
+                );
+                let cs = d.shaft_torsion_damping_nm_s_per_rad;
+                b.between(
+                    "motor_shaft",
+                    motor,
+                    hub_in,
+                    d.motor_shaft_stiffness_nm_per_rad,
+                    cs,
+                );
+                b.between(
+                    "coupling_in",
+                    hub_in,
+                    fly_in,
+                    d.coupling_stiffness_nm_per_rad,
+                    d.coupling_damping_nm_s_per_rad,
+                );
+                b.between(
+                    "input_shaft",
+                    fly_in,
+                    pinion,
+                    d.shaft_torsion_stiffness_nm_per_rad,
+                    cs,
+                );
+                b.between(
+                    "output_shaft",
+                    gear,
+                    fly_out,
+                    d.shaft_torsion_stiffness_nm_per_rad,
+                    cs,
+                );
+                b.between(
+                    "coupling_out",
+                    fly_out,
+                    hub_out,
+                    d.coupling_stiffness_nm_per_rad,
+                    d.coupling_damping_nm_s_per_rad,
+                );
+                b.between(
+                    "load_shaft",
+                    hub_out,
+                    load,
+                    d.motor_shaft_stiffness_nm_per_rad,
+                    cs,
+                );
+                for i in 0..4 {
+                    bearings.push(add_bearing(&mut b, cfg, i));
+                }
+                let c1 = b.dof(
+                    "casing.mode1",
+                    DofKind::CasingMode,
+                    cfg.casing[0].modal_mass_kg,
+                );
+                let c2 = b.dof(
+                    "casing.mode2",
+                    DofKind::CasingMode,
+                    cfg.casing[1].modal_mass_kg,
+                );
+                for (ci, m) in [c1, c2].into_iter().zip(&cfg.casing) {
+                    let w = 2.0 * PI * m.frequency_hz;
+                    b.ground(
+                        &format!("{}", b.dofs[ci].name),
+                        ci,
+                        m.modal_mass_kg * w * w,
+                        2.0 * m.damping_ratio * m.modal_mass_kg * w,
+                    );
+                }
+                for (i, bc) in bearings.iter().enumerate() {
+                    let (xgear, ygear, side) = if i < 2 { (xg1, yg1, 0) } else { (xg2, yg2, 1) };
+                    b.between(
+                        &format!("b{i}.shaft_x"),
+                        xgear,
+                        bc.xs,
+                        p.shaft_stiffness_n_per_m,
+                        p.shaft_damping_n_s_per_m,
+                    );
+                    b.between(
+                        &format!("b{i}.shaft_y"),
+                        ygear,
+                        bc.ys,
+                        p.shaft_stiffness_n_per_m,
+                        p.shaft_damping_n_s_per_m,
+                    );
+                    b.ground(
+                        &format!("b{i}.pedestal_x"),
+                        bc.xp,
+                        p.pedestal_stiffness_n_per_m,
+                        p.pedestal_damping_n_s_per_m,
+                    );
+                    b.link(
+                        &format!("b{i}.pedestal_y"),
+                        vec![
+                            (bc.yp, 1.0),
+                            (c1, -cfg.casing[0].shape[side]),
+                            (c2, -cfg.casing[1].shape[side]),
+                        ],
+                        p.pedestal_stiffness_n_per_m,
+                        p.pedestal_damping_n_s_per_m,
+                    );
+                }
+                // mesh: delta = r_b1 theta_1 - r_b2 theta_2 + y_1 - y_2 - e
+                let alpha = gr.pressure_angle_deg.to_radians();
+                let rb1 = 0.5 * gr.module_m * gr.pinion_teeth as f64 * alpha.cos();
+                let rb2 = 0.5 * gr.module_m * gr.gear_teeth as f64 * alpha.cos();
+                let stiffness = MeshStiffness::from_contact_ratio(
+                    gr.contact_ratio,
+                    gr.mesh_stiffness_single_n_per_m,
+                    gr.mesh_stiffness_double_n_per_m,
+                );
+                let m_eq =
+                    1.0 / (rb1 * rb1 / gr.pinion_inertia_kg_m2 + rb2 * rb2 / gr.gear_inertia_kg_m2);
+                let damping =
+                    2.0 * gr.mesh_damping_ratio * (stiffness.mean_n_per_m() * m_eq).sqrt();
+                let ratio = gr.pinion_teeth as f64 / gr.gear_teeth as f64;
+                mesh = Some(GearMesh {
+                    terms: vec![(pinion, rb1), (gear, -rb2), (yg1, 1.0), (yg2, -1.0)],
+                    stiffness,
+                    damping_n_s_per_m: damping,
+                    ste: TransmissionError {
+                        mesh_harmonics_m: gr.ste_mesh_m.clone(),
+                        pinion_runout_m: gr.ste_pinion_runout_m,
+                        gear_runout_m: gr.ste_gear_runout_m,
+                        pinion_teeth: gr.pinion_teeth,
+                    },
+                    pinion_dof: pinion,
+                    gear_dof: gear,
+                    pinion_teeth: gr.pinion_teeth,
+                    speed_ratio: ratio,
+                });
+                torques.push((motor, cfg.rig.load_torque_nm));
+                torques.push((load, -cfg.rig.load_torque_nm / ratio));
+                tacho_dof = Some(pinion);
+            }
+        }
+        let mut static_force = vec![0.0; b.dofs.len()];
+        for (i, d) in b.dofs.iter().enumerate() {
+            if d.kind == DofKind::Y {
+                static_force[i] -= d.mass * g;
+            }
+        }
+        for (i, f) in torques.into_iter().chain(extra_forces) {
+            static_force[i] += f;
+        }
+        let fault = build_fault(cfg, &geometry(cfg));
+        Model {
+            dofs: b.dofs,
+            links: b.links,
+            bearings,
+            mesh,
+            static_force,
+            shaft_speed_rad_s: 2.0 * PI * cfg.rig.shaft_speed_hz,
+            fault: fault.map(|f| (cfg.fault.bearing, f)),
+            sensor_bearing: cfg.daq.sensor_bearing,
+            tacho_dof,
+            slip_sigma_rad: super::slip::SlipJitter::sigma_for_percent(
+                cfg.bearing.slip_percent,
+                cfg.bearing.balls,
+            ),
+        }
+    }
+
+    pub fn n(&self) -> usize {
+        self.dofs.len()
+    }
+
+    pub fn masses(&self) -> Vec<f64> {
+        self.dofs.iter().map(|d| d.mass).collect()
+    }
+
+    /// Linear stiffness and damping matrices from the links, plus the mean mesh stiffness
+    /// and the mesh damping (tooth contact assumed, as in the paper).
+    pub fn linear_kc(&self) -> (DMatrix<f64>, DMatrix<f64>) {
+        let n = self.n();
+        let mut k = DMatrix::zeros(n, n);
+        let mut c = DMatrix::zeros(n, n);
+        let mut add = |terms: &[(usize, f64)], ks: f64, cs: f64| {
+            for &(i, ai) in terms {
+                for &(j, aj) in terms {
+                    k[(i, j)] += ks * ai * aj;
+                    c[(i, j)] += cs * ai * aj;
+                }
+            }
+        };
+        for l in &self.links {
+            add(&l.terms, l.stiffness, l.damping);
+        }
+        if let Some(m) = &self.mesh {
+            add(&m.terms, m.stiffness.mean_n_per_m(), m.damping_n_s_per_m);
+        }
+        (k, c)
+    }
+
+    /// Index of a DOF by name.
+    pub fn dof(&self, name: &str) -> Option<usize> {
+        self.dofs.iter().position(|d| d.name == name)
+    }
+}
+
+fn build_fault(cfg: &RigConfig, geom: &BearingGeometry) -> Option<BearingFault> {
+    let f = &cfg.fault;
+    let shape = match f.kind {
+        FaultKind::None => return None,
+        FaultKind::InnerLocalized | FaultKind::OuterLocalized => {
+            FaultShape::Localized(LocalizedSpall {
+                race: if f.kind == FaultKind::InnerLocalized {
+                    Race::Inner
+                } else {
+                    Race::Outer
+                },
+                width_m: f.spall_width_m,
+                depth_m: f.spall_depth_m,
+                edge_fraction: f.edge_fraction,
+                exit_edge_fraction: f.exit_edge_fraction,
+                position_rad: f.position_deg.to_radians(),
+            })
+        }
+        FaultKind::InnerExtended => {
+            let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+            rng.set_stream(STREAM_ROUGHNESS);
+            FaultShape::Extended(ExtendedFault::generate(
+                geom,
+                f.extent_deg.to_radians(),
+                f.bucket_depth_m,
+                f.bucket_edge_fraction,
+                f.position_deg.to_radians(),
+                f.roughness_rms_m,
+                &mut rng,
+            ))
+        }
+    };
+    Some(BearingFault {
+        shape,
+        onset_s: f.onset_s,
+        growth_per_s: f.growth_per_s,
+    })
+}
+
+/// RNG streams derived from the one seed.
+pub const STREAM_ROUGHNESS: u64 = 1;
+pub const STREAM_SLIP: u64 = 2;
+pub const STREAM_NOISE: u64 = 3;
+
+/// Ball angles of every bearing at one instant, as angle, cosine and sine.
+#[derive(Debug, Clone)]
+pub struct BallAngles {
+    pub phi: Vec<f64>,
+    pub cos: Vec<f64>,
+    pub sin: Vec<f64>,
+    /// cosine and sine of each ball's fixed offset in the cage
+    off_cos: Vec<f64>,
+    off_sin: Vec<f64>,
+}
+
+impl Model {
+    /// Ball angle layout: bearing b, ball j at index b * Z + j.
+    pub fn balls_total(&self) -> usize {
+        self.bearings
+            .iter()
+            .map(|b| b.geometry.balls as usize)
+            .sum()
+    }
+
+    /// Ball angles at time `t` given the slip offsets of every ball.
+    pub fn ball_angles(&self, t: f64, slip: &[f64], out: &mut BallAngles) {
+        let mut idx = 0;
+        let mut last: Option<(f64, f64, f64, f64)> = None;
+        for b in &self.bearings {
+            let g = &b.geometry;
+            let cage_speed = g.cage_speed_rad_s(self.shaft_speed_rad_s);
+            let cage = cage_speed * t;
+            // bearings of one geometry share the cage angle: one sin/cos per step
+            let (sc, cc) = match last {
+                Some((w, _, s, c)) if w == cage_speed => (s, c),
+                _ => cage.sin_cos(),
+            };
+            last = Some((cage_speed, cage, sc, cc));
+            let z = g.balls as usize;
+            let sp = g.ball_spacing_rad();
+            for j in 0..z {
+                let off = j as f64 * sp;
+                let (so, co) = (out.off_sin[idx], out.off_cos[idx]);
+                let psi = slip[idx];
+                // cos/sin of cage + offset + psi, with psi small: series to 5th order
+                let (sp_, cp_) = if psi.abs() < 0.05 {
+                    let p2 = psi * psi;
+                    (
+                        psi * (1.0 - p2 / 6.0 * (1.0 - p2 / 20.0)),
+                        1.0 - p2 / 2.0 * (1.0 - p2 / 12.0),
+                    )
+                } else {
+                    psi.sin_cos()
+                };
+                let c1 = cc * co - sc * so;
+                let s1 = sc * co + cc * so;
+                out.cos[idx] = c1 * cp_ - s1 * sp_;
+                out.sin[idx] = s1 * cp_ + c1 * sp_;
+                out.phi[idx] = cage + off + psi;
+                idx += 1;
+            }
+        }
+    }
+
+    /// Adds the nonlinear generalized forces (bearing contacts, the mesh's deviation from its
+    /// linear part) to `f`. `q` and `v` are displacements and velocities.
+    pub fn add_nonlinear_forces(
+        &self,
+        t: f64,
+        q: &[f64],
+        v: &[f64],
+        balls: &BallAngles,
+        f: &mut [f64],
+    ) {
+        let mut idx = 0;
+        let shaft = self.shaft_speed_rad_s * t;
+        for (bi, b) in self.bearings.iter().enumerate() {
+            let dx = q[b.xs] - q[b.xp];
+            let dy = q[b.ys] - q[b.yp];
+            let z = b.geometry.balls as usize;
+            let (mut fx, mut fy) = (0.0, 0.0);
+            let fault = match &self.fault {
+                Some((fb, fault)) if *fb == bi => Some((fault, fault.at(&b.geometry, t, shaft))),
+                _ => None,
+            };
+            for j in 0..z {
+                let (c, s) = (balls.cos[idx + j], balls.sin[idx + j]);
+                let mut delta = dx * c + dy * s - b.clearance_m;
+                if let Some((fault, now)) = &fault {
+                    delta -= fault.depth(now, balls.phi[idx + j]);
+                }
+                let fj = hertz_force(b.hertz_n_per_m1_5, delta);
+                fx += fj * c;
+                fy += fj * s;
+            }
+            idx += z;
+            f[b.xs] -= fx;
+            f[b.ys] -= fy;
+            f[b.xp] += fx;
+            f[b.yp] += fy;
+        }
+        if let Some(m) = &self.mesh {
+            let (th1, th2) = self.gear_angles(t, q, m);
+            let geo: f64 = m.terms.iter().map(|&(i, a)| a * q[i]).sum();
+            let rate: f64 = m.terms.iter().map(|&(i, a)| a * v[i]).sum();
+            let e = m.ste.at(th1, th2);
+            let delta = geo - e;
+            let k_now = m
+                .stiffness
+                .at_phase(m.pinion_teeth as f64 * th1 / (2.0 * PI));
+            let k_mean = m.stiffness.mean_n_per_m();
+            // actual force minus the linear part already in K and C
+            let actual = if delta > 0.0 {
+                k_now * delta + m.damping_n_s_per_m * rate
+            } else {
+                0.0
+            };
+            let dev = actual - (k_mean * geo + m.damping_n_s_per_m * rate);
+            for &(i, a) in &m.terms {
+                f[i] -= a * dev;
+            }
+        }
+    }
+
+    /// Total pinion and gear angles (nominal rotation plus the vibration).
+    pub fn gear_angles(&self, t: f64, q: &[f64], m: &GearMesh) -> (f64, f64) {
+        let nominal = self.shaft_speed_rad_s * t;
+        (
+            nominal + q[m.pinion_dof],
+            nominal * m.speed_ratio + q[m.gear_dof],
+        )
+    }
+
+    /// Tangent stiffness of the nonlinear forces, -d(f_nl)/dq, by central differences with
+    /// steps sized to each coordinate (used for statics and modes, not in the time loop).
+    pub fn nonlinear_tangent(&self, t: f64, q: &[f64], balls: &BallAngles) -> DMatrix<f64> {
+        let n = self.n();
+        let mut kt = DMatrix::zeros(n, n);
+        let v = vec![0.0; n];
+        let mut qp = q.to_vec();
+        let mut fp = vec![0.0; n];
+        let mut fm = vec![0.0; n];
+        for j in 0..n {
+            let h = match self.dofs[j].kind {
+                DofKind::Torsion => 1e-9,
+                _ => 1e-9,
+            };
+            qp[j] = q[j] + h;
+            fp.iter_mut().for_each(|x| *x = 0.0);
+            self.add_nonlinear_forces(t, &qp, &v, balls, &mut fp);
+            qp[j] = q[j] - h;
+            fm.iter_mut().for_each(|x| *x = 0.0);
+            self.add_nonlinear_forces(t, &qp, &v, balls, &mut fm);
+            qp[j] = q[j];
+            for i in 0..n {
+                kt[(i, j)] = -(fp[i] - fm[i]) / (2.0 * h);
+            }
+        }
+        kt
+    }
+
+    /// Linearized contact stiffness of one bearing at a relative displacement, analytic.
+    pub fn bearing_tangent(
+        &self,
+        b: &BearingContact,
+        dx: f64,
+        dy: f64,
+        balls: &BallAngles,
+        first: usize,
+    ) -> [[f64; 2]; 2] {
+        let mut k = [[0.0; 2]; 2];
+        for j in 0..b.geometry.balls as usize {
+            let (c, s) = (balls.cos[first + j], balls.sin[first + j]);
+            let kj = hertz_stiffness(b.hertz_n_per_m1_5, dx * c + dy * s - b.clearance_m);
+            k[0][0] += kj * c * c;
+            k[0][1] += kj * c * s;
+            k[1][0] += kj * c * s;
+            k[1][1] += kj * s * s;
+        }
+        k
+    }
+
+    pub fn new_ball_angles(&self) -> BallAngles {
+        let n = self.balls_total();
+        let mut off_cos = Vec::with_capacity(n);
+        let mut off_sin = Vec::with_capacity(n);
+        for b in &self.bearings {
+            for j in 0..b.geometry.balls as usize {
+                let (s, c) = (j as f64 * b.geometry.ball_spacing_rad()).sin_cos();
+                off_cos.push(c);
+                off_sin.push(s);
+            }
+        }
+        BallAngles {
+            phi: vec![0.0; n],
+            cos: vec![0.0; n],
+            sin: vec![0.0; n],
+            off_cos,
+            off_sin,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gearbox_has_34_dof_and_symmetric_matrices() {
+        let m = Model::from_config(&RigConfig::default());
+        assert_eq!(m.n(), 34);
+        let (k, c) = m.linear_kc();
+        assert!((&k - k.transpose()).abs().max() < 1e-6);
+        assert!((&c - c.transpose()).abs().max() < 1e-9);
+        // 8 torsional, 4 gear lateral, 20 bearing, 2 casing
+        let count = |kind| m.dofs.iter().filter(|d| d.kind == kind).count();
+        assert_eq!(count(DofKind::Torsion), 8);
+        assert_eq!(count(DofKind::CasingMode), 2);
+        assert_eq!(count(DofKind::X) + count(DofKind::Y), 24);
+    }
+
+    #[test]
+    fn bench_has_5_dof() {
+        let mut cfg = RigConfig::default();
+        cfg.rig.preset = Preset::BearingBench;
+        cfg.fault.bearing = 0;
+        cfg.daq.sensor_bearing = 0;
+        let m = Model::from_config(&cfg);
+        assert_eq!(m.n(), 5);
+        assert!(m.mesh.is_none());
+    }
+}

@@ -1,0 +1,109 @@
+//! Quasi-static equilibrium and linearized natural frequencies of the model.
+
+use super::model::{BallAngles, Model};
+use nalgebra::{DMatrix, DVector, SymmetricEigen};
+
+#[derive(Debug, thiserror::Error)]
+pub enum StaticsError {
+    #[error(
+        "no static equilibrium found after {iterations} Newton steps (residual {residual_n:.3e} N); \
+         check the loads, the clearance and the stiffnesses"
+    )]
+    NoConvergence { iterations: usize, residual_n: f64 },
+    #[error("the stiffness matrix is singular at the static solution: some DOF has no support")]
+    Singular,
+}
+
+/// Solves F_static + f_nl(q) - K q = 0 at time `t` (balls frozen) by damped Newton steps.
+pub fn equilibrium(model: &Model, t: f64, balls: &BallAngles) -> Result<Vec<f64>, StaticsError> {
+    let n = model.n();
+    let (k, _) = model.linear_kc();
+    let fs = DVector::from_vec(model.static_force.clone());
+    // first guess: every contact set replaced by a linear spring of the order of the
+    // loaded Hertz stiffness, which gives the right load path
+    let mut kg = k.clone();
+    for b in &model.bearings {
+        let kl = 2e8;
+        for (s, p) in [(b.xs, b.xp), (b.ys, b.yp)] {
+            kg[(s, s)] += kl;
+            kg[(p, p)] += kl;
+            kg[(s, p)] -= kl;
+            kg[(p, s)] -= kl;
+        }
+    }
+    let mut q = kg
+        .clone()
+        .lu()
+        .solve(&fs)
+        .ok_or(StaticsError::Singular)?
+        .as_slice()
+        .to_vec();
+    let zeros = vec![0.0; n];
+    let scale = fs.norm().max(1.0);
+    let residual = |q: &[f64]| -> DVector<f64> {
+        let mut f = model.static_force.clone();
+        model.add_nonlinear_forces(t, q, &zeros, balls, &mut f);
+        let qv = DVector::from_column_slice(q);
+        DVector::from_vec(f) - &k * qv
+    };
+    let mut r = residual(&q);
+    let max_iter = 200;
+    for _ in 0..max_iter {
+        if r.norm() < 1e-9 * scale {
+            return Ok(q);
+        }
+        let kt = &k + model.nonlinear_tangent(t, &q, balls);
+        let dq = match kt.lu().solve(&r) {
+            Some(d) => d,
+            None => kg.clone().lu().solve(&r).ok_or(StaticsError::Singular)?,
+        };
+        // backtracking: accept the largest step (1, 1/2, ...) that lowers the residual
+        let mut lambda = 1.0;
+        loop {
+            let trial: Vec<f64> = q
+                .iter()
+                .zip(dq.iter())
+                .map(|(a, d)| a + lambda * d)
+                .collect();
+            let rt = residual(&trial);
+            if rt.norm() < r.norm() || lambda < 1e-6 {
+                q = trial;
+                r = rt;
+                break;
+            }
+            lambda *= 0.5;
+        }
+    }
+    if r.norm() < 1e-6 * scale {
+        return Ok(q);
+    }
+    Err(StaticsError::NoConvergence {
+        iterations: max_iter,
+        residual_n: r.norm(),
+    })
+}
+
+/// Undamped natural frequencies (Hz, ascending) of the model linearized about `q`, with the
+/// mode shapes (columns, mass-normalized in the sense q^T M q = 1).
+pub fn natural_frequencies(
+    model: &Model,
+    t: f64,
+    q: &[f64],
+    balls: &BallAngles,
+) -> (Vec<f64>, DMatrix<f64>) {
+    let (k, _) = model.linear_kc();
+    let mut kt = &k + model.nonlinear_tangent(t, q, balls);
+    kt = (&kt + kt.transpose()) * 0.5;
+    let m = model.masses();
+    let n = m.len();
+    let s = DMatrix::from_fn(n, n, |i, j| kt[(i, j)] / (m[i] * m[j]).sqrt());
+    let eig = SymmetricEigen::new(s);
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
+    let freqs = order
+        .iter()
+        .map(|&i| eig.eigenvalues[i].max(0.0).sqrt() / (2.0 * std::f64::consts::PI))
+        .collect();
+    let shapes = DMatrix::from_fn(n, n, |r, c| eig.eigenvectors[(r, order[c])] / m[r].sqrt());
+    (freqs, shapes)
+}
