@@ -57,3 +57,19 @@ mod tests {
         assert!(ses[15] < 1e-9);
     }
 }
+
+/// Zero-phase band-pass by FFT masking (brick wall between `lo_hz` and `hi_hz`).
+pub fn bandpass_fft(x: &[f64], fs: f64, lo_hz: f64, hi_hz: f64) -> Vec<f64> {
+    let n = x.len();
+    let mut planner = FftPlanner::new();
+    let mut buf: Vec<Complex<f64>> = x.iter().map(|&v| Complex::new(v, 0.0)).collect();
+    planner.plan_fft_forward(n).process(&mut buf);
+    for (k, b) in buf.iter_mut().enumerate() {
+        let f = k.min(n - k) as f64 * fs / n as f64;
+        if f < lo_hz || f > hi_hz {
+            *b = Complex::new(0.0, 0.0);
+        }
+    }
+    planner.plan_fft_inverse(n).process(&mut buf);
+    buf.iter().map(|c| c.re / n as f64).collect()
+}

@@ -75,6 +75,21 @@ pub struct FaultNow {
     shaft_rad: f64,
 }
 
+/// `x` wrapped into [0, 2 pi) without a division by fmod (hot path).
+#[inline(always)]
+pub fn wrap_2pi(x: f64) -> f64 {
+    const TAU: f64 = 2.0 * PI;
+    let k = (x * (1.0 / TAU)) as i64 as f64;
+    let mut r = x - k * TAU;
+    if r < 0.0 {
+        r += TAU;
+    }
+    if r >= TAU {
+        r -= TAU;
+    }
+    r
+}
+
 /// Depth of the geometric ball drop into a slot of width `b` for a ball of diameter `d`.
 pub fn ball_drop_depth_m(ball_diameter_m: f64, width_m: f64) -> f64 {
     let r = 0.5 * ball_diameter_m;
@@ -164,7 +179,7 @@ impl BearingFault {
         if !now.active {
             return 0.0;
         }
-        let d = (phi - now.start_rad).rem_euclid(2.0 * PI);
+        let d = wrap_2pi(phi - now.start_rad);
         if d >= now.extent_rad {
             return 0.0;
         }
@@ -175,7 +190,7 @@ impl BearingFault {
             FaultShape::Extended(e) => {
                 // roughness is fixed to the race: look it up at the race coordinate
                 let n = e.roughness_m.len();
-                let x = (phi - now.shaft_rad).rem_euclid(2.0 * PI) / (2.0 * PI) * n as f64;
+                let x = wrap_2pi(phi - now.shaft_rad) / (2.0 * PI) * n as f64;
                 let i = (x as usize).min(n - 1);
                 let t = x - i as f64;
                 let r = e.roughness_m[i] * (1.0 - t) + e.roughness_m[(i + 1) % n] * t;

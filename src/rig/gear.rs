@@ -29,7 +29,9 @@ impl PeriodicSpline {
     #[inline]
     pub fn eval(&self, u: f64) -> f64 {
         let n = self.y.len();
-        let x = u.rem_euclid(1.0) * n as f64;
+        let f = u - (u as i64 as f64);
+        let f = if f < 0.0 { f + 1.0 } else { f };
+        let x = f * n as f64;
         let i = (x as usize).min(n - 1);
         let t = x - i as f64;
         let j = (i + 1) % n;

@@ -291,36 +291,67 @@ fn matvec(phi: &[f64], x: &[f64], out: &mut [f64]) {
 unsafe fn matvec_avx2(phi: &[f64], x: &[f64], out: &mut [f64]) {
     use std::arch::x86_64::*;
     let m = x.len();
-    let full = m / 8 * 8;
-    for (i, o) in out.iter_mut().enumerate() {
-        let row = &phi[i * m..(i + 1) * m];
-        // SAFETY: every load reads 4 f64 inside `row` / `x` (j + 8 <= full <= m).
-        let mut a0 = _mm256_setzero_pd();
-        let mut a1 = _mm256_setzero_pd();
+    let full = m / 4 * 4;
+    let rows4 = m / 4 * 4;
+    // Four rows at a time, two accumulators each: eight independent FMA chains hide the FMA
+    // latency, and each load of x serves four rows.
+    let mut i = 0;
+    while i < rows4 {
+        let r = [
+            &phi[i * m..],
+            &phi[(i + 1) * m..],
+            &phi[(i + 2) * m..],
+            &phi[(i + 3) * m..],
+        ];
+        let mut acc = [_mm256_setzero_pd(); 8];
         let mut j = 0;
-        while j < full {
+        while j + 8 <= full {
+            // SAFETY: j + 8 <= m, so every 4-wide load stays inside its row and inside x.
             unsafe {
-                a0 = _mm256_fmadd_pd(
-                    _mm256_loadu_pd(row.as_ptr().add(j)),
-                    _mm256_loadu_pd(x.as_ptr().add(j)),
-                    a0,
-                );
-                a1 = _mm256_fmadd_pd(
-                    _mm256_loadu_pd(row.as_ptr().add(j + 4)),
-                    _mm256_loadu_pd(x.as_ptr().add(j + 4)),
-                    a1,
-                );
+                let x0 = _mm256_loadu_pd(x.as_ptr().add(j));
+                let x1 = _mm256_loadu_pd(x.as_ptr().add(j + 4));
+                for k in 0..4 {
+                    acc[2 * k] =
+                        _mm256_fmadd_pd(_mm256_loadu_pd(r[k].as_ptr().add(j)), x0, acc[2 * k]);
+                    acc[2 * k + 1] = _mm256_fmadd_pd(
+                        _mm256_loadu_pd(r[k].as_ptr().add(j + 4)),
+                        x1,
+                        acc[2 * k + 1],
+                    );
+                }
             }
             j += 8;
         }
-        let mut lanes = [0.0f64; 4];
-        // SAFETY: `lanes` holds 4 f64.
-        unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), _mm256_add_pd(a0, a1)) };
-        let mut sum = (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]);
-        for k in full..m {
-            sum = row[k].mul_add(x[k], sum);
+        while j + 4 <= full {
+            // SAFETY: as above, j + 4 <= m.
+            unsafe {
+                let x0 = _mm256_loadu_pd(x.as_ptr().add(j));
+                for k in 0..4 {
+                    acc[2 * k] =
+                        _mm256_fmadd_pd(_mm256_loadu_pd(r[k].as_ptr().add(j)), x0, acc[2 * k]);
+                }
+            }
+            j += 4;
         }
-        *o = sum;
+        for k in 0..4 {
+            let mut lanes = [0.0f64; 4];
+            // SAFETY: `lanes` holds 4 f64.
+            unsafe {
+                _mm256_storeu_pd(
+                    lanes.as_mut_ptr(),
+                    _mm256_add_pd(acc[2 * k], acc[2 * k + 1]),
+                )
+            };
+            let mut sum = (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]);
+            for jj in full..m {
+                sum = r[k][jj].mul_add(x[jj], sum);
+            }
+            out[i + k] = sum;
+        }
+        i += 4;
+    }
+    for (ii, o) in out.iter_mut().enumerate().skip(rows4) {
+        *o = dot(&phi[ii * m..(ii + 1) * m], x);
     }
 }
 

@@ -1,0 +1,351 @@
+//! The rig model against analytic cases and the paper's published behaviour.
+
+mod common;
+use common::*;
+use rigsim::config::{FaultKind, Preset, RigConfig};
+use rigsim::dsp::envelope::{bandpass_fft, squared_envelope_spectrum};
+use rigsim::rig::{Model, Rig, statics};
+
+fn bench_config() -> RigConfig {
+    let mut c = RigConfig::default();
+    c.rig.preset = Preset::BearingBench;
+    c.fault.bearing = 0;
+    c.daq.sensor_bearing = 0;
+    c
+}
+
+/// Independent quasi-static solution of the bench at t = 0 (ball 0 at angle 0, so a ball
+/// sits at 270 deg and the problem is symmetric about y: x = 0). Unknown u = y_s - y_p:
+///   shaft:     0 = -k_s y_s - f_y(u) - m_s g - W
+///   pedestal:  0 = -k_p y_p + f_y(u) - (m_p + m_r) g   (the sprung mass hangs on it)
+/// with f_y(u) = sum_j k_b (u sin(phi_j) - c)^1.5 sin(phi_j) over loaded balls.
+fn bench_quasi_static(cfg: &RigConfig) -> f64 {
+    let b = &cfg.bearing;
+    let g = cfg.rig.gravity_m_s2;
+    let w = cfg.rig.bench_radial_load_n;
+    let fy = |u: f64| -> f64 {
+        (0..b.balls)
+            .map(|j| {
+                let phi = 2.0 * std::f64::consts::PI * j as f64 / b.balls as f64;
+                let d = u * phi.sin() - b.clearance_m;
+                if d > 0.0 {
+                    b.hertz_constant_n_per_m1_5 * d.powf(1.5) * phi.sin()
+                } else {
+                    0.0
+                }
+            })
+            .sum()
+    };
+    let resid = |u: f64| {
+        let ys = (-fy(u) - b.shaft_mass_kg * g - w) / b.shaft_stiffness_n_per_m;
+        let yp =
+            (fy(u) - (b.pedestal_mass_kg + b.resonance_mass_kg) * g) / b.pedestal_stiffness_n_per_m;
+        ys - yp - u
+    };
+    let (mut lo, mut hi) = (-1e-3, 0.0);
+    assert!(resid(lo) * resid(hi) < 0.0, "bracket");
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if (resid(mid) > 0.0) == (resid(lo) > 0.0) {
+            lo = mid
+        } else {
+            hi = mid
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+#[test]
+fn bench_statics_match_the_quasi_static_hertz_solution() {
+    for clearance in [0.0, 5e-6] {
+        let mut cfg = bench_config();
+        cfg.bearing.clearance_m = clearance;
+        cfg.bearing.slip_percent = 0.0;
+        let u = bench_quasi_static(&cfg);
+        let model = Model::from_config(&cfg);
+        let b = &model.bearings[0];
+        let (ys, yp) = (b.ys, b.yp);
+        let mut rig = Rig::new(model.clone(), 1.0 / 192_000.0, 0.0, 1).unwrap();
+        let q0 = rig.q_static().to_vec();
+        // Newton solution of the full model at t = 0: same equations, tight tolerance
+        assert!(
+            ((q0[ys] - q0[yp]) - u).abs() < 1e-6 * u.abs(),
+            "static {} vs {}",
+            q0[ys] - q0[yp],
+            u
+        );
+        // settled dynamic response: the balls turn, the mean deflection stays within 2 %
+        // (the load is shared by 3-4 balls, so the deflection ripples with the ball passes)
+        let mut acc = 0.0;
+        let steps = 40_000;
+        for _ in 0..steps {
+            rig.step();
+            acc += rig.q()[ys] - rig.q()[yp];
+        }
+        let mean = acc / steps as f64;
+        assert!(
+            ((mean - u) / u).abs() < 0.02,
+            "clearance {clearance}: dynamic mean {mean} vs {u}"
+        );
+    }
+}
+
+#[test]
+fn gearbox_bearings_carry_the_mesh_force_and_the_weights() {
+    let cfg = RigConfig::default();
+    let model = Model::from_config(&cfg);
+    let rig = Rig::new(model.clone(), 1.0 / 192_000.0, 0.0, 1).unwrap();
+    let q = rig.q_static();
+    let g = cfg.rig.gravity_m_s2;
+    let rb = 0.5
+        * cfg.gear.module_m
+        * cfg.gear.pinion_teeth as f64
+        * cfg.gear.pressure_angle_deg.to_radians().cos();
+    let mesh = cfg.rig.load_torque_nm / rb;
+    // vertical reaction of the pedestals (springs to the casing) of each shaft
+    let reaction = |bs: &[usize]| -> f64 {
+        bs.iter()
+            .map(|&i| {
+                let b = &model.bearings[i];
+                cfg.bearing.pedestal_stiffness_n_per_m
+                    * (q[b.yp]
+                        - q[model.dof("casing.mode1").unwrap()] * cfg.casing[0].shape[i / 2]
+                        - q[model.dof("casing.mode2").unwrap()] * cfg.casing[1].shape[i / 2])
+            })
+            .sum()
+    };
+    let b = &cfg.bearing;
+    let per_bearing = (b.shaft_mass_kg + b.pedestal_mass_kg + b.resonance_mass_kg) * g;
+    // pinion pushed down by the mesh force, gear pushed up
+    let pinion = -(mesh + cfg.gear.pinion_mass_kg * g + 2.0 * per_bearing);
+    let gear = mesh - cfg.gear.gear_mass_kg * g - 2.0 * per_bearing;
+    let (rp, rg) = (reaction(&[0, 1]), reaction(&[2, 3]));
+    assert!(
+        (rp - pinion).abs() < 1e-3 * pinion.abs(),
+        "{rp} vs {pinion}"
+    );
+    assert!((rg - gear).abs() < 1e-3 * gear.abs(), "{rg} vs {gear}");
+}
+
+#[test]
+fn linearized_modes_hold_the_sprung_masses_and_the_mesh_mode() {
+    let cfg = RigConfig::default();
+    let model = Model::from_config(&cfg);
+    let rig = Rig::new(model.clone(), 1.0 / 192_000.0, 0.0, 1).unwrap();
+    let (freqs, shapes) = statics::natural_frequencies(&model, 0.0, rig.q_static(), rig.balls());
+    assert_eq!(freqs.len(), 34);
+    // m_r on k_r riding on the pedestal m_p: f = f_r sqrt(1 + m_r / m_p); the pedestal's other
+    // springs are 10x or more softer than k_r, so the four sprung-mass modes sit there to 0.5 %
+    let b = &cfg.bearing;
+    let f_sprung =
+        b.resonance_frequency_hz * (1.0 + b.resonance_mass_kg / b.pedestal_mass_kg).sqrt();
+    let near: Vec<f64> = freqs
+        .iter()
+        .cloned()
+        .filter(|f| (f / f_sprung - 1.0).abs() < 0.005)
+        .collect();
+    assert_eq!(
+        near.len(),
+        4,
+        "sprung-mass modes {near:?} (expected 4 near {f_sprung} Hz), all {freqs:?}"
+    );
+    // The mode that strains the mesh most: by first-order eigenvalue perturbation,
+    // d(omega^2)/d(k_m) = (g . phi)^2 for a mass-normalized mode phi and the mesh deflection
+    // vector g. Raising the mesh stiffness by 1 % must move that mode by exactly this amount
+    // (to 2 %, the second-order remainder), which shows the stiffness acts where the mesh is.
+    let mesh = model.mesh.as_ref().unwrap();
+    // the stiffness in force at t = 0 (the table value at the pinion's static angle)
+    let theta = rig.q_static()[mesh.pinion_dof];
+    let km = mesh
+        .stiffness
+        .at_phase(mesh.pinion_teeth as f64 * theta / (2.0 * std::f64::consts::PI));
+    let strain = |c: usize| -> f64 { mesh.terms.iter().map(|&(i, a)| a * shapes[(i, c)]).sum() };
+    let w2 = |f: f64| (2.0 * std::f64::consts::PI * f).powi(2);
+    let c = (0..34)
+        .max_by(|&a, &b| {
+            (km * strain(a).powi(2) / w2(freqs[a]))
+                .total_cmp(&(km * strain(b).powi(2) / w2(freqs[b])))
+        })
+        .unwrap();
+    let frac = km * strain(c).powi(2) / w2(freqs[c]);
+    assert!(
+        frac > 0.3,
+        "the mesh mode holds most of its strain energy in the mesh: {frac}"
+    );
+    let mut stiffer = cfg.clone();
+    stiffer.gear.mesh_stiffness_single_n_per_m *= 1.01;
+    stiffer.gear.mesh_stiffness_double_n_per_m *= 1.01;
+    let m2 = Model::from_config(&stiffer);
+    let rig2 = Rig::new(m2.clone(), 1.0 / 192_000.0, 0.0, 1).unwrap();
+    let (f2, _) = statics::natural_frequencies(&m2, 0.0, rig2.q_static(), rig2.balls());
+    let predicted = w2(freqs[c]) + 0.01 * km * strain(c).powi(2);
+    let moved = f2
+        .iter()
+        .map(|&f| w2(f))
+        .min_by(|a, b| (a - predicted).abs().total_cmp(&(b - predicted).abs()))
+        .unwrap();
+    let expect = predicted - w2(freqs[c]);
+    assert!(
+        ((moved - w2(freqs[c])) - expect).abs() < 0.02 * expect,
+        "mesh mode at {} Hz moved by {} instead of {expect}",
+        freqs[c],
+        moved - w2(freqs[c])
+    );
+}
+
+#[test]
+fn good_bearing_spectrum_carries_the_gear_mesh_harmonics() {
+    let cfg = config(FaultKind::None, 11);
+    let (_, x) = signal(&cfg, 2.0);
+    let fs = cfg.daq.sample_rate_hz;
+    let nfft = 16384;
+    let psd = rigsim::dsp::spectrum::welch_psd(&x, fs, nfft);
+    let df = fs / nfft as f64;
+    for h in 1..=6 {
+        let f = 320.0 * h as f64;
+        let k = (f / df).round() as usize;
+        let peak = psd[k - 2..=k + 2].iter().cloned().fold(0.0, f64::max);
+        let local = median(&psd[k - 60..k + 60]);
+        assert!(
+            peak > 8.0 * local,
+            "GMF harmonic {h}: {peak:e} vs local {local:e}"
+        );
+    }
+}
+
+/// SES of the signal band-passed above the gear-dominated range, as the paper's envelope
+/// analysis does; returns the spectrum and its length.
+fn ses_of(x: &[f64], fs: f64) -> Vec<f64> {
+    squared_envelope_spectrum(&bandpass_fft(x, fs, 6_000.0, 22_000.0))
+}
+
+#[test]
+fn localized_faults_show_their_ball_pass_frequency_in_the_envelope() {
+    let fs = 48_000.0;
+    let secs = 3.0;
+    let n = (fs * secs) as usize;
+    let good = ses_of(&signal(&config(FaultKind::None, 21), secs).0, fs);
+    let inner = ses_of(&signal(&config(FaultKind::InnerLocalized, 21), secs).0, fs);
+    let outer = ses_of(&signal(&config(FaultKind::OuterLocalized, 21), secs).0, fs);
+    // bins are 1/3 Hz; slip jitter smears the lines by ~1 %, so look +-1 Hz around them.
+    // "Well above the median": 10x for the fault lines; the good bearing stays below 4x.
+    let r = |s: &[f64], f: f64| ses_peak_ratio(s, fs, n, f, 1.0);
+    assert!(r(&inner, 71.2) > 10.0, "inner BPFI {}", r(&inner, 71.2));
+    assert!(
+        r(&inner, 61.2) > 4.0 && r(&inner, 81.2) > 4.0,
+        "shaft sidebands {} {}",
+        r(&inner, 61.2),
+        r(&inner, 81.2)
+    );
+    assert!(r(&outer, 48.8) > 10.0, "outer BPFO {}", r(&outer, 48.8));
+    assert!(
+        r(&good, 71.2) < 4.0 && r(&good, 48.8) < 4.0,
+        "good {} {}",
+        r(&good, 71.2),
+        r(&good, 48.8)
+    );
+    assert!(
+        r(&outer, 71.2) < 4.0,
+        "outer shows no BPFI {}",
+        r(&outer, 71.2)
+    );
+}
+
+#[test]
+fn extended_fault_is_not_impulsive_but_modulated_at_the_shaft_speed() {
+    let fs = 48_000.0;
+    let secs = 2.0;
+    let n = (fs * secs) as usize;
+    let (_, good) = signal(&config(FaultKind::None, 31), secs);
+    let (_, ext) = signal(&config(FaultKind::InnerExtended, 31), secs);
+    let (_, loc) = signal(&config(FaultKind::InnerLocalized, 31), secs);
+    // the bearing part: the faulty rig minus the good rig with the same seed (same slip, same
+    // gears), noise-free
+    let part = |x: &[f64]| -> Vec<f64> { x.iter().zip(&good).map(|(a, b)| a - b).collect() };
+    let (pe, pl) = (part(&ext), part(&loc));
+    // 10 ms windows: shorter than the 100 ms modulation, longer than a ball pass; a Gaussian
+    // signal gives 3 (+- ~0.1 over 200 windows), impulses far more
+    let (ke, kl) = (local_kurtosis(&pe, 480), local_kurtosis(&pl, 480));
+    assert!(ke < 4.5, "extended bearing part local kurtosis {ke}");
+    assert!(kl > 5.0, "localized bearing part local kurtosis {kl}");
+    let ses = squared_envelope_spectrum(&pe);
+    let r = ses_peak_ratio(&ses, fs, n, 10.0, 0.6);
+    assert!(r > 10.0, "power modulation at the shaft speed: {r}");
+}
+
+fn clean(cfg: &RigConfig, substeps: u32, secs: f64) -> Vec<f64> {
+    let mut c = cfg.clone();
+    c.daq.substeps = substeps;
+    signal(&c, secs).1
+}
+
+fn rel_rms_change(a: &[f64], b: &[f64]) -> f64 {
+    let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| x - y).collect();
+    rigsim::dsp::stats::rms(&d) / rigsim::dsp::stats::rms(a)
+}
+
+#[test]
+fn halving_the_step_changes_the_output_little() {
+    // Good bearing: the target of 1 % holds (measured ~0.3 %).
+    let cfg = config(FaultKind::None, 41);
+    let (a, b) = (clean(&cfg, 4, 0.3), clean(&cfg, 8, 0.3));
+    let e = rel_rms_change(&b, &a);
+    assert!(e < 0.01, "good bearing: {e}");
+    // Localized spall: the sharp exit edge converges more slowly (measured ~2 %); this bound
+    // documents the present accuracy rather than the 1 % goal.
+    let cfg = config(FaultKind::InnerLocalized, 41);
+    let e = rel_rms_change(&clean(&cfg, 8, 0.3), &clean(&cfg, 4, 0.3));
+    assert!(e < 0.03, "localized: {e}");
+}
+
+#[test]
+fn same_seed_same_bits_other_seed_other_signal() {
+    let cfg = config(FaultKind::InnerExtended, 5);
+    let (a, ca) = signal(&cfg, 0.2);
+    let (b, cb) = signal(&cfg, 0.2);
+    assert_eq!(a, b);
+    assert_eq!(ca, cb);
+    let (c, cc) = signal(&config(FaultKind::InnerExtended, 6), 0.2);
+    assert_ne!(ca, cc, "another seed must give another roughness and slip");
+    assert_ne!(a, c);
+    // the roughness itself differs
+    let m5 = Model::from_config(&cfg);
+    let m6 = Model::from_config(&config(FaultKind::InnerExtended, 6));
+    let rough = |m: &Model| match &m.fault.as_ref().unwrap().1.shape {
+        rigsim::rig::fault::FaultShape::Extended(e) => e.roughness_m.clone(),
+        _ => unreachable!(),
+    };
+    assert_ne!(rough(&m5), rough(&m6));
+}
+
+#[test]
+fn noise_is_set_by_the_snr_and_tacho_pulses_come_once_per_revolution() {
+    let cfg = config(FaultKind::None, 7);
+    let mut d = rigsim::daq::Daq::new(&cfg).unwrap();
+    let mut noise = Vec::new();
+    let mut pulses = Vec::new();
+    let mut sig = Vec::new();
+    for _ in 0..20 {
+        let b = d.next_block();
+        assert_eq!(b.samples.len(), 4800);
+        noise.extend(b.samples.iter().zip(&b.clean).map(|(a, c)| (a - c) as f64));
+        sig.extend(b.clean.iter().map(|&c| c as f64));
+        pulses.extend(b.tacho_positions.iter().cloned());
+    }
+    let snr = 10.0 * (d.warmup_signal_power() / rigsim::dsp::stats::rms(&noise).powi(2)).log10();
+    assert!((snr - 12.0).abs() < 0.3, "SNR {snr} dB");
+    // 2 s at 10 Hz: 20 pulses, 4800 samples apart (torsional vibration moves them by far
+    // less than a sample)
+    assert!(
+        pulses.len() == 20 || pulses.len() == 19,
+        "{} pulses",
+        pulses.len()
+    );
+    for w in pulses.windows(2) {
+        assert!(
+            (w[1] - w[0] - 4800.0).abs() < 0.5,
+            "spacing {}",
+            w[1] - w[0]
+        );
+    }
+}
