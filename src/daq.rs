@@ -52,7 +52,7 @@ fn bessel_i0(x: f64) -> f64 {
 pub fn kaiser_lowpass(fs_hz: f64, pass_hz: f64, stop_hz: f64, atten_db: f64) -> Vec<f64> {
     let dw = 2.0 * PI * (stop_hz - pass_hz) / fs_hz;
     let mut n = ((atten_db - 7.95) / (2.285 * dw)).ceil() as usize + 1;
-    if n % 2 == 0 {
+    if n.is_multiple_of(2) {
         n += 1;
     }
     let beta = if atten_db > 50.0 {

@@ -90,9 +90,8 @@ pub trait RosMessage: Serialize + DeserializeOwned {
 
     /// The DDS type name, `pkg::msg::dds_::Type_`.
     fn dds_type_name() -> String {
-        let mut parts = Self::TYPE_NAME.split('/');
-        let pkg = parts.next().unwrap_or_default();
-        let name = parts.last().unwrap_or_default();
+        let pkg = Self::TYPE_NAME.split('/').next().unwrap_or_default();
+        let name = Self::TYPE_NAME.rsplit('/').next().unwrap_or_default();
         format!("{pkg}::msg::dds_::{name}_")
     }
 

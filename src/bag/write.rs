@@ -189,10 +189,10 @@ impl BagWriter {
 
 impl Drop for BagWriter {
     fn drop(&mut self) {
-        if let Some(mut w) = self.writer.take() {
-            if let Err(e) = w.finish() {
-                eprintln!("rigsim: could not finish {}: {e}", self.path.display());
-            }
+        if let Some(mut w) = self.writer.take()
+            && let Err(e) = w.finish()
+        {
+            eprintln!("rigsim: could not finish {}: {e}", self.path.display());
         }
     }
 }

@@ -9,7 +9,7 @@ pub fn analytic(x: &[f64]) -> Vec<Complex<f64>> {
     let mut buf: Vec<Complex<f64>> = x.iter().map(|&v| Complex::new(v, 0.0)).collect();
     planner.plan_fft_forward(n).process(&mut buf);
     for (k, b) in buf.iter_mut().enumerate() {
-        let gain = if k == 0 || (n % 2 == 0 && k == n / 2) {
+        let gain = if k == 0 || (n.is_multiple_of(2) && k == n / 2) {
             1.0
         } else if k < n.div_ceil(2) {
             2.0
@@ -31,6 +31,22 @@ pub fn squared_envelope_spectrum(x: &[f64]) -> Vec<f64> {
     let mut buf: Vec<Complex<f64>> = env.iter().map(|&e| Complex::new(e - m, 0.0)).collect();
     FftPlanner::new().plan_fft_forward(n).process(&mut buf);
     buf[..n / 2].iter().map(|c| c.norm() / n as f64).collect()
+}
+
+/// Zero-phase band-pass by FFT masking (brick wall between `lo_hz` and `hi_hz`).
+pub fn bandpass_fft(x: &[f64], fs: f64, lo_hz: f64, hi_hz: f64) -> Vec<f64> {
+    let n = x.len();
+    let mut planner = FftPlanner::new();
+    let mut buf: Vec<Complex<f64>> = x.iter().map(|&v| Complex::new(v, 0.0)).collect();
+    planner.plan_fft_forward(n).process(&mut buf);
+    for (k, b) in buf.iter_mut().enumerate() {
+        let f = k.min(n - k) as f64 * fs / n as f64;
+        if f < lo_hz || f > hi_hz {
+            *b = Complex::new(0.0, 0.0);
+        }
+    }
+    planner.plan_fft_inverse(n).process(&mut buf);
+    buf.iter().map(|c| c.re / n as f64).collect()
 }
 
 #[cfg(test)]
@@ -56,20 +72,4 @@ mod tests {
         assert!((ses[20] - 0.0625).abs() < 1e-6, "{}", ses[20]);
         assert!(ses[15] < 1e-9);
     }
-}
-
-/// Zero-phase band-pass by FFT masking (brick wall between `lo_hz` and `hi_hz`).
-pub fn bandpass_fft(x: &[f64], fs: f64, lo_hz: f64, hi_hz: f64) -> Vec<f64> {
-    let n = x.len();
-    let mut planner = FftPlanner::new();
-    let mut buf: Vec<Complex<f64>> = x.iter().map(|&v| Complex::new(v, 0.0)).collect();
-    planner.plan_fft_forward(n).process(&mut buf);
-    for (k, b) in buf.iter_mut().enumerate() {
-        let f = k.min(n - k) as f64 * fs / n as f64;
-        if f < lo_hz || f > hi_hz {
-            *b = Complex::new(0.0, 0.0);
-        }
-    }
-    planner.plan_fft_inverse(n).process(&mut buf);
-    buf.iter().map(|c| c.re / n as f64).collect()
 }

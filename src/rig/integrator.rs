@@ -68,9 +68,10 @@ impl Rig {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(STREAM_SLIP);
         let knot_s = {
-            // one outer-race ball-pass period of the first bearing
+            // of the order of a ball-pass period, but incommensurate with the ball passes (the
+            // golden ratio), so that impacts sample the knot interval uniformly
             let g = model.bearings[0].geometry;
-            g.ball_spacing_rad() / g.cage_speed_rad_s(model.shaft_speed_rad_s)
+            0.618_034 * g.ball_spacing_rad() / g.cage_speed_rad_s(model.shaft_speed_rad_s)
         };
         let nb = model.balls_total();
         let mut slip = SlipJitter::new(nb, knot_s, model.slip_sigma_rad, t0, rng);

@@ -282,7 +282,7 @@ impl Model {
                 for (ci, m) in [c1, c2].into_iter().zip(&cfg.casing) {
                     let w = 2.0 * PI * m.frequency_hz;
                     b.ground(
-                        &format!("{}", b.dofs[ci].name),
+                        &b.dofs[ci].name.clone(),
                         ci,
                         m.modal_mass_kg * w * w,
                         2.0 * m.damping_ratio * m.modal_mass_kg * w,

@@ -8,6 +8,7 @@ use rand_distr::StandardNormal;
 /// Per-ball slip offsets: independent Gaussian knots every `knot_s`, linearly interpolated.
 ///
 /// With i.i.d. knots of standard deviation sigma and linear interpolation, the mean variance
+/// (over a knot interval; the knot spacing must be incommensurate with the ball passes)
 /// of an offset is (2/3) sigma^2; two neighbouring balls differ by sqrt(4/3) sigma, i.e. a
 /// ball-pass spacing jitter of sqrt(4/3) sigma Z / (2 pi) of a period, whatever the race.
 /// [`SlipJitter::sigma_for_percent`] inverts this.
@@ -88,8 +89,13 @@ mod tests {
         let sigma = SlipJitter::sigma_for_percent(pct, z);
         let cage = 2.0 * PI * 4.067; // rad/s at 10 Hz shaft
         let period = 2.0 * PI / z as f64 / cage; // 1/BPFO
-        let mut slip =
-            SlipJitter::new(z as usize, period, sigma, 0.0, ChaCha8Rng::seed_from_u64(9));
+        let mut slip = SlipJitter::new(
+            z as usize,
+            0.618_034 * period,
+            sigma,
+            0.0,
+            ChaCha8Rng::seed_from_u64(9),
+        );
         let dt = period / 2000.0;
         let mut off = vec![0.0; z as usize];
         let mut last_angle = vec![0.0f64; z as usize];
