@@ -21,28 +21,37 @@ fn main() {
     ] {
         let mut cfg = RigConfig::default();
         cfg.fault.kind = kind;
-        let t_setup = Instant::now();
-        let mut daq = match Daq::new(&cfg) {
-            Ok(d) => d,
-            Err(e) => {
-                eprintln!("{}: {e}", kind.as_str());
-                std::process::exit(1);
-            }
-        };
-        let setup = t_setup.elapsed().as_secs_f64();
+        // three repeats: the best shows what the code can do, the median how steady the
+        // machine was
+        let mut factors = Vec::new();
+        let mut setup = 0.0;
         let blocks = (seconds * cfg.daq.sample_rate_hz / cfg.daq.block_size as f64).ceil() as usize;
-        let t = Instant::now();
-        let mut check = 0.0f64;
-        for _ in 0..blocks {
-            let b = daq.next_block();
-            check += b.samples[0] as f64;
-        }
-        let wall = t.elapsed().as_secs_f64();
         let simulated = (blocks * cfg.daq.block_size) as f64 / cfg.daq.sample_rate_hz;
+        for _ in 0..3 {
+            let t_setup = Instant::now();
+            let mut daq = match Daq::new(&cfg) {
+                Ok(d) => d,
+                Err(e) => {
+                    eprintln!("{}: {e}", kind.as_str());
+                    std::process::exit(1);
+                }
+            };
+            setup = t_setup.elapsed().as_secs_f64();
+            let t = Instant::now();
+            let mut check = 0.0f64;
+            for _ in 0..blocks {
+                let b = daq.next_block();
+                check += b.samples[0] as f64;
+            }
+            std::hint::black_box(check);
+            factors.push(simulated / t.elapsed().as_secs_f64());
+        }
+        factors.sort_by(|a, b| a.total_cmp(b));
         println!(
-            "{:>16}: {:7.1}x real time  ({simulated:.1} s in {wall:.3} s; setup incl. warm-up {setup:.3} s; substeps {}) [{check:.3e}]",
+            "{:>16}: best {:5.1}x, median {:5.1}x real time  ({simulated:.1} s per repeat; setup incl. warm-up {setup:.3} s; substeps {})",
             kind.as_str(),
-            simulated / wall,
+            factors[2],
+            factors[1],
             cfg.daq.substeps
         );
     }

@@ -487,8 +487,25 @@ impl Model {
     pub fn ball_angles(&self, t: f64, slip: &[f64], out: &mut BallAngles) {
         let mut idx = 0;
         let mut last: Option<(f64, f64, f64, f64)> = None;
-        for b in &self.bearings {
+        // bearings that are neither faulty nor carry the sensor get no slip (it only smears
+        // their varying-compliance lines) and, sharing one geometry, share one set of angles
+        let mut shared: Option<(usize, BearingGeometry)> = None;
+        for (bi, b) in self.bearings.iter().enumerate() {
             let g = &b.geometry;
+            let z = g.balls as usize;
+            let slips = bi == self.sensor_bearing || self.fault.as_ref().is_some_and(|(fb, _)| *fb == bi);
+            if !slips {
+                if let Some((from, geo)) = shared
+                    && geo == *g
+                {
+                    out.cos.copy_within(from..from + z, idx);
+                    out.sin.copy_within(from..from + z, idx);
+                    out.phi.copy_within(from..from + z, idx);
+                    idx += z;
+                    continue;
+                }
+                shared = Some((idx, *g));
+            }
             let cage_speed = g.cage_speed_rad_s(self.shaft_speed_rad_s);
             let cage = cage_speed * t;
             // bearings of one geometry share the cage angle: one sin/cos per step
@@ -497,12 +514,11 @@ impl Model {
                 _ => cage.sin_cos(),
             };
             last = Some((cage_speed, cage, sc, cc));
-            let z = g.balls as usize;
             let sp = g.ball_spacing_rad();
             for j in 0..z {
                 let off = j as f64 * sp;
                 let (so, co) = (out.off_sin[idx], out.off_cos[idx]);
-                let psi = slip[idx];
+                let psi = if slips { slip[idx] } else { 0.0 };
                 // cos/sin of cage + offset + psi, with psi small: series to 5th order
                 let (sp_, cp_) = if psi.abs() < 0.05 {
                     let p2 = psi * psi;
@@ -544,15 +560,28 @@ impl Model {
                 Some((fb, fault)) if *fb == bi => Some((fault, fault.at(&b.geometry, t, shaft))),
                 _ => None,
             };
-            for j in 0..z {
-                let (c, s) = (balls.cos[idx + j], balls.sin[idx + j]);
-                let mut delta = dx * c + dy * s - b.clearance_m;
-                if let Some((fault, now)) = &fault {
-                    delta -= fault.depth(now, balls.phi[idx + j]);
+            let (cs, sn) = (&balls.cos[idx..idx + z], &balls.sin[idx..idx + z]);
+            let kb = b.hertz_n_per_m1_5;
+            match &fault {
+                Some((fault, now)) => {
+                    for j in 0..z {
+                        let delta = dx * cs[j] + dy * sn[j]
+                            - b.clearance_m
+                            - fault.depth(now, balls.phi[idx + j]);
+                        let fj = hertz_force(kb, delta);
+                        fx += fj * cs[j];
+                        fy += fj * sn[j];
+                    }
                 }
-                let fj = hertz_force(b.hertz_n_per_m1_5, delta);
-                fx += fj * c;
-                fy += fj * s;
+                None => {
+                    // branch-free, so the compiler can vectorize it
+                    for j in 0..z {
+                        let d = (dx * cs[j] + dy * sn[j] - b.clearance_m).max(0.0);
+                        let fj = kb * d * d.sqrt();
+                        fx += fj * cs[j];
+                        fy += fj * sn[j];
+                    }
+                }
             }
             idx += z;
             f[b.xs] -= fx;
