@@ -1,4 +1,4 @@
-//! Power spectra.
+//! Power and cross spectra (Welch), windows.
 
 use rustfft::{FftPlanner, num_complex::Complex};
 use std::f64::consts::PI;
@@ -10,38 +10,109 @@ pub fn hann(n: usize) -> Vec<f64> {
         .collect()
 }
 
-/// One-sided Welch PSD (units^2 / Hz), Hann window of `nfft`, 50 % overlap.
-/// Bin k is at k * fs / nfft, for k = 0 ..= nfft / 2.
+/// Parzen (de la Vallee Poussin) window of length n.
+pub fn parzen(n: usize) -> Vec<f64> {
+    let half = n as f64 / 2.0;
+    (0..n)
+        .map(|i| {
+            let x = ((i as f64 + 0.5) - half).abs() / half;
+            if x <= 0.5 {
+                1.0 - 6.0 * x * x + 6.0 * x * x * x
+            } else {
+                2.0 * (1.0 - x).powi(3)
+            }
+        })
+        .collect()
+}
+
+/// One-sided Welch PSD (units^2 / Hz), Hann window of `nfft`, 50 % overlap, segment means
+/// removed. Bin k is at k * fs / nfft, for k = 0 ..= nfft / 2.
 pub fn welch_psd(x: &[f64], fs: f64, nfft: usize) -> Vec<f64> {
+    let c: Vec<Complex<f64>> = x.iter().map(|&v| Complex::new(v, 0.0)).collect();
+    let two_sided = welch_csd(&c, &c, fs, nfft);
+    let last = nfft / 2;
+    (0..=last)
+        .map(|k| {
+            let v = two_sided[k].re;
+            if k == 0 || k == last { v } else { 2.0 * v }
+        })
+        .collect()
+}
+
+/// Two-sided Welch cross spectral density E[U(f) V*(f)] / (fs sum w^2) of complex signals,
+/// Hann window, 50 % overlap; bin k at k fs / nfft (k >= nfft / 2 are negative frequencies).
+pub fn welch_csd(
+    u: &[Complex<f64>],
+    v: &[Complex<f64>],
+    fs: f64,
+    nfft: usize,
+) -> Vec<Complex<f64>> {
+    let n = u.len().min(v.len());
     let w = hann(nfft);
-    let u: f64 = w.iter().map(|v| v * v).sum();
+    let norm: f64 = w.iter().map(|x| x * x).sum();
     let fft = FftPlanner::new().plan_fft_forward(nfft);
-    let mut acc = vec![0.0; nfft / 2 + 1];
-    let mut buf = vec![Complex::new(0.0, 0.0); nfft];
+    let mut acc = vec![Complex::new(0.0, 0.0); nfft];
+    let mut bu = vec![Complex::new(0.0, 0.0); nfft];
+    let mut bv = vec![Complex::new(0.0, 0.0); nfft];
     let hop = nfft / 2;
     let mut segments = 0usize;
     let mut start = 0;
-    while start + nfft <= x.len() {
-        let seg = &x[start..start + nfft];
-        let m = seg.iter().sum::<f64>() / nfft as f64;
-        for ((b, s), wi) in buf.iter_mut().zip(seg).zip(&w) {
-            *b = Complex::new((s - m) * wi, 0.0);
+    while start + nfft <= n {
+        let mu = u[start..start + nfft].iter().sum::<Complex<f64>>() / nfft as f64;
+        let mv = v[start..start + nfft].iter().sum::<Complex<f64>>() / nfft as f64;
+        for i in 0..nfft {
+            bu[i] = (u[start + i] - mu) * w[i];
+            bv[i] = (v[start + i] - mv) * w[i];
         }
-        fft.process(&mut buf);
-        for (a, b) in acc.iter_mut().zip(&buf) {
-            *a += b.norm_sqr();
+        fft.process(&mut bu);
+        fft.process(&mut bv);
+        for i in 0..nfft {
+            acc[i] += bu[i] * bv[i].conj();
         }
         segments += 1;
         start += hop;
     }
     let scale = if segments > 0 {
-        1.0 / (segments as f64 * fs * u)
+        1.0 / (segments as f64 * fs * norm)
     } else {
         0.0
     };
-    let last = nfft / 2;
-    for (k, a) in acc.iter_mut().enumerate() {
-        *a *= scale * if k == 0 || k == last { 1.0 } else { 2.0 };
-    }
+    acc.iter_mut().for_each(|a| *a *= scale);
     acc
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, StandardNormal};
+
+    #[test]
+    fn white_noise_psd_integrates_to_its_variance() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let fs = 1000.0;
+        let x: Vec<f64> = (0..200_000)
+            .map(|_| {
+                2.0 * {
+                    let v: f64 = StandardNormal.sample(&mut rng);
+                    v
+                }
+            })
+            .collect();
+        let p = welch_psd(&x, fs, 256);
+        // flat at sigma^2 / (fs / 2) = 4 / 500 per Hz; 780 averages -> 3.6 % per bin
+        let mean = p[5..120].iter().sum::<f64>() / 115.0;
+        assert!((mean - 0.008).abs() < 0.0004, "{mean}");
+        let total: f64 = p.iter().sum::<f64>() * fs / 256.0;
+        assert!((total - 4.0).abs() < 0.15, "{total}");
+    }
+
+    #[test]
+    fn parzen_is_symmetric_and_peaks_at_one() {
+        let w = parzen(64);
+        for i in 0..32 {
+            assert!((w[i] - w[63 - i]).abs() < 1e-12);
+        }
+        assert!((w[31] - 1.0).abs() < 0.01 && w[0] < 0.001);
+    }
 }

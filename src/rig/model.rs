@@ -493,7 +493,8 @@ impl Model {
         for (bi, b) in self.bearings.iter().enumerate() {
             let g = &b.geometry;
             let z = g.balls as usize;
-            let slips = bi == self.sensor_bearing || self.fault.as_ref().is_some_and(|(fb, _)| *fb == bi);
+            let slips =
+                bi == self.sensor_bearing || self.fault.as_ref().is_some_and(|(fb, _)| *fb == bi);
             if !slips {
                 if let Some((from, geo)) = shared
                     && geo == *g

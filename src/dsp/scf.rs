@@ -1,0 +1,364 @@
+//! Spectral correlation S_x(alpha, f): the single-alpha slice by frequency shifting (any
+//! alpha, symmetric convention), the Fast Spectral Correlation map over (alpha, f)
+//! (Antoni, Xin & Hamzaoui 2017; asymmetric convention S(alpha, f) = E X(f) X*(f - alpha)),
+//! the spectral coherence, and the dB comparison the paper plots.
+
+use super::DspError;
+use super::spectrum::{hann, welch_csd};
+use rustfft::{FftPlanner, num_complex::Complex};
+use std::f64::consts::PI;
+
+/// S(alpha, f) at one cyclic frequency, f from 0 to fs/2.
+#[derive(Debug, Clone)]
+pub struct Slice {
+    pub alpha_hz: f64,
+    pub df_hz: f64,
+    /// bins k df for k = 0 ..= nfft/2
+    pub s: Vec<Complex<f64>>,
+    /// the two-sided estimate, bins k df for k in 0..nfft (k >= nfft/2: negative f)
+    pub two_sided: Vec<Complex<f64>>,
+    /// the spectral coherence |S(alpha, f)| / sqrt(S(0, f + alpha/2) S(0, f - alpha/2))
+    pub coherence: Vec<f64>,
+}
+
+/// The symmetric S(alpha, f) = E X(f + alpha/2) X*(f - alpha/2) by frequency shifting:
+/// u = x e^{-j pi alpha t}, v = x e^{+j pi alpha t}, S = Welch CSD(u, v). Exact for any alpha.
+pub fn slice(x: &[f64], fs: f64, alpha_hz: f64, nfft: usize) -> Result<Slice, DspError> {
+    if x.len() < 4 * nfft {
+        return Err(DspError::TooShort {
+            method: "spectral correlation slice",
+            need: 4 * nfft,
+            have: x.len(),
+        });
+    }
+    let w = PI * alpha_hz / fs;
+    let u: Vec<Complex<f64>> = x
+        .iter()
+        .enumerate()
+        .map(|(n, &v)| Complex::from_polar(v, -w * n as f64))
+        .collect();
+    let v: Vec<Complex<f64>> = x
+        .iter()
+        .enumerate()
+        .map(|(n, &v)| Complex::from_polar(v, w * n as f64))
+        .collect();
+    let two_sided = welch_csd(&u, &v, fs, nfft);
+    let pu = welch_csd(&u, &u, fs, nfft);
+    let pv = welch_csd(&v, &v, fs, nfft);
+    let half = nfft / 2;
+    let coherence = (0..=half)
+        .map(|k| {
+            let d = (pu[k].re * pv[k].re).sqrt();
+            if d > 0.0 {
+                two_sided[k].norm() / d
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    Ok(Slice {
+        alpha_hz,
+        df_hz: fs / nfft as f64,
+        s: two_sided[..=half].to_vec(),
+        two_sided,
+        coherence,
+    })
+}
+
+/// 10 log10(|faulty| / |baseline|) bin by bin (the paper's figure 11), floored at 1e-30.
+pub fn db_difference(faulty: &[Complex<f64>], baseline: &[Complex<f64>]) -> Vec<f64> {
+    faulty
+        .iter()
+        .zip(baseline)
+        .map(|(a, b)| 10.0 * (a.norm().max(1e-30) / b.norm().max(1e-30)).log10())
+        .collect()
+}
+
+/// The Fast SC map: |S(alpha, f)| for alpha in [0, alpha_max], f in [0, fs/2].
+#[derive(Debug, Clone)]
+pub struct ScMap {
+    pub alpha_hz: Vec<f64>,
+    pub f_hz: Vec<f64>,
+    /// s[a][i]: cyclic frequency alpha_hz[a], spectral frequency f_hz[i]
+    pub s: Vec<Vec<Complex<f64>>>,
+}
+
+impl ScMap {
+    /// The column nearest to `alpha`.
+    pub fn column(&self, alpha: f64) -> &[Complex<f64>] {
+        let a = self
+            .alpha_hz
+            .iter()
+            .enumerate()
+            .min_by(|x, y| (x.1 - alpha).abs().total_cmp(&(y.1 - alpha).abs()))
+            .map(|(i, _)| i)
+            .unwrap_or(0);
+        &self.s[a]
+    }
+}
+
+/// Short-time Fourier transform with a local time origin: frames at k hop, Hann window.
+fn stft(x: &[f64], nw: usize, hop: usize) -> Vec<Vec<Complex<f64>>> {
+    let w = hann(nw);
+    let fft = FftPlanner::new().plan_fft_forward(nw);
+    let mut frames = Vec::new();
+    let mut s = 0;
+    while s + nw <= x.len() {
+        let mut b: Vec<Complex<f64>> = (0..nw)
+            .map(|i| Complex::new(x[s + i] * w[i], 0.0))
+            .collect();
+        fft.process(&mut b);
+        b.truncate(nw / 2 + 1);
+        frames.push(b);
+        s += hop;
+    }
+    frames
+}
+
+/// Fast spectral correlation: STFT (Hann `nw`, hop R = fs / (2 alpha_max) clamped to
+/// [1, nw/4]); for each bin shift p = 0..=P (P = nw / (2R)), the products X(f_i) X*(f_i - p df)
+/// are Fourier-transformed along the frames, which scans the cyclic frequencies within half a
+/// bin of p df at the resolution fs / (R L); each is corrected for the window's attenuation at
+/// that offset (limited to 2x, as in Antoni's calibration) and scaled like a PSD.
+pub fn fast_sc(x: &[f64], fs: f64, nw: usize, alpha_max_hz: f64) -> Result<ScMap, DspError> {
+    if !nw.is_power_of_two() || nw < 16 {
+        return Err(DspError::Parameter(format!(
+            "Fast SC window {nw}: a power of two >= 16"
+        )));
+    }
+    if alpha_max_hz.is_nan() || alpha_max_hz <= 0.0 {
+        return Err(DspError::Parameter(format!(
+            "alpha_max {alpha_max_hz} Hz: must be > 0"
+        )));
+    }
+    let hop = ((fs / (2.0 * alpha_max_hz)) as usize).clamp(1, nw / 4);
+    let frames = stft(x, nw, hop);
+    let k = frames.len();
+    if k < 16 {
+        return Err(DspError::TooShort {
+            method: "Fast SC",
+            need: nw + 15 * hop,
+            have: x.len(),
+        });
+    }
+    let df = fs / nw as f64;
+    let nf = nw / 2 + 1;
+    let la = k.next_power_of_two();
+    let dalpha = fs / (hop as f64 * la as f64);
+    let na = ((alpha_max_hz / dalpha).floor() as usize + 1).min(la / 2);
+    let w = hann(nw);
+    let w2: f64 = w.iter().map(|v| v * v).sum();
+    let gain = |delta: f64| -> f64 {
+        let (mut c, mut s) = (0.0, 0.0);
+        for (n, wn) in w.iter().enumerate() {
+            let ph = 2.0 * PI * delta * n as f64 / fs;
+            c += wn * wn * ph.cos();
+            s += wn * wn * ph.sin();
+        }
+        ((c * c + s * s).sqrt() / w2).max(0.5)
+    };
+    let scale = 1.0 / (k as f64 * fs * w2);
+    let p_max = (alpha_max_hz / df).round() as usize + 1;
+    let mut out = vec![vec![Complex::new(0.0, 0.0); nf]; na];
+    let mut planner = FftPlanner::new();
+    let fft = planner.plan_fft_forward(la);
+    let mut buf = vec![Complex::new(0.0, 0.0); la];
+    for p in 0..=p_max.min(nf - 1) {
+        // cyclic bins this shift is responsible for: |alpha - p df| <= df / 2
+        let a_lo = (((p as f64 - 0.5) * df / dalpha).ceil().max(0.0)) as usize;
+        let a_hi = ((((p as f64 + 0.5) * df) / dalpha).floor() as usize).min(na.saturating_sub(1));
+        if a_lo > a_hi || a_lo >= na {
+            continue;
+        }
+        let gains: Vec<f64> = (a_lo..=a_hi)
+            .map(|a| gain(a as f64 * dalpha - p as f64 * df))
+            .collect();
+        for i in p..nf {
+            buf.iter_mut().for_each(|b| *b = Complex::new(0.0, 0.0));
+            for (kk, fr) in frames.iter().enumerate() {
+                buf[kk] = fr[i] * fr[i - p].conj();
+            }
+            fft.process(&mut buf);
+            for (j, a) in (a_lo..=a_hi).enumerate() {
+                out[a][i] = buf[a] * (scale / gains[j]);
+            }
+        }
+    }
+    Ok(ScMap {
+        alpha_hz: (0..na).map(|a| a as f64 * dalpha).collect(),
+        f_hz: (0..nf).map(|i| i as f64 * df).collect(),
+        s: out,
+    })
+}
+
+/// Direct averaged cyclic periodogram at an exact alpha (asymmetric, absolute time origin),
+/// same frames as [`fast_sc`]: the reference it is tested against. Slow; for small cases.
+pub fn acp_direct(x: &[f64], fs: f64, nw: usize, hop: usize, alpha_hz: f64) -> Vec<Complex<f64>> {
+    let w = hann(nw);
+    let w2: f64 = w.iter().map(|v| v * v).sum();
+    let nf = nw / 2 + 1;
+    let mut acc = vec![Complex::new(0.0, 0.0); nf];
+    let mut frames = 0;
+    let mut s = 0;
+    while s + nw <= x.len() {
+        for (i, a) in acc.iter_mut().enumerate() {
+            let f = i as f64 * fs / nw as f64;
+            let (mut x1, mut x2) = (Complex::new(0.0, 0.0), Complex::new(0.0, 0.0));
+            for n in 0..nw {
+                let t = (s + n) as f64 / fs;
+                let v = x[s + n] * w[n];
+                x1 += Complex::from_polar(v, -2.0 * PI * f * t);
+                x2 += Complex::from_polar(v, -2.0 * PI * (f - alpha_hz) * t);
+            }
+            *a += x1 * x2.conj();
+        }
+        frames += 1;
+        s += hop;
+    }
+    acc.iter().map(|a| a / (frames as f64 * fs * w2)).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, StandardNormal};
+
+    fn am_noise(n: usize, fs: f64, alpha: f64, seed: u64) -> Vec<f64> {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        (0..n)
+            .map(|i| {
+                let a = 1.0 + 0.8 * (2.0 * PI * alpha * i as f64 / fs).cos();
+                a * {
+                    let v: f64 = StandardNormal.sample(&mut rng);
+                    v
+                }
+            })
+            .collect()
+    }
+
+    // For x = a(t) n(t), n white with unit variance: S(alpha, f) = c_alpha(a^2) / fs, flat in
+    // f, with c the Fourier coefficient of a^2 = 1.32 + 1.6 cos + 0.16 cos 2: 0.8 at alpha,
+    // 0.16 at 2 alpha, 1.32 at 0, nothing elsewhere.
+    #[test]
+    fn am_white_noise_has_a_line_at_the_modulation_frequency_only() {
+        let fs = 1000.0;
+        let alpha = 37.0;
+        let x = am_noise(400_000, fs, alpha, 1);
+        let mean = |s: &Slice| s.s[5..120].iter().map(|c| c.norm()).sum::<f64>() / 115.0 * fs;
+        let at = slice(&x, fs, alpha, 256).unwrap();
+        assert!((mean(&at) - 0.8).abs() < 0.05, "at alpha {}", mean(&at));
+        let at2 = slice(&x, fs, 2.0 * alpha, 256).unwrap();
+        assert!(
+            (mean(&at2) - 0.16).abs() < 0.04,
+            "at 2 alpha {}",
+            mean(&at2)
+        );
+        let zero = slice(&x, fs, 0.0, 256).unwrap();
+        assert!((mean(&zero) - 1.32).abs() < 0.06, "at 0 {}", mean(&zero));
+        for off in [11.0, 23.5, 50.0] {
+            let s = slice(&x, fs, off, 256).unwrap();
+            assert!(mean(&s) < 0.05, "off line at {off}: {}", mean(&s));
+        }
+        // coherence at alpha: 0.8 / 1.32 with the slice's own normalization
+        let c = at.coherence[5..120].iter().sum::<f64>() / 115.0;
+        assert!((c - 0.8 / 1.32).abs() < 0.06, "coherence {c}");
+    }
+
+    #[test]
+    fn stationary_noise_lives_at_alpha_zero_only() {
+        let fs = 1000.0;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let x: Vec<f64> = (0..200_000)
+            .map(|_| StandardNormal.sample(&mut rng))
+            .collect();
+        let m = fast_sc(&x, fs, 64, 100.0).unwrap();
+        let level = |a: f64| m.column(a)[3..30].iter().map(|c| c.norm()).sum::<f64>() / 27.0 * fs;
+        assert!((level(0.0) - 1.0).abs() < 0.08, "alpha 0: {}", level(0.0));
+        for a in [10.0, 37.0, 71.0] {
+            // estimator floor ~ 1 / sqrt(frames) ~ 0.01
+            assert!(level(a) < 0.05, "alpha {a}: {}", level(a));
+        }
+    }
+
+    #[test]
+    fn a_periodic_signal_gives_a_bed_of_nails() {
+        // two tones at 100 and 130 Hz: S is nonzero only at alpha in {0, 30} near the tones
+        let fs = 1000.0;
+        let n = 100_000;
+        let x: Vec<f64> = (0..n)
+            .map(|i| {
+                let t = i as f64 / fs;
+                (2.0 * PI * 100.0 * t).cos() + (2.0 * PI * 130.0 * t).cos()
+            })
+            .collect();
+        let m = fast_sc(&x, fs, 128, 60.0).unwrap();
+        let col = m.column(30.0);
+        let df = fs / 128.0;
+        let peak_bin = col
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.norm().total_cmp(&b.1.norm()))
+            .unwrap()
+            .0;
+        assert!(
+            (peak_bin as f64 * df - 130.0).abs() < 2.0 * df,
+            "nail at f = {}",
+            peak_bin as f64 * df
+        );
+        let far = col[(300.0 / df) as usize].norm();
+        assert!(far < 1e-6 * col[peak_bin].norm(), "no continuum: {far}");
+        let off = m.column(17.0);
+        assert!(off.iter().map(|c| c.norm()).fold(0.0, f64::max) < 0.02 * col[peak_bin].norm());
+    }
+
+    #[test]
+    fn integral_over_f_is_the_fourier_coefficient_of_the_instantaneous_power() {
+        // sum_f S(alpha, f) df over all f = (1/T) sum x^2 e^{-j 2 pi alpha t}: the
+        // squared-envelope spectrum of the real signal at alpha
+        let fs = 1000.0;
+        let alpha = 37.0;
+        let x = am_noise(200_000, fs, alpha, 5);
+        let s = slice(&x, fs, alpha, 128).unwrap();
+        let integral: Complex<f64> = s.two_sided.iter().sum::<Complex<f64>>() * s.df_hz;
+        let n = x.len();
+        let c: Complex<f64> = x
+            .iter()
+            .enumerate()
+            .map(|(i, v)| Complex::from_polar(v * v, -2.0 * PI * alpha * i as f64 / fs))
+            .sum::<Complex<f64>>()
+            / n as f64;
+        assert!(
+            (integral.norm() - c.norm()).abs() < 0.05 * c.norm(),
+            "{} vs {}",
+            integral.norm(),
+            c.norm()
+        );
+        // and the envelope route gives the same line (|c| = 0.8 for this signal)
+        assert!((c.norm() - 0.8).abs() < 0.03);
+    }
+
+    #[test]
+    fn fast_sc_agrees_with_the_direct_cyclic_periodogram() {
+        let fs = 1000.0;
+        let x = am_noise(20_000, fs, 62.5, 7);
+        let nw = 64;
+        let m = fast_sc(&x, fs, nw, 125.0).unwrap();
+        let hop = (fs / (2.0 * 125.0)) as usize;
+        // alpha on the Fast SC grid nearest 62.5 Hz
+        let a = m
+            .alpha_hz
+            .iter()
+            .cloned()
+            .min_by(|x, y| (x - 62.5).abs().total_cmp(&(y - 62.5).abs()))
+            .unwrap();
+        let direct = acp_direct(&x, fs, nw, hop, a);
+        let fast = m.column(a);
+        let p = (a / (fs / nw as f64)).round() as usize;
+        let mean = |v: &[Complex<f64>]| {
+            v[p + 2..30].iter().map(|c| c.norm()).sum::<f64>() / (28 - p) as f64
+        };
+        let (md, mf) = (mean(&direct), mean(fast));
+        assert!((mf - md).abs() < 0.1 * md, "fast {mf} vs direct {md}");
+    }
+}
