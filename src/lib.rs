@@ -15,7 +15,9 @@
 pub mod bag;
 pub mod config;
 pub mod daq;
+pub mod diag;
 pub mod dsp;
 pub mod msgs;
 pub mod offline;
+pub mod report;
 pub mod rig;

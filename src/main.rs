@@ -31,6 +31,19 @@ enum Command {
         #[arg(long, default_value_t = 10.0)]
         seconds: f64,
     },
+    /// Diagnose a bag offline: DRS separation, spectral correlation at alpha = 0 and
+    /// alpha = shaft speed, envelope and kurtogram; writes summary.json (with "verdict"),
+    /// summary.txt and figures.
+    Diagnose {
+        /// the bag to diagnose
+        bag: PathBuf,
+        /// a bag of the good rig at the same operating point, for the dB comparisons
+        #[arg(long, value_name = "BAG")]
+        baseline: Option<PathBuf>,
+        /// output folder
+        #[arg(long, value_name = "DIR", default_value = "diagnosis")]
+        out: PathBuf,
+    },
     /// Print or check configuration files.
     Config {
         /// Print the full default configuration, with comments and units.
@@ -203,6 +216,22 @@ fn run(cli: Cli) -> Result<()> {
                     anchor_ns: now_ns(),
                 },
             )
+        }
+        Command::Diagnose { bag, baseline, out } => {
+            let bar = ProgressBar::new_spinner();
+            bar.enable_steady_tick(std::time::Duration::from_millis(120));
+            let s = rigsim::report::diagnose(&bag, baseline.as_deref(), &out, |stage| {
+                bar.set_message(stage.to_string());
+            });
+            bar.finish_and_clear();
+            let s = s?;
+            print!("{}", s.text());
+            eprintln!(
+                "wrote {}/summary.json, summary.txt and {} figures",
+                out.display(),
+                s.figures.len()
+            );
+            Ok(())
         }
         Command::Config {
             print_default,

@@ -1,0 +1,239 @@
+//! From a recording (decoded bag) to an analysable [`Signal`]: continuity, rates, the shaft
+//! speed and the bearing geometry, with every problem named.
+
+use super::Signal;
+use crate::bag::Recording;
+use crate::config::RigConfig;
+use crate::rig::BearingGeometry;
+
+#[derive(Debug, thiserror::Error)]
+pub enum InputError {
+    #[error(
+        "{what} has no rigsim_msgs/msg/AccelBlock messages (topics: {topics}); record the simulator's accel topic"
+    )]
+    NoAccel { what: String, topics: String },
+    #[error(
+        "{what}: the longest gap-free stretch has {have} samples, the analysis needs {need}; {gaps}"
+    )]
+    TooShort {
+        what: String,
+        have: usize,
+        need: usize,
+        gaps: String,
+    },
+    #[error(
+        "{what}: block at sample {index} has sample rate {found} Hz, the stream started at {expected} Hz"
+    )]
+    RateChange {
+        what: String,
+        index: u64,
+        found: f64,
+        expected: f64,
+    },
+    #[error("{what}: no shaft speed: it has neither a rigsim_msgs/msg/RigState nor tacho pulses")]
+    NoSpeed { what: String },
+    #[error(
+        "baseline {field} {baseline} differs from the bag's {bag}; compare recordings of one operating point"
+    )]
+    Mismatch {
+        field: &'static str,
+        bag: f64,
+        baseline: f64,
+    },
+}
+
+/// A signal with what was noticed while assembling it.
+#[derive(Debug, Clone)]
+pub struct Assembled {
+    pub signal: Signal,
+    /// index of the first sample analysed, in the stream
+    pub first_sample_index: u64,
+    pub warnings: Vec<String>,
+    /// true when the state message said which fault it is (simulated ground truth)
+    pub truth: Option<String>,
+}
+
+/// Builds the signal from the longest gap-free run of accel blocks.
+pub fn assemble(
+    rec: &Recording,
+    what: &str,
+    min_samples_at: impl Fn(f64) -> usize,
+) -> Result<Assembled, InputError> {
+    if rec.accel.is_empty() {
+        return Err(InputError::NoAccel {
+            what: what.into(),
+            topics: rec
+                .topics
+                .iter()
+                .map(|(t, ty, _)| format!("{t} [{ty}]"))
+                .collect::<Vec<_>>()
+                .join(", "),
+        });
+    }
+    let mut warnings = Vec::new();
+    if let Some(t) = &rec.truncated {
+        warnings.push(format!(
+            "{what} ends early or is damaged ({t}); analysed what could be read"
+        ));
+    }
+    let mut blocks: Vec<&crate::msgs::AccelBlock> = rec.accel.iter().collect();
+    let in_order = blocks
+        .windows(2)
+        .all(|w| w[0].first_sample_index <= w[1].first_sample_index);
+    if !in_order {
+        warnings.push(format!(
+            "{what}: accel blocks were out of order; sorted by first_sample_index"
+        ));
+        blocks.sort_by_key(|b| b.first_sample_index);
+    }
+    let fs = blocks[0].sample_rate_hz;
+    // split into gap-free runs; duplicates are dropped
+    let mut runs: Vec<(usize, usize)> = Vec::new(); // [start, end) indices into blocks
+    let mut gaps = Vec::new();
+    let mut start = 0;
+    let mut dup = 0;
+    let mut kept: Vec<&crate::msgs::AccelBlock> = Vec::new();
+    for b in blocks {
+        if b.sample_rate_hz != fs {
+            return Err(InputError::RateChange {
+                what: what.into(),
+                index: b.first_sample_index,
+                found: b.sample_rate_hz,
+                expected: fs,
+            });
+        }
+        if let Some(prev) = kept.last() {
+            let expect = prev.first_sample_index + prev.samples.len() as u64;
+            if b.first_sample_index < expect {
+                dup += 1;
+                continue;
+            }
+            if b.first_sample_index > expect {
+                gaps.push(format!(
+                    "gap of {} samples before sample {}",
+                    b.first_sample_index - expect,
+                    b.first_sample_index
+                ));
+                runs.push((start, kept.len()));
+                start = kept.len();
+            }
+        }
+        kept.push(b);
+    }
+    runs.push((start, kept.len()));
+    if dup > 0 {
+        warnings.push(format!(
+            "{what}: {dup} duplicate or overlapping accel blocks ignored"
+        ));
+    }
+    let len = |r: &(usize, usize)| {
+        kept[r.0..r.1]
+            .iter()
+            .map(|b| b.samples.len())
+            .sum::<usize>()
+    };
+    let best = runs
+        .iter()
+        .max_by_key(|r| len(r))
+        .copied()
+        .unwrap_or((0, 0));
+    let need = min_samples_at(fs);
+    let have = len(&best);
+    if have < need {
+        return Err(InputError::TooShort {
+            what: what.into(),
+            have,
+            need,
+            gaps: if gaps.is_empty() {
+                "no gaps".into()
+            } else {
+                gaps.join("; ")
+            },
+        });
+    }
+    if !gaps.is_empty() {
+        warnings.push(format!(
+            "{what}: {}; analysed the longest gap-free stretch ({have} samples from sample {})",
+            gaps.join("; "),
+            kept[best.0].first_sample_index
+        ));
+    }
+    let samples: Vec<f64> = kept[best.0..best.1]
+        .iter()
+        .flat_map(|b| b.samples.iter().map(|&v| v as f64))
+        .collect();
+    let cfg = rec
+        .state
+        .as_ref()
+        .and_then(|s| toml::from_str::<RigConfig>(&s.config_toml).ok());
+    let geometry = match &cfg {
+        Some(c) => BearingGeometry {
+            balls: c.bearing.balls,
+            ball_diameter_m: c.bearing.ball_diameter_m,
+            pitch_diameter_m: c.bearing.pitch_diameter_m,
+            contact_angle_rad: c.bearing.contact_angle_deg.to_radians(),
+        },
+        None => {
+            warnings.push(format!(
+                "{what}: no rig state; assuming the Koyo 1205 geometry"
+            ));
+            BearingGeometry::koyo_1205()
+        }
+    };
+    let shaft = match (&rec.state, tacho_speed(rec, fs)) {
+        (Some(s), _) => s.shaft_speed_hz,
+        (None, Some(v)) => v,
+        (None, None) => return Err(InputError::NoSpeed { what: what.into() }),
+    };
+    Ok(Assembled {
+        signal: Signal {
+            samples,
+            sample_rate_hz: fs,
+            shaft_speed_hz: shaft,
+            geometry,
+        },
+        first_sample_index: kept[best.0].first_sample_index,
+        warnings,
+        truth: rec.state.as_ref().map(|s| s.fault_kind.clone()),
+    })
+}
+
+/// Mean shaft speed from the tacho pulses (median spacing, robust to a missed pulse).
+pub fn tacho_speed(rec: &Recording, fs: f64) -> Option<f64> {
+    let ppr = rec.tacho.first()?.pulses_per_rev.max(1) as f64;
+    let mut p: Vec<f64> = rec
+        .tacho
+        .iter()
+        .flat_map(|t| t.pulse_sample_positions.iter().cloned())
+        .collect();
+    p.sort_by(|a, b| a.total_cmp(b));
+    let mut d: Vec<f64> = p
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .filter(|d| *d > 0.0)
+        .collect();
+    if d.len() < 2 {
+        return None;
+    }
+    d.sort_by(|a, b| a.total_cmp(b));
+    Some(fs / (d[d.len() / 2] * ppr))
+}
+
+/// Checks that a baseline was recorded at the same operating point.
+pub fn check_baseline(bag: &Signal, base: &Signal) -> Result<(), InputError> {
+    if bag.sample_rate_hz != base.sample_rate_hz {
+        return Err(InputError::Mismatch {
+            field: "sample rate (Hz)",
+            bag: bag.sample_rate_hz,
+            baseline: base.sample_rate_hz,
+        });
+    }
+    if (bag.shaft_speed_hz - base.shaft_speed_hz).abs() > 0.01 * bag.shaft_speed_hz {
+        return Err(InputError::Mismatch {
+            field: "shaft speed (Hz)",
+            bag: bag.shaft_speed_hz,
+            baseline: base.shaft_speed_hz,
+        });
+    }
+    Ok(())
+}
