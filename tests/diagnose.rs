@@ -1,0 +1,270 @@
+//! The diagnostic chain on bags simulated by rigsim (the paper's claims), and bad input.
+//! Seeds 7001..7004 were not used when the verdict thresholds were set.
+
+use rigsim::bag::{BagWriter, QosProfile};
+use rigsim::msgs::{AccelBlock, RigState};
+use rigsim::report::diagnose;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+fn dir() -> &'static PathBuf {
+    static D: OnceLock<PathBuf> = OnceLock::new();
+    D.get_or_init(|| {
+        let d = std::env::temp_dir().join(format!("rigsim-diag-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    })
+}
+
+fn simulate(name: &str, args: &[&str]) -> PathBuf {
+    let p = dir().join(format!("{name}.mcap"));
+    let out = Command::new(env!("CARGO_BIN_EXE_rigsim"))
+        .args(["simulate", "--force", "--out"])
+        .arg(&p)
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    p
+}
+
+/// The four bags of one seed (5 s each), simulated once for all tests.
+fn bags() -> &'static [PathBuf; 4] {
+    static B: OnceLock<[PathBuf; 4]> = OnceLock::new();
+    B.get_or_init(|| {
+        let kinds = [
+            "none",
+            "inner-localized",
+            "outer-localized",
+            "inner-extended",
+        ];
+        let handles: Vec<_> = kinds
+            .iter()
+            .map(|k| {
+                let k = k.to_string();
+                std::thread::spawn(move || {
+                    simulate(
+                        &format!("seed7001-{k}"),
+                        &["--seconds", "5", "--seed", "7001", "--fault", &k],
+                    )
+                })
+            })
+            .collect();
+        let v: Vec<PathBuf> = handles.into_iter().map(|h| h.join().unwrap()).collect();
+        [v[0].clone(), v[1].clone(), v[2].clone(), v[3].clone()]
+    })
+}
+
+fn out(name: &str) -> PathBuf {
+    dir().join(name)
+}
+
+#[test]
+fn verdicts_are_right_for_seeds_not_tuned_on() {
+    let b = bags();
+    let expect = [
+        "good",
+        "inner-localized",
+        "outer-localized",
+        "inner-extended",
+    ];
+    for (bag, want) in b.iter().zip(expect) {
+        let s = diagnose(bag, None, &out(&format!("v-{want}")), |_| {}).unwrap();
+        assert_eq!(s.verdict, want, "{}: {}", bag.display(), s.reason);
+        // summary.json carries the verdict at the top level
+        let j: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(out(&format!("v-{want}")).join("summary.json")).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(j["verdict"], want);
+        assert_eq!(
+            j["recorded_fault"],
+            if want == "good" { "none" } else { want }
+        );
+    }
+    // a second seed for the two faults that are hardest to tell apart
+    for (kind, seed) in [("inner-extended", "7004"), ("inner-localized", "7003")] {
+        let p = simulate(
+            &format!("seed{seed}-{kind}"),
+            &["--seconds", "5", "--seed", seed, "--fault", kind],
+        );
+        let s = diagnose(&p, None, &out(&format!("v2-{kind}")), |_| {}).unwrap();
+        assert_eq!(s.verdict, kind, "{}", s.reason);
+    }
+}
+
+#[test]
+fn the_papers_claims_hold_on_simulated_bags() {
+    let b = bags();
+    let good = &b[0];
+    let loc = diagnose(&b[1], Some(good), &out("claims-loc"), |_| {}).unwrap();
+    let ext = diagnose(&b[3], Some(good), &out("claims-ext"), |_| {}).unwrap();
+    let (li, ei) = (&loc.indicators, &ext.indicators);
+    // the DRS residual is impulsive for the localized fault, not for the extended one
+    // (mean kurtosis over 10 ms windows; Gaussian = 3)
+    assert!(
+        li.residual_local_kurtosis > 4.5,
+        "localized {}",
+        li.residual_local_kurtosis
+    );
+    assert!(
+        ei.residual_local_kurtosis < 3.5,
+        "extended {}",
+        ei.residual_local_kurtosis
+    );
+    // the localized residual's envelope shows BPFI with shaft-speed sidebands
+    assert!(
+        li.ses_ratio_bpfi > 8.0 && li.ses_ratio_bpfi_sidebands > 4.0,
+        "{li:?}"
+    );
+    // at alpha = shaft speed the residual rises clearly above the good bearing's: broadly
+    // for the localized fault, mainly below 5 kHz for the extended one
+    let lc = loc.comparison_with_baseline.as_ref().unwrap();
+    let ec = ext.comparison_with_baseline.as_ref().unwrap();
+    assert!(
+        lc.residual_shaft_below_5khz_db > 6.0 && lc.residual_shaft_above_5khz_db > 6.0,
+        "{lc:?}"
+    );
+    assert!(ec.residual_shaft_below_5khz_db > 6.0, "{ec:?}");
+    assert!(
+        ec.residual_shaft_below_5khz_db > ec.residual_shaft_above_5khz_db + 6.0,
+        "{ec:?}"
+    );
+    // at alpha = 0 the raw extended signal differs little from the good one above 5 kHz
+    // (where the localized fault raises it by many dB). Below 5 kHz this model's extended
+    // fault adds ~8 dB, more than the paper's figure 11a shows; see the README.
+    assert!(ec.raw_alpha0_above_5khz_db.abs() < 1.5, "{ec:?}");
+    assert!(lc.raw_alpha0_above_5khz_db > 6.0, "{lc:?}");
+    // the figures were drawn
+    for f in [
+        "separation.png",
+        "scf_map.png",
+        "slices.png",
+        "envelope.png",
+        "kurtogram.png",
+    ] {
+        let p = out("claims-ext").join(f);
+        let meta = std::fs::metadata(&p)
+            .unwrap_or_else(|_| panic!("{} missing; warnings {:?}", p.display(), ext.warnings));
+        assert!(meta.len() > 5_000, "{f} is {} bytes", meta.len());
+    }
+}
+
+fn write_bag(path: &Path, blocks: &[(u64, usize, f64)], with_state: bool) {
+    let mut w = BagWriter::create(path, true).unwrap();
+    let ca = w
+        .add_topic::<AccelBlock>("/rig/accel", QosProfile::stream(10))
+        .unwrap();
+    if with_state {
+        let cs = w
+            .add_topic::<RigState>("/rig/state", QosProfile::latched())
+            .unwrap();
+        let st = rigsim::offline::rig_state(&rigsim::config::RigConfig::default(), 0);
+        w.write(cs, 0, 0, &st).unwrap();
+    }
+    for &(first, n, fs) in blocks {
+        let t = (first as f64 / fs * 1e9) as u64;
+        let m = AccelBlock {
+            first_sample_index: first,
+            sample_rate_hz: fs,
+            unit: "m/s^2".into(),
+            samples: (0..n)
+                .map(|i| ((first as usize + i) as f32 * 0.37).sin())
+                .collect(),
+            ..Default::default()
+        };
+        w.write(ca, t, t, &m).unwrap();
+    }
+    w.finish().unwrap();
+}
+
+fn diag_err(bag: &Path, baseline: Option<&Path>) -> String {
+    match diagnose(bag, baseline, &out("bad"), |_| {}) {
+        Ok(s) => panic!("expected an error, got verdict {}", s.verdict),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn bad_input_gets_a_clear_error_or_a_reported_partial_result() {
+    // no accel topic
+    let p = dir().join("noaccel.mcap");
+    write_bag(&p, &[], true);
+    let e = diag_err(&p, None);
+    assert!(
+        e.contains("no rigsim_msgs/msg/AccelBlock") && e.contains("/rig/state"),
+        "{e}"
+    );
+
+    // too short: 1 s
+    let p = dir().join("short.mcap");
+    let blocks: Vec<(u64, usize, f64)> = (0..10).map(|i| (i * 4800, 4800, 48_000.0)).collect();
+    write_bag(&p, &blocks, true);
+    let e = diag_err(&p, None);
+    assert!(e.contains("48000 samples") && e.contains("needs"), "{e}");
+
+    // a gap: 3 s, a missing block, 3 s -> analysed partially, reported
+    let p = dir().join("gap.mcap");
+    let mut blocks: Vec<(u64, usize, f64)> = (0..30).map(|i| (i * 4800, 4800, 48_000.0)).collect();
+    blocks.extend((31..61).map(|i| (i * 4800, 4800, 48_000.0)));
+    write_bag(&p, &blocks, true);
+    let s = diagnose(&p, None, &out("gap"), |_| {}).unwrap();
+    assert!(
+        s.warnings
+            .iter()
+            .any(|w| w.contains("gap of 4800 samples before sample 148800")),
+        "{:?}",
+        s.warnings
+    );
+    assert_eq!(s.analysed_samples, 30 * 4800);
+    // a gap that leaves no stretch long enough is an error naming the gap
+    let p = dir().join("gaps.mcap");
+    let blocks: Vec<(u64, usize, f64)> = (0..60)
+        .filter(|i| i % 15 != 14)
+        .map(|i| (i * 4800, 4800, 48_000.0))
+        .collect();
+    write_bag(&p, &blocks, true);
+    let e = diag_err(&p, None);
+    assert!(e.contains("gap of 4800 samples"), "{e}");
+
+    // a sample-rate change inside the stream
+    let p = dir().join("rate.mcap");
+    let mut blocks: Vec<(u64, usize, f64)> = (0..30).map(|i| (i * 4800, 4800, 48_000.0)).collect();
+    blocks.push((30 * 4800, 4800, 44_100.0));
+    write_bag(&p, &blocks, true);
+    let e = diag_err(&p, None);
+    assert!(e.contains("44100") && e.contains("48000"), "{e}");
+
+    // a baseline at another shaft speed
+    let b = bags();
+    let other = simulate(
+        "speed12",
+        &["--seconds", "3", "--set", "rig.shaft_speed_hz=12"],
+    );
+    let e = diag_err(&b[0], Some(&other));
+    assert!(
+        e.contains("shaft speed") && e.contains("12") && e.contains("10"),
+        "{e}"
+    );
+
+    // a truncated bag: cut the file; what can be read is analysed and the cut is reported
+    let full = std::fs::read(&b[3]).unwrap();
+    let p = dir().join("truncated.mcap");
+    std::fs::write(&p, &full[..full.len() * 3 / 4]).unwrap();
+    let s = diagnose(&p, None, &out("trunc"), |_| {}).unwrap();
+    assert!(
+        s.warnings.iter().any(|w| w.contains("ends early")),
+        "{:?}",
+        s.warnings
+    );
+    assert!(s.analysed_samples >= 2 * 48_000 && s.analysed_samples < 5 * 48_000);
+    // cut so short that nothing useful remains: an error, no panic
+    std::fs::write(&p, &full[..full.len() / 20]).unwrap();
+    let e = diag_err(&p, None);
+    assert!(e.contains("truncated.mcap"), "{e}");
+}
