@@ -69,26 +69,50 @@ pub fn drs(x: &[f64], p: &DrsParams) -> Result<Separation, DspError> {
         });
     }
     let mut planner = FftPlanner::new();
-    let fft = planner.plan_fft_forward(n);
+    let mut real = realfft::RealFftPlanner::<f64>::new();
+    let rfft = real.plan_fft_forward(n);
     let w = parzen(n);
-    let mut num = vec![Complex::new(0.0, 0.0); n];
-    let mut den = vec![0.0; n];
-    let mut a = vec![Complex::new(0.0, 0.0); n];
-    let mut b = vec![Complex::new(0.0, 0.0); n];
+    let nb = n / 2 + 1;
+    let mut num = vec![Complex::new(0.0, 0.0); nb];
+    let mut den = vec![0.0; nb];
+    // Segment spectra, each computed once: when the delay is a multiple of the hop, the
+    // delayed segment of one position is the plain segment of an earlier one.
+    let mut cache: std::collections::HashMap<usize, Vec<Complex<f64>>> =
+        std::collections::HashMap::new();
+    let mut inbuf = rfft.make_input_vec();
+    let mut spec = |start: usize,
+                    cache: &mut std::collections::HashMap<usize, Vec<Complex<f64>>>|
+     -> Vec<Complex<f64>> {
+        if let Some(v) = cache.get(&start) {
+            return v.clone();
+        }
+        for i in 0..n {
+            inbuf[i] = x[start + i] * w[i];
+        }
+        let mut out = rfft.make_output_vec();
+        // the lengths match the plan by construction
+        let _ = rfft.process(&mut inbuf, &mut out);
+        cache.insert(start, out.clone());
+        out
+    };
     let mut s = p.delay;
     while s + n <= x.len() {
-        for i in 0..n {
-            a[i] = Complex::new(x[s + i] * w[i], 0.0);
-            b[i] = Complex::new(x[s - p.delay + i] * w[i], 0.0);
-        }
-        fft.process(&mut a);
-        fft.process(&mut b);
-        for i in 0..n {
+        let a = spec(s, &mut cache);
+        let b = spec(s - p.delay, &mut cache);
+        cache.retain(|k, _| *k + p.delay > s);
+        for i in 0..nb {
             num[i] += a[i] * b[i].conj();
             den[i] += b[i].norm_sqr();
         }
         s += p.hop;
     }
+    // back to the full (Hermitian) spectrum for the two-sided filter
+    let num: Vec<Complex<f64>> = (0..n)
+        .map(|i| if i < nb { num[i] } else { num[n - i].conj() })
+        .collect();
+    let den: Vec<f64> = (0..n)
+        .map(|i| if i < nb { den[i] } else { den[n - i] })
+        .collect();
     let floor = den.iter().cloned().fold(0.0, f64::max) * 1e-15;
     let mut h: Vec<Complex<f64>> = num
         .iter()
@@ -103,26 +127,35 @@ pub fn drs(x: &[f64], p: &DrsParams) -> Result<Separation, DspError> {
         .collect();
     let transfer_magnitude = h[..=n / 2].iter().map(|c| c.norm()).collect();
     planner.plan_fft_inverse(n).process(&mut h);
-    // the filter, two-sided: circular index m >= N/2 is the lag m - N
+    // the filter, two-sided: circular index m >= N/2 is the lag m - N. H is Hermitian, so h
+    // is real and the convolution runs on real FFTs.
     let len = x.len() + n;
     let l = len.next_power_of_two();
-    let mut hh = vec![Complex::new(0.0, 0.0); l];
+    let fwd = real.plan_fft_forward(l);
+    let inv = real.plan_fft_inverse(l);
+    let mut hh = fwd.make_input_vec();
     for (m, c) in h.iter().enumerate() {
         let idx = if m < n / 2 { m } else { l - (n - m) };
-        hh[idx] = c / n as f64;
+        hh[idx] = c.re / n as f64;
     }
-    let mut xd = vec![Complex::new(0.0, 0.0); l];
-    for i in p.delay..x.len() {
-        xd[i] = Complex::new(x[i - p.delay], 0.0);
-    }
-    let big = planner.plan_fft_forward(l);
-    big.process(&mut hh);
-    big.process(&mut xd);
-    for (v, g) in xd.iter_mut().zip(&hh) {
+    let mut xd = fwd.make_input_vec();
+    xd[p.delay..x.len()].copy_from_slice(&x[..x.len() - p.delay]);
+    let mut hs = fwd.make_output_vec();
+    let mut xs = fwd.make_output_vec();
+    // the buffers match the plans by construction
+    let _ = fwd.process(&mut hh, &mut hs);
+    let _ = fwd.process(&mut xd, &mut xs);
+    for (v, g) in xs.iter_mut().zip(&hs) {
         *v *= g;
     }
-    planner.plan_fft_inverse(l).process(&mut xd);
-    let periodic: Vec<f64> = xd[..x.len()].iter().map(|c| c.re / l as f64).collect();
+    // the inverse needs a real DC and Nyquist bin; rounding leaves tiny imaginary parts
+    xs[0].im = 0.0;
+    if let Some(last) = xs.last_mut() {
+        last.im = 0.0;
+    }
+    let mut out = inv.make_output_vec();
+    let _ = inv.process(&mut xs, &mut out);
+    let periodic: Vec<f64> = out[..x.len()].iter().map(|v| v / l as f64).collect();
     let residual = x.iter().zip(&periodic).map(|(a, b)| a - b).collect();
     Ok(Separation {
         periodic,

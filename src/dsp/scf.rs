@@ -4,7 +4,7 @@
 //! the spectral coherence, and the dB comparison the paper plots.
 
 use super::DspError;
-use super::spectrum::{hann, welch_csd};
+use super::spectrum::{hann, welch_csd3};
 use rustfft::{FftPlanner, num_complex::Complex};
 use std::f64::consts::PI;
 
@@ -32,23 +32,24 @@ pub fn slice(x: &[f64], fs: f64, alpha_hz: f64, nfft: usize) -> Result<Slice, Ds
         });
     }
     let w = PI * alpha_hz / fs;
-    let u: Vec<Complex<f64>> = x
-        .iter()
-        .enumerate()
-        .map(|(n, &v)| Complex::from_polar(v, -w * n as f64))
-        .collect();
-    let v: Vec<Complex<f64>> = x
-        .iter()
-        .enumerate()
-        .map(|(n, &v)| Complex::from_polar(v, w * n as f64))
-        .collect();
-    let two_sided = welch_csd(&u, &v, fs, nfft);
-    let pu = welch_csd(&u, &u, fs, nfft);
-    let pv = welch_csd(&v, &v, fs, nfft);
+    // the phasor e^{-j w n} by recurrence, re-anchored exactly every 1024 samples
+    let step = Complex::from_polar(1.0, -w);
+    let mut u = Vec::with_capacity(x.len());
+    let mut v = Vec::with_capacity(x.len());
+    let mut ph = Complex::new(1.0, 0.0);
+    for (n, &xv) in x.iter().enumerate() {
+        if n % 1024 == 0 {
+            ph = Complex::from_polar(1.0, -w * n as f64);
+        }
+        u.push(ph * xv);
+        v.push(ph.conj() * xv);
+        ph *= step;
+    }
+    let (two_sided, pu, pv) = welch_csd3(&u, &v, fs, nfft);
     let half = nfft / 2;
     let coherence = (0..=half)
         .map(|k| {
-            let d = (pu[k].re * pv[k].re).sqrt();
+            let d = (pu[k] * pv[k]).sqrt();
             if d > 0.0 {
                 two_sided[k].norm() / d
             } else {
@@ -158,7 +159,8 @@ pub fn fast_sc(x: &[f64], fs: f64, nw: usize, alpha_max_hz: f64) -> Result<ScMap
         ((c * c + s * s).sqrt() / w2).max(0.5)
     };
     let scale = 1.0 / (k as f64 * fs * w2);
-    let p_max = (alpha_max_hz / df).round() as usize + 1;
+    // shifts whose half-bin neighbourhood reaches [0, alpha_max]
+    let p_max = (alpha_max_hz / df + 0.5).floor() as usize;
     let mut out = vec![vec![Complex::new(0.0, 0.0); nf]; na];
     let mut planner = FftPlanner::new();
     let fft = planner.plan_fft_forward(la);

@@ -39,6 +39,54 @@ pub fn welch_psd(x: &[f64], fs: f64, nfft: usize) -> Vec<f64> {
         .collect()
 }
 
+/// The three Welch spectra S_uv, S_uu, S_vv in one pass (two FFTs per segment).
+pub fn welch_csd3(
+    u: &[Complex<f64>],
+    v: &[Complex<f64>],
+    fs: f64,
+    nfft: usize,
+) -> (Vec<Complex<f64>>, Vec<f64>, Vec<f64>) {
+    let n = u.len().min(v.len());
+    let w = hann(nfft);
+    let norm: f64 = w.iter().map(|x| x * x).sum();
+    let fft = FftPlanner::new().plan_fft_forward(nfft);
+    let mut uv = vec![Complex::new(0.0, 0.0); nfft];
+    let mut uu = vec![0.0; nfft];
+    let mut vv = vec![0.0; nfft];
+    let mut bu = vec![Complex::new(0.0, 0.0); nfft];
+    let mut bv = vec![Complex::new(0.0, 0.0); nfft];
+    let mut scratch = vec![Complex::new(0.0, 0.0); fft.get_inplace_scratch_len()];
+    let hop = nfft / 2;
+    let mut segments = 0usize;
+    let mut start = 0;
+    while start + nfft <= n {
+        let mu = u[start..start + nfft].iter().sum::<Complex<f64>>() / nfft as f64;
+        let mv = v[start..start + nfft].iter().sum::<Complex<f64>>() / nfft as f64;
+        for i in 0..nfft {
+            bu[i] = (u[start + i] - mu) * w[i];
+            bv[i] = (v[start + i] - mv) * w[i];
+        }
+        fft.process_with_scratch(&mut bu, &mut scratch);
+        fft.process_with_scratch(&mut bv, &mut scratch);
+        for i in 0..nfft {
+            uv[i] += bu[i] * bv[i].conj();
+            uu[i] += bu[i].norm_sqr();
+            vv[i] += bv[i].norm_sqr();
+        }
+        segments += 1;
+        start += hop;
+    }
+    let scale = if segments > 0 {
+        1.0 / (segments as f64 * fs * norm)
+    } else {
+        0.0
+    };
+    uv.iter_mut().for_each(|a| *a *= scale);
+    uu.iter_mut().for_each(|a| *a *= scale);
+    vv.iter_mut().for_each(|a| *a *= scale);
+    (uv, uu, vv)
+}
+
 /// Two-sided Welch cross spectral density E[U(f) V*(f)] / (fs sum w^2) of complex signals,
 /// Hann window, 50 % overlap; bin k at k fs / nfft (k >= nfft / 2 are negative frequencies).
 pub fn welch_csd(
