@@ -21,3 +21,4 @@ pub mod msgs;
 pub mod offline;
 pub mod report;
 pub mod rig;
+pub mod ros;

@@ -44,6 +44,12 @@ enum Command {
         #[arg(long, value_name = "DIR", default_value = "diagnosis")]
         out: PathBuf,
     },
+    /// The simulator node: publishes accel, tacho and state (real-time paced) and records
+    /// them to MCAP.
+    Sim(SimArgs),
+    /// The diagnostic node: subscribes to accel and tacho, publishes residual, sc_slice,
+    /// alarm and /diagnostics; prints alarms (one JSON object per line on stdout).
+    Diag(DiagArgs),
     /// Print or check configuration files.
     Config {
         /// Print the full default configuration, with comments and units.
@@ -80,6 +86,87 @@ struct RigArgs {
     /// Override any configuration field, e.g. --set fault.onset_s=2 (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
+}
+
+#[derive(Args, Clone)]
+struct RosArgs {
+    /// Namespace of the topics (accel, tacho, state, ...).
+    #[arg(long, default_value = "/rig")]
+    namespace: String,
+    /// Node name.
+    #[arg(long)]
+    node_name: Option<String>,
+    /// QoS reliability of the streams: reliable or best_effort.
+    #[arg(long, default_value = "reliable")]
+    qos_reliability: String,
+    /// QoS keep-last depth of the streams.
+    #[arg(long, default_value_t = 10)]
+    qos_depth: usize,
+    /// DDS domain (default: ROS_DOMAIN_ID, else 0).
+    #[arg(long)]
+    domain_id: Option<u16>,
+}
+
+impl RosArgs {
+    fn options(&self, default_name: &str) -> Result<rigsim::ros::RosOptions> {
+        let reliable = match self.qos_reliability.as_str() {
+            "reliable" => true,
+            "best_effort" => false,
+            other => bail!("--qos-reliability `{other}`: reliable or best_effort"),
+        };
+        rigsim::offline::check_namespace(&self.namespace)?;
+        Ok(rigsim::ros::RosOptions {
+            namespace: self.namespace.clone(),
+            node_name: self
+                .node_name
+                .clone()
+                .unwrap_or_else(|| default_name.to_string()),
+            reliable,
+            depth: self.qos_depth,
+            domain_id: self.domain_id,
+        })
+    }
+}
+
+#[derive(Args)]
+struct SimArgs {
+    #[command(flatten)]
+    rig: RigArgs,
+    #[command(flatten)]
+    ros: RosArgs,
+    /// Pace: R times real time, or `max` (as fast as subscribers take it; publishes /clock).
+    #[arg(long, default_value = "1")]
+    rate: rigsim::ros::sim::Rate,
+    /// Stop after S simulated seconds (default: run until stopped).
+    #[arg(long)]
+    seconds: Option<f64>,
+    /// Record the published messages to this MCAP file.
+    #[arg(long, value_name = "BAG")]
+    record: Option<PathBuf>,
+    /// Overwrite an existing recording.
+    #[arg(long)]
+    force: bool,
+}
+
+#[derive(Args)]
+struct DiagArgs {
+    #[command(flatten)]
+    ros: RosArgs,
+    /// Analysis window (s, rounded to whole revolutions).
+    #[arg(long, default_value_t = 5.0)]
+    window: f64,
+    /// New signal between analyses (s).
+    #[arg(long, default_value_t = 1.0)]
+    hop: f64,
+    /// Windows a new verdict must persist before the alarm changes.
+    #[arg(long, default_value_t = 2)]
+    hysteresis: u32,
+    /// Stop after S seconds of received signal.
+    #[arg(long)]
+    seconds: Option<f64>,
+    /// Stop when no data arrived for S seconds after the stream started.
+    #[arg(long)]
+    idle_timeout: Option<f64>,
 }
 
 #[derive(Args)]
@@ -216,6 +303,65 @@ fn run(cli: Cli) -> Result<()> {
                     anchor_ns: now_ns(),
                 },
             )
+        }
+        Command::Sim(a) => {
+            let cfg = load_config(&a.rig)?;
+            let stop = install_stop()?;
+            let opts = rigsim::ros::sim::SimOptions {
+                rate: a.rate,
+                seconds: a.seconds,
+                record: a.record.clone(),
+                force: a.force,
+                ros: a.ros.options("rigsim_sim")?,
+            };
+            let s = rigsim::ros::sim::run(&cfg, &opts, &stop)?;
+            eprintln!(
+                "rigsim sim: {} blocks ({:.1} s simulated){}; publication lateness p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms; {} late blocks; drift at the end {:.3} ms{}",
+                s.blocks,
+                s.simulated_s,
+                if s.interrupted { ", interrupted" } else { "" },
+                s.lateness_p50_ms,
+                s.lateness_p99_ms,
+                s.lateness_max_ms,
+                s.late_blocks,
+                s.final_drift_ms,
+                match &a.record {
+                    Some(p) => format!(
+                        "; recorded {} messages to {}",
+                        s.recorded_messages,
+                        p.display()
+                    ),
+                    None => String::new(),
+                }
+            );
+            Ok(())
+        }
+        Command::Diag(a) => {
+            let stop = install_stop()?;
+            let opts = rigsim::ros::diag::DiagOptions {
+                window_s: a.window,
+                hop_s: a.hop,
+                hysteresis: a.hysteresis,
+                seconds: a.seconds,
+                idle_timeout_s: a.idle_timeout.unwrap_or(f64::INFINITY),
+                ros: a.ros.options("rigsim_diag")?,
+            };
+            let received = rigsim::ros::diag::run(&opts, &stop, |e| {
+                if let Ok(line) = serde_json::to_string(e) {
+                    println!("{line}");
+                }
+                if let rigsim::ros::diag::DiagEvent::Alarm {
+                    verdict,
+                    t_s,
+                    reason,
+                    ..
+                } = e
+                {
+                    eprintln!("rigsim diag: ALARM {verdict} at t = {t_s:.1} s: {reason}");
+                }
+            })?;
+            eprintln!("rigsim diag: received {received} samples");
+            Ok(())
         }
         Command::Diagnose { bag, baseline, out } => {
             let bar = ProgressBar::new_spinner();

@@ -11,6 +11,14 @@ use serde::{Deserialize, Serialize, de::DeserializeOwned};
 pub const ACCEL_BLOCK_MSG: &str = include_str!("../msgs/rigsim_msgs/msg/AccelBlock.msg");
 pub const TACHO_BLOCK_MSG: &str = include_str!("../msgs/rigsim_msgs/msg/TachoBlock.msg");
 pub const RIG_STATE_MSG: &str = include_str!("../msgs/rigsim_msgs/msg/RigState.msg");
+pub const SPECTRAL_SLICE_MSG: &str = include_str!("../msgs/rigsim_msgs/msg/SpectralSlice.msg");
+pub const BEARING_ALARM_MSG: &str = include_str!("../msgs/rigsim_msgs/msg/BearingAlarm.msg");
+/// `diagnostic_msgs/DiagnosticArray` and its parts.
+pub const DIAGNOSTIC_ARRAY_MSG: &str = "std_msgs/Header header\nDiagnosticStatus[] status\n";
+pub const DIAGNOSTIC_STATUS_MSG: &str = "byte OK=0\nbyte WARN=1\nbyte ERROR=2\nbyte STALE=3\nbyte level\nstring name\nstring message\nstring hardware_id\nKeyValue[] values\n";
+pub const KEY_VALUE_MSG: &str = "string key\nstring value\n";
+/// `rosgraph_msgs/Clock`.
+pub const CLOCK_MSG: &str = "builtin_interfaces/Time clock\n";
 /// `std_msgs/Header` (ROS 2 Humble and later).
 pub const HEADER_MSG: &str = "builtin_interfaces/Time stamp\nstring frame_id\n";
 /// `builtin_interfaces/Time`.
@@ -77,6 +85,70 @@ pub struct RigState {
     pub fault_growth_per_s: f64,
     pub seed: u64,
     pub config_toml: String,
+}
+
+/// rigsim_msgs/SpectralSlice
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct SpectralSlice {
+    pub header: Header,
+    pub signal: String,
+    pub alpha_hz: f64,
+    pub f0_hz: f64,
+    pub df_hz: f64,
+    pub level_db: Vec<f32>,
+    pub baseline_db: Vec<f32>,
+    pub difference_db: Vec<f32>,
+}
+
+/// rigsim_msgs/BearingAlarm
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct BearingAlarm {
+    pub header: Header,
+    pub level: u8,
+    pub bearing: u8,
+    pub fault_class: String,
+    pub verdict: String,
+    pub indicator_db: f64,
+    pub threshold_db: f64,
+    pub window_first_sample_index: u64,
+    pub window_samples: u64,
+    pub message: String,
+}
+
+impl BearingAlarm {
+    pub const OK: u8 = 0;
+    pub const WARN: u8 = 1;
+    pub const ERROR: u8 = 2;
+}
+
+/// diagnostic_msgs/KeyValue
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct KeyValue {
+    pub key: String,
+    pub value: String,
+}
+
+/// diagnostic_msgs/DiagnosticStatus
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct DiagnosticStatus {
+    pub level: u8,
+    pub name: String,
+    pub message: String,
+    pub hardware_id: String,
+    pub values: Vec<KeyValue>,
+}
+
+/// diagnostic_msgs/DiagnosticArray
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct DiagnosticArray {
+    pub header: Header,
+    pub status: Vec<DiagnosticStatus>,
+}
+
+/// rosgraph_msgs/Clock
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct Clock {
+    pub clock: Time,
 }
 
 /// A ROS 2 message type of this package.
@@ -169,6 +241,40 @@ pub fn from_cdr<T: RosMessage>(data: &[u8]) -> Result<T, CdrError> {
             type_name: T::TYPE_NAME.to_string(),
             message: e.to_string(),
         })
+}
+
+impl RosMessage for SpectralSlice {
+    const TYPE_NAME: &'static str = "rigsim_msgs/msg/SpectralSlice";
+    const DEFINITION: &'static str = SPECTRAL_SLICE_MSG;
+    const DEPENDENCIES: &'static [(&'static str, &'static str)] = HEADER_DEPS;
+}
+impl RosMessage for BearingAlarm {
+    const TYPE_NAME: &'static str = "rigsim_msgs/msg/BearingAlarm";
+    const DEFINITION: &'static str = BEARING_ALARM_MSG;
+    const DEPENDENCIES: &'static [(&'static str, &'static str)] = HEADER_DEPS;
+}
+impl RosMessage for DiagnosticArray {
+    const TYPE_NAME: &'static str = "diagnostic_msgs/msg/DiagnosticArray";
+    const DEFINITION: &'static str = DIAGNOSTIC_ARRAY_MSG;
+    const DEPENDENCIES: &'static [(&'static str, &'static str)] = &[
+        ("std_msgs/Header", HEADER_MSG),
+        ("builtin_interfaces/Time", TIME_MSG),
+        ("diagnostic_msgs/DiagnosticStatus", DIAGNOSTIC_STATUS_MSG),
+        ("diagnostic_msgs/KeyValue", KEY_VALUE_MSG),
+    ];
+}
+impl RosMessage for Clock {
+    const TYPE_NAME: &'static str = "rosgraph_msgs/msg/Clock";
+    const DEFINITION: &'static str = CLOCK_MSG;
+    const DEPENDENCIES: &'static [(&'static str, &'static str)] =
+        &[("builtin_interfaces/Time", TIME_MSG)];
+}
+
+/// The (package, type) pair ros2-client names a type by.
+pub fn package_and_name<T: RosMessage>() -> (&'static str, &'static str) {
+    let pkg = T::TYPE_NAME.split('/').next().unwrap_or_default();
+    let name = T::TYPE_NAME.rsplit('/').next().unwrap_or_default();
+    (pkg, name)
 }
 
 pub mod dynamic;

@@ -9,6 +9,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/AccelBlock.msg"
   "msg/TachoBlock.msg"
   "msg/RigState.msg"
+  "msg/SpectralSlice.msg"
+  "msg/BearingAlarm.msg"
   DEPENDENCIES std_msgs
 )
 

@@ -1,0 +1,143 @@
+//! The ROS 2 edge (ros2-client, pure Rust DDS): context and discovery range, QoS, and the
+//! simulator and diagnostic nodes. A thin layer: the work is done by `daq`, `diag` and `bag`.
+
+pub mod diag;
+pub mod sim;
+
+use crate::msgs::{RosMessage, package_and_name};
+use ros2_client::qos::{Durability, History, WhenFull};
+use ros2_client::{Context, MessageTypeName, Name, Node, NodeName, NodeOptions, QosProfile};
+use std::net::Ipv4Addr;
+use std::time::Duration;
+
+#[derive(Debug, thiserror::Error)]
+pub enum RosError {
+    #[error("ROS_DOMAIN_ID `{0}`: must be an integer 0..=232")]
+    Domain(String),
+    #[error("cannot start DDS: {0}")]
+    Dds(String),
+    #[error("node or topic name: {0}")]
+    Name(String),
+}
+
+/// How the nodes appear on the ROS graph.
+#[derive(Debug, Clone)]
+pub struct RosOptions {
+    pub namespace: String,
+    pub node_name: String,
+    pub reliable: bool,
+    pub depth: usize,
+    /// None: from ROS_DOMAIN_ID (default 0)
+    pub domain_id: Option<u16>,
+}
+
+impl RosOptions {
+    pub fn new(node_name: &str) -> Self {
+        RosOptions {
+            namespace: "/rig".into(),
+            node_name: node_name.into(),
+            reliable: true,
+            depth: 10,
+            domain_id: None,
+        }
+    }
+}
+
+/// The domain id: the option, else ROS_DOMAIN_ID, else 0.
+pub fn domain_id(opt: Option<u16>) -> Result<u16, RosError> {
+    if let Some(d) = opt {
+        return Ok(d);
+    }
+    match std::env::var("ROS_DOMAIN_ID") {
+        Ok(s) if !s.trim().is_empty() => s
+            .trim()
+            .parse::<u16>()
+            .ok()
+            .filter(|d| *d <= 232)
+            .ok_or(RosError::Domain(s)),
+        _ => Ok(0),
+    }
+}
+
+/// True when ROS_LOCALHOST_ONLY=1 or ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (or OFF).
+pub fn localhost_only() -> bool {
+    let only = std::env::var("ROS_LOCALHOST_ONLY")
+        .map(|v| v.trim() == "1")
+        .unwrap_or(false);
+    let range = std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE")
+        .map(|v| matches!(v.trim().to_ascii_uppercase().as_str(), "LOCALHOST" | "OFF"))
+        .unwrap_or(false);
+    only || range
+}
+
+/// A DDS context honouring ROS_DOMAIN_ID and the localhost-only settings (which
+/// ros2-client does not read itself).
+pub fn context(opts: &RosOptions) -> Result<Context, RosError> {
+    let domain = domain_id(opts.domain_id)?;
+    let mut b = ros2_client::dds::rustdds::DomainParticipantBuilder::new(domain);
+    if localhost_only() {
+        b = b.with_only_networks([Ipv4Addr::LOCALHOST]);
+    }
+    let dp = b.build().map_err(|e| RosError::Dds(format!("{e:?}")))?;
+    Context::from_domain_participant(dp).map_err(|e| RosError::Dds(format!("{e:?}")))
+}
+
+pub fn node(ctx: &Context, opts: &RosOptions) -> Result<Node, RosError> {
+    let name = NodeName::new(&opts.namespace, &opts.node_name)
+        .map_err(|e| RosError::Name(format!("{e:?}")))?;
+    ctx.new_node(name, NodeOptions::new().enable_rosout(true))
+        .map_err(|e| RosError::Dds(format!("{e:?}")))
+}
+
+/// The sample streams: reliable (never blocking the pacing loop for long) or best effort,
+/// keep-last depth, volatile.
+pub fn stream_qos(opts: &RosOptions) -> QosProfile {
+    let q = QosProfile::default()
+        .durability(Durability::Volatile)
+        .history(History::KeepLast {
+            depth: opts.depth.max(1),
+        });
+    if opts.reliable {
+        q.reliability_reliable(WhenFull::Wait(Duration::from_millis(20)))
+    } else {
+        q.reliability_best_effort()
+    }
+}
+
+/// The latched state: reliable, transient local, depth 1.
+pub fn latched_qos() -> QosProfile {
+    QosProfile::default()
+        .durability(Durability::TransientLocal)
+        .history(History::KeepLast { depth: 1 })
+        .reliability_reliable(WhenFull::Wait(Duration::from_millis(100)))
+}
+
+/// A topic of a rigsim message type, relative to the node namespace unless `absolute`.
+pub fn topic<T: RosMessage>(
+    node: &mut Node,
+    name: &str,
+    qos: &QosProfile,
+) -> Result<ros2_client::dds::rustdds::Topic, RosError> {
+    let (ns, base) = match name.strip_prefix('/') {
+        Some(abs) => ("/", abs),
+        None => ("", name),
+    };
+    let n = Name::new(ns, base).map_err(|e| RosError::Name(format!("{name}: {e:?}")))?;
+    let (pkg, ty) = package_and_name::<T>();
+    node.create_topic(&n, MessageTypeName::new(pkg, ty), qos)
+        .map_err(|e| RosError::Dds(format!("topic {name}: {e:?}")))
+}
+
+/// Runs the node's spinner (discovery, parameters, rosout) on its own thread.
+pub fn spin(node: &mut Node) -> Result<(), RosError> {
+    let spinner = node
+        .spinner()
+        .map_err(|e| RosError::Dds(format!("{e:?}")))?;
+    std::thread::Builder::new()
+        .name("ros-spinner".into())
+        .spawn(move || {
+            let _ = smol::block_on(spinner.spin());
+        })
+        .map_err(|e| RosError::Dds(e.to_string()))?;
+    Ok(())
+}

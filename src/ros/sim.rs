@@ -1,0 +1,274 @@
+//! `rigsim sim`: the simulator node. A producer thread steps the rig ahead of time; the
+//! publishing loop sends each block on a wall-clock deadline computed from one anchor (no
+//! drift), and records the same messages to MCAP.
+
+use super::{RosError, RosOptions, latched_qos, node, spin, stream_qos, topic};
+use crate::bag::{BagError, BagWriter, QosProfile as BagQos};
+use crate::config::RigConfig;
+use crate::daq::{Block, Daq, DaqError, stamp_ns};
+use crate::msgs::{AccelBlock, Clock, RigState, TachoBlock, Time};
+use crate::offline::{block_messages, rig_state, topic as bag_topic};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+/// Pacing: R times real time, or as fast as the consumers take the data.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Rate {
+    Factor(f64),
+    Max,
+}
+
+impl std::str::FromStr for Rate {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Rate, String> {
+        if s == "max" {
+            return Ok(Rate::Max);
+        }
+        match s.parse::<f64>() {
+            Ok(r) if r.is_finite() && r > 0.0 => Ok(Rate::Factor(r)),
+            _ => Err(format!(
+                "`{s}`: a positive number (times real time) or `max`"
+            )),
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct SimOptions {
+    pub rate: Rate,
+    pub seconds: Option<f64>,
+    pub record: Option<PathBuf>,
+    pub force: bool,
+    pub ros: RosOptions,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    #[error(transparent)]
+    Ros(#[from] RosError),
+    #[error(transparent)]
+    Daq(#[from] DaqError),
+    #[error(transparent)]
+    Bag(#[from] BagError),
+    #[error("publishing on {topic} failed: {message}")]
+    Publish { topic: String, message: String },
+}
+
+/// Figures of a run.
+#[derive(Debug, Clone, Default)]
+pub struct SimStats {
+    pub blocks: u64,
+    pub simulated_s: f64,
+    pub late_blocks: u64,
+    pub lateness_p50_ms: f64,
+    pub lateness_p99_ms: f64,
+    pub lateness_max_ms: f64,
+    /// publication time of the last block minus its deadline
+    pub final_drift_ms: f64,
+    pub interrupted: bool,
+    pub recorded_messages: u64,
+}
+
+fn now_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos() as u64)
+        .unwrap_or(0)
+}
+
+fn publish<M: serde::Serialize + Clone + std::fmt::Debug>(
+    p: &ros2_client::Publisher<M>,
+    msg: M,
+    name: &str,
+    max_mode: bool,
+    stop: &AtomicBool,
+) -> Result<(), SimError> {
+    let mut m = msg;
+    loop {
+        match p.publish(m) {
+            Ok(()) => return Ok(()),
+            Err(ros2_client::WriteError::WouldBlock { data })
+                if max_mode && !stop.load(Ordering::Relaxed) =>
+            {
+                // the reliable window is full: the consumers set the pace
+                m = data;
+            }
+            Err(e) => {
+                return Err(SimError::Publish {
+                    topic: name.into(),
+                    message: format!("{e:?}"),
+                });
+            }
+        }
+    }
+}
+
+fn percentile(v: &mut [f64], p: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[((v.len() - 1) as f64 * p).round() as usize]
+}
+
+/// Runs the node until `seconds` of simulated time or `stop`.
+pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &AtomicBool) -> Result<SimStats, SimError> {
+    let fs = cfg.daq.sample_rate_hz;
+    let block_s = cfg.daq.block_size as f64 / fs;
+    let total_blocks = opts.seconds.map(|s| (s / block_s).ceil() as u64);
+    // the model first: a bad model must not leave an empty bag or a half-started node
+    let mut daq = Daq::new(cfg)?;
+    let mut bag = match &opts.record {
+        Some(p) => Some(BagWriter::create(p, opts.force)?),
+        None => None,
+    };
+    let ctx = super::context(&opts.ros)?;
+    let mut n = node(&ctx, &opts.ros)?;
+    let sq = stream_qos(&opts.ros);
+    let t_accel = topic::<AccelBlock>(&mut n, "accel", &sq)?;
+    let t_tacho = topic::<TachoBlock>(&mut n, "tacho", &sq)?;
+    let t_state = topic::<RigState>(&mut n, "state", &latched_qos())?;
+    let p_accel = n
+        .create_publisher::<AccelBlock>(&t_accel, None)
+        .map_err(|e| RosError::Dds(format!("{e:?}")))?;
+    let p_tacho = n
+        .create_publisher::<TachoBlock>(&t_tacho, None)
+        .map_err(|e| RosError::Dds(format!("{e:?}")))?;
+    let p_state = n
+        .create_publisher::<RigState>(&t_state, None)
+        .map_err(|e| RosError::Dds(format!("{e:?}")))?;
+    let sim_time = opts.rate != Rate::Factor(1.0);
+    let p_clock = if sim_time {
+        let q = ros2_client::QosProfile::default()
+            .reliability_best_effort()
+            .history(ros2_client::qos::History::KeepLast { depth: 1 });
+        let t = topic::<Clock>(&mut n, "/clock", &q)?;
+        Some(
+            n.create_publisher::<Clock>(&t, None)
+                .map_err(|e| RosError::Dds(format!("{e:?}")))?,
+        )
+    } else {
+        None
+    };
+    spin(&mut n)?;
+    let ns = opts.ros.namespace.clone();
+    let bq = BagQos {
+        reliable: opts.ros.reliable,
+        transient_local: false,
+        depth: opts.ros.depth as u32,
+    };
+    let channels = match &mut bag {
+        Some(b) => Some((
+            b.add_topic::<RigState>(&bag_topic(&ns, "state"), BagQos::latched())?,
+            b.add_topic::<AccelBlock>(&bag_topic(&ns, "accel"), bq)?,
+            b.add_topic::<TachoBlock>(&bag_topic(&ns, "tacho"), bq)?,
+        )),
+        None => None,
+    };
+    let anchor = now_ns();
+    let state = rig_state(cfg, anchor);
+    publish(&p_state, state.clone(), "state", false, stop)?;
+    if let (Some(b), Some((cs, _, _))) = (&mut bag, &channels) {
+        b.write(*cs, anchor, anchor, &state)?;
+    }
+
+    // producer: the rig runs ahead, bounded by the channel
+    let (tx, rx) = mpsc::sync_channel::<Block>(16);
+    let producer_stop = std::sync::Arc::new(AtomicBool::new(false));
+    let ps = producer_stop.clone();
+    let producer = std::thread::Builder::new()
+        .name("rig".into())
+        .spawn(move || {
+            let mut k = 0u64;
+            while !ps.load(Ordering::Relaxed) && total_blocks.is_none_or(|t| k < t) {
+                if tx.send(daq.next_block()).is_err() {
+                    break;
+                }
+                k += 1;
+            }
+        })
+        .map_err(|e| RosError::Dds(e.to_string()))?;
+
+    let max_mode = opts.rate == Rate::Max;
+    let factor = match opts.rate {
+        Rate::Factor(r) => r,
+        Rate::Max => f64::INFINITY,
+    };
+    let t0 = Instant::now();
+    let mut lateness = Vec::new();
+    let mut stats = SimStats::default();
+    let mut warned_at: Option<Instant> = None;
+    let result = (|| -> Result<(), SimError> {
+        loop {
+            if stop.load(Ordering::Relaxed) {
+                stats.interrupted = true;
+                break;
+            }
+            let b = match rx.recv_timeout(Duration::from_millis(200)) {
+                Ok(b) => b,
+                Err(mpsc::RecvTimeoutError::Timeout) => continue,
+                Err(mpsc::RecvTimeoutError::Disconnected) => break,
+            };
+            let k = stats.blocks;
+            if !max_mode {
+                // the block is "acquired" when its last sample is: deadline from the anchor
+                let deadline = t0 + Duration::from_secs_f64((k + 1) as f64 * block_s / factor);
+                let now = Instant::now();
+                if deadline > now {
+                    std::thread::sleep(deadline - now);
+                }
+                let late = Instant::now()
+                    .saturating_duration_since(deadline)
+                    .as_secs_f64()
+                    * 1e3;
+                lateness.push(late);
+                stats.final_drift_ms = late;
+                if late > 1000.0 * block_s {
+                    stats.late_blocks += 1;
+                    if warned_at.is_none_or(|w| w.elapsed() > Duration::from_secs(5)) {
+                        eprintln!(
+                            "rigsim sim: WARNING: the model cannot keep up with {factor}x real time: {} late blocks so far ({late:.0} ms behind)",
+                            stats.late_blocks
+                        );
+                        warned_at = Some(Instant::now());
+                    }
+                }
+            }
+            let (accel, tacho) = block_messages(cfg, anchor, &b);
+            let t = stamp_ns(anchor, b.first_sample_index, fs);
+            if let Some(pc) = &p_clock {
+                let end = stamp_ns(anchor, b.first_sample_index + b.samples.len() as u64, fs);
+                let _ = pc.publish(Clock {
+                    clock: Time::from_nanos(end),
+                });
+            }
+            if let (Some(bg), Some((_, ca, ct))) = (&mut bag, &channels) {
+                bg.write(*ca, t, t, &accel)?;
+                bg.write(*ct, t, t, &tacho)?;
+                if k % 10 == 9 {
+                    bg.flush()?;
+                }
+            }
+            publish(&p_accel, accel, "accel", max_mode, stop)?;
+            publish(&p_tacho, tacho, "tacho", max_mode, stop)?;
+            stats.blocks += 1;
+        }
+        Ok(())
+    })();
+    producer_stop.store(true, Ordering::Relaxed);
+    drop(rx);
+    let _ = producer.join();
+    if let Some(b) = bag {
+        stats.recorded_messages = b.finish()?;
+    }
+    result?;
+    stats.simulated_s = stats.blocks as f64 * block_s;
+    stats.lateness_p50_ms = percentile(&mut lateness.clone(), 0.5);
+    stats.lateness_p99_ms = percentile(&mut lateness.clone(), 0.99);
+    stats.lateness_max_ms = lateness.iter().cloned().fold(0.0, f64::max);
+    // let DDS deliver what is queued before the context goes
+    std::thread::sleep(Duration::from_millis(300));
+    Ok(stats)
+}
