@@ -50,6 +50,21 @@ enum Command {
     /// The diagnostic node: subscribes to accel and tacho, publishes residual, sc_slice,
     /// alarm and /diagnostics; prints alarms (one JSON object per line on stdout).
     Diag(DiagArgs),
+    /// Publish a bag's accel, tacho and state at their recorded pace.
+    Replay {
+        bag: PathBuf,
+        #[command(flatten)]
+        ros: RosArgs,
+        /// Times the recorded speed.
+        #[arg(long, default_value_t = 1.0)]
+        rate: f64,
+        /// Start again at the end.
+        #[arg(long = "loop")]
+        looped: bool,
+        /// Skip the first S seconds.
+        #[arg(long, default_value_t = 0.0)]
+        start: f64,
+    },
     /// Print or check configuration files.
     Config {
         /// Print the full default configuration, with comments and units.
@@ -334,6 +349,24 @@ fn run(cli: Cli) -> Result<()> {
                     None => String::new(),
                 }
             );
+            Ok(())
+        }
+        Command::Replay {
+            bag,
+            ros,
+            rate,
+            looped,
+            start,
+        } => {
+            let stop = install_stop()?;
+            let opts = rigsim::ros::replay::ReplayOptions {
+                rate,
+                looped,
+                start_s: start,
+                ros: ros.options("rigsim_replay")?,
+            };
+            let n = rigsim::ros::replay::run(&bag, &opts, &stop)?;
+            eprintln!("rigsim replay: published {n} blocks from {}", bag.display());
             Ok(())
         }
         Command::Diag(a) => {

@@ -2,6 +2,7 @@
 //! simulator and diagnostic nodes. A thin layer: the work is done by `daq`, `diag` and `bag`.
 
 pub mod diag;
+pub mod replay;
 pub mod sim;
 
 use crate::msgs::{RosMessage, package_and_name};

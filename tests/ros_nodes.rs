@@ -1,0 +1,225 @@
+//! End to end over DDS: `rigsim sim`, `rigsim diag` and `rigsim replay` as separate
+//! processes. Every run happens inside its own private loopback-only network namespace
+//! (scripts/netns); this test process itself opens no sockets.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::Mutex;
+
+/// The runs are CPU-heavy (2 cores): one at a time.
+static SERIAL: Mutex<()> = Mutex::new(());
+
+fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_rigsim")
+}
+
+fn netns() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/netns")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("rigsim-ros-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+/// Runs a shell script inside a fresh network namespace; returns (status ok, stdout, stderr).
+fn in_netns(script: &str) -> (bool, String, String) {
+    let out = Command::new(netns())
+        .args(["sh", "-c", script])
+        .output()
+        .expect("scripts/netns runs");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn events(diag_out: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(diag_out)
+        .unwrap_or_default()
+        .lines()
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .collect()
+}
+
+fn alarms(ev: &[serde_json::Value]) -> Vec<(String, f64)> {
+    ev.iter()
+        .filter(|e| e["event"] == "alarm")
+        .map(|e| {
+            (
+                e["verdict"].as_str().unwrap_or("").to_string(),
+                e["t_s"].as_f64().unwrap_or(-1.0),
+            )
+        })
+        .collect()
+}
+
+/// sim (as fast as the diagnostic node takes it) with diag listening; returns diag events.
+fn live(tag: &str, sim_args: &str, seconds: f64) -> (Vec<serde_json::Value>, PathBuf, String) {
+    let out = tmp(&format!("{tag}.jsonl"));
+    let bag = tmp(&format!("{tag}.mcap"));
+    let script = format!(
+        "{b} diag --idle-timeout 4 > {o} & D=$!; {b} sim --rate max --seconds {seconds} --record {bag} --force {sim_args}; wait $D",
+        b = bin(),
+        o = out.display(),
+        bag = bag.display()
+    );
+    let (ok, _, err) = in_netns(&script);
+    assert!(ok, "{err}");
+    (events(&out), bag, err)
+}
+
+#[test]
+fn good_bearing_raises_no_alarm_and_faults_raise_the_right_one() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    // good: 22 s of simulated time, no alarm
+    let (ev, _, err) = live("good", "--seed 8101", 22.0);
+    let analyses = ev.iter().filter(|e| e["event"] == "analysis").count();
+    assert!(analyses >= 15, "only {analyses} analyses: {err}");
+    assert!(
+        alarms(&ev).is_empty(),
+        "good bearing raised {:?}",
+        alarms(&ev)
+    );
+
+    // faults appearing after a healthy start at 8 s
+    for kind in ["inner-extended", "inner-localized"] {
+        let (ev, bag, err) = live(
+            kind,
+            &format!("--seed 8102 --fault {kind} --set fault.onset_s=8"),
+            22.0,
+        );
+        let a = alarms(&ev);
+        assert!(!a.is_empty(), "{kind}: no alarm; {err}");
+        let (v, t) = &a[0];
+        assert_eq!(v, kind, "{a:?}");
+        let delay = t - 8.0;
+        eprintln!("{kind}: alarm {delay:.1} s after the onset");
+        // a 5 s window must be mostly faulty and the verdict must repeat once: <= 9 s
+        assert!(
+            delay > 0.0 && delay <= 9.0,
+            "{kind}: alarm {delay} s after the onset"
+        );
+        // the recording was finished and holds the run
+        let rec = rigsim::bag::read_recording(&bag).unwrap();
+        assert!(rec.truncated.is_none());
+        assert_eq!(rec.accel.len(), 220);
+
+        // replaying the bag drives diag to the same verdict
+        if kind == "inner-extended" {
+            let out = tmp("replay.jsonl");
+            let script = format!(
+                "{b} diag --idle-timeout 3 > {o} & D=$!; sleep 0.5; {b} replay {bag} --rate 4; wait $D",
+                b = bin(),
+                o = out.display(),
+                bag = bag.display()
+            );
+            let (ok, _, err) = in_netns(&script);
+            assert!(ok, "{err}");
+            let ra = alarms(&events(&out));
+            assert_eq!(
+                ra.first().map(|x| x.0.as_str()),
+                Some(kind),
+                "replay: {ra:?} {err}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_gap_in_the_stream_is_reported_and_a_late_diag_catches_up() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    // a recording with one block missing, replayed
+    let src = tmp("gapsrc.mcap");
+    let st = Command::new(bin())
+        .args([
+            "simulate",
+            "--seconds",
+            "8",
+            "--fault",
+            "inner-extended",
+            "--seed",
+            "8103",
+            "--force",
+            "--out",
+        ])
+        .arg(&src)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let rec = rigsim::bag::read_recording(&src).unwrap();
+    let gap = tmp("gap.mcap");
+    {
+        use rigsim::bag::{BagWriter, QosProfile};
+        let mut w = BagWriter::create(&gap, true).unwrap();
+        let ca = w
+            .add_topic::<rigsim::msgs::AccelBlock>("/rig/accel", QosProfile::stream(10))
+            .unwrap();
+        let cs = w
+            .add_topic::<rigsim::msgs::RigState>("/rig/state", QosProfile::latched())
+            .unwrap();
+        w.write(cs, 0, 0, rec.state.as_ref().unwrap()).unwrap();
+        for (i, a) in rec.accel.iter().enumerate() {
+            if i != 40 {
+                let t = a.header.stamp.to_nanos() as u64;
+                w.write(ca, t, t, a).unwrap();
+            }
+        }
+        w.finish().unwrap();
+    }
+    let out = tmp("gap.jsonl");
+    let script = format!(
+        "{b} diag --idle-timeout 3 > {o} & D=$!; sleep 0.5; {b} replay {g} --rate 8; wait $D",
+        b = bin(),
+        o = out.display(),
+        g = gap.display()
+    );
+    let (ok, _, err) = in_netns(&script);
+    assert!(ok, "{err}");
+    let ev = events(&out);
+    let gaps: Vec<_> = ev.iter().filter(|e| e["event"] == "gap").collect();
+    assert_eq!(gaps.len(), 1, "{ev:?} {err}");
+    assert_eq!(gaps[0]["expected"], 40 * 4800);
+    assert_eq!(gaps[0]["got"], 41 * 4800);
+
+    // diag started 3 s after the simulator still analyses and alarms
+    let out = tmp("late.jsonl");
+    let script = format!(
+        "{b} sim --rate 2 --seconds 20 --fault inner-extended --seed 8104 & S=$!; sleep 3; {b} diag --idle-timeout 3 > {o}; wait $S",
+        b = bin(),
+        o = out.display()
+    );
+    let (ok, _, err) = in_netns(&script);
+    assert!(ok, "{err}");
+    let a = alarms(&events(&out));
+    assert_eq!(
+        a.first().map(|x| x.0.as_str()),
+        Some("inner-extended"),
+        "{a:?} {err}"
+    );
+}
+
+#[test]
+fn sigterm_and_sigint_leave_a_finished_recording() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    for sig in ["TERM", "INT"] {
+        let bag = tmp(&format!("sig{sig}.mcap"));
+        let script = format!(
+            "{b} sim --record {bag} --force & S=$!; sleep 3; kill -{sig} $S; wait $S",
+            b = bin(),
+            bag = bag.display()
+        );
+        let (ok, _, err) = in_netns(&script);
+        assert!(ok, "SIG{sig}: {err}");
+        let buf = std::fs::read(&bag).unwrap();
+        let summary = mcap::Summary::read(&buf)
+            .unwrap()
+            .expect("finished bag has a summary");
+        assert!(summary.stats.unwrap().message_count >= 5, "SIG{sig}");
+        let rec = rigsim::bag::read_recording(&bag).unwrap();
+        assert!(rec.truncated.is_none() && rec.state.is_some());
+        assert!(err.contains("interrupted"), "{err}");
+    }
+}
