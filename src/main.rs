@@ -24,12 +24,16 @@ struct Cli {
 enum Command {
     /// Simulate offline, as fast as possible, into an MCAP bag (rosbag2 layout).
     Simulate(SimulateArgs),
-    /// Run the main job on the embedded defaults: a 10 s run with an extended inner-race
-    /// fault appearing after 3 s, written to bags/demo.mcap.
+    /// The main job on the embedded defaults: simulator and diagnostic node together over
+    /// ROS 2, an extended inner-race fault appearing after a healthy third of the run;
+    /// prints alarms as they come and records bags/demo.mcap.
     Demo {
         /// simulated seconds
-        #[arg(long, default_value_t = 10.0)]
+        #[arg(long, default_value_t = 30.0)]
         seconds: f64,
+        /// pace: times real time, or `max`
+        #[arg(long, default_value = "1")]
+        rate: rigsim::ros::sim::Rate,
     },
     /// Diagnose a bag offline: DRS separation, spectral correlation at alpha = 0 and
     /// alpha = shaft speed, envelope and kurtogram; writes summary.json (with "verdict"),
@@ -161,6 +165,9 @@ struct SimArgs {
     /// Overwrite an existing recording.
     #[arg(long)]
     force: bool,
+    /// Wait up to S seconds for a first accel subscriber before starting.
+    #[arg(long, value_name = "S")]
+    wait_for_subscriber: Option<f64>,
 }
 
 #[derive(Args)]
@@ -300,24 +307,61 @@ fn run(cli: Cli) -> Result<()> {
                 },
             )
         }
-        Command::Demo { seconds } => {
+        Command::Demo { seconds, rate } => {
+            // the simulator and the diagnostic node on the embedded defaults, an extended
+            // inner-race fault appearing after a healthy start
+            let onset = (seconds / 3.0).max(1.0);
             let cfg = RigConfig::from_layers(
                 None,
                 &[
                     "fault.kind=\"inner-extended\"".into(),
-                    "fault.onset_s=3.0".into(),
+                    format!("fault.onset_s={onset}"),
                 ],
             )?;
-            run_simulation(
-                &cfg,
-                SimulateOptions {
-                    out: PathBuf::from("bags/demo.mcap"),
-                    seconds,
-                    force: true,
-                    namespace: "/rig".into(),
-                    anchor_ns: now_ns(),
-                },
-            )
+            let stop = install_stop()?;
+            let diag_stop = Arc::new(AtomicBool::new(false));
+            let ds = diag_stop.clone();
+            let diag = std::thread::spawn(move || {
+                let opts = rigsim::ros::diag::DiagOptions {
+                    idle_timeout_s: 5.0,
+                    ..Default::default()
+                };
+                rigsim::ros::diag::run(&opts, &ds, |e| {
+                    if let rigsim::ros::diag::DiagEvent::Alarm {
+                        verdict,
+                        t_s,
+                        reason,
+                        level,
+                    } = e
+                    {
+                        println!("ALARM level {level} {verdict} at t = {t_s:.1} s: {reason}");
+                    }
+                })
+            });
+            let opts = rigsim::ros::sim::SimOptions {
+                rate,
+                seconds: Some(seconds),
+                record: Some(PathBuf::from("bags/demo.mcap")),
+                force: true,
+                ros: rigsim::ros::RosOptions::new("rigsim_sim"),
+                wait_for_subscriber_s: Some(5.0),
+            };
+            eprintln!(
+                "rigsim demo: {seconds} s of the UNSW rig, extended inner-race fault from t = {onset:.1} s; publishing on /rig/*, recording bags/demo.mcap"
+            );
+            let s = rigsim::ros::sim::run(&cfg, &opts, &stop);
+            std::thread::sleep(std::time::Duration::from_secs(2));
+            diag_stop.store(true, Ordering::SeqCst);
+            let d = diag
+                .join()
+                .map_err(|_| anyhow::anyhow!("the diagnostic node panicked"))?;
+            let s = s?;
+            d?;
+            eprintln!(
+                "rigsim demo: {} blocks published, lateness p99 {:.3} ms, {} late; bag bags/demo.mcap ({} messages)",
+                s.blocks, s.lateness_p99_ms, s.late_blocks, s.recorded_messages
+            );
+            Ok(())
         }
         Command::Sim(a) => {
             let cfg = load_config(&a.rig)?;
@@ -328,8 +372,17 @@ fn run(cli: Cli) -> Result<()> {
                 record: a.record.clone(),
                 force: a.force,
                 ros: a.ros.options("rigsim_sim")?,
+                wait_for_subscriber_s: a.wait_for_subscriber,
             };
+            let wall = std::time::Instant::now();
             let s = rigsim::ros::sim::run(&cfg, &opts, &stop)?;
+            if let Some(cpu) = rigsim::ros::process_cpu_s() {
+                eprintln!(
+                    "rigsim sim: cpu {cpu:.2} s over {:.2} s wall ({:.0} % of one core)",
+                    wall.elapsed().as_secs_f64(),
+                    100.0 * cpu / wall.elapsed().as_secs_f64()
+                );
+            }
             eprintln!(
                 "rigsim sim: {} blocks ({:.1} s simulated){}; publication lateness p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms; {} late blocks; drift at the end {:.3} ms{}",
                 s.blocks,
@@ -370,6 +423,7 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Diag(a) => {
+            let wall = std::time::Instant::now();
             let stop = install_stop()?;
             let opts = rigsim::ros::diag::DiagOptions {
                 window_s: a.window,
@@ -394,6 +448,13 @@ fn run(cli: Cli) -> Result<()> {
                 }
             })?;
             eprintln!("rigsim diag: received {received} samples");
+            if let Some(cpu) = rigsim::ros::process_cpu_s() {
+                eprintln!(
+                    "rigsim diag: cpu {cpu:.2} s over {:.2} s wall ({:.0} % of one core)",
+                    wall.elapsed().as_secs_f64(),
+                    100.0 * cpu / wall.elapsed().as_secs_f64()
+                );
+            }
             Ok(())
         }
         Command::Diagnose { bag, baseline, out } => {

@@ -142,3 +142,15 @@ pub fn spin(node: &mut Node) -> Result<(), RosError> {
         .map_err(|e| RosError::Dds(e.to_string()))?;
     Ok(())
 }
+
+/// CPU time (user + system) this process has used, seconds (Linux; None elsewhere).
+pub fn process_cpu_s() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // fields after the command name, which is in parentheses and may hold spaces
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let utime: f64 = f.get(11)?.parse().ok()?;
+    let stime: f64 = f.get(12)?.parse().ok()?;
+    // USER_HZ is 100 on Linux
+    Some((utime + stime) / 100.0)
+}

@@ -42,6 +42,8 @@ pub struct SimOptions {
     pub record: Option<PathBuf>,
     pub force: bool,
     pub ros: RosOptions,
+    /// wait up to this long for a first accel subscriber before starting
+    pub wait_for_subscriber_s: Option<f64>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -153,6 +155,17 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &AtomicBool) -> Result<SimS
         None
     };
     spin(&mut n)?;
+    if let Some(w) = opts.wait_for_subscriber_s {
+        let until = Instant::now() + Duration::from_secs_f64(w.max(0.0));
+        while p_accel.get_subscription_count(&n) == 0
+            && Instant::now() < until
+            && !stop.load(Ordering::Relaxed)
+        {
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        // let the new reader's discovery settle before the first sample
+        std::thread::sleep(Duration::from_millis(200));
+    }
     let ns = opts.ros.namespace.clone();
     let bq = BagQos {
         reliable: opts.ros.reliable,

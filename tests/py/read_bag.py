@@ -1,0 +1,34 @@
+"""Decodes a bag completely with two independent readers, from its embedded schemas only:
+rosbags (empty typestore) and mcap + mcap-ros2-support. Prints one JSON object."""
+import json
+import sys
+from pathlib import Path
+
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+
+
+def main():
+    bag = Path(sys.argv[1])
+    out = {"rosbags": {}, "mcap_ros2": {}}
+    with AnyReader([bag], default_typestore=get_typestore(Stores.EMPTY)) as r:
+        for conn, _t, raw in r.messages():
+            m = r.deserialize(raw, conn.msgtype)
+            d = out["rosbags"].setdefault(conn.topic, {"type": conn.msgtype, "count": 0, "samples": 0})
+            d["count"] += 1
+            if hasattr(m, "samples"):
+                d["samples"] += len(m.samples)
+    with open(bag, "rb") as f:
+        rd = make_reader(f, validate_crcs=True, decoder_factories=[DecoderFactory()])
+        for schema, channel, _message, msg in rd.iter_decoded_messages():
+            d = out["mcap_ros2"].setdefault(channel.topic, {"type": schema.name, "count": 0, "samples": 0})
+            d["count"] += 1
+            if hasattr(msg, "samples"):
+                d["samples"] += len(msg.samples)
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()
