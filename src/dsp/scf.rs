@@ -31,6 +31,9 @@ pub fn slice(x: &[f64], fs: f64, alpha_hz: f64, nfft: usize) -> Result<Slice, Ds
             have: x.len(),
         });
     }
+    if alpha_hz == 0.0 {
+        return Ok(psd_slice(x, fs, nfft));
+    }
     let w = PI * alpha_hz / fs;
     // the phasor e^{-j w n} by recurrence, re-anchored exactly every 1024 samples
     let step = Complex::from_polar(1.0, -w);
@@ -64,6 +67,31 @@ pub fn slice(x: &[f64], fs: f64, alpha_hz: f64, nfft: usize) -> Result<Slice, Ds
         two_sided,
         coherence,
     })
+}
+
+/// alpha = 0: the two-sided PSD of the real signal (real FFTs; coherence 1 by definition).
+fn psd_slice(x: &[f64], fs: f64, nfft: usize) -> Slice {
+    let one = super::spectrum::welch_psd(x, fs, nfft);
+    let half = nfft / 2;
+    // one-sided to two-sided: halve all but DC and Nyquist, mirror
+    let two: Vec<Complex<f64>> = (0..nfft)
+        .map(|k| {
+            let i = if k <= half { k } else { nfft - k };
+            let v = if i == 0 || i == half {
+                one[i]
+            } else {
+                0.5 * one[i]
+            };
+            Complex::new(v, 0.0)
+        })
+        .collect();
+    Slice {
+        alpha_hz: 0.0,
+        df_hz: fs / nfft as f64,
+        s: two[..=half].to_vec(),
+        coherence: vec![1.0; half + 1],
+        two_sided: two,
+    }
 }
 
 /// 10 log10(|faulty| / |baseline|) bin by bin (the paper's figure 11), floored at 1e-30.
@@ -144,7 +172,7 @@ pub fn fast_sc(x: &[f64], fs: f64, nw: usize, alpha_max_hz: f64) -> Result<ScMap
     }
     let df = fs / nw as f64;
     let nf = nw / 2 + 1;
-    let la = k.next_power_of_two();
+    let la = next_fast_len(k);
     let dalpha = fs / (hop as f64 * la as f64);
     let na = ((alpha_max_hz / dalpha).floor() as usize + 1).min(la / 2);
     let w = hann(nw);
@@ -191,6 +219,24 @@ pub fn fast_sc(x: &[f64], fs: f64, nw: usize, alpha_max_hz: f64) -> Result<ScMap
         f_hz: (0..nf).map(|i| i as f64 * df).collect(),
         s: out,
     })
+}
+
+/// The smallest length >= n whose only prime factors are 2, 3 and 5 (fast FFT sizes; a
+/// power of two can pad by almost 2x).
+fn next_fast_len(n: usize) -> usize {
+    let mut m = n.max(1);
+    loop {
+        let mut r = m;
+        for p in [2, 3, 5] {
+            while r % p == 0 {
+                r /= p;
+            }
+        }
+        if r == 1 {
+            return m;
+        }
+        m += 1;
+    }
 }
 
 /// Direct averaged cyclic periodogram at an exact alpha (asymmetric, absolute time origin),

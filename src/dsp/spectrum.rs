@@ -28,15 +28,40 @@ pub fn parzen(n: usize) -> Vec<f64> {
 /// One-sided Welch PSD (units^2 / Hz), Hann window of `nfft`, 50 % overlap, segment means
 /// removed. Bin k is at k * fs / nfft, for k = 0 ..= nfft / 2.
 pub fn welch_psd(x: &[f64], fs: f64, nfft: usize) -> Vec<f64> {
-    let c: Vec<Complex<f64>> = x.iter().map(|&v| Complex::new(v, 0.0)).collect();
-    let two_sided = welch_csd(&c, &c, fs, nfft);
-    let last = nfft / 2;
-    (0..=last)
-        .map(|k| {
-            let v = two_sided[k].re;
-            if k == 0 || k == last { v } else { 2.0 * v }
-        })
-        .collect()
+    let w = hann(nfft);
+    let norm: f64 = w.iter().map(|v| v * v).sum();
+    let mut planner = realfft::RealFftPlanner::<f64>::new();
+    let fft = planner.plan_fft_forward(nfft);
+    let mut inp = fft.make_input_vec();
+    let mut out = fft.make_output_vec();
+    let half = nfft / 2;
+    let mut acc = vec![0.0; half + 1];
+    let hop = nfft / 2;
+    let mut segments = 0usize;
+    let mut start = 0;
+    while start + nfft <= x.len() {
+        let seg = &x[start..start + nfft];
+        let m = seg.iter().sum::<f64>() / nfft as f64;
+        for ((b, s), wi) in inp.iter_mut().zip(seg).zip(&w) {
+            *b = (s - m) * wi;
+        }
+        // the buffers match the plan by construction
+        let _ = fft.process(&mut inp, &mut out);
+        for (a, b) in acc.iter_mut().zip(&out) {
+            *a += b.norm_sqr();
+        }
+        segments += 1;
+        start += hop;
+    }
+    let scale = if segments > 0 {
+        1.0 / (segments as f64 * fs * norm)
+    } else {
+        0.0
+    };
+    for (k, a) in acc.iter_mut().enumerate() {
+        *a *= scale * if k == 0 || k == half { 1.0 } else { 2.0 };
+    }
+    acc
 }
 
 /// The three Welch spectra S_uv, S_uu, S_vv in one pass (two FFTs per segment).
