@@ -61,7 +61,7 @@ fn live(tag: &str, sim_args: &str, seconds: f64) -> (Vec<serde_json::Value>, Pat
     let out = tmp(&format!("{tag}.jsonl"));
     let bag = tmp(&format!("{tag}.mcap"));
     let script = format!(
-        "{b} diag --idle-timeout 4 > {o} & D=$!; {b} sim --rate max --seconds {seconds} --record {bag} --force {sim_args}; wait $D",
+        "{b} diag --idle-timeout 4 > {o} & D=$!; {b} sim --rate max --seconds {seconds} --record {bag} --force --wait-for-subscriber 5 {sim_args}; wait $D",
         b = bin(),
         o = out.display(),
         bag = bag.display()
@@ -222,4 +222,29 @@ fn sigterm_and_sigint_leave_a_finished_recording() {
         assert!(rec.truncated.is_none() && rec.state.is_some());
         assert!(err.contains("interrupted"), "{err}");
     }
+}
+
+#[test]
+fn diag_resyncs_when_the_publisher_restarts() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let out = tmp("restart.jsonl");
+    let script = format!(
+        "{b} diag --idle-timeout 4 > {o} & D=$!; {b} sim --rate max --seconds 4 --seed 8105 --wait-for-subscriber 5; {b} sim --rate max --seconds 12 --seed 8106 --fault inner-extended --wait-for-subscriber 5; wait $D",
+        b = bin(),
+        o = out.display()
+    );
+    let (ok, _, err) = in_netns(&script);
+    assert!(ok, "{err}");
+    let ev = events(&out);
+    let restarts: Vec<_> = ev.iter().filter(|e| e["event"] == "restart").collect();
+    assert_eq!(restarts.len(), 1, "{ev:?}");
+    assert_eq!(restarts[0]["got"], 0);
+    assert_eq!(restarts[0]["expected"], 4 * 48_000);
+    // after the restart the new stream is analysed on its own and its fault found
+    let a = alarms(&ev);
+    assert_eq!(
+        a.first().map(|x| x.0.as_str()),
+        Some("inner-extended"),
+        "{a:?}"
+    );
 }

@@ -163,6 +163,9 @@ pub fn run(
     let mut buf: VecDeque<f32> = VecDeque::new();
     let mut buf_first: u64 = 0; // stream index of buf[0]
     let mut expected: Option<u64> = None;
+    let mut stream_gid: Option<ros2_client::gid::Gid> = None;
+    let mut retired: std::collections::HashSet<ros2_client::gid::Gid> =
+        std::collections::HashSet::new();
     let mut since_analysis = 0usize;
     let mut received: u64 = 0;
     let mut hyst = Hysteresis::new(opts.hysteresis);
@@ -204,10 +207,30 @@ pub fn run(
             }
         }
         let mut got_any = false;
-        while let Ok(Some((a, _))) = s_accel.take() {
+        while let Ok(Some((a, info))) = s_accel.take() {
             got_any = true;
             started = true;
             last_data = Instant::now();
+            // One publisher is one stream. A new publisher (the simulator restarted) starts a
+            // new stream; late samples of a retired one are dropped.
+            let gid = info.publisher_gid();
+            if retired.contains(&gid) {
+                continue;
+            }
+            if stream_gid.is_some_and(|g| g != gid) {
+                if let Some(old) = stream_gid {
+                    retired.insert(old);
+                }
+                events(&DiagEvent::Restart {
+                    expected: expected.unwrap_or(0),
+                    got: a.first_sample_index,
+                });
+                buf.clear();
+                buf_first = a.first_sample_index;
+                since_analysis = 0;
+                expected = None;
+            }
+            stream_gid = Some(gid);
             fs = a.sample_rate_hz;
             frame_id = a.header.frame_id.clone();
             last_stamp = a.header.stamp;
