@@ -189,6 +189,12 @@ struct DiagArgs {
     /// Stop when no data arrived for S seconds after the stream started.
     #[arg(long)]
     idle_timeout: Option<f64>,
+    /// A recording of the good rig to compare with (dB in /diagnostics and sc_slice).
+    #[arg(long, value_name = "BAG")]
+    baseline: Option<PathBuf>,
+    /// Or: the first S seconds of the stream are healthy and become the baseline.
+    #[arg(long, value_name = "S", conflicts_with = "baseline")]
+    healthy_seconds: Option<f64>,
 }
 
 #[derive(Args)]
@@ -431,6 +437,8 @@ fn run(cli: Cli) -> Result<()> {
                 hysteresis: a.hysteresis,
                 seconds: a.seconds,
                 idle_timeout_s: a.idle_timeout.unwrap_or(f64::INFINITY),
+                baseline_bag: a.baseline.clone(),
+                healthy_s: a.healthy_seconds,
                 ros: a.ros.options("rigsim_diag")?,
             };
             let received = rigsim::ros::diag::run(&opts, &stop, |e| {

@@ -248,3 +248,65 @@ fn diag_resyncs_when_the_publisher_restarts() {
         "{a:?}"
     );
 }
+
+#[test]
+fn diag_compares_with_a_baseline_bag_or_the_healthy_start() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let good = tmp("baseline-good.mcap");
+    let st = Command::new(bin())
+        .args([
+            "simulate",
+            "--seconds",
+            "6",
+            "--seed",
+            "8107",
+            "--force",
+            "--out",
+        ])
+        .arg(&good)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    for (tag, flag) in [
+        ("bag", format!("--baseline {}", good.display())),
+        ("healthy", "--healthy-seconds 6".into()),
+    ] {
+        let out = tmp(&format!("cmp-{tag}.jsonl"));
+        let script = format!(
+            "{b} diag --idle-timeout 4 {flag} > {o} & D=$!; {b} sim --rate max --seconds 16 --seed 8108 --fault inner-extended --set fault.onset_s=8 --wait-for-subscriber 5; wait $D",
+            b = bin(),
+            o = out.display()
+        );
+        let (ok, _, err) = in_netns(&script);
+        assert!(ok, "{tag}: {err}");
+        let ev = events(&out);
+        assert!(ev.iter().any(|e| e["event"] == "baseline"), "{tag}: {ev:?}");
+        // windows wholly before the onset differ little from the baseline at alpha = shaft,
+        // windows after it rise clearly below 5 kHz (the extended fault's signature)
+        let db = |e: &serde_json::Value| e["residual_shaft_db"][0].as_f64();
+        let before: Vec<f64> = ev
+            .iter()
+            .filter(|e| e["event"] == "analysis" && e["t_s"].as_f64() <= Some(8.0))
+            .filter_map(db)
+            .collect();
+        let after: Vec<f64> = ev
+            .iter()
+            .filter(|e| e["event"] == "analysis" && e["t_s"].as_f64() >= Some(14.0))
+            .filter_map(db)
+            .collect();
+        assert!(!before.is_empty() && !after.is_empty(), "{tag}: {ev:?}");
+        assert!(
+            before.iter().all(|d| d.abs() < 3.0),
+            "{tag}: before onset {before:?}"
+        );
+        assert!(
+            after.iter().all(|d| *d > 6.0),
+            "{tag}: after onset {after:?}"
+        );
+        assert_eq!(
+            alarms(&ev).first().map(|x| x.0.as_str()),
+            Some("inner-extended"),
+            "{tag}"
+        );
+    }
+}

@@ -26,6 +26,10 @@ pub struct DiagOptions {
     pub seconds: Option<f64>,
     /// stop when nothing arrived for this long after data started
     pub idle_timeout_s: f64,
+    /// a recording of the good rig to compare with
+    pub baseline_bag: Option<std::path::PathBuf>,
+    /// or: the first this many seconds of the stream are healthy and become the baseline
+    pub healthy_s: Option<f64>,
     pub ros: RosOptions,
 }
 
@@ -37,6 +41,8 @@ impl Default for DiagOptions {
             hysteresis: 2,
             seconds: None,
             idle_timeout_s: f64::INFINITY,
+            baseline_bag: None,
+            healthy_s: None,
             ros: RosOptions::new("rigsim_diag"),
         }
     }
@@ -67,6 +73,12 @@ pub enum DiagEvent {
     Analysis {
         verdict: String,
         t_s: f64,
+        /// dB against the baseline at alpha = shaft speed, residual, below / above 5 kHz
+        #[serde(skip_serializing_if = "Option::is_none")]
+        residual_shaft_db: Option<[f64; 2]>,
+    },
+    Baseline {
+        source: String,
     },
 }
 
@@ -156,6 +168,26 @@ pub fn run(
     spin(&mut n)?;
 
     let th = Thresholds::default();
+    // a baseline bag is analysed once, up front
+    let mut baseline: Option<crate::diag::Analysis> = match &opts.baseline_bag {
+        Some(p) => {
+            let rec = crate::bag::read_recording(p)
+                .map_err(|e| RosError::Dds(format!("baseline: {e}")))?;
+            let asm = crate::diag::input::assemble(
+                &rec,
+                &p.display().to_string(),
+                crate::diag::min_samples,
+            )
+            .map_err(|e| RosError::Dds(format!("baseline: {e}")))?;
+            let a = analyse(&asm.signal, &th)
+                .map_err(|e| RosError::Dds(format!("baseline {}: {e}", p.display())))?;
+            events(&DiagEvent::Baseline {
+                source: p.display().to_string(),
+            });
+            Some(a)
+        }
+        None => None,
+    };
     let mut fs = 0.0;
     let mut shaft = 0.0;
     let mut bearing = 1u8;
@@ -297,9 +329,23 @@ pub fn run(
             let t_end = (buf_first + buf.len() as u64) as f64 / fs;
             match analyse(&sig, &th) {
                 Ok(a) => {
+                    // the first window that ends within the healthy span becomes the baseline
+                    if baseline.is_none() && opts.healthy_s.is_some_and(|h| t_end <= h) {
+                        events(&DiagEvent::Baseline {
+                            source: format!("stream up to {t_end:.1} s"),
+                        });
+                        baseline = Some(a.clone());
+                    }
+                    let cmp = baseline.as_ref().map(|b| crate::diag::compare(&a, b, fs));
                     events(&DiagEvent::Analysis {
                         verdict: a.verdict.into(),
                         t_s: t_end,
+                        residual_shaft_db: cmp.as_ref().map(|c| {
+                            [
+                                c.residual_shaft_below_5khz_db,
+                                c.residual_shaft_above_5khz_db,
+                            ]
+                        }),
                     });
                     let changed = hyst.feed(a.verdict);
                     let ind = &a.indicators;
@@ -343,8 +389,27 @@ pub fn run(
                             .iter()
                             .map(|c| (10.0 * c.norm().max(1e-30).log10()) as f32)
                             .collect(),
-                        baseline_db: vec![],
-                        difference_db: vec![],
+                        baseline_db: baseline
+                            .as_ref()
+                            .filter(|b| b.residual_shaft.s.len() == sl.s.len())
+                            .map(|b| {
+                                b.residual_shaft
+                                    .s
+                                    .iter()
+                                    .map(|c| (10.0 * c.norm().max(1e-30).log10()) as f32)
+                                    .collect()
+                            })
+                            .unwrap_or_default(),
+                        difference_db: baseline
+                            .as_ref()
+                            .filter(|b| b.residual_shaft.s.len() == sl.s.len())
+                            .map(|b| {
+                                crate::dsp::scf::db_difference(&sl.s, &b.residual_shaft.s)
+                                    .iter()
+                                    .map(|v| *v as f32)
+                                    .collect()
+                            })
+                            .unwrap_or_default(),
                     });
                     if changed || last_alarm.elapsed() >= Duration::from_secs(1) {
                         let level = if hyst.current == "good" {
@@ -391,6 +456,26 @@ pub fn run(
                                 value: format!("{:.2}", buf.len() as f64 / fs),
                             },
                         ];
+                        let mut values = values;
+                        if let Some(c) = &cmp {
+                            for (k, v) in [
+                                (
+                                    "db_residual_shaft_below_5khz",
+                                    c.residual_shaft_below_5khz_db,
+                                ),
+                                (
+                                    "db_residual_shaft_above_5khz",
+                                    c.residual_shaft_above_5khz_db,
+                                ),
+                                ("db_raw_alpha0_below_5khz", c.raw_alpha0_below_5khz_db),
+                                ("db_raw_alpha0_above_5khz", c.raw_alpha0_above_5khz_db),
+                            ] {
+                                values.push(KeyValue {
+                                    key: k.into(),
+                                    value: format!("{v:.2}"),
+                                });
+                            }
+                        }
                         let _ = p_diag.publish(DiagnosticArray {
                             header,
                             status: vec![DiagnosticStatus {
