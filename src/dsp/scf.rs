@@ -190,9 +190,21 @@ pub fn fast_sc(x: &[f64], fs: f64, nw: usize, alpha_max_hz: f64) -> Result<ScMap
     // shifts whose half-bin neighbourhood reaches [0, alpha_max]
     let p_max = (alpha_max_hz / df + 0.5).floor() as usize;
     let mut out = vec![vec![Complex::new(0.0, 0.0); nf]; na];
-    let mut planner = FftPlanner::new();
+    // Bin-major single-precision copy of the STFT: the transforms along the frames read it
+    // contiguously and run twice as wide in SIMD; the map needs no more than f32 precision.
+    let tr: Vec<Vec<Complex<f32>>> = (0..nf)
+        .map(|i| {
+            frames
+                .iter()
+                .map(|fr| Complex::new(fr[i].re as f32, fr[i].im as f32))
+                .collect()
+        })
+        .collect();
+    drop(frames);
+    let mut planner = FftPlanner::<f32>::new();
     let fft = planner.plan_fft_forward(la);
-    let mut buf = vec![Complex::new(0.0, 0.0); la];
+    let mut scratch = vec![Complex::new(0.0f32, 0.0); fft.get_inplace_scratch_len()];
+    let mut buf = vec![Complex::new(0.0f32, 0.0); la];
     for p in 0..=p_max.min(nf - 1) {
         // cyclic bins this shift is responsible for: |alpha - p df| <= df / 2
         let a_lo = (((p as f64 - 0.5) * df / dalpha).ceil().max(0.0)) as usize;
@@ -201,16 +213,19 @@ pub fn fast_sc(x: &[f64], fs: f64, nw: usize, alpha_max_hz: f64) -> Result<ScMap
             continue;
         }
         let gains: Vec<f64> = (a_lo..=a_hi)
-            .map(|a| gain(a as f64 * dalpha - p as f64 * df))
+            .map(|a| scale / gain(a as f64 * dalpha - p as f64 * df))
             .collect();
         for i in p..nf {
-            buf.iter_mut().for_each(|b| *b = Complex::new(0.0, 0.0));
-            for (kk, fr) in frames.iter().enumerate() {
-                buf[kk] = fr[i] * fr[i - p].conj();
+            let (x, y) = (&tr[i], &tr[i - p]);
+            for ((b, xv), yv) in buf.iter_mut().zip(x).zip(y) {
+                *b = xv * yv.conj();
             }
-            fft.process(&mut buf);
+            buf[k..]
+                .iter_mut()
+                .for_each(|b| *b = Complex::new(0.0, 0.0));
+            fft.process_with_scratch(&mut buf, &mut scratch);
             for (j, a) in (a_lo..=a_hi).enumerate() {
-                out[a][i] = buf[a] * (scale / gains[j]);
+                out[a][i] = Complex::new(buf[a].re as f64, buf[a].im as f64) * gains[j];
             }
         }
     }
