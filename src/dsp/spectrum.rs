@@ -112,48 +112,6 @@ pub fn welch_csd3(
     (uv, uu, vv)
 }
 
-/// Two-sided Welch cross spectral density E[U(f) V*(f)] / (fs sum w^2) of complex signals,
-/// Hann window, 50 % overlap; bin k at k fs / nfft (k >= nfft / 2 are negative frequencies).
-pub fn welch_csd(
-    u: &[Complex<f64>],
-    v: &[Complex<f64>],
-    fs: f64,
-    nfft: usize,
-) -> Vec<Complex<f64>> {
-    let n = u.len().min(v.len());
-    let w = hann(nfft);
-    let norm: f64 = w.iter().map(|x| x * x).sum();
-    let fft = FftPlanner::new().plan_fft_forward(nfft);
-    let mut acc = vec![Complex::new(0.0, 0.0); nfft];
-    let mut bu = vec![Complex::new(0.0, 0.0); nfft];
-    let mut bv = vec![Complex::new(0.0, 0.0); nfft];
-    let hop = nfft / 2;
-    let mut segments = 0usize;
-    let mut start = 0;
-    while start + nfft <= n {
-        let mu = u[start..start + nfft].iter().sum::<Complex<f64>>() / nfft as f64;
-        let mv = v[start..start + nfft].iter().sum::<Complex<f64>>() / nfft as f64;
-        for i in 0..nfft {
-            bu[i] = (u[start + i] - mu) * w[i];
-            bv[i] = (v[start + i] - mv) * w[i];
-        }
-        fft.process(&mut bu);
-        fft.process(&mut bv);
-        for i in 0..nfft {
-            acc[i] += bu[i] * bv[i].conj();
-        }
-        segments += 1;
-        start += hop;
-    }
-    let scale = if segments > 0 {
-        1.0 / (segments as f64 * fs * norm)
-    } else {
-        0.0
-    };
-    acc.iter_mut().for_each(|a| *a *= scale);
-    acc
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
