@@ -80,7 +80,8 @@ fn bench_statics_match_the_quasi_static_hertz_solution() {
         let steps = 40_000;
         for _ in 0..steps {
             rig.step();
-            acc += rig.q()[ys] - rig.q()[yp];
+            let q = rig.displacements();
+            acc += q[ys] - q[yp];
         }
         let mean = acc / steps as f64;
         assert!(
@@ -286,16 +287,23 @@ fn rel_rms_change(a: &[f64], b: &[f64]) -> f64 {
 
 #[test]
 fn halving_the_step_changes_the_output_little() {
-    // Good bearing: the target of 1 % holds (measured ~0.3 %).
-    let cfg = config(FaultKind::None, 41);
-    let (a, b) = (clean(&cfg, 4, 0.3), clean(&cfg, 8, 0.3));
-    let e = rel_rms_change(&b, &a);
-    assert!(e < 0.01, "good bearing: {e}");
-    // Localized spall: the sharp exit edge converges more slowly (measured ~2 %); this bound
-    // documents the present accuracy rather than the 1 % goal.
-    let cfg = config(FaultKind::InnerLocalized, 41);
-    let e = rel_rms_change(&clean(&cfg, 8, 0.3), &clean(&cfg, 4, 0.3));
-    assert!(e < 0.03, "localized: {e}");
+    // The target, 1 % rms of the noise-free 48 kHz output, for every fault kind.
+    // Measured (0.3 s, seed 41): good 0.01 %, inner spall 0.4 %, outer spall 0.4 %,
+    // extended 0.4 %; the spall's sharp exit edge and the cavity's contact losses set them.
+    for kind in [
+        FaultKind::None,
+        FaultKind::InnerLocalized,
+        FaultKind::OuterLocalized,
+        FaultKind::InnerExtended,
+    ] {
+        let cfg = config(kind, 41);
+        let e = rel_rms_change(&clean(&cfg, 8, 0.3), &clean(&cfg, 4, 0.3));
+        assert!(
+            e < 0.01,
+            "{}: halving the step changed the output by {e}",
+            kind.as_str()
+        );
+    }
 }
 
 #[test]

@@ -72,6 +72,28 @@ pub struct GearMesh {
     pub speed_ratio: f64,
 }
 
+/// A linear combination of displacements (or of velocities) that a nonlinear force reads.
+#[derive(Debug, Clone)]
+pub struct Observation {
+    pub terms: Vec<(usize, f64)>,
+    pub velocity: bool,
+}
+
+impl Observation {
+    pub fn value(&self, q: &[f64], v: &[f64]) -> f64 {
+        let x = if self.velocity { v } else { q };
+        self.terms.iter().map(|&(i, c)| c * x[i]).sum()
+    }
+}
+
+/// Where the nonlinear forces read the state and where they act: the generalized force is
+/// sum over channels c of u_c * inputs[c], with u computed from the observations.
+#[derive(Debug, Clone)]
+pub struct ForceLayout {
+    pub observations: Vec<Observation>,
+    pub inputs: Vec<Vec<(usize, f64)>>,
+}
+
 /// The assembled model: pure data, no state.
 #[derive(Debug, Clone)]
 pub struct Model {
@@ -540,21 +562,50 @@ impl Model {
         }
     }
 
-    /// Adds the nonlinear generalized forces (bearing contacts, the mesh's deviation from its
-    /// linear part) to `f`. `q` and `v` are displacements and velocities.
-    pub fn add_nonlinear_forces(
-        &self,
-        t: f64,
-        q: &[f64],
-        v: &[f64],
-        balls: &BallAngles,
-        f: &mut [f64],
-    ) {
+    /// The few linear combinations of the state the nonlinear forces read, and the generalized
+    /// force directions they act along. Layout: per bearing the relative shaft-pedestal
+    /// displacements (dx, dy) and the contact force channels (fx, fy), acting as
+    /// -f on the shaft and +f on the pedestal; then for the mesh the deflection, its rate and
+    /// the pinion and gear angles, and one channel (the force beyond the mean-stiffness
+    /// spring already in K and C), acting along -d(delta)/dq.
+    pub fn force_layout(&self) -> ForceLayout {
+        let mut observations = Vec::new();
+        let mut inputs = Vec::new();
+        for b in &self.bearings {
+            for (s, p) in [(b.xs, b.xp), (b.ys, b.yp)] {
+                observations.push(Observation {
+                    terms: vec![(s, 1.0), (p, -1.0)],
+                    velocity: false,
+                });
+                inputs.push(vec![(s, -1.0), (p, 1.0)]);
+            }
+        }
+        if let Some(m) = &self.mesh {
+            let pos = |terms: Vec<(usize, f64)>| Observation {
+                terms,
+                velocity: false,
+            };
+            observations.push(pos(m.terms.clone()));
+            observations.push(Observation {
+                terms: m.terms.clone(),
+                velocity: true,
+            });
+            observations.push(pos(vec![(m.pinion_dof, 1.0)]));
+            observations.push(pos(vec![(m.gear_dof, 1.0)]));
+            inputs.push(m.terms.iter().map(|&(i, a)| (i, -a)).collect());
+        }
+        ForceLayout {
+            observations,
+            inputs,
+        }
+    }
+
+    /// The channel forces of [`Model::force_layout`] from the observed values `y` at time `t`.
+    pub fn channel_forces(&self, t: f64, y: &[f64], balls: &BallAngles, u: &mut [f64]) {
         let mut idx = 0;
         let shaft = self.shaft_speed_rad_s * t;
         for (bi, b) in self.bearings.iter().enumerate() {
-            let dx = q[b.xs] - q[b.xp];
-            let dy = q[b.ys] - q[b.yp];
+            let (dx, dy) = (y[2 * bi], y[2 * bi + 1]);
             let z = b.geometry.balls as usize;
             let (mut fx, mut fy) = (0.0, 0.0);
             let fault = match &self.fault {
@@ -585,30 +636,46 @@ impl Model {
                 }
             }
             idx += z;
-            f[b.xs] -= fx;
-            f[b.ys] -= fy;
-            f[b.xp] += fx;
-            f[b.yp] += fy;
+            u[2 * bi] = fx;
+            u[2 * bi + 1] = fy;
         }
         if let Some(m) = &self.mesh {
-            let (th1, th2) = self.gear_angles(t, q, m);
-            let geo: f64 = m.terms.iter().map(|&(i, a)| a * q[i]).sum();
-            let rate: f64 = m.terms.iter().map(|&(i, a)| a * v[i]).sum();
-            let e = m.ste.at(th1, th2);
-            let delta = geo - e;
+            let o = 2 * self.bearings.len();
+            let (geo, rate) = (y[o], y[o + 1]);
+            let nominal = self.shaft_speed_rad_s * t;
+            let th1 = nominal + y[o + 2];
+            let th2 = nominal * m.speed_ratio + y[o + 3];
+            let delta = geo - m.ste.at(th1, th2);
             let k_now = m
                 .stiffness
                 .at_phase(m.pinion_teeth as f64 * th1 / (2.0 * PI));
-            let k_mean = m.stiffness.mean_n_per_m();
             // actual force minus the linear part already in K and C
             let actual = if delta > 0.0 {
                 k_now * delta + m.damping_n_s_per_m * rate
             } else {
                 0.0
             };
-            let dev = actual - (k_mean * geo + m.damping_n_s_per_m * rate);
-            for &(i, a) in &m.terms {
-                f[i] -= a * dev;
+            u[o] = actual - (m.stiffness.mean_n_per_m() * geo + m.damping_n_s_per_m * rate);
+        }
+    }
+
+    /// Adds the nonlinear generalized forces (contacts, and the mesh beyond its mean
+    /// stiffness) at displacements `q` and velocities `v` to `f`.
+    pub fn add_nonlinear_forces(
+        &self,
+        t: f64,
+        q: &[f64],
+        v: &[f64],
+        balls: &BallAngles,
+        f: &mut [f64],
+    ) {
+        let layout = self.force_layout();
+        let y: Vec<f64> = layout.observations.iter().map(|o| o.value(q, v)).collect();
+        let mut u = vec![0.0; layout.inputs.len()];
+        self.channel_forces(t, &y, balls, &mut u);
+        for (input, uc) in layout.inputs.iter().zip(&u) {
+            for &(i, b) in input {
+                f[i] += b * uc;
             }
         }
     }
