@@ -287,9 +287,10 @@ fn rel_rms_change(a: &[f64], b: &[f64]) -> f64 {
 
 #[test]
 fn halving_the_step_changes_the_output_little() {
-    // The target, 1 % rms of the noise-free 48 kHz output, for every fault kind.
-    // Measured (0.3 s, seed 41): good 0.01 %, inner spall 0.4 %, outer spall 0.4 %,
-    // extended 0.4 %; the spall's sharp exit edge and the cavity's contact losses set them.
+    // The target, 1 % rms of the noise-free 48 kHz output, for every fault kind, from
+    // the default step (2 per sample, refined at impacts) to half of it.
+    // Measured (0.3 s, seed 41): good 0.04 %, inner spall 0.09 %, outer spall 0.06 %,
+    // extended 0.2 %.
     for kind in [
         FaultKind::None,
         FaultKind::InnerLocalized,
@@ -297,7 +298,8 @@ fn halving_the_step_changes_the_output_little() {
         FaultKind::InnerExtended,
     ] {
         let cfg = config(kind, 41);
-        let e = rel_rms_change(&clean(&cfg, 8, 0.3), &clean(&cfg, 4, 0.3));
+        let base = cfg.daq.substeps;
+        let e = rel_rms_change(&clean(&cfg, 2 * base, 0.3), &clean(&cfg, base, 0.3));
         assert!(
             e < 0.01,
             "{}: halving the step changed the output by {e}",

@@ -22,6 +22,7 @@
 //! A step costs products with small matrices (modes × (channels + observations)) instead of
 //! a dense 2n × 2n propagator.
 
+use super::kernels::{CVec, Kernels, ModeMajor, StepFactors};
 use super::model::{BallAngles, ForceLayout, Model, STREAM_SLIP};
 use super::slip::SlipJitter;
 use super::statics::{StaticsError, equilibrium};
@@ -29,68 +30,51 @@ use nalgebra::{Complex, DMatrix};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-/// A complex vector as separate real and imaginary parts (so the loops vectorize).
-#[derive(Debug, Clone)]
-struct CVec {
-    re: Vec<f64>,
-    im: Vec<f64>,
-}
-
-impl CVec {
-    fn zeros(m: usize) -> CVec {
-        CVec {
-            re: vec![0.0; m],
-            im: vec![0.0; m],
-        }
-    }
-    fn from_fn(m: usize, f: impl Fn(usize) -> Complex<f64>) -> CVec {
-        let v: Vec<Complex<f64>> = (0..m).map(f).collect();
-        CVec {
-            re: v.iter().map(|c| c.re).collect(),
-            im: v.iter().map(|c| c.im).collect(),
-        }
-    }
-    /// Re(sum self_k z_k)
-    #[inline]
-    fn real_dot(&self, z: &CVec) -> f64 {
-        let mut acc = [0.0f64; 4];
-        let (ar, ai) = (self.re.chunks_exact(4), self.im.chunks_exact(4));
-        let (zr, zi) = (z.re.chunks_exact(4), z.im.chunks_exact(4));
-        let tail: f64 = ar
-            .remainder()
-            .iter()
-            .zip(ai.remainder())
-            .zip(zr.remainder().iter().zip(zi.remainder()))
-            .map(|((a, b), (c, d))| a * c - b * d)
-            .sum();
-        for ((a, b), (c, d)) in ar.zip(ai).zip(zr.zip(zi)) {
-            for l in 0..4 {
-                acc[l] += a[l] * c[l] - b[l] * d[l];
-            }
-        }
-        (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
-    }
-}
-
-/// The diagonalized linear part, prepared once for one step length.
-struct Modal {
+/// The per-mode factors of one step length h.
+struct StepCoeffs {
     /// e^{λh}
     decay: CVec,
     /// weight of the forcing at the step's start, h (φ1 − φ2)(λh)
     g0: CVec,
     /// weight of the forcing at the step's end, h φ2(λh)
     g1: CVec,
+}
+
+/// Deepest refinement of a step: dt / 2^MAX_LEVEL.
+const MAX_LEVEL: usize = 3;
+
+/// A step is split in two when the channel forces at its end differ from their linear
+/// extrapolation by more than this fraction of the static load (the predictor-corrector
+/// difference, which measures the step's local error): contact impacts and losses get fine
+/// steps, the smooth rest keeps the base step.
+const REFINE_TOLERANCE: f64 = 1e-2;
+
+/// The diagonalized linear part, prepared once; step factors for dt / 2^level.
+struct Modal {
+    levels: Vec<StepCoeffs>,
     /// per channel: the modal image of its unit force
     input: Vec<CVec>,
-    /// per observation: the row giving its deviation as Re(row · z)
-    observe: Vec<CVec>,
-    /// the sensor DOF's acceleration row, and its direct channel terms
-    sensor: CVec,
+    /// the observations' deviations as Re(R z)
+    observe: ModeMajor,
+    /// the outputs read after every step: the sensor DOF's acceleration and the tacho
+    /// DOF's angle deviation (zero row without a tacho DOF)
+    outputs: ModeMajor,
+    /// the sensor acceleration's direct channel terms
     sensor_direct: Vec<(usize, f64)>,
-    tacho: Option<CVec>,
     /// rows for the full displacement and velocity (on demand only)
     disp: Vec<CVec>,
     vel: Vec<CVec>,
+}
+
+#[derive(Clone)]
+struct Snapshot {
+    z: CVec,
+    w0: CVec,
+    w_prev: CVec,
+    u: Vec<f64>,
+    u_prev: Vec<f64>,
+    level_prev: usize,
+    ticks: u64,
 }
 
 /// The stepper: model, propagator and state.
@@ -99,8 +83,12 @@ pub struct Rig {
     n: usize,
     dt: f64,
     t0: f64,
-    step: u64,
+    /// time since t0 in units of dt / 2^MAX_LEVEL
+    ticks: u64,
     modal: Modal,
+    kern: Kernels,
+    /// sensor acceleration (without direct terms) and tacho deviation after the last step
+    out: [f64; 2],
     /// modal coordinates of the deviation
     z: CVec,
     /// modal forcing now, one step ago, and the predicted one
@@ -110,9 +98,18 @@ pub struct Rig {
     /// observations now and at the equilibrium
     y: Vec<f64>,
     y_eq: Vec<f64>,
-    /// channel forces now (beyond the linearized part) and at the equilibrium
+    /// channel forces now (beyond the linearized part), one step ago, and at the equilibrium
     u: Vec<f64>,
+    u_prev: Vec<f64>,
     u_eq: Vec<f64>,
+    /// refinement level of the last step taken
+    level_prev: usize,
+    /// per channel: the static load the refinement tolerance is relative to, N
+    load_scale: Vec<f64>,
+    /// snapshot for a rejected trial step
+    saved: Option<Box<Snapshot>>,
+    /// steps taken at each level (statistics)
+    steps_at_level: [u64; MAX_LEVEL + 1],
     /// linearized contact stiffness moved into A: (channel, observation, N/m)
     lin: Vec<(usize, usize, f64)>,
     q_eq: Vec<f64>,
@@ -187,14 +184,17 @@ impl Rig {
         }
         let sensor_dof = model.bearings[model.sensor_bearing].yb;
         let modal = Modal::new(&a, dt, &m, &layout, sensor_dof, model.tacho_dof)?;
-        let modes = modal.decay.re.len();
+        let modes = modal.levels[0].decay.re.len();
+        let load_scale = load_scales(&model, &u_eq, &y_eq);
         let channels = layout.inputs.len();
         Ok(Rig {
             n,
             dt,
             t0,
-            step: 0,
+            ticks: 0,
             modal,
+            kern: Kernels::detect(),
+            out: [0.0; 2],
             z: CVec::zeros(modes),
             w0: CVec::zeros(modes),
             w_prev: CVec::zeros(modes),
@@ -202,7 +202,12 @@ impl Rig {
             y: y_eq.clone(),
             y_eq,
             u: vec![0.0; channels],
+            u_prev: vec![0.0; channels],
+            load_scale,
             u_eq,
+            level_prev: 0,
+            saved: None,
+            steps_at_level: [0; MAX_LEVEL + 1],
             lin,
             q_eq,
             balls,
@@ -219,7 +224,7 @@ impl Rig {
         self.dt
     }
     pub fn time(&self) -> f64 {
-        self.t0 + self.step as f64 * self.dt
+        self.t0 + self.ticks as f64 * (self.dt / (1u64 << MAX_LEVEL) as f64)
     }
     /// Displacements (from the unloaded geometry) at the current time; assembled on demand.
     pub fn displacements(&self) -> Vec<f64> {
@@ -243,17 +248,99 @@ impl Rig {
         self.z.re.len()
     }
 
-    /// Advances one step of `dt`.
+    /// Advances one step of `dt` (internally split where the forces change sharply).
     pub fn step(&mut self) {
+        self.advance(0);
+        self.kern
+            .observe(&self.modal.outputs, &self.z, &[0.0; 2], &mut self.out);
+    }
+
+    /// How many steps were taken at dt, dt/2, dt/4, ... so far.
+    pub fn steps_at_level(&self) -> &[u64] {
+        &self.steps_at_level
+    }
+
+    fn advance(&mut self, level: usize) {
+        let refinable = level < MAX_LEVEL;
+        if refinable {
+            self.save();
+        }
+        let miss = self.trial(level);
+        if refinable && miss > REFINE_TOLERANCE {
+            self.restore();
+            self.advance(level + 1);
+            self.advance(level + 1);
+        } else {
+            self.steps_at_level[level] += 1;
+        }
+    }
+
+    fn save(&mut self) {
+        match &mut self.saved {
+            Some(s) => {
+                s.z.copy_from(&self.z);
+                s.w0.copy_from(&self.w0);
+                s.w_prev.copy_from(&self.w_prev);
+                s.u.copy_from_slice(&self.u);
+                s.u_prev.copy_from_slice(&self.u_prev);
+                s.level_prev = self.level_prev;
+                s.ticks = self.ticks;
+            }
+            None => {
+                self.saved = Some(Box::new(Snapshot {
+                    z: self.z.clone(),
+                    w0: self.w0.clone(),
+                    w_prev: self.w_prev.clone(),
+                    u: self.u.clone(),
+                    u_prev: self.u_prev.clone(),
+                    level_prev: self.level_prev,
+                    ticks: self.ticks,
+                }))
+            }
+        }
+    }
+
+    fn restore(&mut self) {
+        if let Some(s) = &self.saved {
+            self.z.copy_from(&s.z);
+            self.w0.copy_from(&s.w0);
+            self.w_prev.copy_from(&s.w_prev);
+            self.u.copy_from_slice(&s.u);
+            self.u_prev.copy_from_slice(&s.u_prev);
+            self.level_prev = s.level_prev;
+            self.ticks = s.ticks;
+        }
+    }
+
+    /// One predictor-corrector step at `level`; returns the largest miss of the predicted
+    /// channel forces, relative to the static load.
+    fn trial(&mut self, level: usize) -> f64 {
         let md = &self.modal;
-        predict(&mut self.z, &self.w0, &self.w_prev, &mut self.w_pred, md);
-        self.step += 1;
+        let coeffs = &md.levels[level];
+        // ratio of this step to the previous one, for the linear extrapolation
+        let r = (1u64 << self.level_prev) as f64 / (1u64 << level) as f64;
+        let factors = StepFactors {
+            decay: &coeffs.decay,
+            g0: &coeffs.g0,
+            g1: &coeffs.g1,
+        };
+        let kern = self.kern;
+        kern.predict(
+            &mut self.z,
+            &self.w0,
+            &self.w_prev,
+            &mut self.w_pred,
+            &factors,
+            r,
+        );
+        self.ticks += 1u64 << (MAX_LEVEL - level);
+        self.level_prev = level;
         let t = self.time();
         self.slip.offsets(t, &mut self.slip_now);
         self.model.ball_angles(t, &self.slip_now, &mut self.balls);
-        for ((y, ye), row) in self.y.iter_mut().zip(&self.y_eq).zip(&md.observe) {
-            *y = ye + row.real_dot(&self.z);
-        }
+        kern.observe(&md.observe, &self.z, &self.y_eq, &mut self.y);
+        // u_prev <- u (now the start of this step), u <- forces at its end
+        std::mem::swap(&mut self.u_prev, &mut self.u);
         self.model
             .channel_forces(t, &self.y, &self.balls, &mut self.u);
         for (u, ue) in self.u.iter_mut().zip(&self.u_eq) {
@@ -262,26 +349,31 @@ impl Rig {
         for &(ch, ob, l) in &self.lin {
             self.u[ch] -= l * (self.y[ob] - self.y_eq[ob]);
         }
+        // the predicted forces were u0 + r (u0 - u_{-1}); in modal form that is w_pred, and
+        // in channel form the snapshot holds u_{-1} only when refinable, so rebuild it from
+        // the modal prediction's channel counterpart: miss = |u1 - u_pred| / load
+        let miss = match &self.saved {
+            Some(snap) if level < MAX_LEVEL => self
+                .u
+                .iter()
+                .zip(&self.u_prev)
+                .zip(&snap.u_prev)
+                .zip(&self.load_scale)
+                .map(|(((u1, u0), um), sc)| (u1 - (u0 + r * (u0 - um))).abs() / sc)
+                .fold(0.0, f64::max),
+            _ => 0.0,
+        };
         // the forcing at the step's end replaces the older one; the step is corrected by
         // its difference from the prediction
         std::mem::swap(&mut self.w_prev, &mut self.w0);
-        let w1 = &mut self.w0;
-        w1.re.fill(0.0);
-        w1.im.fill(0.0);
-        for (&uc, input) in self.u.iter().zip(&md.input) {
-            for (w, i) in w1.re.iter_mut().zip(&input.re) {
-                *w += uc * i;
-            }
-            for (w, i) in w1.im.iter_mut().zip(&input.im) {
-                *w += uc * i;
-            }
-        }
-        correct(&mut self.z, w1, &self.w_pred, &md.g1);
+        kern.accumulate(&md.input, &self.u, &mut self.w0);
+        kern.correct(&mut self.z, &self.w0, &self.w_pred, &coeffs.g1);
+        miss
     }
 
     /// Acceleration of the sensor DOF (the sprung mass), m/s^2, at the current time.
     pub fn sensor_accel(&self) -> f64 {
-        let mut a = self.modal.sensor.real_dot(&self.z);
+        let mut a = self.out[0];
         for &(ch, b) in &self.modal.sensor_direct {
             a += b * self.u[ch];
         }
@@ -291,44 +383,10 @@ impl Rig {
     /// Total angle of the tacho shaft (nominal rotation plus torsional vibration), rad.
     pub fn tacho_angle(&self) -> f64 {
         let nominal = self.model.shaft_speed_rad_s * self.time();
-        match (self.model.tacho_dof, &self.modal.tacho) {
-            (Some(d), Some(row)) => nominal + self.q_eq[d] + row.real_dot(&self.z),
-            _ => nominal,
+        match self.model.tacho_dof {
+            Some(d) => nominal + self.q_eq[d] + self.out[1],
+            None => nominal,
         }
-    }
-}
-
-/// z <- e^{λh} z + g0 w0 + g1 w_pred, with w_pred = 2 w0 - w_prev.
-fn predict(z: &mut CVec, w0: &CVec, w_prev: &CVec, w_pred: &mut CVec, md: &Modal) {
-    let m = z.re.len();
-    let (zr, zi) = (&mut z.re[..m], &mut z.im[..m]);
-    let (w0r, w0i) = (&w0.re[..m], &w0.im[..m]);
-    let (wpr, wpi) = (&w_prev.re[..m], &w_prev.im[..m]);
-    let (wqr, wqi) = (&mut w_pred.re[..m], &mut w_pred.im[..m]);
-    let (er, ei) = (&md.decay.re[..m], &md.decay.im[..m]);
-    let (ar, ai) = (&md.g0.re[..m], &md.g0.im[..m]);
-    let (br, bi) = (&md.g1.re[..m], &md.g1.im[..m]);
-    for k in 0..m {
-        let (qr, qi) = (2.0 * w0r[k] - wpr[k], 2.0 * w0i[k] - wpi[k]);
-        wqr[k] = qr;
-        wqi[k] = qi;
-        let (xr, xi) = (zr[k], zi[k]);
-        zr[k] = er[k] * xr - ei[k] * xi + ar[k] * w0r[k] - ai[k] * w0i[k] + br[k] * qr - bi[k] * qi;
-        zi[k] = er[k] * xi + ei[k] * xr + ar[k] * w0i[k] + ai[k] * w0r[k] + br[k] * qi + bi[k] * qr;
-    }
-}
-
-/// z <- z + g1 (w1 - w_pred)
-fn correct(z: &mut CVec, w1: &CVec, w_pred: &CVec, g1: &CVec) {
-    let m = z.re.len();
-    let (zr, zi) = (&mut z.re[..m], &mut z.im[..m]);
-    let (w1r, w1i) = (&w1.re[..m], &w1.im[..m]);
-    let (wqr, wqi) = (&w_pred.re[..m], &w_pred.im[..m]);
-    let (br, bi) = (&g1.re[..m], &g1.im[..m]);
-    for k in 0..m {
-        let (dr, di) = (w1r[k] - wqr[k], w1i[k] - wqi[k]);
-        zr[k] += br[k] * dr - bi[k] * di;
-        zi[k] += br[k] * di + bi[k] * dr;
     }
 }
 
@@ -379,16 +437,22 @@ impl Modal {
         }
         check_reconstruction(a, h, &u, &uinv, &lambda, &kept)?;
         let mm = kept.len();
-        let decay = CVec::from_fn(mm, |k| (lambda[kept[k].0] * h).exp());
-        let (g0, g1) = {
-            let g: Vec<(Complex<f64>, Complex<f64>)> = (0..mm)
-                .map(|k| {
-                    let (p1, p2) = phi12(lambda[kept[k].0] * h);
-                    ((p1 - p2) * h, p2 * h)
-                })
-                .collect();
-            (CVec::from_fn(mm, |k| g[k].0), CVec::from_fn(mm, |k| g[k].1))
-        };
+        let levels = (0..=MAX_LEVEL)
+            .map(|level| {
+                let h = h / (1u32 << level) as f64;
+                let g: Vec<(Complex<f64>, Complex<f64>)> = (0..mm)
+                    .map(|k| {
+                        let (p1, p2) = phi12(lambda[kept[k].0] * h);
+                        ((p1 - p2) * h, p2 * h)
+                    })
+                    .collect();
+                StepCoeffs {
+                    decay: CVec::from_fn(mm, |k| (lambda[kept[k].0] * h).exp()),
+                    g0: CVec::from_fn(mm, |k| g[k].0),
+                    g1: CVec::from_fn(mm, |k| g[k].1),
+                }
+            })
+            .collect();
         // z_k = (U^-1 x)_k; a unit channel force enters the velocity rows as M^-1 b
         let input = layout
             .inputs
@@ -410,7 +474,7 @@ impl Modal {
                     .sum::<Complex<f64>>()
             })
         };
-        let observe = layout
+        let observe_rows: Vec<CVec> = layout
             .observations
             .iter()
             .map(|o| {
@@ -434,18 +498,18 @@ impl Modal {
                     .map(|&(_, bi)| (ch, bi / masses[sensor_dof]))
             })
             .collect();
-        let tacho = tacho_dof.map(|d| row(&[(d, 1.0)]));
+        let tacho = match tacho_dof {
+            Some(d) => row(&[(d, 1.0)]),
+            None => CVec::zeros(mm),
+        };
         let disp = (0..n).map(|i| row(&[(i, 1.0)])).collect();
         let vel = (0..n).map(|i| row(&[(n + i, 1.0)])).collect();
         Ok(Modal {
-            decay,
-            g0,
-            g1,
+            levels,
             input,
-            observe,
-            sensor,
+            observe: ModeMajor::from_rows(&observe_rows, mm),
+            outputs: ModeMajor::from_rows(&[sensor, tacho], mm),
             sensor_direct,
-            tacho,
             disp,
             vel,
         })
@@ -515,6 +579,29 @@ fn check_reconstruction(
     Ok(())
 }
 
+/// Per channel, the static load the refinement tolerance is measured against: a bearing's
+/// total contact load for both its channels, the mean mesh force for the mesh; never below
+/// a millionth of the largest.
+fn load_scales(model: &Model, u_eq: &[f64], y_eq: &[f64]) -> Vec<f64> {
+    let mut s: Vec<f64> = (0..u_eq.len())
+        .map(|c| {
+            let nb = 2 * model.bearings.len();
+            if c < nb {
+                let b = c / 2;
+                u_eq[2 * b].hypot(u_eq[2 * b + 1])
+            } else {
+                model
+                    .mesh
+                    .as_ref()
+                    .map_or(0.0, |m| (m.stiffness.mean_n_per_m() * y_eq[nb]).abs())
+            }
+        })
+        .collect();
+    let top = s.iter().cloned().fold(0.0, f64::max).max(1e-30);
+    s.iter_mut().for_each(|x| *x = x.max(1e-6 * top));
+    s
+}
+
 /// Contact tangent stiffness at the equilibrium, averaged over one ball spacing of cage
 /// rotation (16 positions), as (channel, observation, N/m) entries of the bearings' 2 x 2
 /// blocks.
@@ -576,5 +663,90 @@ mod tests {
         }
         let (p1, p2) = phi12(Complex::new(0.0, 0.0));
         assert_eq!((p1.re, p2.re), (1.0, 0.5));
+    }
+
+    /// Steps a damped oscillator m x'' + c x' + k x = u(t) with the modal scheme, the force
+    /// given at every step's end (as the rig does), and returns x at each step.
+    fn oscillator_response(h: f64, steps: usize, force: impl Fn(f64) -> f64) -> Vec<f64> {
+        let (m, k, c) = (2.0, 8.0e6, 40.0);
+        let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -k / m, -c / m]);
+        let layout = ForceLayout {
+            observations: vec![crate::rig::model::Observation {
+                terms: vec![(0, 1.0)],
+                velocity: false,
+            }],
+            inputs: vec![vec![(0, 1.0)]],
+        };
+        let md = Modal::new(&a, h, &[m], &layout, 0, None).unwrap();
+        let kern = Kernels::detect();
+        let mm = md.levels[0].decay.len();
+        let (mut z, mut wq) = (CVec::zeros(mm), CVec::zeros(mm));
+        let (mut w0, mut wp) = (CVec::zeros(mm), CVec::zeros(mm));
+        kern.accumulate(&md.input, &[force(0.0)], &mut w0);
+        kern.accumulate(&md.input, &[force(-h)], &mut wp);
+        let f = &md.levels[0];
+        let factors = StepFactors {
+            decay: &f.decay,
+            g0: &f.g0,
+            g1: &f.g1,
+        };
+        let mut out = Vec::new();
+        for i in 1..=steps {
+            kern.predict(&mut z, &w0, &wp, &mut wq, &factors, 1.0);
+            std::mem::swap(&mut wp, &mut w0);
+            kern.accumulate(&md.input, &[force(i as f64 * h)], &mut w0);
+            kern.correct(&mut z, &w0, &wq, &f.g1);
+            let mut y = [0.0];
+            kern.observe(&md.observe, &z, &[0.0], &mut y);
+            out.push(y[0]);
+        }
+        out
+    }
+
+    #[test]
+    fn forcing_linear_in_time_is_integrated_exactly() {
+        // m = 2 kg, k = 8e6 N/m: 318 Hz, zeta = 0.005; a step of a tenth of a period
+        let (m, k, c) = (2.0f64, 8.0e6f64, 40.0f64);
+        let wn = (k / m).sqrt();
+        let zeta = c / (2.0 * (k * m).sqrt());
+        let wd = wn * (1.0 - zeta * zeta).sqrt();
+        let h = 0.1 * 2.0 * std::f64::consts::PI / wn;
+        // a constant force from t = 0, the oscillator at rest
+        let x = oscillator_response(h, 200, |_| 100.0);
+        for (i, xi) in x.iter().enumerate() {
+            let t = (i + 1) as f64 * h;
+            let e = 100.0 / k
+                * (1.0
+                    - (-zeta * wn * t).exp() * ((wd * t).cos() + zeta * wn / wd * (wd * t).sin()));
+            // exact up to round-off through the mode shapes
+            assert!((xi - e).abs() < 1e-9 * 100.0 / k, "step {i}: {xi} vs {e}");
+        }
+        // a ramp u = r t from rest: x = (r/k)(t - c/k) + e^{-zeta wn t}(A cos wd t + B sin wd t)
+        // with x(0) = 0 and x'(0) = 0
+        let r = 1.0e4;
+        let x = oscillator_response(h, 200, |t| r * t);
+        let amp_a = r * c / (k * k);
+        let amp_b = (zeta * wn * amp_a - r / k) / wd;
+        for (i, xi) in x.iter().enumerate() {
+            let t = (i + 1) as f64 * h;
+            let e = r / k * (t - c / k)
+                + (-zeta * wn * t).exp() * (amp_a * (wd * t).cos() + amp_b * (wd * t).sin());
+            assert!(
+                (xi - e).abs() < 1e-9 * (r * t / k),
+                "ramp step {i}: {xi} vs {e}"
+            );
+        }
+        // a force curved in time is no longer exact, but second order: halving the step
+        // divides the error by about four
+        let curved = |t: f64| 100.0 * (2000.0 * t).sin();
+        let reference = oscillator_response(h / 64.0, 6400, curved);
+        let err = |div: usize| -> f64 {
+            let x = oscillator_response(h / div as f64, 100 * div, curved);
+            (0..100)
+                .map(|i| (x[div * i + div - 1] - reference[64 * i + 63]).abs())
+                .fold(0.0, f64::max)
+        };
+        let (e1, e2) = (err(1), err(2));
+        assert!(e1 / e2 > 3.0 && e1 / e2 < 5.0, "order: {e1} / {e2}");
     }
 }

@@ -5,6 +5,7 @@ pub mod bearing;
 pub mod fault;
 pub mod gear;
 pub mod integrator;
+mod kernels;
 pub mod model;
 pub mod slip;
 pub mod statics;

@@ -17,8 +17,10 @@ pub struct SlipJitter {
     balls: usize,
     knot_s: f64,
     sigma_rad: f64,
-    /// index of the knot at or before the current time
+    /// index of the knot at or before the latest time asked for
     knot: i64,
+    /// the knot before `prev`, so a time one interval back can still be asked for
+    older: Vec<f64>,
     prev: Vec<f64>,
     next: Vec<f64>,
     rng: ChaCha8Rng,
@@ -45,20 +47,31 @@ impl SlipJitter {
             knot_s,
             sigma_rad,
             knot,
+            older: prev.clone(),
             prev,
             next,
             rng,
         }
     }
 
-    /// Advances to time `t` (monotonic) and writes the offsets of every ball into `out`.
+    /// Writes the offsets of every ball at time `t` into `out`. Time may go back by at most
+    /// one knot interval from the latest time asked for (a rejected trial step); earlier
+    /// times are held at that interval's start.
     pub fn offsets(&mut self, t: f64, out: &mut [f64]) {
         if self.sigma_rad == 0.0 {
             out.iter_mut().for_each(|o| *o = 0.0);
             return;
         }
         let k = (t / self.knot_s).floor() as i64;
+        if k < self.knot {
+            let u = (t / self.knot_s - (self.knot - 1) as f64).max(0.0);
+            for (j, o) in out.iter_mut().enumerate().take(self.balls) {
+                *o = self.older[j] + (self.prev[j] - self.older[j]) * u;
+            }
+            return;
+        }
         while self.knot < k {
+            std::mem::swap(&mut self.older, &mut self.prev);
             std::mem::swap(&mut self.prev, &mut self.next);
             for x in self.next.iter_mut() {
                 *x = self.sigma_rad * self.rng.sample::<f64, _>(StandardNormal);
@@ -140,5 +153,21 @@ mod tests {
             assert_eq!(oa, ob);
         }
         assert_ne!(oa, oc);
+    }
+
+    #[test]
+    fn a_time_one_knot_back_gives_what_it_gave_going_forward() {
+        // a rejected trial step can cross a knot and come back: the values must not change
+        let mk = || SlipJitter::new(3, 0.01, 1e-3, 0.0, ChaCha8Rng::seed_from_u64(4));
+        let (mut fwd, mut back) = (mk(), mk());
+        let (mut a, mut b) = (vec![0.0; 3], vec![0.0; 3]);
+        for i in 1..200 {
+            let t = i as f64 * 0.0013;
+            fwd.offsets(t, &mut a);
+            // `back` has already been asked for a time up to one knot interval later
+            back.offsets(t + 0.0099, &mut b);
+            back.offsets(t, &mut b);
+            assert_eq!(a, b, "t = {t}");
+        }
     }
 }

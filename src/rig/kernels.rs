@@ -1,0 +1,293 @@
+//! The small dense kernels of the modal step, written once as plain loops and compiled
+//! twice: for the baseline x86-64 (or any other target) and, chosen at run time, for
+//! AVX2 + FMA, which doubles the vector width of these loops.
+
+/// A complex vector as separate real and imaginary parts (so the loops vectorize).
+#[derive(Debug, Clone)]
+pub(crate) struct CVec {
+    pub re: Vec<f64>,
+    pub im: Vec<f64>,
+}
+
+impl CVec {
+    pub fn zeros(m: usize) -> CVec {
+        CVec {
+            re: vec![0.0; m],
+            im: vec![0.0; m],
+        }
+    }
+    pub fn from_fn(m: usize, f: impl Fn(usize) -> nalgebra::Complex<f64>) -> CVec {
+        let v: Vec<_> = (0..m).map(f).collect();
+        CVec {
+            re: v.iter().map(|c| c.re).collect(),
+            im: v.iter().map(|c| c.im).collect(),
+        }
+    }
+    pub fn len(&self) -> usize {
+        self.re.len()
+    }
+    pub fn copy_from(&mut self, other: &CVec) {
+        self.re.copy_from_slice(&other.re);
+        self.im.copy_from_slice(&other.im);
+    }
+    /// Re(sum self_k z_k)
+    pub fn real_dot(&self, z: &CVec) -> f64 {
+        self.re
+            .iter()
+            .zip(&self.im)
+            .zip(z.re.iter().zip(&z.im))
+            .map(|((a, b), (c, d))| a * c - b * d)
+            .sum()
+    }
+}
+
+/// A matrix of complex rows over the modes, stored mode-major (for each mode, one value per
+/// row), so that y = Re(R z) runs as a few wide vector updates per mode.
+#[derive(Debug, Clone)]
+pub(crate) struct ModeMajor {
+    pub rows: usize,
+    pub re: Vec<f64>,
+    pub im: Vec<f64>,
+}
+
+impl ModeMajor {
+    pub fn from_rows(rows: &[CVec], modes: usize) -> ModeMajor {
+        let r = rows.len();
+        let mut re = vec![0.0; r * modes];
+        let mut im = vec![0.0; r * modes];
+        for (o, row) in rows.iter().enumerate() {
+            for k in 0..modes {
+                re[k * r + o] = row.re[k];
+                im[k * r + o] = row.im[k];
+            }
+        }
+        ModeMajor { rows: r, re, im }
+    }
+}
+
+/// The per-mode factors of one step.
+pub(crate) struct StepFactors<'a> {
+    pub decay: &'a CVec,
+    pub g0: &'a CVec,
+    pub g1: &'a CVec,
+}
+
+/// Which compiled version of the kernels to run; chosen once.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Kernels {
+    wide: bool,
+}
+
+macro_rules! dispatch {
+    ($self:ident, $body:ident, $wide:ident ( $($arg:expr),* )) => {{
+        #[cfg(target_arch = "x86_64")]
+        {
+            if $self.wide {
+                // SAFETY: `wide` is set only when the CPU reports AVX2 and FMA.
+                return unsafe { $wide($($arg),*) };
+            }
+        }
+        $body($($arg),*)
+    }};
+}
+
+impl Kernels {
+    pub fn detect() -> Kernels {
+        #[cfg(target_arch = "x86_64")]
+        {
+            Kernels {
+                wide: std::arch::is_x86_feature_detected!("avx2")
+                    && std::arch::is_x86_feature_detected!("fma"),
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            Kernels { wide: false }
+        }
+    }
+
+    /// z <- e^{λh} z + g0 w0 + g1 w_pred, with w_pred = w0 + r (w0 - w_prev) written out.
+    pub fn predict(
+        self,
+        z: &mut CVec,
+        w0: &CVec,
+        w_prev: &CVec,
+        w_pred: &mut CVec,
+        f: &StepFactors,
+        r: f64,
+    ) {
+        dispatch!(
+            self,
+            predict_body,
+            predict_wide(z, w0, w_prev, w_pred, f, r)
+        )
+    }
+
+    /// z <- z + g1 (w1 - w_pred)
+    pub fn correct(self, z: &mut CVec, w1: &CVec, w_pred: &CVec, g1: &CVec) {
+        dispatch!(self, correct_body, correct_wide(z, w1, w_pred, g1))
+    }
+
+    /// y <- y0 + Re(R z)
+    pub fn observe(self, r: &ModeMajor, z: &CVec, y0: &[f64], y: &mut [f64]) {
+        dispatch!(self, observe_body, observe_wide(r, z, y0, y))
+    }
+
+    /// w <- sum over channels c of u_c * inputs[c]
+    pub fn accumulate(self, inputs: &[CVec], u: &[f64], w: &mut CVec) {
+        dispatch!(self, accumulate_body, accumulate_wide(inputs, u, w))
+    }
+}
+
+#[inline(always)]
+fn predict_body(
+    z: &mut CVec,
+    w0: &CVec,
+    w_prev: &CVec,
+    w_pred: &mut CVec,
+    f: &StepFactors,
+    r: f64,
+) {
+    let m = z.len();
+    let (zr, zi) = (&mut z.re[..m], &mut z.im[..m]);
+    let (w0r, w0i) = (&w0.re[..m], &w0.im[..m]);
+    let (wpr, wpi) = (&w_prev.re[..m], &w_prev.im[..m]);
+    let (wqr, wqi) = (&mut w_pred.re[..m], &mut w_pred.im[..m]);
+    let (er, ei) = (&f.decay.re[..m], &f.decay.im[..m]);
+    let (ar, ai) = (&f.g0.re[..m], &f.g0.im[..m]);
+    let (br, bi) = (&f.g1.re[..m], &f.g1.im[..m]);
+    for k in 0..m {
+        let qr = w0r[k] + r * (w0r[k] - wpr[k]);
+        let qi = w0i[k] + r * (w0i[k] - wpi[k]);
+        wqr[k] = qr;
+        wqi[k] = qi;
+        let (xr, xi) = (zr[k], zi[k]);
+        zr[k] = er[k] * xr - ei[k] * xi + ar[k] * w0r[k] - ai[k] * w0i[k] + br[k] * qr - bi[k] * qi;
+        zi[k] = er[k] * xi + ei[k] * xr + ar[k] * w0i[k] + ai[k] * w0r[k] + br[k] * qi + bi[k] * qr;
+    }
+}
+
+#[inline(always)]
+fn correct_body(z: &mut CVec, w1: &CVec, w_pred: &CVec, g1: &CVec) {
+    let m = z.len();
+    let (zr, zi) = (&mut z.re[..m], &mut z.im[..m]);
+    let (w1r, w1i) = (&w1.re[..m], &w1.im[..m]);
+    let (wqr, wqi) = (&w_pred.re[..m], &w_pred.im[..m]);
+    let (br, bi) = (&g1.re[..m], &g1.im[..m]);
+    for k in 0..m {
+        let (dr, di) = (w1r[k] - wqr[k], w1i[k] - wqi[k]);
+        zr[k] += br[k] * dr - bi[k] * di;
+        zi[k] += br[k] * di + bi[k] * dr;
+    }
+}
+
+#[inline(always)]
+fn observe_body(r: &ModeMajor, z: &CVec, y0: &[f64], y: &mut [f64]) {
+    let n = r.rows;
+    let y = &mut y[..n];
+    y.copy_from_slice(&y0[..n]);
+    for (k, (zr, zi)) in z.re.iter().zip(&z.im).enumerate() {
+        let (rr, ri) = (&r.re[k * n..(k + 1) * n], &r.im[k * n..(k + 1) * n]);
+        for o in 0..n {
+            y[o] += rr[o] * zr - ri[o] * zi;
+        }
+    }
+}
+
+#[inline(always)]
+fn accumulate_body(inputs: &[CVec], u: &[f64], w: &mut CVec) {
+    w.re.fill(0.0);
+    w.im.fill(0.0);
+    for (&uc, input) in u.iter().zip(inputs) {
+        for (x, i) in w.re.iter_mut().zip(&input.re) {
+            *x += uc * i;
+        }
+        for (x, i) in w.im.iter_mut().zip(&input.im) {
+            *x += uc * i;
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn predict_wide(
+    z: &mut CVec,
+    w0: &CVec,
+    w_prev: &CVec,
+    w_pred: &mut CVec,
+    f: &StepFactors,
+    r: f64,
+) {
+    predict_body(z, w0, w_prev, w_pred, f, r)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn correct_wide(z: &mut CVec, w1: &CVec, w_pred: &CVec, g1: &CVec) {
+    correct_body(z, w1, w_pred, g1)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn observe_wide(r: &ModeMajor, z: &CVec, y0: &[f64], y: &mut [f64]) {
+    observe_body(r, z, y0, y)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn accumulate_wide(inputs: &[CVec], u: &[f64], w: &mut CVec) {
+    accumulate_body(inputs, u, w)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Complex;
+
+    fn sample(m: usize, s: f64) -> CVec {
+        CVec::from_fn(m, |k| {
+            Complex::new((k as f64 * s).sin(), (k as f64 * s * 1.7).cos())
+        })
+    }
+
+    #[test]
+    fn both_compiled_versions_agree_with_plain_complex_arithmetic() {
+        let m = 37; // not a multiple of any vector width
+        let rows: Vec<CVec> = (0..5).map(|o| sample(m, 0.3 + o as f64)).collect();
+        let z = sample(m, 0.71);
+        let y0 = [1.0, 2.0, 3.0, 4.0, 5.0];
+        for kern in [Kernels { wide: false }, Kernels::detect()] {
+            let mut y = [0.0; 5];
+            kern.observe(&ModeMajor::from_rows(&rows, m), &z, &y0, &mut y);
+            for o in 0..5 {
+                let expect = y0[o] + rows[o].real_dot(&z);
+                assert!((y[o] - expect).abs() < 1e-12, "{o}: {} vs {expect}", y[o]);
+            }
+            let (decay, g0, g1) = (sample(m, 0.2), sample(m, 0.5), sample(m, 0.9));
+            let (w0, wp) = (sample(m, 1.1), sample(m, 1.3));
+            let mut zz = z.clone();
+            let mut wq = CVec::zeros(m);
+            let f = StepFactors {
+                decay: &decay,
+                g0: &g0,
+                g1: &g1,
+            };
+            kern.predict(&mut zz, &w0, &wp, &mut wq, &f, 0.5);
+            let c = |v: &CVec, k: usize| Complex::new(v.re[k], v.im[k]);
+            for k in 0..m {
+                let q = c(&w0, k) + (c(&w0, k) - c(&wp, k)) * 0.5;
+                let e = c(&decay, k) * c(&z, k) + c(&g0, k) * c(&w0, k) + c(&g1, k) * q;
+                assert!((c(&zz, k) - e).norm() < 1e-12);
+                assert!((c(&wq, k) - q).norm() < 1e-12);
+            }
+            let mut w = CVec::zeros(m);
+            kern.accumulate(&rows, &[1.0, -2.0, 0.5, 0.0, 3.0], &mut w);
+            for k in 0..m {
+                let e = c(&rows[0], k) - c(&rows[1], k) * 2.0
+                    + c(&rows[2], k) * 0.5
+                    + c(&rows[4], k) * 3.0;
+                assert!((c(&w, k) - e).norm() < 1e-12);
+            }
+        }
+    }
+}
