@@ -25,6 +25,7 @@ fn main() {
         // machine was
         let mut factors = Vec::new();
         let mut setup = 0.0;
+        let mut refined = 0.0;
         let blocks = (seconds * cfg.daq.sample_rate_hz / cfg.daq.block_size as f64).ceil() as usize;
         let simulated = (blocks * cfg.daq.block_size) as f64 / cfg.daq.sample_rate_hz;
         for _ in 0..3 {
@@ -45,14 +46,23 @@ fn main() {
             }
             std::hint::black_box(check);
             factors.push(simulated / t.elapsed().as_secs_f64());
+            let levels = daq.rig().steps_at_level();
+            // base steps that were split, as a share of all base steps
+            let base: f64 = levels
+                .iter()
+                .enumerate()
+                .map(|(l, &c)| c as f64 / (1u64 << l) as f64)
+                .sum();
+            refined = 1.0 - levels[0] as f64 / base;
         }
         factors.sort_by(|a, b| a.total_cmp(b));
         println!(
-            "{:>16}: best {:5.1}x, median {:5.1}x real time  ({simulated:.1} s per repeat; setup incl. warm-up {setup:.3} s; substeps {})",
+            "{:>16}: best {:5.1}x, median {:5.1}x real time  ({simulated:.1} s per repeat; setup incl. warm-up {setup:.3} s; base steps per sample {}, {:.1} % of them refined)",
             kind.as_str(),
             factors[2],
             factors[1],
-            cfg.daq.substeps
+            cfg.daq.substeps,
+            100.0 * refined
         );
     }
 }
