@@ -137,7 +137,7 @@ fn the_papers_claims_hold_on_simulated_bags() {
     );
     // at alpha = 0 the raw extended signal differs little from the good one above 5 kHz
     // (where the localized fault raises it by many dB). Below 5 kHz this model's extended
-    // fault adds ~8 dB, more than the paper's figure 11a shows; see the README.
+    // fault adds ~12 dB, more than the paper's figure 11a shows; see the README.
     assert!(ec.raw_alpha0_above_5khz_db.abs() < 1.5, "{ec:?}");
     assert!(lc.raw_alpha0_above_5khz_db > 6.0, "{lc:?}");
     // the figures were drawn
