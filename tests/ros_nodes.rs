@@ -61,7 +61,7 @@ fn live(tag: &str, sim_args: &str, seconds: f64) -> (Vec<serde_json::Value>, Pat
     let out = tmp(&format!("{tag}.jsonl"));
     let bag = tmp(&format!("{tag}.mcap"));
     let script = format!(
-        "{b} diag --idle-timeout 4 > {o} & D=$!; {b} sim --rate max --seconds {seconds} --record {bag} --force --wait-for-subscriber 5 {sim_args}; wait $D",
+        "{b} diag --idle-timeout 4 > {o} & D=$!; {b} sim --seconds {seconds} --record {bag} --force --wait-for-subscriber 5 {sim_args}; wait $D",
         b = bin(),
         o = out.display(),
         bag = bag.display()
@@ -74,8 +74,10 @@ fn live(tag: &str, sim_args: &str, seconds: f64) -> (Vec<serde_json::Value>, Pat
 #[test]
 fn good_bearing_raises_no_alarm_and_faults_raise_the_right_one() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    // good: 22 s of simulated time, no alarm
-    let (ev, _, err) = live("good", "--seed 8101", 22.0);
+    // good: 22 s of simulated time, no alarm. The diag analyses the newest window and skips
+    // hops while it is behind, so the rate is held where it keeps up with every hop (the
+    // simulator alone runs faster than the analysis at `--rate max`).
+    let (ev, _, err) = live("good", "--rate 4 --seed 8101", 22.0);
     let analyses = ev.iter().filter(|e| e["event"] == "analysis").count();
     assert!(analyses >= 15, "only {analyses} analyses: {err}");
     assert!(
@@ -88,7 +90,7 @@ fn good_bearing_raises_no_alarm_and_faults_raise_the_right_one() {
     for kind in ["inner-extended", "inner-localized"] {
         let (ev, bag, err) = live(
             kind,
-            &format!("--seed 8102 --fault {kind} --set fault.onset_s=8"),
+            &format!("--rate 4 --seed 8102 --fault {kind} --set fault.onset_s=8"),
             22.0,
         );
         let a = alarms(&ev);

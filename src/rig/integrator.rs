@@ -22,7 +22,7 @@
 //! A step costs products with small matrices (modes × (channels + observations)) instead of
 //! a dense 2n × 2n propagator.
 
-use super::kernels::{CVec, Kernels, ModeMajor, StepFactors};
+use super::kernels::{CVec, Kernels, MODE_CHUNK, ModeMajor, StepFactors};
 use super::model::{BallAngles, ForceLayout, Model, STREAM_SLIP};
 use super::slip::SlipJitter;
 use super::statics::{StaticsError, equilibrium};
@@ -58,7 +58,8 @@ struct Modal {
     observe: ModeMajor,
     /// the outputs read after every step: the sensor DOF's acceleration and the tacho
     /// DOF's angle deviation (zero row without a tacho DOF)
-    outputs: ModeMajor,
+    sensor: CVec,
+    tacho: CVec,
     /// the sensor acceleration's direct channel terms
     sensor_direct: Vec<(usize, f64)>,
     /// rows for the full displacement and velocity (on demand only)
@@ -251,8 +252,9 @@ impl Rig {
     /// Advances one step of `dt` (internally split where the forces change sharply).
     pub fn step(&mut self) {
         self.advance(0);
-        self.kern
-            .observe(&self.modal.outputs, &self.z, &[0.0; 2], &mut self.out);
+        self.out = self
+            .kern
+            .dot2(&self.modal.sensor, &self.modal.tacho, &self.z);
     }
 
     /// How many steps were taken at dt, dt/2, dt/4, ... so far.
@@ -436,20 +438,31 @@ impl Modal {
             });
         }
         check_reconstruction(a, h, &u, &uinv, &lambda, &kept)?;
-        let mm = kept.len();
+        // the mode count is padded with inert modes (all factors zero) to whole chunks
+        let real = kept.len();
+        let mm = real.div_ceil(MODE_CHUNK) * MODE_CHUNK;
+        let padded = |f: &dyn Fn(usize) -> Complex<f64>| -> CVec {
+            CVec::from_fn(mm, |k| {
+                if k < real {
+                    f(k)
+                } else {
+                    Complex::new(0.0, 0.0)
+                }
+            })
+        };
         let levels = (0..=MAX_LEVEL)
             .map(|level| {
                 let h = h / (1u32 << level) as f64;
-                let g: Vec<(Complex<f64>, Complex<f64>)> = (0..mm)
+                let g: Vec<(Complex<f64>, Complex<f64>)> = (0..real)
                     .map(|k| {
                         let (p1, p2) = phi12(lambda[kept[k].0] * h);
                         ((p1 - p2) * h, p2 * h)
                     })
                     .collect();
                 StepCoeffs {
-                    decay: CVec::from_fn(mm, |k| (lambda[kept[k].0] * h).exp()),
-                    g0: CVec::from_fn(mm, |k| g[k].0),
-                    g1: CVec::from_fn(mm, |k| g[k].1),
+                    decay: padded(&|k| (lambda[kept[k].0] * h).exp()),
+                    g0: padded(&|k| g[k].0),
+                    g1: padded(&|k| g[k].1),
                 }
             })
             .collect();
@@ -458,7 +471,7 @@ impl Modal {
             .inputs
             .iter()
             .map(|b| {
-                CVec::from_fn(mm, |k| {
+                padded(&|k| {
                     b.iter()
                         .map(|&(i, bi)| uinv[(kept[k].0, n + i)] * (bi / masses[i]))
                         .sum()
@@ -466,7 +479,7 @@ impl Modal {
             })
             .collect();
         let row = |coeffs: &[(usize, f64)]| -> CVec {
-            CVec::from_fn(mm, |k| {
+            padded(&|k| {
                 let (col, w) = kept[k];
                 coeffs
                     .iter()
@@ -484,7 +497,7 @@ impl Modal {
                 row(&shifted)
             })
             .collect();
-        let sensor = CVec::from_fn(mm, |k| {
+        let sensor = padded(&|k| {
             let (col, w) = kept[k];
             u[(n + sensor_dof, col)] * lambda[col] * w
         });
@@ -508,7 +521,8 @@ impl Modal {
             levels,
             input,
             observe: ModeMajor::from_rows(&observe_rows, mm),
-            outputs: ModeMajor::from_rows(&[sensor, tacho], mm),
+            sensor,
+            tacho,
             sensor_direct,
             disp,
             vel,

@@ -41,27 +41,40 @@ impl CVec {
     }
 }
 
-/// A matrix of complex rows over the modes, stored mode-major (for each mode, one value per
-/// row), so that y = Re(R z) runs as a few wide vector updates per mode.
+/// Rows per block of a [`ModeMajor`] matrix: four AVX2 registers of partial sums.
+const ROW_BLOCK: usize = 16;
+
+/// Modes per chunk of [`Kernels::accumulate`]; the mode count is padded to a multiple.
+pub(crate) const MODE_CHUNK: usize = 4;
+
+/// A matrix of complex rows over the modes, stored in blocks of [`ROW_BLOCK`] rows, mode-major
+/// within a block, so that y = Re(R z) keeps a block's partial sums in registers.
 #[derive(Debug, Clone)]
 pub(crate) struct ModeMajor {
     pub rows: usize,
-    pub re: Vec<f64>,
-    pub im: Vec<f64>,
+    modes: usize,
+    re: Vec<f64>,
+    im: Vec<f64>,
 }
 
 impl ModeMajor {
     pub fn from_rows(rows: &[CVec], modes: usize) -> ModeMajor {
-        let r = rows.len();
-        let mut re = vec![0.0; r * modes];
-        let mut im = vec![0.0; r * modes];
+        let blocks = rows.len().div_ceil(ROW_BLOCK);
+        let mut re = vec![0.0; blocks * modes * ROW_BLOCK];
+        let mut im = vec![0.0; blocks * modes * ROW_BLOCK];
         for (o, row) in rows.iter().enumerate() {
+            let (b, l) = (o / ROW_BLOCK, o % ROW_BLOCK);
             for k in 0..modes {
-                re[k * r + o] = row.re[k];
-                im[k * r + o] = row.im[k];
+                re[(b * modes + k) * ROW_BLOCK + l] = row.re[k];
+                im[(b * modes + k) * ROW_BLOCK + l] = row.im[k];
             }
         }
-        ModeMajor { rows: r, re, im }
+        ModeMajor {
+            rows: rows.len(),
+            modes,
+            re,
+            im,
+        }
     }
 }
 
@@ -133,6 +146,11 @@ impl Kernels {
         dispatch!(self, observe_body, observe_wide(r, z, y0, y))
     }
 
+    /// [Re(a z), Re(b z)] in one pass (for a couple of output rows)
+    pub fn dot2(self, a: &CVec, b: &CVec, z: &CVec) -> [f64; 2] {
+        dispatch!(self, dot2_body, dot2_wide(a, b, z))
+    }
+
     /// w <- sum over channels c of u_c * inputs[c]
     pub fn accumulate(self, inputs: &[CVec], u: &[f64], w: &mut CVec) {
         dispatch!(self, accumulate_body, accumulate_wide(inputs, u, w))
@@ -183,28 +201,68 @@ fn correct_body(z: &mut CVec, w1: &CVec, w_pred: &CVec, g1: &CVec) {
 
 #[inline(always)]
 fn observe_body(r: &ModeMajor, z: &CVec, y0: &[f64], y: &mut [f64]) {
-    let n = r.rows;
-    let y = &mut y[..n];
-    y.copy_from_slice(&y0[..n]);
-    for (k, (zr, zi)) in z.re.iter().zip(&z.im).enumerate() {
-        let (rr, ri) = (&r.re[k * n..(k + 1) * n], &r.im[k * n..(k + 1) * n]);
-        for o in 0..n {
-            y[o] += rr[o] * zr - ri[o] * zi;
+    let m = r.modes;
+    let (zr, zi) = (&z.re[..m], &z.im[..m]);
+    for b in 0..r.rows.div_ceil(ROW_BLOCK) {
+        let mut acc = [0.0f64; ROW_BLOCK];
+        let block_re = &r.re[b * m * ROW_BLOCK..(b + 1) * m * ROW_BLOCK];
+        let block_im = &r.im[b * m * ROW_BLOCK..(b + 1) * m * ROW_BLOCK];
+        for (k, (rr, ri)) in block_re
+            .chunks_exact(ROW_BLOCK)
+            .zip(block_im.chunks_exact(ROW_BLOCK))
+            .enumerate()
+        {
+            let (xr, xi) = (zr[k], zi[k]);
+            for l in 0..ROW_BLOCK {
+                acc[l] += rr[l] * xr - ri[l] * xi;
+            }
+        }
+        let first = b * ROW_BLOCK;
+        let last = (first + ROW_BLOCK).min(r.rows);
+        for o in first..last {
+            y[o] = y0[o] + acc[o - first];
         }
     }
 }
 
 #[inline(always)]
+fn dot2_body(a: &CVec, b: &CVec, z: &CVec) -> [f64; 2] {
+    let m = z.len();
+    debug_assert_eq!(m % MODE_CHUNK, 0);
+    let (mut sa, mut sb) = ([0.0f64; MODE_CHUNK], [0.0f64; MODE_CHUNK]);
+    for start in (0..m).step_by(MODE_CHUNK) {
+        let r = start..start + MODE_CHUNK;
+        let (zr, zi) = (&z.re[r.clone()], &z.im[r.clone()]);
+        let (ar, ai, br, bi) = (
+            &a.re[r.clone()],
+            &a.im[r.clone()],
+            &b.re[r.clone()],
+            &b.im[r],
+        );
+        for l in 0..MODE_CHUNK {
+            sa[l] += ar[l] * zr[l] - ai[l] * zi[l];
+            sb[l] += br[l] * zr[l] - bi[l] * zi[l];
+        }
+    }
+    [sa.iter().sum(), sb.iter().sum()]
+}
+
+#[inline(always)]
 fn accumulate_body(inputs: &[CVec], u: &[f64], w: &mut CVec) {
-    w.re.fill(0.0);
-    w.im.fill(0.0);
-    for (&uc, input) in u.iter().zip(inputs) {
-        for (x, i) in w.re.iter_mut().zip(&input.re) {
-            *x += uc * i;
+    let m = w.len();
+    debug_assert_eq!(m % MODE_CHUNK, 0);
+    for start in (0..m).step_by(MODE_CHUNK) {
+        let (mut ar, mut ai) = ([0.0f64; MODE_CHUNK], [0.0f64; MODE_CHUNK]);
+        for (&uc, input) in u.iter().zip(inputs) {
+            let ir = &input.re[start..start + MODE_CHUNK];
+            let ii = &input.im[start..start + MODE_CHUNK];
+            for l in 0..MODE_CHUNK {
+                ar[l] += uc * ir[l];
+                ai[l] += uc * ii[l];
+            }
         }
-        for (x, i) in w.im.iter_mut().zip(&input.im) {
-            *x += uc * i;
-        }
+        w.re[start..start + MODE_CHUNK].copy_from_slice(&ar);
+        w.im[start..start + MODE_CHUNK].copy_from_slice(&ai);
     }
 }
 
@@ -235,6 +293,12 @@ unsafe fn observe_wide(r: &ModeMajor, z: &CVec, y0: &[f64], y: &mut [f64]) {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
+unsafe fn dot2_wide(a: &CVec, b: &CVec, z: &CVec) -> [f64; 2] {
+    dot2_body(a, b, z)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
 unsafe fn accumulate_wide(inputs: &[CVec], u: &[f64], w: &mut CVec) {
     accumulate_body(inputs, u, w)
 }
@@ -252,14 +316,15 @@ mod tests {
 
     #[test]
     fn both_compiled_versions_agree_with_plain_complex_arithmetic() {
-        let m = 37; // not a multiple of any vector width
-        let rows: Vec<CVec> = (0..5).map(|o| sample(m, 0.3 + o as f64)).collect();
+        let m = 40; // a multiple of MODE_CHUNK, as the rig pads it
+        let rows: Vec<CVec> = (0..21).map(|o| sample(m, 0.3 + o as f64)).collect();
         let z = sample(m, 0.71);
-        let y0 = [1.0, 2.0, 3.0, 4.0, 5.0];
+        // 21 rows: one full block of 16 and a partial one
+        let y0: Vec<f64> = (0..21).map(|o| o as f64).collect();
         for kern in [Kernels { wide: false }, Kernels::detect()] {
-            let mut y = [0.0; 5];
+            let mut y = [0.0; 21];
             kern.observe(&ModeMajor::from_rows(&rows, m), &z, &y0, &mut y);
-            for o in 0..5 {
+            for o in 0..21 {
                 let expect = y0[o] + rows[o].real_dot(&z);
                 assert!((y[o] - expect).abs() < 1e-12, "{o}: {} vs {expect}", y[o]);
             }
@@ -280,8 +345,11 @@ mod tests {
                 assert!((c(&zz, k) - e).norm() < 1e-12);
                 assert!((c(&wq, k) - q).norm() < 1e-12);
             }
+            let d = kern.dot2(&rows[0], &rows[1], &z);
+            assert!((d[0] - rows[0].real_dot(&z)).abs() < 1e-12);
+            assert!((d[1] - rows[1].real_dot(&z)).abs() < 1e-12);
             let mut w = CVec::zeros(m);
-            kern.accumulate(&rows, &[1.0, -2.0, 0.5, 0.0, 3.0], &mut w);
+            kern.accumulate(&rows[..5], &[1.0, -2.0, 0.5, 0.0, 3.0], &mut w);
             for k in 0..m {
                 let e = c(&rows[0], k) - c(&rows[1], k) * 2.0
                     + c(&rows[2], k) * 0.5
