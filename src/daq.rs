@@ -355,8 +355,8 @@ impl Daq {
 }
 
 fn cfg_checks(cfg: &RigConfig) -> Result<(), DaqError> {
-    // explicit stability of the contact kicks: omega dt < ~1 with margin, taking the stiffest
-    // plausible loaded contact (all balls of a bearing on the lightest mass)
+    // stability of the explicitly treated contact remainder: omega dt < ~1 with margin, taking
+    // the stiffest plausible loaded contact (all balls of a bearing on the lightest mass)
     let rate = cfg.daq.sample_rate_hz * cfg.daq.substeps as f64;
     let dt = 1.0 / rate;
     let k_contact =
