@@ -51,7 +51,7 @@ impl Summary {
         );
         let i = &self.indicators;
         s += &format!(
-            "envelope (band {:.0}-{:.0} Hz): BPFI {:.1}x, BPFO {:.1}x, 2xBSF {:.1}x median; residual kurtosis {:.2} (10 ms windows); shaft-speed coherence {:.3} ({:.1}x floor)\n",
+            "envelope (band {:.0}-{:.0} Hz): BPFI {:.1}x, BPFO {:.1}x, 2xBSF {:.1}x median; residual kurtosis {:.2} (10 ms windows); shaft-speed coherence 0.5-5 kHz {:.3} ({:.1}x floor)\n",
             i.envelope_band_hz[0],
             i.envelope_band_hz[1],
             i.ses_ratio_bpfi,

@@ -135,10 +135,16 @@ fn the_papers_claims_hold_on_simulated_bags() {
         ec.residual_shaft_below_5khz_db > ec.residual_shaft_above_5khz_db + 6.0,
         "{ec:?}"
     );
-    // at alpha = 0 the raw extended signal differs little from the good one above 5 kHz
-    // (where the localized fault raises it by many dB). Below 5 kHz this model's extended
-    // fault adds ~12 dB, more than the paper's figure 11a shows; see the README.
+    // at alpha = 0 the raw extended signal differs little from the good one: within 1.5 dB
+    // above 5 kHz (where the localized fault raises it by many dB) and, below 5 kHz, by less
+    // than 6 dB and less than half of what its residual gains at alpha = shaft speed
+    // (measured: +3 dB raw at alpha = 0 against +9 dB residual at alpha = shaft speed)
     assert!(ec.raw_alpha0_above_5khz_db.abs() < 1.5, "{ec:?}");
+    assert!(ec.raw_alpha0_below_5khz_db < 6.0, "{ec:?}");
+    assert!(
+        ec.raw_alpha0_below_5khz_db < 0.5 * ec.residual_shaft_below_5khz_db,
+        "{ec:?}"
+    );
     assert!(lc.raw_alpha0_above_5khz_db > 6.0, "{lc:?}");
     // the figures were drawn
     for f in [

@@ -290,7 +290,7 @@ fn halving_the_step_changes_the_output_little() {
     // The target, 1 % rms of the noise-free 48 kHz output, for every fault kind, from
     // the default step (2 per sample, refined at impacts) to half of it.
     // Measured (0.3 s, seed 41): good 0.04 %, inner spall 0.09 %, outer spall 0.06 %,
-    // extended 0.2 %.
+    // extended 0.4 %.
     for kind in [
         FaultKind::None,
         FaultKind::InnerLocalized,

@@ -170,8 +170,10 @@ pub fn analyse(sig: &Signal, th: &Thresholds) -> Result<Analysis, DspError> {
     let residual_alpha0 = slice(res, fs, 0.0, nfft)?;
     let residual_shaft = slice(res, fs, shaft, nfft)?;
     // the estimator floor: cyclic coherence at alphas that are no harmonic of the shaft nor
-    // a bearing frequency (irrational multiples of the shaft speed)
-    let (lo, hi) = (500.0, 0.45 * fs);
+    // a bearing frequency (irrational multiples of the shaft speed). Both are averaged over
+    // 0.5-5 kHz, where an extended fault's cyclostationarity lies (the paper's figure 11d);
+    // the band above only dilutes it.
+    let (lo, hi) = (500.0, 5000.0f64.min(0.45 * fs));
     let coh = band_mean_coherence(&residual_shaft, lo, hi);
     let mut floor = 0.0;
     for m in [0.618_034, std::f64::consts::SQRT_2, std::f64::consts::E] {
