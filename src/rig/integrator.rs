@@ -30,16 +30,6 @@ use nalgebra::{Complex, DMatrix};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-/// The per-mode factors of one step length h.
-struct StepCoeffs {
-    /// e^{λh}
-    decay: CVec,
-    /// weight of the forcing at the step's start, h (φ1 − φ2)(λh)
-    g0: CVec,
-    /// weight of the forcing at the step's end, h φ2(λh)
-    g1: CVec,
-}
-
 /// Deepest refinement of a step: dt / 2^MAX_LEVEL.
 const MAX_LEVEL: usize = 3;
 
@@ -51,7 +41,7 @@ const REFINE_TOLERANCE: f64 = 1e-2;
 
 /// The diagonalized linear part, prepared once; step factors for dt / 2^level.
 struct Modal {
-    levels: Vec<StepCoeffs>,
+    levels: Vec<StepFactors>,
     /// per channel: the modal image of its unit force
     input: Vec<CVec>,
     /// the observations' deviations as Re(R z)
@@ -321,18 +311,13 @@ impl Rig {
         let coeffs = &md.levels[level];
         // ratio of this step to the previous one, for the linear extrapolation
         let r = (1u64 << self.level_prev) as f64 / (1u64 << level) as f64;
-        let factors = StepFactors {
-            decay: &coeffs.decay,
-            g0: &coeffs.g0,
-            g1: &coeffs.g1,
-        };
         let kern = self.kern;
         kern.predict(
             &mut self.z,
             &self.w0,
             &self.w_prev,
             &mut self.w_pred,
-            &factors,
+            coeffs,
             r,
         );
         self.ticks += 1u64 << (MAX_LEVEL - level);
@@ -351,9 +336,9 @@ impl Rig {
         for &(ch, ob, l) in &self.lin {
             self.u[ch] -= l * (self.y[ob] - self.y_eq[ob]);
         }
-        // the predicted forces were u0 + r (u0 - u_{-1}); in modal form that is w_pred, and
-        // in channel form the snapshot holds u_{-1} only when refinable, so rebuild it from
-        // the modal prediction's channel counterpart: miss = |u1 - u_pred| / load
+        // the prediction was u0 + r (u0 - u_{-1}) (w_pred in modal form); its miss, relative to
+        // the static load, is the step's local error. u_{-1} is in the snapshot, which is
+        // taken whenever the step may still be refined.
         let miss = match &self.saved {
             Some(snap) if level < MAX_LEVEL => self
                 .u
@@ -459,7 +444,7 @@ impl Modal {
                         ((p1 - p2) * h, p2 * h)
                     })
                     .collect();
-                StepCoeffs {
+                StepFactors {
                     decay: padded(&|k| (lambda[kept[k].0] * h).exp()),
                     g0: padded(&|k| g[k].0),
                     g1: padded(&|k| g[k].1),
@@ -699,14 +684,9 @@ mod tests {
         kern.accumulate(&md.input, &[force(0.0)], &mut w0);
         kern.accumulate(&md.input, &[force(-h)], &mut wp);
         let f = &md.levels[0];
-        let factors = StepFactors {
-            decay: &f.decay,
-            g0: &f.g0,
-            g1: &f.g1,
-        };
         let mut out = Vec::new();
         for i in 1..=steps {
-            kern.predict(&mut z, &w0, &wp, &mut wq, &factors, 1.0);
+            kern.predict(&mut z, &w0, &wp, &mut wq, f, 1.0);
             std::mem::swap(&mut wp, &mut w0);
             kern.accumulate(&md.input, &[force(i as f64 * h)], &mut w0);
             kern.correct(&mut z, &w0, &wq, &f.g1);

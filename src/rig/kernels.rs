@@ -78,11 +78,14 @@ impl ModeMajor {
     }
 }
 
-/// The per-mode factors of one step.
-pub(crate) struct StepFactors<'a> {
-    pub decay: &'a CVec,
-    pub g0: &'a CVec,
-    pub g1: &'a CVec,
+/// The per-mode factors of one step length h.
+pub(crate) struct StepFactors {
+    /// e^{λh}
+    pub decay: CVec,
+    /// weight of the forcing at the step's start, h (φ1 − φ2)(λh)
+    pub g0: CVec,
+    /// weight of the forcing at the step's end, h φ2(λh)
+    pub g1: CVec,
 }
 
 /// Which compiled version of the kernels to run; chosen once.
@@ -333,9 +336,9 @@ mod tests {
             let mut zz = z.clone();
             let mut wq = CVec::zeros(m);
             let f = StepFactors {
-                decay: &decay,
-                g0: &g0,
-                g1: &g1,
+                decay: decay.clone(),
+                g0: g0.clone(),
+                g1: g1.clone(),
             };
             kern.predict(&mut zz, &w0, &wp, &mut wq, &f, 0.5);
             let c = |v: &CVec, k: usize| Complex::new(v.re[k], v.im[k]);

@@ -680,15 +680,6 @@ impl Model {
         }
     }
 
-    /// Total pinion and gear angles (nominal rotation plus the vibration).
-    pub fn gear_angles(&self, t: f64, q: &[f64], m: &GearMesh) -> (f64, f64) {
-        let nominal = self.shaft_speed_rad_s * t;
-        (
-            nominal + q[m.pinion_dof],
-            nominal * m.speed_ratio + q[m.gear_dof],
-        )
-    }
-
     /// Tangent stiffness of the nonlinear forces, -d(f_nl)/dq, by central differences with
     /// steps sized to each coordinate (used for statics and modes, not in the time loop).
     pub fn nonlinear_tangent(&self, t: f64, q: &[f64], balls: &BallAngles) -> DMatrix<f64> {
