@@ -42,7 +42,7 @@ fn main() {
             let mut check = 0.0f64;
             for _ in 0..blocks {
                 let b = daq.next_block();
-                check += b.samples[0] as f64;
+                check += b.channels[0].samples[0] as f64;
             }
             std::hint::black_box(check);
             factors.push(simulated / t.elapsed().as_secs_f64());

@@ -36,18 +36,27 @@ pub enum Preset {
     BearingBench,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+/// The simulated bearing fault. The kebab-case names are the one list used by the config
+/// (`fault.kind`), the command line (`--fault`) and `RigState.fault_kind`; the physics of
+/// each lives in `rig::fault`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
+#[value(rename_all = "kebab-case")]
 pub enum FaultKind {
+    /// good bearings
     #[default]
     None,
+    /// a spall on the inner race
     InnerLocalized,
+    /// a spall on the outer race
     OuterLocalized,
+    /// a rough cavity over part of the inner race
     InnerExtended,
 }
 
 impl FaultKind {
     pub fn as_str(self) -> &'static str {
+        // the derives (serde, clap) spell the same kebab-case names; a test holds them equal
         match self {
             FaultKind::None => "none",
             FaultKind::InnerLocalized => "inner-localized",
@@ -55,20 +64,24 @@ impl FaultKind {
             FaultKind::InnerExtended => "inner-extended",
         }
     }
-    pub fn parse(s: &str) -> Result<Self, ConfigError> {
-        match s {
-            "none" => Ok(FaultKind::None),
-            "inner-localized" => Ok(FaultKind::InnerLocalized),
-            "outer-localized" => Ok(FaultKind::OuterLocalized),
-            "inner-extended" => Ok(FaultKind::InnerExtended),
-            other => Err(ConfigError::Invalid {
-                field: "fault.kind".into(),
-                value: format!("\"{other}\""),
-                allowed: "must be one of none, inner-localized, outer-localized, inner-extended"
-                    .into(),
-            }),
-        }
+    pub fn is_fault(self) -> bool {
+        self != FaultKind::None
     }
+}
+
+/// Where an accelerometer sits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SensorLocation {
+    /// on a bearing housing (the sprung resonance mass of its pedestal)
+    Bearing(usize),
+}
+
+/// One accelerometer of the run: its name, place and the frame id of its messages.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SensorSpec {
+    pub name: String,
+    pub location: SensorLocation,
+    pub frame_id: String,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -519,6 +532,16 @@ impl RigConfig {
         v.finish()
     }
 
+    /// The accelerometers, in channel order (the first publishes on `accel`). Today one, on
+    /// the housing of `daq.sensor_bearing`; a sensor list in the config extends this.
+    pub fn sensors(&self) -> Vec<SensorSpec> {
+        vec![SensorSpec {
+            name: format!("bearing{}", self.daq.sensor_bearing),
+            location: SensorLocation::Bearing(self.daq.sensor_bearing),
+            frame_id: self.daq.frame_id.clone(),
+        }]
+    }
+
     /// The highest resonance the model is built to carry (sprung mass, casing modes).
     pub fn highest_resonance_hz(&self) -> f64 {
         self.casing
@@ -609,5 +632,19 @@ mod tests {
         .unwrap();
         assert_eq!(c.bearing.clearance_m, 5e-6);
         assert_eq!(c.fault.kind, FaultKind::InnerExtended);
+    }
+
+    #[test]
+    fn fault_names_are_one_list_for_serde_and_the_command_line() {
+        for k in <FaultKind as clap::ValueEnum>::value_variants() {
+            let t =
+                toml::to_string(&std::collections::BTreeMap::from([("k", *k)])).unwrap_or_default();
+            assert_eq!(t.trim(), format!("k = \"{}\"", k.as_str()));
+            assert_eq!(
+                <FaultKind as clap::ValueEnum>::from_str(k.as_str(), false),
+                Ok(*k)
+            );
+        }
+        assert_eq!(FaultKind::InnerExtended.as_str(), "inner-extended");
     }
 }

@@ -96,9 +96,9 @@ struct RigArgs {
     /// Configuration file (TOML) laid over the embedded defaults.
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
-    /// Fault kind: none, inner-localized, outer-localized or inner-extended.
+    /// Fault kind (sets fault.kind).
     #[arg(long)]
-    fault: Option<String>,
+    fault: Option<FaultKind>,
     /// Master seed (slip, roughness, noise).
     #[arg(long)]
     seed: Option<u64>,
@@ -133,7 +133,7 @@ impl RosArgs {
             "best_effort" => false,
             other => bail!("--qos-reliability `{other}`: reliable or best_effort"),
         };
-        rigsim::offline::check_namespace(&self.namespace)?;
+        rigsim::stream::check_namespace(&self.namespace)?;
         Ok(rigsim::ros::RosOptions {
             namespace: self.namespace.clone(),
             node_name: self
@@ -220,9 +220,8 @@ struct SimulateArgs {
 
 fn load_config(a: &RigArgs) -> Result<RigConfig> {
     let mut overrides = a.set.clone();
-    if let Some(f) = &a.fault {
-        FaultKind::parse(f)?;
-        overrides.push(format!("fault.kind=\"{f}\""));
+    if let Some(f) = a.fault {
+        overrides.push(format!("fault.kind=\"{}\"", f.as_str()));
     }
     if let Some(s) = a.seed {
         overrides.push(format!("seed={s}"));
@@ -272,7 +271,7 @@ fn run_simulation(cfg: &RigConfig, opts: SimulateOptions) -> Result<()> {
     let summary = summary?;
     let wall = start.elapsed().as_secs_f64();
     eprintln!(
-        "{}wrote {} ({} messages, {:.2} s simulated in {:.2} s, {:.1}x real time, fault {}, seed {}, noise rms {:.3e} m/s^2)",
+        "{}wrote {} ({} messages, {:.2} s simulated in {:.2} s, {:.1}x real time, fault {}, seed {}, noise rms {} m/s^2)",
         if summary.interrupted {
             "interrupted; "
         } else {
@@ -285,7 +284,12 @@ fn run_simulation(cfg: &RigConfig, opts: SimulateOptions) -> Result<()> {
         summary.simulated_s / wall.max(1e-9),
         cfg.fault.kind.as_str(),
         cfg.seed,
-        summary.noise_rms_m_s2,
+        summary
+            .noise_rms_m_s2
+            .iter()
+            .map(|v| format!("{v:.3e}"))
+            .collect::<Vec<_>>()
+            .join(", "),
     );
     Ok(())
 }
@@ -468,7 +472,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Diagnose { bag, baseline, out } => {
             let bar = ProgressBar::new_spinner();
             bar.enable_steady_tick(std::time::Duration::from_millis(120));
-            let s = rigsim::report::diagnose(&bag, baseline.as_deref(), &out, |stage| {
+            let s = rigsim::diag::pipeline::diagnose(&bag, baseline.as_deref(), &out, |stage| {
                 bar.set_message(stage.to_string());
             });
             bar.finish_and_clear();

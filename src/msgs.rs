@@ -276,5 +276,3 @@ pub fn package_and_name<T: RosMessage>() -> (&'static str, &'static str) {
     let name = T::TYPE_NAME.rsplit('/').next().unwrap_or_default();
     (pkg, name)
 }
-
-pub mod dynamic;

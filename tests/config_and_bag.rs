@@ -2,9 +2,10 @@
 
 use rigsim::bag::read_recording;
 use rigsim::config::{ConfigError, DEFAULT_TOML, RigConfig};
-use rigsim::msgs::dynamic::{Schema, Value};
+mod common;
+use common::dynamic::{Schema, Value};
+use common::{rigsim, run_ok, temp_dir};
 use rigsim::msgs::{AccelBlock, RigState, RosMessage, TachoBlock, to_cdr};
-use std::path::PathBuf;
 use std::process::Command;
 
 fn err(overrides: &[&str]) -> String {
@@ -56,8 +57,8 @@ fn bad_values_name_the_field_the_value_and_the_rule() {
 
 #[test]
 fn a_config_file_is_reported_with_its_name_and_location() {
-    let dir = tempdir("cfgfile");
-    let p = dir.join("rig.toml");
+    let dir = temp_dir("cfgfile");
+    let p = dir.path().join("rig.toml");
     std::fs::write(&p, "[fault]\nkind = \"outer\"\n").unwrap();
     let e = RigConfig::from_file(&p, &[]).unwrap_err();
     assert!(matches!(e, ConfigError::Parse { .. }));
@@ -73,7 +74,7 @@ fn a_config_file_is_reported_with_its_name_and_location() {
         c.rig.shaft_speed_hz, 10.0,
         "other fields keep their defaults"
     );
-    let missing = RigConfig::from_file(&dir.join("nope.toml"), &[])
+    let missing = RigConfig::from_file(&dir.path().join("nope.toml"), &[])
         .unwrap_err()
         .to_string();
     assert!(missing.contains("nope.toml"), "{missing}");
@@ -169,39 +170,24 @@ fn structs_msg_files_and_schemas_agree() {
     );
 }
 
-fn tempdir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("rigsim-test-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn rigsim() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_rigsim"))
-}
-
 #[test]
 fn simulate_writes_a_complete_rosbag2_mcap() {
-    let dir = tempdir("sim");
-    let bag = dir.join("run.mcap");
+    let dir = temp_dir("sim");
+    let bag = dir.path().join("run.mcap");
     let anchor: u64 = 1_700_000_000_000_000_000;
-    let out = rigsim()
-        .args([
-            "simulate",
-            "--seconds",
-            "1",
-            "--fault",
-            "outer-localized",
-            "--seed",
-            "3",
-        ])
-        .args(["--start-time-ns", &anchor.to_string(), "--out"])
-        .arg(&bag)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    run_ok(
+        rigsim()
+            .args([
+                "simulate",
+                "--seconds",
+                "1",
+                "--fault",
+                "outer-localized",
+                "--seed",
+                "3",
+            ])
+            .args(["--start-time-ns", &anchor.to_string(), "--out"])
+            .arg(&bag),
     );
 
     let buf = std::fs::read(&bag).unwrap();
@@ -322,8 +308,8 @@ fn simulate_writes_a_complete_rosbag2_mcap() {
 
 #[test]
 fn interrupted_simulation_leaves_a_finished_bag() {
-    let dir = tempdir("sigint");
-    let bag = dir.join("long.mcap");
+    let dir = temp_dir("sigint");
+    let bag = dir.path().join("long.mcap");
     let mut child = rigsim()
         .args(["simulate", "--seconds", "600", "--out"])
         .arg(&bag)

@@ -1,36 +1,22 @@
 //! The diagnostic chain on bags simulated by rigsim (the paper's claims), and bad input.
 //! Seeds 7001..7004 were not used when the verdict thresholds were set.
 
+mod common;
 use rigsim::bag::{BagWriter, QosProfile};
+use rigsim::diag::Verdict;
+use rigsim::diag::pipeline::diagnose;
 use rigsim::msgs::{AccelBlock, RigState};
-use rigsim::report::diagnose;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::sync::OnceLock;
 
+/// The bags of this file, shared by its tests (simulated once per run).
 fn dir() -> &'static PathBuf {
     static D: OnceLock<PathBuf> = OnceLock::new();
-    D.get_or_init(|| {
-        let d = std::env::temp_dir().join(format!("rigsim-diag-{}", std::process::id()));
-        std::fs::create_dir_all(&d).unwrap();
-        d
-    })
+    D.get_or_init(|| common::shared_dir("diagnose"))
 }
 
 fn simulate(name: &str, args: &[&str]) -> PathBuf {
-    let p = dir().join(format!("{name}.mcap"));
-    let out = Command::new(env!("CARGO_BIN_EXE_rigsim"))
-        .args(["simulate", "--force", "--out"])
-        .arg(&p)
-        .args(args)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    p
+    common::simulate(&dir().join(format!("{name}.mcap")), args)
 }
 
 /// The four bags of one seed (5 s each), simulated once for all tests.
@@ -67,15 +53,9 @@ fn out(name: &str) -> PathBuf {
 #[test]
 fn verdicts_are_right_for_seeds_not_tuned_on() {
     let b = bags();
-    let expect = [
-        "good",
-        "inner-localized",
-        "outer-localized",
-        "inner-extended",
-    ];
-    for (bag, want) in b.iter().zip(expect) {
+    for (bag, want) in b.iter().zip(Verdict::ALL.map(Verdict::as_str)) {
         let s = diagnose(bag, None, &out(&format!("v-{want}")), |_| {}).unwrap();
-        assert_eq!(s.verdict, want, "{}: {}", bag.display(), s.reason);
+        assert_eq!(s.verdict.as_str(), want, "{}: {}", bag.display(), s.reason);
         // summary.json carries the verdict at the top level
         let j: serde_json::Value = serde_json::from_str(
             &std::fs::read_to_string(out(&format!("v-{want}")).join("summary.json")).unwrap(),
@@ -94,7 +74,7 @@ fn verdicts_are_right_for_seeds_not_tuned_on() {
             &["--seconds", "5", "--seed", seed, "--fault", kind],
         );
         let s = diagnose(&p, None, &out(&format!("v2-{kind}")), |_| {}).unwrap();
-        assert_eq!(s.verdict, kind, "{}", s.reason);
+        assert_eq!(s.verdict.as_str(), kind, "{}", s.reason);
     }
 }
 
@@ -170,7 +150,7 @@ fn write_bag(path: &Path, blocks: &[(u64, usize, f64)], with_state: bool) {
         let cs = w
             .add_topic::<RigState>("/rig/state", QosProfile::latched())
             .unwrap();
-        let st = rigsim::offline::rig_state(&rigsim::config::RigConfig::default(), 0);
+        let st = rigsim::stream::rig_state(&rigsim::config::RigConfig::default(), 0);
         w.write(cs, 0, 0, &st).unwrap();
     }
     for &(first, n, fs) in blocks {

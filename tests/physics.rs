@@ -3,8 +3,9 @@
 mod common;
 use common::*;
 use rigsim::config::{FaultKind, Preset, RigConfig};
+use rigsim::dsp::Plans;
 use rigsim::dsp::envelope::{bandpass_fft, squared_envelope_spectrum};
-use rigsim::rig::{Model, Rig, statics};
+use rigsim::rig::{BearingGeometry, Model, Rig, statics};
 
 fn bench_config() -> RigConfig {
     let mut c = RigConfig::default();
@@ -200,10 +201,11 @@ fn good_bearing_spectrum_carries_the_gear_mesh_harmonics() {
     let (_, x) = signal(&cfg, 2.0);
     let fs = cfg.daq.sample_rate_hz;
     let nfft = 16384;
-    let psd = rigsim::dsp::spectrum::welch_psd(&x, fs, nfft);
+    let psd = rigsim::dsp::spectrum::welch_psd(&mut Plans::new(), &x, fs, nfft);
     let df = fs / nfft as f64;
+    let gmf = cfg.gear.pinion_teeth as f64 * cfg.rig.shaft_speed_hz;
     for h in 1..=6 {
-        let f = 320.0 * h as f64;
+        let f = gmf * h as f64;
         let k = (f / df).round() as usize;
         let peak = psd[k - 2..=k + 2].iter().cloned().fold(0.0, f64::max);
         let local = median(&psd[k - 60..k + 60]);
@@ -217,7 +219,9 @@ fn good_bearing_spectrum_carries_the_gear_mesh_harmonics() {
 /// SES of the signal band-passed above the gear-dominated range, as the paper's envelope
 /// analysis does; returns the spectrum and its length.
 fn ses_of(x: &[f64], fs: f64) -> Vec<f64> {
-    squared_envelope_spectrum(&bandpass_fft(x, fs, 6_000.0, 22_000.0))
+    let p = &mut Plans::new();
+    let banded = bandpass_fft(p, x, fs, 6_000.0, 22_000.0);
+    squared_envelope_spectrum(p, &banded)
 }
 
 #[test]
@@ -231,24 +235,30 @@ fn localized_faults_show_their_ball_pass_frequency_in_the_envelope() {
     // bins are 1/3 Hz; slip jitter smears the lines by ~1 %, so look +-1 Hz around them.
     // "Well above the median": 10x for the fault lines; the good bearing stays below 4x.
     let r = |s: &[f64], f: f64| ses_peak_ratio(s, fs, n, f, 1.0);
-    assert!(r(&inner, 71.2) > 10.0, "inner BPFI {}", r(&inner, 71.2));
+    let cfg = RigConfig::default();
+    let shaft = cfg.rig.shaft_speed_hz;
+    let o = BearingGeometry::from_config(&cfg.bearing)
+        .orders()
+        .at(shaft);
+    let (bpfi, bpfo) = (o.bpfi, o.bpfo);
+    assert!(r(&inner, bpfi) > 10.0, "inner BPFI {}", r(&inner, bpfi));
     assert!(
-        r(&inner, 61.2) > 4.0 && r(&inner, 81.2) > 4.0,
+        r(&inner, bpfi - shaft) > 4.0 && r(&inner, bpfi + shaft) > 4.0,
         "shaft sidebands {} {}",
-        r(&inner, 61.2),
-        r(&inner, 81.2)
+        r(&inner, bpfi - shaft),
+        r(&inner, bpfi + shaft)
     );
-    assert!(r(&outer, 48.8) > 10.0, "outer BPFO {}", r(&outer, 48.8));
+    assert!(r(&outer, bpfo) > 10.0, "outer BPFO {}", r(&outer, bpfo));
     assert!(
-        r(&good, 71.2) < 4.0 && r(&good, 48.8) < 4.0,
+        r(&good, bpfi) < 4.0 && r(&good, bpfo) < 4.0,
         "good {} {}",
-        r(&good, 71.2),
-        r(&good, 48.8)
+        r(&good, bpfi),
+        r(&good, bpfo)
     );
     assert!(
-        r(&outer, 71.2) < 4.0,
+        r(&outer, bpfi) < 4.0,
         "outer shows no BPFI {}",
-        r(&outer, 71.2)
+        r(&outer, bpfi)
     );
 }
 
@@ -269,7 +279,7 @@ fn extended_fault_is_not_impulsive_but_modulated_at_the_shaft_speed() {
     let (ke, kl) = (local_kurtosis(&pe, 480), local_kurtosis(&pl, 480));
     assert!(ke < 4.5, "extended bearing part local kurtosis {ke}");
     assert!(kl > 5.0, "localized bearing part local kurtosis {kl}");
-    let ses = squared_envelope_spectrum(&pe);
+    let ses = squared_envelope_spectrum(&mut Plans::new(), &pe);
     let r = ses_peak_ratio(&ses, fs, n, 10.0, 0.6);
     assert!(r > 10.0, "power modulation at the shaft speed: {r}");
 }
@@ -337,12 +347,18 @@ fn noise_is_set_by_the_snr_and_tacho_pulses_come_once_per_revolution() {
     let mut sig = Vec::new();
     for _ in 0..20 {
         let b = d.next_block();
-        assert_eq!(b.samples.len(), 4800);
-        noise.extend(b.samples.iter().zip(&b.clean).map(|(a, c)| (a - c) as f64));
-        sig.extend(b.clean.iter().map(|&c| c as f64));
+        let ch = &b.channels[0];
+        assert_eq!(ch.samples.len(), 4800);
+        noise.extend(
+            ch.samples
+                .iter()
+                .zip(&ch.clean)
+                .map(|(a, c)| (a - c) as f64),
+        );
+        sig.extend(ch.clean.iter().map(|&c| c as f64));
         pulses.extend(b.tacho_positions.iter().cloned());
     }
-    let snr = 10.0 * (d.warmup_signal_power() / rigsim::dsp::stats::rms(&noise).powi(2)).log10();
+    let snr = 10.0 * (d.warmup_signal_power(0) / rigsim::dsp::stats::rms(&noise).powi(2)).log10();
     assert!((snr - 12.0).abs() < 0.3, "SNR {snr} dB");
     // 2 s at 10 Hz: 20 pulses, 4800 samples apart (torsional vibration moves them by far
     // less than a sample)

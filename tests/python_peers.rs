@@ -3,41 +3,25 @@
 //! mcap-ros2-support from their embedded schemas. The Python environment is installed by
 //! scripts/setup (target/py); DDS runs inside a private network namespace.
 
+mod common;
+use common::{bin, in_netns, python, root};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn python() -> PathBuf {
-    let p = root().join("target/py/bin/python");
-    assert!(
-        p.exists(),
-        "{} missing: run scripts/setup (scripts/test does)",
-        p.display()
-    );
-    p
-}
-
+/// This file's scratch folder, shared by its tests.
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("rigsim-py-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d.join(name)
+    static D: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    D.get_or_init(|| common::shared_dir("python_peers"))
+        .join(name)
 }
 
 fn read_bag(bag: &Path) -> serde_json::Value {
-    let out = Command::new(python())
-        .arg(root().join("tests/py/read_bag.py"))
-        .arg(bag)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = common::run_ok(
+        Command::new(python())
+            .arg(root().join("tests/py/read_bag.py"))
+            .arg(bag),
     );
-    serde_json::from_slice(&out.stdout).unwrap()
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("read_bag.py output: {e}"))
 }
 
 #[test]
@@ -48,17 +32,10 @@ fn cyclone_dds_receives_every_accel_block() {
         py = python().display(),
         sub = root().join("tests/py/cyclone_sub.py").display(),
         o = out.display(),
-        b = env!("CARGO_BIN_EXE_rigsim"),
+        b = bin(),
     );
-    let st = Command::new(root().join("scripts/netns"))
-        .args(["sh", "-c", &script])
-        .output()
-        .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
-    );
+    let (ok, _, err) = in_netns(&script);
+    assert!(ok, "{err}");
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     assert_eq!(v["count"], 60, "{v}");
@@ -74,28 +51,16 @@ fn cyclone_dds_receives_every_accel_block() {
 fn both_python_readers_decode_bags_from_their_embedded_schemas() {
     // an offline bag
     let bag = tmp("offline.mcap");
-    let st = Command::new(env!("CARGO_BIN_EXE_rigsim"))
-        .args(["simulate", "--seconds", "1", "--force", "--out"])
-        .arg(&bag)
-        .status()
-        .unwrap();
-    assert!(st.success());
+    common::simulate(&bag, &["--seconds", "1"]);
     // a bag recorded by the live node and ended by SIGINT
     let live = tmp("live.mcap");
     let script = format!(
         "{b} sim --record {l} --force & S=$!; sleep 3; kill -INT $S; wait $S",
-        b = env!("CARGO_BIN_EXE_rigsim"),
+        b = bin(),
         l = live.display()
     );
-    let st = Command::new(root().join("scripts/netns"))
-        .args(["sh", "-c", &script])
-        .output()
-        .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
-    );
+    let (ok, _, err) = in_netns(&script);
+    assert!(ok, "{err}");
     for (b, blocks) in [(&bag, Some(10)), (&live, None)] {
         let v = read_bag(b);
         for reader in ["rosbags", "mcap_ros2"] {

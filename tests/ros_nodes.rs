@@ -2,38 +2,18 @@
 //! processes. Every run happens inside its own private loopback-only network namespace
 //! (scripts/netns); this test process itself opens no sockets.
 
+mod common;
+use common::{bin, in_netns};
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::sync::Mutex;
 
 /// The runs are CPU-heavy (2 cores): one at a time.
 static SERIAL: Mutex<()> = Mutex::new(());
 
-fn bin() -> &'static str {
-    env!("CARGO_BIN_EXE_rigsim")
-}
-
-fn netns() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/netns")
-}
-
+/// This file's scratch folder (bags and diag outputs), shared by its tests.
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("rigsim-ros-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d.join(name)
-}
-
-/// Runs a shell script inside a fresh network namespace; returns (status ok, stdout, stderr).
-fn in_netns(script: &str) -> (bool, String, String) {
-    let out = Command::new(netns())
-        .args(["sh", "-c", script])
-        .output()
-        .expect("scripts/netns runs");
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    static D: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    D.get_or_init(|| common::shared_dir("ros_nodes")).join(name)
 }
 
 fn events(diag_out: &Path) -> Vec<serde_json::Value> {
@@ -135,22 +115,17 @@ fn a_gap_in_the_stream_is_reported_and_a_late_diag_catches_up() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     // a recording with one block missing, replayed
     let src = tmp("gapsrc.mcap");
-    let st = Command::new(bin())
-        .args([
-            "simulate",
+    common::simulate(
+        &src,
+        &[
             "--seconds",
             "8",
             "--fault",
             "inner-extended",
             "--seed",
             "8103",
-            "--force",
-            "--out",
-        ])
-        .arg(&src)
-        .status()
-        .unwrap();
-    assert!(st.success());
+        ],
+    );
     let rec = rigsim::bag::read_recording(&src).unwrap();
     let gap = tmp("gap.mcap");
     {
@@ -255,20 +230,7 @@ fn diag_resyncs_when_the_publisher_restarts() {
 fn diag_compares_with_a_baseline_bag_or_the_healthy_start() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let good = tmp("baseline-good.mcap");
-    let st = Command::new(bin())
-        .args([
-            "simulate",
-            "--seconds",
-            "6",
-            "--seed",
-            "8107",
-            "--force",
-            "--out",
-        ])
-        .arg(&good)
-        .status()
-        .unwrap();
-    assert!(st.success());
+    common::simulate(&good, &["--seconds", "6", "--seed", "8107"]);
     for (tag, flag) in [
         ("bag", format!("--baseline {}", good.display())),
         ("healthy", "--healthy-seconds 6".into()),

@@ -8,7 +8,12 @@ use std::path::Path;
 /// What a bag holds of the rigsim interface.
 #[derive(Debug, Clone, Default)]
 pub struct Recording {
+    /// the first accel topic's blocks (the first sensor's: `<ns>/accel`)
     pub accel: Vec<AccelBlock>,
+    /// the topic of `accel`
+    pub accel_topic: Option<String>,
+    /// blocks of further AccelBlock topics (more sensors), by topic
+    pub other_accel: Vec<(String, Vec<AccelBlock>)>,
     pub tacho: Vec<TachoBlock>,
     pub state: Option<RigState>,
     /// Set when the file ended early or was damaged: what stopped the reading.
@@ -65,12 +70,28 @@ pub fn read_recording(path: &Path) -> Result<Recording, BagError> {
             ),
         };
         if schema == AccelBlock::TYPE_NAME {
-            rec.accel.push(from_cdr(&m.data).map_err(bad)?);
+            let block = from_cdr(&m.data).map_err(bad)?;
+            let topic = &m.channel.topic;
+            match rec.other_accel.iter_mut().find(|(t, _)| t == topic) {
+                Some((_, v)) => v.push(block),
+                None => rec.other_accel.push((topic.clone(), vec![block])),
+            }
         } else if schema == TachoBlock::TYPE_NAME {
             rec.tacho.push(from_cdr(&m.data).map_err(bad)?);
         } else if schema == RigState::TYPE_NAME && rec.state.is_none() {
             rec.state = Some(from_cdr(&m.data).map_err(bad)?);
         }
+    }
+    // the first sensor's topic is `<ns>/accel`; a bag of other origin: its first accel topic
+    let primary = rec
+        .other_accel
+        .iter()
+        .position(|(t, _)| t.ends_with("/accel"))
+        .unwrap_or(0);
+    if primary < rec.other_accel.len() {
+        let (topic, blocks) = rec.other_accel.remove(primary);
+        rec.accel = blocks;
+        rec.accel_topic = Some(topic);
     }
     Ok(rec)
 }

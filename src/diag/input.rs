@@ -167,12 +167,7 @@ pub fn assemble(
         .as_ref()
         .and_then(|s| toml::from_str::<RigConfig>(&s.config_toml).ok());
     let geometry = match &cfg {
-        Some(c) => BearingGeometry {
-            balls: c.bearing.balls,
-            ball_diameter_m: c.bearing.ball_diameter_m,
-            pitch_diameter_m: c.bearing.pitch_diameter_m,
-            contact_angle_rad: c.bearing.contact_angle_deg.to_radians(),
-        },
+        Some(c) => BearingGeometry::from_config(&c.bearing),
         None => {
             warnings.push(format!(
                 "{what}: no rig state; assuming the Koyo 1205 geometry"
@@ -180,10 +175,13 @@ pub fn assemble(
             BearingGeometry::koyo_1205()
         }
     };
-    let shaft = match (&rec.state, tacho_speed(rec, fs)) {
-        (Some(s), _) => s.shaft_speed_hz,
-        (None, Some(v)) => v,
-        (None, None) => return Err(InputError::NoSpeed { what: what.into() }),
+    let mut speed = super::speed::SpeedEstimator::new();
+    if let Some(s) = &rec.state {
+        speed.declare(s.shaft_speed_hz);
+    }
+    let shaft = match speed.shaft_speed_hz().or_else(|| tacho_speed(rec, fs)) {
+        Some(v) => v,
+        None => return Err(InputError::NoSpeed { what: what.into() }),
     };
     Ok(Assembled {
         signal: Signal {
@@ -198,25 +196,15 @@ pub fn assemble(
     })
 }
 
-/// Mean shaft speed from the tacho pulses (median spacing, robust to a missed pulse).
+/// Mean shaft speed from the tacho pulses (see [`super::speed`]).
 pub fn tacho_speed(rec: &Recording, fs: f64) -> Option<f64> {
-    let ppr = rec.tacho.first()?.pulses_per_rev.max(1) as f64;
-    let mut p: Vec<f64> = rec
+    let ppr = rec.tacho.first()?.pulses_per_rev;
+    let p: Vec<f64> = rec
         .tacho
         .iter()
         .flat_map(|t| t.pulse_sample_positions.iter().cloned())
         .collect();
-    p.sort_by(|a, b| a.total_cmp(b));
-    let mut d: Vec<f64> = p
-        .windows(2)
-        .map(|w| w[1] - w[0])
-        .filter(|d| *d > 0.0)
-        .collect();
-    if d.len() < 2 {
-        return None;
-    }
-    d.sort_by(|a, b| a.total_cmp(b));
-    Some(fs / (d[d.len() / 2] * ppr))
+    super::speed::speed_from_pulses(&p, fs, ppr)
 }
 
 /// Checks that a baseline was recorded at the same operating point.

@@ -3,8 +3,9 @@
 //! the delay and pass; random ones (bearing, noise) do not, and remain in the residual.
 
 use super::DspError;
+use super::Plans;
 use super::spectrum::parzen;
-use rustfft::{FftPlanner, num_complex::Complex};
+use rustfft::num_complex::Complex;
 
 /// DRS parameters, in samples.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -53,7 +54,7 @@ pub struct Separation {
 }
 
 /// Separates `x` with the H1 estimate H = sum X conj(X_D) / sum |X_D|^2.
-pub fn drs(x: &[f64], p: &DrsParams) -> Result<Separation, DspError> {
+pub fn drs(plans: &mut Plans, x: &[f64], p: &DrsParams) -> Result<Separation, DspError> {
     let n = p.window;
     if p.window < 16 || p.hop == 0 || p.delay < p.window {
         return Err(DspError::Parameter(format!(
@@ -68,8 +69,11 @@ pub fn drs(x: &[f64], p: &DrsParams) -> Result<Separation, DspError> {
             have: x.len(),
         });
     }
-    let mut planner = FftPlanner::new();
-    let mut real = realfft::RealFftPlanner::<f64>::new();
+    let Plans {
+        complex: planner,
+        real,
+        ..
+    } = plans;
     let rfft = real.plan_fft_forward(n);
     let w = parzen(n);
     let nb = n / 2 + 1;
@@ -198,7 +202,7 @@ mod tests {
             delay: 8192,
             hop: 2048,
         };
-        let s = drs(&x, &p).unwrap();
+        let s = drs(&mut Plans::new(), &x, &p).unwrap();
         let v = s.valid_from;
         let err: Vec<f64> = s.periodic[v..]
             .iter()
@@ -234,7 +238,12 @@ mod tests {
 
     #[test]
     fn too_short_is_an_error() {
-        let e = drs(&[0.0; 100], &DrsParams::for_rate(48_000.0)).unwrap_err();
+        let e = drs(
+            &mut Plans::new(),
+            &[0.0; 100],
+            &DrsParams::for_rate(48_000.0),
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("DRS"), "{e}");
     }
 }

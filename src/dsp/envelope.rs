@@ -1,11 +1,12 @@
 //! Analytic signal and the squared envelope spectrum.
 
-use rustfft::{FftPlanner, num_complex::Complex};
+use super::Plans;
+use rustfft::num_complex::Complex;
 
 /// Analytic signal by the FFT (negative frequencies removed), same length as `x`.
-pub fn analytic(x: &[f64]) -> Vec<Complex<f64>> {
+pub fn analytic(plans: &mut Plans, x: &[f64]) -> Vec<Complex<f64>> {
     let n = x.len();
-    let mut planner = FftPlanner::new();
+    let planner = &mut plans.complex;
     let mut buf: Vec<Complex<f64>> = x.iter().map(|&v| Complex::new(v, 0.0)).collect();
     planner.plan_fft_forward(n).process(&mut buf);
     for (k, b) in buf.iter_mut().enumerate() {
@@ -23,20 +24,20 @@ pub fn analytic(x: &[f64]) -> Vec<Complex<f64>> {
 }
 
 /// Squared envelope spectrum: |DFT(|x_a|^2 - mean)| / n, bins k * fs / n for k < n / 2.
-pub fn squared_envelope_spectrum(x: &[f64]) -> Vec<f64> {
+pub fn squared_envelope_spectrum(plans: &mut Plans, x: &[f64]) -> Vec<f64> {
     let n = x.len();
-    let a = analytic(x);
+    let a = analytic(plans, x);
     let env: Vec<f64> = a.iter().map(|c| c.norm_sqr()).collect();
     let m = env.iter().sum::<f64>() / n as f64;
     let mut buf: Vec<Complex<f64>> = env.iter().map(|&e| Complex::new(e - m, 0.0)).collect();
-    FftPlanner::new().plan_fft_forward(n).process(&mut buf);
+    plans.complex.plan_fft_forward(n).process(&mut buf);
     buf[..n / 2].iter().map(|c| c.norm() / n as f64).collect()
 }
 
 /// Zero-phase band-pass by FFT masking (brick wall between `lo_hz` and `hi_hz`).
-pub fn bandpass_fft(x: &[f64], fs: f64, lo_hz: f64, hi_hz: f64) -> Vec<f64> {
+pub fn bandpass_fft(plans: &mut Plans, x: &[f64], fs: f64, lo_hz: f64, hi_hz: f64) -> Vec<f64> {
     let n = x.len();
-    let mut planner = FftPlanner::new();
+    let planner = &mut plans.complex;
     let mut buf: Vec<Complex<f64>> = x.iter().map(|&v| Complex::new(v, 0.0)).collect();
     planner.plan_fft_forward(n).process(&mut buf);
     for (k, b) in buf.iter_mut().enumerate() {
@@ -66,7 +67,7 @@ mod tests {
                 (1.0 + 0.5 * (2.0 * PI * 10.0 * t).cos()) * (2.0 * PI * 1000.0 * t).cos()
             })
             .collect();
-        let ses = squared_envelope_spectrum(&x);
+        let ses = squared_envelope_spectrum(&mut Plans::new(), &x);
         assert!((ses[10] - 0.5).abs() < 1e-6, "{}", ses[10]);
         // second harmonic from m^2/2 cos(2 w t): amplitude 0.125 / 2
         assert!((ses[20] - 0.0625).abs() < 1e-6, "{}", ses[20]);

@@ -4,6 +4,7 @@
 //! same quantity as Antoni's filter-bank tree.
 
 use super::DspError;
+use super::Plans;
 use rustfft::{FftPlanner, num_complex::Complex};
 
 /// One band of the kurtogram.
@@ -48,7 +49,12 @@ pub fn complex_kurtosis(c: &[Complex<f64>]) -> f64 {
 }
 
 /// The kurtogram of `x` up to `max_level` (at most log2(len) - 7, Antoni's limit).
-pub fn kurtogram(x: &[f64], fs: f64, max_level: usize) -> Result<Kurtogram, DspError> {
+pub fn kurtogram(
+    plans: &mut Plans,
+    x: &[f64],
+    fs: f64,
+    max_level: usize,
+) -> Result<Kurtogram, DspError> {
     let n = x.len();
     if n < 1024 {
         return Err(DspError::TooShort {
@@ -59,7 +65,7 @@ pub fn kurtogram(x: &[f64], fs: f64, max_level: usize) -> Result<Kurtogram, DspE
     }
     let limit = ((n as f64).log2() as usize).saturating_sub(7).max(1);
     let levels = max_level.min(limit);
-    let mut planner = FftPlanner::new();
+    let planner = &mut plans.complex;
     let mean = x.iter().sum::<f64>() / n as f64;
     let mut spec: Vec<Complex<f64>> = x.iter().map(|&v| Complex::new(v - mean, 0.0)).collect();
     planner.plan_fft_forward(n).process(&mut spec);
@@ -87,7 +93,7 @@ pub fn kurtogram(x: &[f64], fs: f64, max_level: usize) -> Result<Kurtogram, DspE
                     index: i,
                     f_low_hz: i as f64 * width,
                     f_high_hz: (i + 1) as f64 * width,
-                    kurtosis: band_k(i as f64 * width, (i + 1) as f64 * width, &mut planner),
+                    kurtosis: band_k(i as f64 * width, (i + 1) as f64 * width, planner),
                 })
                 .collect(),
         );
@@ -101,7 +107,7 @@ pub fn kurtogram(x: &[f64], fs: f64, max_level: usize) -> Result<Kurtogram, DspE
                         index: i,
                         f_low_hz: i as f64 * width,
                         f_high_hz: (i + 1) as f64 * width,
-                        kurtosis: band_k(i as f64 * width, (i + 1) as f64 * width, &mut planner),
+                        kurtosis: band_k(i as f64 * width, (i + 1) as f64 * width, planner),
                     })
                     .collect(),
             );
@@ -147,14 +153,14 @@ mod tests {
                 x[start + k] += 3.0 * (-decay * t).exp() * (2.0 * PI * fr * t).sin();
             }
         }
-        let kg = kurtogram(&x, fs, 6).unwrap();
+        let kg = kurtogram(&mut Plans::new(), &x, fs, 6).unwrap();
         let b = kg.best;
         assert!(b.f_low_hz <= fr && b.f_high_hz >= fr, "best band {b:?}");
         assert!(b.level >= 2.0, "{b:?}");
         assert!(b.kurtosis > 2.0, "{b:?}");
         // noise alone: every band near 0
         let noise: Vec<f64> = (0..n).map(|_| StandardNormal.sample(&mut rng)).collect();
-        let kn = kurtogram(&noise, fs, 6).unwrap();
+        let kn = kurtogram(&mut Plans::new(), &noise, fs, 6).unwrap();
         assert!(kn.best.kurtosis < 0.3, "{:?}", kn.best);
     }
 }

@@ -1,13 +1,21 @@
 //! Signal processing, pure: spectra, DRS and TSA separation, envelope analysis, spectral
-//! kurtosis and the kurtogram, spectral correlation, statistics.
+//! kurtosis and the kurtogram, spectral correlation, statistics, decibels, FIR design and
+//! decimation, coloured noise. Every transform takes its FFT plan from a [`Plans`] that the
+//! caller prepares once.
 
+pub mod db;
 pub mod drs;
 pub mod envelope;
+pub mod filter;
 pub mod kurtogram;
+pub mod noise;
+mod plan;
 pub mod scf;
 pub mod spectrum;
 pub mod stats;
 pub mod tsa;
+
+pub use plan::Plans;
 
 /// Errors of the signal processing, naming the method and the numbers involved.
 #[derive(Debug, thiserror::Error)]

@@ -4,8 +4,9 @@
 //! the spectral coherence, and the dB comparison the paper plots.
 
 use super::DspError;
+use super::Plans;
 use super::spectrum::{hann, welch_csd3};
-use rustfft::{FftPlanner, num_complex::Complex};
+use rustfft::num_complex::Complex;
 use std::f64::consts::PI;
 
 /// S(alpha, f) at one cyclic frequency, f from 0 to fs/2.
@@ -23,7 +24,13 @@ pub struct Slice {
 
 /// The symmetric S(alpha, f) = E X(f + alpha/2) X*(f - alpha/2) by frequency shifting:
 /// u = x e^{-j pi alpha t}, v = x e^{+j pi alpha t}, S = Welch CSD(u, v). Exact for any alpha.
-pub fn slice(x: &[f64], fs: f64, alpha_hz: f64, nfft: usize) -> Result<Slice, DspError> {
+pub fn slice(
+    plans: &mut Plans,
+    x: &[f64],
+    fs: f64,
+    alpha_hz: f64,
+    nfft: usize,
+) -> Result<Slice, DspError> {
     if x.len() < 4 * nfft {
         return Err(DspError::TooShort {
             method: "spectral correlation slice",
@@ -32,7 +39,7 @@ pub fn slice(x: &[f64], fs: f64, alpha_hz: f64, nfft: usize) -> Result<Slice, Ds
         });
     }
     if alpha_hz == 0.0 {
-        return Ok(psd_slice(x, fs, nfft));
+        return Ok(psd_slice(plans, x, fs, nfft));
     }
     let w = PI * alpha_hz / fs;
     // the phasor e^{-j w n} by recurrence, re-anchored exactly every 1024 samples
@@ -48,7 +55,7 @@ pub fn slice(x: &[f64], fs: f64, alpha_hz: f64, nfft: usize) -> Result<Slice, Ds
         v.push(ph.conj() * xv);
         ph *= step;
     }
-    let (two_sided, pu, pv) = welch_csd3(&u, &v, fs, nfft);
+    let (two_sided, pu, pv) = welch_csd3(plans, &u, &v, fs, nfft);
     let half = nfft / 2;
     let coherence = (0..=half)
         .map(|k| {
@@ -70,8 +77,8 @@ pub fn slice(x: &[f64], fs: f64, alpha_hz: f64, nfft: usize) -> Result<Slice, Ds
 }
 
 /// alpha = 0: the two-sided PSD of the real signal (real FFTs; coherence 1 by definition).
-fn psd_slice(x: &[f64], fs: f64, nfft: usize) -> Slice {
-    let one = super::spectrum::welch_psd(x, fs, nfft);
+fn psd_slice(plans: &mut Plans, x: &[f64], fs: f64, nfft: usize) -> Slice {
+    let one = super::spectrum::welch_psd(plans, x, fs, nfft);
     let half = nfft / 2;
     // one-sided to two-sided: halve all but DC and Nyquist, mirror
     let two: Vec<Complex<f64>> = (0..nfft)
@@ -99,7 +106,7 @@ pub fn db_difference(faulty: &[Complex<f64>], baseline: &[Complex<f64>]) -> Vec<
     faulty
         .iter()
         .zip(baseline)
-        .map(|(a, b)| 10.0 * (a.norm().max(1e-30) / b.norm().max(1e-30)).log10())
+        .map(|(a, b)| super::db::power_ratio_db(a.norm(), b.norm()))
         .collect()
 }
 
@@ -127,9 +134,9 @@ impl ScMap {
 }
 
 /// Short-time Fourier transform with a local time origin: frames at k hop, Hann window.
-fn stft(x: &[f64], nw: usize, hop: usize) -> Vec<Vec<Complex<f64>>> {
+fn stft(plans: &mut Plans, x: &[f64], nw: usize, hop: usize) -> Vec<Vec<Complex<f64>>> {
     let w = hann(nw);
-    let fft = FftPlanner::new().plan_fft_forward(nw);
+    let fft = plans.complex.plan_fft_forward(nw);
     let mut frames = Vec::new();
     let mut s = 0;
     while s + nw <= x.len() {
@@ -149,7 +156,13 @@ fn stft(x: &[f64], nw: usize, hop: usize) -> Vec<Vec<Complex<f64>>> {
 /// are Fourier-transformed along the frames, which scans the cyclic frequencies within half a
 /// bin of p df at the resolution fs / (R L); each is corrected for the window's attenuation at
 /// that offset (limited to 2x, as in Antoni's calibration) and scaled like a PSD.
-pub fn fast_sc(x: &[f64], fs: f64, nw: usize, alpha_max_hz: f64) -> Result<ScMap, DspError> {
+pub fn fast_sc(
+    plans: &mut Plans,
+    x: &[f64],
+    fs: f64,
+    nw: usize,
+    alpha_max_hz: f64,
+) -> Result<ScMap, DspError> {
     if !nw.is_power_of_two() || nw < 16 {
         return Err(DspError::Parameter(format!(
             "Fast SC window {nw}: a power of two >= 16"
@@ -161,7 +174,7 @@ pub fn fast_sc(x: &[f64], fs: f64, nw: usize, alpha_max_hz: f64) -> Result<ScMap
         )));
     }
     let hop = ((fs / (2.0 * alpha_max_hz)) as usize).clamp(1, nw / 4);
-    let frames = stft(x, nw, hop);
+    let frames = stft(plans, x, nw, hop);
     let k = frames.len();
     if k < 16 {
         return Err(DspError::TooShort {
@@ -201,8 +214,7 @@ pub fn fast_sc(x: &[f64], fs: f64, nw: usize, alpha_max_hz: f64) -> Result<ScMap
         })
         .collect();
     drop(frames);
-    let mut planner = FftPlanner::<f32>::new();
-    let fft = planner.plan_fft_forward(la);
+    let fft = plans.complex_f32.plan_fft_forward(la);
     let mut scratch = vec![Complex::new(0.0f32, 0.0); fft.get_inplace_scratch_len()];
     let mut buf = vec![Complex::new(0.0f32, 0.0); la];
     for p in 0..=p_max.min(nf - 1) {
@@ -309,18 +321,18 @@ mod tests {
         let alpha = 37.0;
         let x = am_noise(400_000, fs, alpha, 1);
         let mean = |s: &Slice| s.s[5..120].iter().map(|c| c.norm()).sum::<f64>() / 115.0 * fs;
-        let at = slice(&x, fs, alpha, 256).unwrap();
+        let at = slice(&mut Plans::new(), &x, fs, alpha, 256).unwrap();
         assert!((mean(&at) - 0.8).abs() < 0.05, "at alpha {}", mean(&at));
-        let at2 = slice(&x, fs, 2.0 * alpha, 256).unwrap();
+        let at2 = slice(&mut Plans::new(), &x, fs, 2.0 * alpha, 256).unwrap();
         assert!(
             (mean(&at2) - 0.16).abs() < 0.04,
             "at 2 alpha {}",
             mean(&at2)
         );
-        let zero = slice(&x, fs, 0.0, 256).unwrap();
+        let zero = slice(&mut Plans::new(), &x, fs, 0.0, 256).unwrap();
         assert!((mean(&zero) - 1.32).abs() < 0.06, "at 0 {}", mean(&zero));
         for off in [11.0, 23.5, 50.0] {
-            let s = slice(&x, fs, off, 256).unwrap();
+            let s = slice(&mut Plans::new(), &x, fs, off, 256).unwrap();
             assert!(mean(&s) < 0.05, "off line at {off}: {}", mean(&s));
         }
         // coherence at alpha: 0.8 / 1.32 with the slice's own normalization
@@ -335,7 +347,7 @@ mod tests {
         let x: Vec<f64> = (0..200_000)
             .map(|_| StandardNormal.sample(&mut rng))
             .collect();
-        let m = fast_sc(&x, fs, 64, 100.0).unwrap();
+        let m = fast_sc(&mut Plans::new(), &x, fs, 64, 100.0).unwrap();
         let level = |a: f64| m.column(a)[3..30].iter().map(|c| c.norm()).sum::<f64>() / 27.0 * fs;
         assert!((level(0.0) - 1.0).abs() < 0.08, "alpha 0: {}", level(0.0));
         for a in [10.0, 37.0, 71.0] {
@@ -355,7 +367,7 @@ mod tests {
                 (2.0 * PI * 100.0 * t).cos() + (2.0 * PI * 130.0 * t).cos()
             })
             .collect();
-        let m = fast_sc(&x, fs, 128, 60.0).unwrap();
+        let m = fast_sc(&mut Plans::new(), &x, fs, 128, 60.0).unwrap();
         let col = m.column(30.0);
         let df = fs / 128.0;
         let peak_bin = col
@@ -382,7 +394,7 @@ mod tests {
         let fs = 1000.0;
         let alpha = 37.0;
         let x = am_noise(200_000, fs, alpha, 5);
-        let s = slice(&x, fs, alpha, 128).unwrap();
+        let s = slice(&mut Plans::new(), &x, fs, alpha, 128).unwrap();
         let integral: Complex<f64> = s.two_sided.iter().sum::<Complex<f64>>() * s.df_hz;
         let n = x.len();
         let c: Complex<f64> = x
@@ -406,7 +418,7 @@ mod tests {
         let fs = 1000.0;
         let x = am_noise(20_000, fs, 62.5, 7);
         let nw = 64;
-        let m = fast_sc(&x, fs, nw, 125.0).unwrap();
+        let m = fast_sc(&mut Plans::new(), &x, fs, nw, 125.0).unwrap();
         let hop = (fs / (2.0 * 125.0)) as usize;
         // alpha on the Fast SC grid nearest 62.5 Hz
         let a = m

@@ -1,6 +1,7 @@
 //! Power and cross spectra (Welch), windows.
 
-use rustfft::{FftPlanner, num_complex::Complex};
+use super::Plans;
+use rustfft::num_complex::Complex;
 use std::f64::consts::PI;
 
 /// Hann window of length n (periodic form, for spectral analysis).
@@ -27,11 +28,10 @@ pub fn parzen(n: usize) -> Vec<f64> {
 
 /// One-sided Welch PSD (units^2 / Hz), Hann window of `nfft`, 50 % overlap, segment means
 /// removed. Bin k is at k * fs / nfft, for k = 0 ..= nfft / 2.
-pub fn welch_psd(x: &[f64], fs: f64, nfft: usize) -> Vec<f64> {
+pub fn welch_psd(plans: &mut Plans, x: &[f64], fs: f64, nfft: usize) -> Vec<f64> {
     let w = hann(nfft);
     let norm: f64 = w.iter().map(|v| v * v).sum();
-    let mut planner = realfft::RealFftPlanner::<f64>::new();
-    let fft = planner.plan_fft_forward(nfft);
+    let fft = plans.real.plan_fft_forward(nfft);
     let mut inp = fft.make_input_vec();
     let mut out = fft.make_output_vec();
     let half = nfft / 2;
@@ -66,6 +66,7 @@ pub fn welch_psd(x: &[f64], fs: f64, nfft: usize) -> Vec<f64> {
 
 /// The three Welch spectra S_uv, S_uu, S_vv in one pass (two FFTs per segment).
 pub fn welch_csd3(
+    plans: &mut Plans,
     u: &[Complex<f64>],
     v: &[Complex<f64>],
     fs: f64,
@@ -74,7 +75,7 @@ pub fn welch_csd3(
     let n = u.len().min(v.len());
     let w = hann(nfft);
     let norm: f64 = w.iter().map(|x| x * x).sum();
-    let fft = FftPlanner::new().plan_fft_forward(nfft);
+    let fft = plans.complex.plan_fft_forward(nfft);
     let mut uv = vec![Complex::new(0.0, 0.0); nfft];
     let mut uu = vec![0.0; nfft];
     let mut vv = vec![0.0; nfft];
@@ -130,7 +131,7 @@ mod tests {
                 }
             })
             .collect();
-        let p = welch_psd(&x, fs, 256);
+        let p = welch_psd(&mut Plans::new(), &x, fs, 256);
         // flat at sigma^2 / (fs / 2) = 4 / 500 per Hz; 780 averages -> 3.6 % per bin
         let mean = p[5..120].iter().sum::<f64>() / 115.0;
         assert!((mean - 0.008).abs() < 0.0004, "{mean}");

@@ -38,6 +38,16 @@ impl BearingOrders {
 }
 
 impl BearingGeometry {
+    /// The geometry a `[bearing]` section describes.
+    pub fn from_config(b: &crate::config::BearingSection) -> Self {
+        BearingGeometry {
+            balls: b.balls,
+            ball_diameter_m: b.ball_diameter_m,
+            pitch_diameter_m: b.pitch_diameter_m,
+            contact_angle_rad: b.contact_angle_deg.to_radians(),
+        }
+    }
+
     /// The Koyo 1205 of the UNSW rig, with the pitch chosen so that BPFI = 7.12 x shaft speed.
     pub fn koyo_1205() -> Self {
         BearingGeometry {

@@ -1,8 +1,17 @@
 //! Bearing faults as a depth C_d seen by a ball at a given angle: localized spalls with a
 //! gradual entry and exit, and extended inner-race faults with a rough, bucket-shaped cavity.
+//!
+//! A new fault type: a variant of [`FaultKind`](crate::config::FaultKind) with its parameters
+//! in the `[fault]` section (config.rs and default_config.toml), and here its shape, its
+//! depth profile ([`BearingFault::depth`]), how it is built from the config
+//! ([`BearingFault::from_config`]) and its ground-truth size ([`FaultSize::of`]).
 
 use super::bearing::BearingGeometry;
+use super::streams::STREAM_ROUGHNESS;
+use crate::config::{FaultKind, FaultSection};
 use rand::Rng;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 use rustfft::{FftPlanner, num_complex::Complex};
 use std::f64::consts::PI;
@@ -201,6 +210,78 @@ impl BearingFault {
     }
 }
 
+/// The ground-truth size of a configured fault at onset (what `RigState` reports).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FaultSize {
+    /// along the race, m
+    pub size_m: f64,
+    /// depth the ball drops to (localized) or cavity depth (extended), m
+    pub depth_m: f64,
+    pub roughness_rms_m: f64,
+}
+
+impl FaultSize {
+    pub fn of(f: &FaultSection, geom: &BearingGeometry) -> FaultSize {
+        match f.kind {
+            FaultKind::None => FaultSize::default(),
+            FaultKind::InnerLocalized | FaultKind::OuterLocalized => FaultSize {
+                size_m: f.spall_width_m,
+                depth_m: f
+                    .spall_depth_m
+                    .min(ball_drop_depth_m(geom.ball_diameter_m, f.spall_width_m)),
+                roughness_rms_m: 0.0,
+            },
+            FaultKind::InnerExtended => FaultSize {
+                size_m: f.extent_deg.to_radians() * geom.inner_race_radius_m(),
+                depth_m: f.bucket_depth_m,
+                roughness_rms_m: f.roughness_rms_m,
+            },
+        }
+    }
+}
+
+impl BearingFault {
+    /// The fault a `[fault]` section describes, or None for a good bearing (the seed fixes
+    /// the roughness of an extended fault).
+    pub fn from_config(f: &FaultSection, geom: &BearingGeometry, seed: u64) -> Option<Self> {
+        let shape = match f.kind {
+            FaultKind::None => return None,
+            FaultKind::InnerLocalized | FaultKind::OuterLocalized => {
+                FaultShape::Localized(LocalizedSpall {
+                    race: if f.kind == FaultKind::InnerLocalized {
+                        Race::Inner
+                    } else {
+                        Race::Outer
+                    },
+                    width_m: f.spall_width_m,
+                    depth_m: f.spall_depth_m,
+                    edge_fraction: f.edge_fraction,
+                    exit_edge_fraction: f.exit_edge_fraction,
+                    position_rad: f.position_deg.to_radians(),
+                })
+            }
+            FaultKind::InnerExtended => {
+                let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                rng.set_stream(STREAM_ROUGHNESS);
+                FaultShape::Extended(ExtendedFault::generate(
+                    geom,
+                    f.extent_deg.to_radians(),
+                    f.bucket_depth_m,
+                    f.bucket_edge_fraction,
+                    f.position_deg.to_radians(),
+                    f.roughness_rms_m,
+                    &mut rng,
+                ))
+            }
+        };
+        Some(BearingFault {
+            shape,
+            onset_s: f.onset_s,
+            growth_per_s: f.growth_per_s,
+        })
+    }
+}
+
 impl ExtendedFault {
     /// Generates the rough surface of the inner race: Gaussian heights, low-pass filtered
     /// (zero phase, in the spatial-frequency domain) at the wavelength of eq. (8),
@@ -256,7 +337,6 @@ impl ExtendedFault {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rand::SeedableRng;
 
     #[test]
     fn ball_drop_is_geometric() {

@@ -23,9 +23,10 @@
 //! a dense 2n × 2n propagator.
 
 use super::kernels::{CVec, Kernels, MODE_CHUNK, ModeMajor, StepFactors};
-use super::model::{BallAngles, ForceLayout, Model, STREAM_SLIP};
+use super::model::{BallAngles, ForceLayout, Model};
 use super::slip::SlipJitter;
 use super::statics::{StaticsError, equilibrium};
+use super::streams::STREAM_SLIP;
 use nalgebra::{Complex, DMatrix};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -46,12 +47,12 @@ struct Modal {
     input: Vec<CVec>,
     /// the observations' deviations as Re(R z)
     observe: ModeMajor,
-    /// the outputs read after every step: the sensor DOF's acceleration and the tacho
+    /// the outputs read after every step: each sensor DOF's acceleration and the tacho
     /// DOF's angle deviation (zero row without a tacho DOF)
-    sensor: CVec,
+    sensors: Vec<CVec>,
     tacho: CVec,
-    /// the sensor acceleration's direct channel terms
-    sensor_direct: Vec<(usize, f64)>,
+    /// per sensor: its acceleration's direct channel terms
+    sensor_direct: Vec<Vec<(usize, f64)>>,
     /// rows for the full displacement and velocity (on demand only)
     disp: Vec<CVec>,
     vel: Vec<CVec>,
@@ -78,8 +79,9 @@ pub struct Rig {
     ticks: u64,
     modal: Modal,
     kern: Kernels,
-    /// sensor acceleration (without direct terms) and tacho deviation after the last step
-    out: [f64; 2],
+    /// sensor accelerations (without direct terms) and tacho deviation after the last step
+    sensor_out: Vec<f64>,
+    tacho_out: f64,
     /// modal coordinates of the deviation
     z: CVec,
     /// modal forcing now, one step ago, and the predicted one
@@ -121,6 +123,8 @@ pub enum RigError {
          some damping, or make the repeated parts slightly different"
     )]
     Modes { what: String },
+    #[error("the model has no accelerometer; configure at least one sensor")]
+    NoSensor,
 }
 
 impl Rig {
@@ -128,6 +132,9 @@ impl Rig {
     pub fn new(model: Model, dt: f64, t0: f64, seed: u64) -> Result<Rig, RigError> {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(RigError::BadStep { dt_s: dt });
+        }
+        if model.sensors.is_empty() {
+            return Err(RigError::NoSensor);
         }
         let n = model.n();
         let (mut k, c) = model.linear_kc();
@@ -138,7 +145,7 @@ impl Rig {
             // of the order of a ball-pass period, but incommensurate with the ball passes (the
             // golden ratio), so that impacts sample the knot interval uniformly
             let g = model.bearings[0].geometry;
-            0.618_034 * g.ball_spacing_rad() / g.cage_speed_rad_s(model.shaft_speed_rad_s)
+            0.618_034 * g.ball_spacing_rad() / model.kinematics.slowest_cage_speed_rad_s(&g)
         };
         let nb = model.balls_total();
         let mut slip = SlipJitter::new(nb, knot_s, model.slip_sigma_rad, t0, rng);
@@ -173,8 +180,8 @@ impl Rig {
                 a[(n + i, n + j)] = -c[(i, j)] / m[i];
             }
         }
-        let sensor_dof = model.bearings[model.sensor_bearing].yb;
-        let modal = Modal::new(&a, dt, &m, &layout, sensor_dof, model.tacho_dof)?;
+        let sensor_dofs: Vec<usize> = model.sensors.iter().map(|s| s.dof).collect();
+        let modal = Modal::new(&a, dt, &m, &layout, &sensor_dofs, model.tacho_dof)?;
         let modes = modal.levels[0].decay.re.len();
         let load_scale = load_scales(&model, &u_eq, &y_eq);
         let channels = layout.inputs.len();
@@ -185,7 +192,8 @@ impl Rig {
             ticks: 0,
             modal,
             kern: Kernels::detect(),
-            out: [0.0; 2],
+            sensor_out: vec![0.0; sensor_dofs.len()],
+            tacho_out: 0.0,
             z: CVec::zeros(modes),
             w0: CVec::zeros(modes),
             w_prev: CVec::zeros(modes),
@@ -242,9 +250,18 @@ impl Rig {
     /// Advances one step of `dt` (internally split where the forces change sharply).
     pub fn step(&mut self) {
         self.advance(0);
-        self.out = self
-            .kern
-            .dot2(&self.modal.sensor, &self.modal.tacho, &self.z);
+        let (md, z) = (&self.modal, &self.z);
+        let [a0, tacho] = self.kern.dot2(&md.sensors[0], &md.tacho, z);
+        self.sensor_out[0] = a0;
+        self.tacho_out = tacho;
+        // further sensors two at a time (each sum is independent of its partner)
+        let last = md.sensors.len() - 1;
+        for c in (1..=last).step_by(2) {
+            let d = (c + 1).min(last);
+            let [a, b] = self.kern.dot2(&md.sensors[c], &md.sensors[d], z);
+            self.sensor_out[c] = a;
+            self.sensor_out[d] = b;
+        }
     }
 
     /// How many steps were taken at dt, dt/2, dt/4, ... so far.
@@ -358,10 +375,22 @@ impl Rig {
         miss
     }
 
-    /// Acceleration of the sensor DOF (the sprung mass), m/s^2, at the current time.
-    pub fn sensor_accel(&self) -> f64 {
-        let mut a = self.out[0];
-        for &(ch, b) in &self.modal.sensor_direct {
+    /// Number of sensors (output channels).
+    pub fn sensors(&self) -> usize {
+        self.sensor_out.len()
+    }
+
+    /// Acceleration of sensor `channel`'s DOF, m/s^2, at the current time (0 for a channel
+    /// the model does not have).
+    pub fn sensor_accel(&self, channel: usize) -> f64 {
+        let (Some(&out), Some(direct)) = (
+            self.sensor_out.get(channel),
+            self.modal.sensor_direct.get(channel),
+        ) else {
+            return 0.0;
+        };
+        let mut a = out;
+        for &(ch, b) in direct {
             a += b * self.u[ch];
         }
         a
@@ -369,9 +398,9 @@ impl Rig {
 
     /// Total angle of the tacho shaft (nominal rotation plus torsional vibration), rad.
     pub fn tacho_angle(&self) -> f64 {
-        let nominal = self.model.shaft_speed_rad_s * self.time();
+        let nominal = self.model.kinematics.shaft_angle_rad(self.time());
         match self.model.tacho_dof {
-            Some(d) => nominal + self.q_eq[d] + self.out[1],
+            Some(d) => nominal + self.q_eq[d] + self.tacho_out,
             None => nominal,
         }
     }
@@ -383,7 +412,7 @@ impl Modal {
         h: f64,
         masses: &[f64],
         layout: &ForceLayout,
-        sensor_dof: usize,
+        sensor_dofs: &[usize],
         tacho_dof: Option<usize>,
     ) -> Result<Modal, RigError> {
         let s = a.nrows();
@@ -482,18 +511,28 @@ impl Modal {
                 row(&shifted)
             })
             .collect();
-        let sensor = padded(&|k| {
-            let (col, w) = kept[k];
-            u[(n + sensor_dof, col)] * lambda[col] * w
-        });
-        let sensor_direct = layout
-            .inputs
+        let sensors = sensor_dofs
             .iter()
-            .enumerate()
-            .filter_map(|(ch, b)| {
-                b.iter()
-                    .find(|&&(i, _)| i == sensor_dof)
-                    .map(|&(_, bi)| (ch, bi / masses[sensor_dof]))
+            .map(|&dof| {
+                padded(&|k| {
+                    let (col, w) = kept[k];
+                    u[(n + dof, col)] * lambda[col] * w
+                })
+            })
+            .collect();
+        let sensor_direct = sensor_dofs
+            .iter()
+            .map(|&dof| {
+                layout
+                    .inputs
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(ch, b)| {
+                        b.iter()
+                            .find(|&&(i, _)| i == dof)
+                            .map(|&(_, bi)| (ch, bi / masses[dof]))
+                    })
+                    .collect()
             })
             .collect();
         let tacho = match tacho_dof {
@@ -506,7 +545,7 @@ impl Modal {
             levels,
             input,
             observe: ModeMajor::from_rows(&observe_rows, mm),
-            sensor,
+            sensors,
             tacho,
             sensor_direct,
             disp,
@@ -584,10 +623,10 @@ fn check_reconstruction(
 fn load_scales(model: &Model, u_eq: &[f64], y_eq: &[f64]) -> Vec<f64> {
     let mut s: Vec<f64> = (0..u_eq.len())
         .map(|c| {
-            let nb = 2 * model.bearings.len();
+            let nb = ForceLayout::mesh(model.bearings.len());
             if c < nb {
-                let b = c / 2;
-                u_eq[2 * b].hypot(u_eq[2 * b + 1])
+                let b = ForceLayout::bearing(c / 2);
+                u_eq[b].hypot(u_eq[b + 1])
             } else {
                 model
                     .mesh
@@ -609,8 +648,9 @@ fn mean_contact_stiffness(model: &Model, t0: f64, y_eq: &[f64]) -> Vec<(usize, u
     let zeros = vec![0.0; model.balls_total()];
     let positions = 16;
     let mut acc: Vec<[[f64; 2]; 2]> = vec![[[0.0; 2]; 2]; model.bearings.len()];
-    let g = model.bearings[0].geometry;
-    let period = g.ball_spacing_rad() / g.cage_speed_rad_s(model.shaft_speed_rad_s);
+    let period = model
+        .kinematics
+        .longest_ball_pass_s(&model.bearings[0].geometry);
     for p in 0..positions {
         model.ball_angles(
             t0 + period * p as f64 / positions as f64,
@@ -619,7 +659,8 @@ fn mean_contact_stiffness(model: &Model, t0: f64, y_eq: &[f64]) -> Vec<(usize, u
         );
         let mut first = 0;
         for (bi, b) in model.bearings.iter().enumerate() {
-            let kb = model.bearing_tangent(b, y_eq[2 * bi], y_eq[2 * bi + 1], &balls, first);
+            let o = ForceLayout::bearing(bi);
+            let kb = model.bearing_tangent(b, y_eq[o], y_eq[o + 1], &balls, first);
             for r in 0..2 {
                 for c in 0..2 {
                     acc[bi][r][c] += kb[r][c] / positions as f64;
@@ -633,7 +674,8 @@ fn mean_contact_stiffness(model: &Model, t0: f64, y_eq: &[f64]) -> Vec<(usize, u
         for (r, row) in kb.iter().enumerate() {
             for (c, &k) in row.iter().enumerate() {
                 if k != 0.0 {
-                    out.push((2 * bi + r, 2 * bi + c, k));
+                    let o = ForceLayout::bearing(bi);
+                    out.push((o + r, o + c, k));
                 }
             }
         }
@@ -676,7 +718,7 @@ mod tests {
             }],
             inputs: vec![vec![(0, 1.0)]],
         };
-        let md = Modal::new(&a, h, &[m], &layout, 0, None).unwrap();
+        let md = Modal::new(&a, h, &[m], &layout, &[0], None).unwrap();
         let kern = Kernels::detect();
         let mm = md.levels[0].decay.len();
         let (mut z, mut wq) = (CVec::zeros(mm), CVec::zeros(mm));

@@ -4,12 +4,11 @@
 //! DOF partition can change without touching the integrator.
 
 use super::bearing::{BearingGeometry, hertz_force, hertz_stiffness};
-use super::fault::{BearingFault, ExtendedFault, FaultShape, LocalizedSpall, Race};
+use super::fault::BearingFault;
 use super::gear::{MeshStiffness, TransmissionError};
-use crate::config::{FaultKind, Preset, RigConfig};
+use super::kinematics::Kinematics;
+use crate::config::{Preset, RigConfig, SensorLocation};
 use nalgebra::DMatrix;
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use std::f64::consts::PI;
 
 /// What kind of coordinate a DOF is (for gravity, documentation and plots).
@@ -88,10 +87,37 @@ impl Observation {
 
 /// Where the nonlinear forces read the state and where they act: the generalized force is
 /// sum over channels c of u_c * inputs[c], with u computed from the observations.
+///
+/// Index layout (the one home of it: [`ForceLayout::bearing`], [`ForceLayout::mesh`]):
+/// bearing b reads observations (dx, dy) at 2b, 2b + 1 and drives channels (fx, fy) at the
+/// same indices; after the bearings the mesh reads (deflection, its rate, pinion angle, gear
+/// angle) and drives one channel.
 #[derive(Debug, Clone)]
 pub struct ForceLayout {
     pub observations: Vec<Observation>,
     pub inputs: Vec<Vec<(usize, f64)>>,
+}
+
+impl ForceLayout {
+    /// First observation and channel of bearing `b` (its x; y follows).
+    #[inline]
+    pub const fn bearing(b: usize) -> usize {
+        2 * b
+    }
+    /// First observation and the channel of the mesh, after `bearings` bearings.
+    #[inline]
+    pub const fn mesh(bearings: usize) -> usize {
+        2 * bearings
+    }
+}
+
+/// An accelerometer of the model: the DOF whose acceleration it measures.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SensorPoint {
+    pub name: String,
+    pub dof: usize,
+    /// the bearing whose housing carries it, if any
+    pub bearing: Option<usize>,
 }
 
 /// The assembled model: pure data, no state.
@@ -103,10 +129,11 @@ pub struct Model {
     pub mesh: Option<GearMesh>,
     /// constant generalized forces: gravity, drive and load torques, bench load
     pub static_force: Vec<f64>,
-    pub shaft_speed_rad_s: f64,
+    /// the nominal rotation: every angle that turns with time comes from it
+    pub kinematics: Kinematics,
     pub fault: Option<(usize, BearingFault)>,
-    /// bearing whose sprung mass carries the accelerometer
-    pub sensor_bearing: usize,
+    /// the accelerometers, in the order of the output channels
+    pub sensors: Vec<SensorPoint>,
     /// DOF whose angle the tacho reads (plus the nominal rotation); none on the bench
     pub tacho_dof: Option<usize>,
     pub slip_sigma_rad: f64,
@@ -142,15 +169,6 @@ impl Builder {
     }
 }
 
-fn geometry(cfg: &RigConfig) -> BearingGeometry {
-    BearingGeometry {
-        balls: cfg.bearing.balls,
-        ball_diameter_m: cfg.bearing.ball_diameter_m,
-        pitch_diameter_m: cfg.bearing.pitch_diameter_m,
-        contact_angle_rad: cfg.bearing.contact_angle_deg.to_radians(),
-    }
-}
-
 /// Adds the five DOF of a bearing/pedestal block and its internal links; returns the contact.
 fn add_bearing(b: &mut Builder, cfg: &RigConfig, i: usize) -> BearingContact {
     let p = &cfg.bearing;
@@ -174,7 +192,7 @@ fn add_bearing(b: &mut Builder, cfg: &RigConfig, i: usize) -> BearingContact {
         xp,
         yp,
         yb,
-        geometry: geometry(cfg),
+        geometry: BearingGeometry::from_config(&cfg.bearing),
         hertz_n_per_m1_5: p.hertz_constant_n_per_m1_5,
         clearance_m: p.clearance_m,
     }
@@ -386,16 +404,28 @@ impl Model {
         for (i, f) in torques.into_iter().chain(extra_forces) {
             static_force[i] += f;
         }
-        let fault = build_fault(cfg, &geometry(cfg));
+        let geometry = BearingGeometry::from_config(&cfg.bearing);
+        let fault = BearingFault::from_config(&cfg.fault, &geometry, cfg.seed);
+        let sensors = cfg
+            .sensors()
+            .into_iter()
+            .map(|s| match s.location {
+                SensorLocation::Bearing(i) => SensorPoint {
+                    name: s.name,
+                    dof: bearings[i].yb,
+                    bearing: Some(i),
+                },
+            })
+            .collect();
         Model {
             dofs: b.dofs,
             links: b.links,
             bearings,
             mesh,
             static_force,
-            shaft_speed_rad_s: 2.0 * PI * cfg.rig.shaft_speed_hz,
+            kinematics: Kinematics::constant(cfg.rig.shaft_speed_hz),
             fault: fault.map(|f| (cfg.fault.bearing, f)),
-            sensor_bearing: cfg.daq.sensor_bearing,
+            sensors,
             tacho_dof,
             slip_sigma_rad: super::slip::SlipJitter::sigma_for_percent(
                 cfg.bearing.slip_percent,
@@ -441,50 +471,6 @@ impl Model {
     }
 }
 
-fn build_fault(cfg: &RigConfig, geom: &BearingGeometry) -> Option<BearingFault> {
-    let f = &cfg.fault;
-    let shape = match f.kind {
-        FaultKind::None => return None,
-        FaultKind::InnerLocalized | FaultKind::OuterLocalized => {
-            FaultShape::Localized(LocalizedSpall {
-                race: if f.kind == FaultKind::InnerLocalized {
-                    Race::Inner
-                } else {
-                    Race::Outer
-                },
-                width_m: f.spall_width_m,
-                depth_m: f.spall_depth_m,
-                edge_fraction: f.edge_fraction,
-                exit_edge_fraction: f.exit_edge_fraction,
-                position_rad: f.position_deg.to_radians(),
-            })
-        }
-        FaultKind::InnerExtended => {
-            let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
-            rng.set_stream(STREAM_ROUGHNESS);
-            FaultShape::Extended(ExtendedFault::generate(
-                geom,
-                f.extent_deg.to_radians(),
-                f.bucket_depth_m,
-                f.bucket_edge_fraction,
-                f.position_deg.to_radians(),
-                f.roughness_rms_m,
-                &mut rng,
-            ))
-        }
-    };
-    Some(BearingFault {
-        shape,
-        onset_s: f.onset_s,
-        growth_per_s: f.growth_per_s,
-    })
-}
-
-/// RNG streams derived from the one seed.
-pub const STREAM_ROUGHNESS: u64 = 1;
-pub const STREAM_SLIP: u64 = 2;
-pub const STREAM_NOISE: u64 = 3;
-
 /// Ball angles of every bearing at one instant, as angle, cosine and sine.
 #[derive(Debug, Clone)]
 pub struct BallAngles {
@@ -515,8 +501,8 @@ impl Model {
         for (bi, b) in self.bearings.iter().enumerate() {
             let g = &b.geometry;
             let z = g.balls as usize;
-            let slips =
-                bi == self.sensor_bearing || self.fault.as_ref().is_some_and(|(fb, _)| *fb == bi);
+            let slips = self.sensors.iter().any(|s| s.bearing == Some(bi))
+                || self.fault.as_ref().is_some_and(|(fb, _)| *fb == bi);
             if !slips {
                 if let Some((from, geo)) = shared
                     && geo == *g
@@ -529,8 +515,8 @@ impl Model {
                 }
                 shared = Some((idx, *g));
             }
-            let cage_speed = g.cage_speed_rad_s(self.shaft_speed_rad_s);
-            let cage = cage_speed * t;
+            let cage_speed = self.kinematics.cage_speed_rad_s(g, t);
+            let cage = self.kinematics.cage_angle_rad(g, t);
             // bearings of one geometry share the cage angle: one sin/cos per step
             let (sc, cc) = match last {
                 Some((w, _, s, c)) if w == cage_speed => (s, c),
@@ -603,9 +589,10 @@ impl Model {
     /// The channel forces of [`Model::force_layout`] from the observed values `y` at time `t`.
     pub fn channel_forces(&self, t: f64, y: &[f64], balls: &BallAngles, u: &mut [f64]) {
         let mut idx = 0;
-        let shaft = self.shaft_speed_rad_s * t;
+        let shaft = self.kinematics.shaft_angle_rad(t);
         for (bi, b) in self.bearings.iter().enumerate() {
-            let (dx, dy) = (y[2 * bi], y[2 * bi + 1]);
+            let o = ForceLayout::bearing(bi);
+            let (dx, dy) = (y[o], y[o + 1]);
             let z = b.geometry.balls as usize;
             let (mut fx, mut fy) = (0.0, 0.0);
             let fault = match &self.fault {
@@ -636,13 +623,13 @@ impl Model {
                 }
             }
             idx += z;
-            u[2 * bi] = fx;
-            u[2 * bi + 1] = fy;
+            u[o] = fx;
+            u[o + 1] = fy;
         }
         if let Some(m) = &self.mesh {
-            let o = 2 * self.bearings.len();
+            let o = ForceLayout::mesh(self.bearings.len());
             let (geo, rate) = (y[o], y[o + 1]);
-            let nominal = self.shaft_speed_rad_s * t;
+            let nominal = shaft;
             let th1 = nominal + y[o + 2];
             let th2 = nominal * m.speed_ratio + y[o + 3];
             let delta = geo - m.ste.at(th1, th2);
@@ -774,6 +761,7 @@ mod tests {
         cfg.rig.preset = Preset::BearingBench;
         cfg.fault.bearing = 0;
         cfg.daq.sensor_bearing = 0;
+        assert_eq!(Model::from_config(&cfg).sensors[0].bearing, Some(0));
         let m = Model::from_config(&cfg);
         assert_eq!(m.n(), 5);
         assert!(m.mesh.is_none());

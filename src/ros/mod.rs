@@ -113,14 +113,16 @@ pub fn latched_qos() -> QosProfile {
         .reliability_reliable(WhenFull::Wait(Duration::from_millis(100)))
 }
 
-/// A topic of a rigsim message type, relative to the node namespace unless `absolute`.
+/// A topic of a rigsim message type: relative to the node namespace unless it starts with '/'.
 pub fn topic<T: RosMessage>(
     node: &mut Node,
     name: &str,
     qos: &QosProfile,
 ) -> Result<ros2_client::dds::rustdds::Topic, RosError> {
-    let (ns, base) = match name.strip_prefix('/') {
-        Some(abs) => ("/", abs),
+    // "x", "a/x" (relative to the node's namespace), "/x", "/a/x" (absolute)
+    let (ns, base) = match name.rsplit_once('/') {
+        Some(("", base)) => ("/", base),
+        Some((ns, base)) => (ns, base),
         None => ("", name),
     };
     let n = Name::new(ns, base).map_err(|e| RosError::Name(format!("{name}: {e:?}")))?;

@@ -49,9 +49,9 @@ pub fn run(bag: &Path, opts: &ReplayOptions, stop: &AtomicBool) -> Result<u64, R
     let mut n = node(&ctx, &opts.ros)?;
     let dds = |e: ros2_client::CreateError| RosError::Dds(format!("{e:?}"));
     let sq = stream_qos(&opts.ros);
-    let ta = topic::<AccelBlock>(&mut n, "accel", &sq)?;
-    let tt = topic::<TachoBlock>(&mut n, "tacho", &sq)?;
-    let ts = topic::<RigState>(&mut n, "state", &latched_qos())?;
+    let ta = topic::<AccelBlock>(&mut n, &crate::stream::accel_topic(0, ""), &sq)?;
+    let tt = topic::<TachoBlock>(&mut n, crate::stream::TACHO, &sq)?;
+    let ts = topic::<RigState>(&mut n, crate::stream::STATE, &latched_qos())?;
     let pa = n.create_publisher::<AccelBlock>(&ta, None).map_err(dds)?;
     let pt = n.create_publisher::<TachoBlock>(&tt, None).map_err(dds)?;
     let ps = n.create_publisher::<RigState>(&ts, None).map_err(dds)?;

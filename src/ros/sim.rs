@@ -5,9 +5,9 @@
 use super::{RosError, RosOptions, latched_qos, node, spin, stream_qos, topic};
 use crate::bag::{BagError, BagWriter, QosProfile as BagQos};
 use crate::config::RigConfig;
-use crate::daq::{Block, Daq, DaqError, stamp_ns};
+use crate::daq::{Block, Daq, DaqError};
 use crate::msgs::{AccelBlock, Clock, RigState, TachoBlock, Time};
-use crate::offline::{block_messages, rig_state, topic as bag_topic};
+use crate::stream::{self, block_messages, rig_state, stamp_ns, topic as bag_topic};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
@@ -129,12 +129,22 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &AtomicBool) -> Result<SimS
     let ctx = super::context(&opts.ros)?;
     let mut n = node(&ctx, &opts.ros)?;
     let sq = stream_qos(&opts.ros);
-    let t_accel = topic::<AccelBlock>(&mut n, "accel", &sq)?;
-    let t_tacho = topic::<TachoBlock>(&mut n, "tacho", &sq)?;
-    let t_state = topic::<RigState>(&mut n, "state", &latched_qos())?;
-    let p_accel = n
-        .create_publisher::<AccelBlock>(&t_accel, None)
-        .map_err(|e| RosError::Dds(format!("{e:?}")))?;
+    let accel_names: Vec<String> = cfg
+        .sensors()
+        .iter()
+        .enumerate()
+        .map(|(k, s)| stream::accel_topic(k, &s.name))
+        .collect();
+    let p_accel = accel_names
+        .iter()
+        .map(|name| {
+            let t = topic::<AccelBlock>(&mut n, name, &sq)?;
+            n.create_publisher::<AccelBlock>(&t, None)
+                .map_err(|e| RosError::Dds(format!("{e:?}")))
+        })
+        .collect::<Result<Vec<_>, RosError>>()?;
+    let t_tacho = topic::<TachoBlock>(&mut n, stream::TACHO, &sq)?;
+    let t_state = topic::<RigState>(&mut n, stream::STATE, &latched_qos())?;
     let p_tacho = n
         .create_publisher::<TachoBlock>(&t_tacho, None)
         .map_err(|e| RosError::Dds(format!("{e:?}")))?;
@@ -157,7 +167,7 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &AtomicBool) -> Result<SimS
     spin(&mut n)?;
     if let Some(w) = opts.wait_for_subscriber_s {
         let until = Instant::now() + Duration::from_secs_f64(w.max(0.0));
-        while p_accel.get_subscription_count(&n) == 0
+        while p_accel[0].get_subscription_count(&n) == 0
             && Instant::now() < until
             && !stop.load(Ordering::Relaxed)
         {
@@ -174,9 +184,12 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &AtomicBool) -> Result<SimS
     };
     let channels = match &mut bag {
         Some(b) => Some((
-            b.add_topic::<RigState>(&bag_topic(&ns, "state"), BagQos::latched())?,
-            b.add_topic::<AccelBlock>(&bag_topic(&ns, "accel"), bq)?,
-            b.add_topic::<TachoBlock>(&bag_topic(&ns, "tacho"), bq)?,
+            b.add_topic::<RigState>(&bag_topic(&ns, stream::STATE), BagQos::latched())?,
+            accel_names
+                .iter()
+                .map(|name| b.add_topic::<AccelBlock>(&bag_topic(&ns, name), bq))
+                .collect::<Result<Vec<_>, _>>()?,
+            b.add_topic::<TachoBlock>(&bag_topic(&ns, stream::TACHO), bq)?,
         )),
         None => None,
     };
@@ -249,23 +262,27 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &AtomicBool) -> Result<SimS
                     }
                 }
             }
-            let (accel, tacho) = block_messages(cfg, anchor, &b);
-            let t = stamp_ns(anchor, b.first_sample_index, fs);
+            let m = block_messages(cfg, anchor, &b);
+            let t = m.stamp_ns;
             if let Some(pc) = &p_clock {
-                let end = stamp_ns(anchor, b.first_sample_index + b.samples.len() as u64, fs);
+                let end = stamp_ns(anchor, b.first_sample_index + cfg.daq.block_size as u64, fs);
                 let _ = pc.publish(Clock {
                     clock: Time::from_nanos(end),
                 });
             }
             if let (Some(bg), Some((_, ca, ct))) = (&mut bag, &channels) {
-                bg.write(*ca, t, t, &accel)?;
-                bg.write(*ct, t, t, &tacho)?;
+                for (c, accel) in ca.iter().zip(&m.accel) {
+                    bg.write(*c, t, t, accel)?;
+                }
+                bg.write(*ct, t, t, &m.tacho)?;
                 if k % 10 == 9 {
                     bg.flush()?;
                 }
             }
-            publish(&p_accel, accel, "accel", max_mode, stop)?;
-            publish(&p_tacho, tacho, "tacho", max_mode, stop)?;
+            for ((p, accel), name) in p_accel.iter().zip(m.accel).zip(&accel_names) {
+                publish(p, accel, name, max_mode, stop)?;
+            }
+            publish(&p_tacho, m.tacho, stream::TACHO, max_mode, stop)?;
             stats.blocks += 1;
         }
         Ok(())

@@ -1,6 +1,94 @@
+//! What the test files share: the binary, temporary folders that clean up, simulating a
+//! bag, the private network namespace, the Python peers, and signal helpers.
 #![allow(dead_code)]
+
+pub mod dynamic;
+
 use rigsim::config::{FaultKind, RigConfig};
 use rigsim::daq::Daq;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The repository root.
+pub fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The rigsim binary under test.
+pub fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_rigsim")
+}
+
+pub fn rigsim() -> Command {
+    Command::new(bin())
+}
+
+/// A temporary folder, removed when dropped.
+pub fn temp_dir(tag: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("rigsim-{tag}-"))
+        .tempdir()
+        .unwrap_or_else(|e| panic!("cannot create a temporary folder: {e}"))
+}
+
+/// A folder for data several tests of one file share, under the build's scratch folder
+/// (emptied when a run first asks for it, so runs do not pile up files). Call it once per
+/// test binary (behind a `OnceLock`).
+pub fn shared_dir(tag: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(tag);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap_or_else(|e| panic!("{}: {e}", d.display()));
+    d
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+/// Runs a command and asserts that it succeeded, with its stderr in the message.
+pub fn run_ok(cmd: &mut Command) -> Output {
+    let out = cmd
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {cmd:?}: {e}"));
+    assert!(
+        out.status.success(),
+        "{cmd:?} failed: {}",
+        text(&out.stderr)
+    );
+    out
+}
+
+/// `rigsim simulate --force --out BAG ARGS...`; returns the bag.
+pub fn simulate(bag: &Path, args: &[&str]) -> PathBuf {
+    run_ok(
+        rigsim()
+            .args(["simulate", "--force", "--out"])
+            .arg(bag)
+            .args(args),
+    );
+    bag.to_path_buf()
+}
+
+/// Runs a shell script inside a fresh private network namespace with only loopback
+/// (scripts/netns); returns (status ok, stdout, stderr).
+pub fn in_netns(script: &str) -> (bool, String, String) {
+    let out = Command::new(root().join("scripts/netns"))
+        .args(["sh", "-c", script])
+        .output()
+        .unwrap_or_else(|e| panic!("scripts/netns: {e}"));
+    (out.status.success(), text(&out.stdout), text(&out.stderr))
+}
+
+/// The Python of the independent peers (installed by scripts/setup).
+pub fn python() -> PathBuf {
+    let p = root().join("target/py/bin/python");
+    assert!(
+        p.exists(),
+        "{} missing: run scripts/setup (scripts/test does)",
+        p.display()
+    );
+    p
+}
 
 pub fn config(kind: FaultKind, seed: u64) -> RigConfig {
     let mut c = RigConfig::default();
@@ -9,15 +97,15 @@ pub fn config(kind: FaultKind, seed: u64) -> RigConfig {
     c
 }
 
-/// (noisy, clean) signals of `seconds` of simulation.
+/// (noisy, clean) signals of the first sensor over `seconds` of simulation.
 pub fn signal(cfg: &RigConfig, seconds: f64) -> (Vec<f64>, Vec<f64>) {
-    let mut d = Daq::new(cfg).expect("valid config");
+    let mut d = Daq::new(cfg).unwrap_or_else(|e| panic!("{e}"));
     let n = (seconds * cfg.daq.sample_rate_hz) as usize;
     let (mut x, mut c) = (Vec::with_capacity(n), Vec::with_capacity(n));
     while x.len() < n {
         let b = d.next_block();
-        x.extend(b.samples.iter().map(|&v| v as f64));
-        c.extend(b.clean.iter().map(|&v| v as f64));
+        x.extend(b.channels[0].samples.iter().map(|&v| v as f64));
+        c.extend(b.channels[0].clean.iter().map(|&v| v as f64));
     }
     x.truncate(n);
     c.truncate(n);

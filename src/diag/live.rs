@@ -1,0 +1,541 @@
+//! The diagnostic node's work without DDS: messages in (state, tacho, accel with their
+//! publisher), events and output messages out. The ROS adapter (`ros::diag`) only moves
+//! messages between this and the topics.
+
+use super::assembler::{Continuity, StreamAssembler, Window, WindowError, WindowSpec};
+use super::input::{Assembled, InputError, check_baseline};
+use super::speed::SpeedEstimator;
+use super::{Analysis, Analyzer, Monitor, Signal, Thresholds, Verdict, compare};
+use crate::config::RigConfig;
+use crate::dsp::DspError;
+use crate::dsp::db::power_db;
+use crate::msgs::{
+    AccelBlock, BearingAlarm, DiagnosticArray, DiagnosticStatus, Header, KeyValue, RigState,
+    SpectralSlice, TachoBlock, Time,
+};
+use crate::rig::BearingGeometry;
+
+/// What the node reports to its caller (one line of JSON each on stdout from the CLI).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[serde(tag = "event", rename_all = "snake_case")]
+pub enum DiagEvent {
+    Alarm {
+        verdict: Verdict,
+        level: u8,
+        /// stream time of the end of the window, s
+        t_s: f64,
+        reason: String,
+    },
+    Gap {
+        expected: u64,
+        got: u64,
+    },
+    Restart {
+        expected: u64,
+        got: u64,
+    },
+    Duplicate {
+        first_sample_index: u64,
+    },
+    Analysis {
+        verdict: Verdict,
+        t_s: f64,
+        /// dB against the baseline at alpha = shaft speed, residual, below / above 5 kHz
+        #[serde(skip_serializing_if = "Option::is_none")]
+        residual_shaft_db: Option<[f64; 2]>,
+    },
+    Baseline {
+        source: String,
+    },
+    /// the baseline is of another operating point than the stream: not compared with
+    BaselineRejected {
+        reason: String,
+    },
+}
+
+impl From<Continuity> for DiagEvent {
+    fn from(c: Continuity) -> Self {
+        match c {
+            Continuity::Gap { expected, got } => DiagEvent::Gap { expected, got },
+            Continuity::Restart { expected, got } => DiagEvent::Restart { expected, got },
+            Continuity::Duplicate { first_sample_index } => {
+                DiagEvent::Duplicate { first_sample_index }
+            }
+        }
+    }
+}
+
+/// How the live diagnosis is set up.
+#[derive(Debug, Clone)]
+pub struct LiveOptions {
+    pub window: WindowSpec,
+    pub hysteresis: u32,
+    /// the first this many seconds of the stream are healthy and become the baseline
+    pub healthy_s: Option<f64>,
+    /// `hardware_id` prefix of /diagnostics (the namespace)
+    pub hardware_prefix: String,
+}
+
+impl LiveOptions {
+    pub fn new(window_s: f64, hop_s: f64) -> Result<Self, WindowError> {
+        Ok(LiveOptions {
+            window: WindowSpec::new(window_s, hop_s)?,
+            hysteresis: 2,
+            healthy_s: None,
+            hardware_prefix: "/rig".into(),
+        })
+    }
+}
+
+/// The messages of one analysed window.
+#[derive(Debug, Clone)]
+pub struct Outputs {
+    pub events: Vec<DiagEvent>,
+    /// the newest hop of the residual
+    pub residual: AccelBlock,
+    pub slice: SpectralSlice,
+    pub alarm: BearingAlarm,
+    pub diagnostics: DiagnosticArray,
+    /// the alarm changed with this window (publish it now, whatever the rate limit)
+    pub alarm_changed: bool,
+}
+
+/// A baseline recording, assembled and analysed, waiting to be checked against the stream.
+#[derive(Debug, Clone)]
+pub struct Baseline {
+    pub source: String,
+    pub signal: Signal,
+    pub analysis: Analysis,
+}
+
+/// A baseline that cannot be used, naming the file.
+#[derive(Debug, thiserror::Error)]
+pub enum BaselineError {
+    #[error("baseline {path}: {source}")]
+    Bag {
+        path: String,
+        source: crate::bag::BagError,
+    },
+    #[error("baseline: {0}")]
+    Input(#[from] InputError),
+    #[error("baseline {path}: analysis failed: {source}")]
+    Analysis { path: String, source: DspError },
+}
+
+impl Baseline {
+    /// Reads and analyses a baseline bag with the checks `diagnose` applies.
+    pub fn from_bag(
+        path: &std::path::Path,
+        analyzer: &mut Analyzer,
+    ) -> Result<Self, BaselineError> {
+        let what = path.display().to_string();
+        let rec = crate::bag::read_recording(path).map_err(|source| BaselineError::Bag {
+            path: what.clone(),
+            source,
+        })?;
+        let Assembled { signal, .. } = super::input::assemble(&rec, &what, super::min_samples)?;
+        let analysis = analyzer
+            .analyse(&signal)
+            .map_err(|source| BaselineError::Analysis {
+                path: what.clone(),
+                source,
+            })?;
+        Ok(Baseline {
+            source: what,
+            signal,
+            analysis,
+        })
+    }
+}
+
+/// The live diagnosis of one stream. `S` identifies a publisher.
+pub struct LiveDiagnosis<S> {
+    opts: LiveOptions,
+    assembler: StreamAssembler<S>,
+    speed: SpeedEstimator,
+    analyzer: Analyzer,
+    monitor: Monitor,
+    baseline: Option<Baseline>,
+    /// a baseline not yet checked against the stream's operating point
+    baseline_checked: bool,
+    geometry: BearingGeometry,
+    bearing: u8,
+    frame_id: String,
+    last_stamp: Time,
+}
+
+impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
+    pub fn new(opts: LiveOptions, baseline: Option<Baseline>) -> Self {
+        let th = Thresholds::default();
+        LiveDiagnosis {
+            assembler: StreamAssembler::new(opts.window),
+            monitor: Monitor::new(opts.hysteresis, th),
+            analyzer: Analyzer::new(th),
+            speed: SpeedEstimator::new(),
+            baseline,
+            baseline_checked: false,
+            geometry: BearingGeometry::koyo_1205(),
+            bearing: 1,
+            frame_id: String::new(),
+            last_stamp: Time::default(),
+            opts,
+        }
+    }
+
+    /// Seconds of signal accepted so far.
+    pub fn received_s(&self) -> f64 {
+        let fs = self.assembler.sample_rate_hz();
+        if fs > 0.0 {
+            self.assembler.received() as f64 / fs
+        } else {
+            0.0
+        }
+    }
+    pub fn received_samples(&self) -> u64 {
+        self.assembler.received()
+    }
+
+    /// The simulator's state: the declared speed, the bearing geometry, the sensor's bearing.
+    pub fn on_state(&mut self, st: &RigState) {
+        self.speed.declare(st.shaft_speed_hz);
+        self.bearing = st.fault_bearing;
+        if let Ok(c) = toml::from_str::<RigConfig>(&st.config_toml) {
+            self.geometry = BearingGeometry::from_config(&c.bearing);
+            self.bearing = c.daq.sensor_bearing as u8;
+        }
+    }
+
+    pub fn on_tacho(&mut self, t: &TachoBlock) {
+        self.speed.push_tacho(
+            t.sample_rate_hz,
+            t.pulses_per_rev,
+            &t.pulse_sample_positions,
+        );
+    }
+
+    /// One accel block from publisher `source`; returns a break in continuity, if any.
+    pub fn on_accel(&mut self, source: S, a: &AccelBlock) -> Option<DiagEvent> {
+        let c = self
+            .assembler
+            .push(source, a.first_sample_index, a.sample_rate_hz, &a.samples);
+        if matches!(c, Some(Continuity::Restart { .. })) {
+            self.speed.restart();
+        }
+        if !matches!(c, Some(Continuity::Duplicate { .. })) {
+            self.frame_id = a.header.frame_id.clone();
+            self.last_stamp = a.header.stamp;
+        }
+        c.map(DiagEvent::from)
+    }
+
+    /// Analyses the next window when one is ready.
+    pub fn poll(&mut self) -> Option<Result<Outputs, DspError>> {
+        let shaft = self.speed.shaft_speed_hz()?;
+        let w = self.assembler.next_window(shaft)?;
+        Some(self.analyse(w, shaft))
+    }
+
+    fn analyse(&mut self, w: Window, shaft: f64) -> Result<Outputs, DspError> {
+        let fs = w.sample_rate_hz;
+        let t_end = w.end_s();
+        let sig = Signal {
+            samples: w.samples,
+            sample_rate_hz: fs,
+            shaft_speed_hz: shaft,
+            geometry: self.geometry,
+        };
+        let mut events = Vec::new();
+        if !self.baseline_checked {
+            self.baseline_checked = true;
+            if let Some(b) = &self.baseline
+                && let Err(e) = check_baseline(&sig, &b.signal)
+            {
+                events.push(DiagEvent::BaselineRejected {
+                    reason: format!("{}: {e}", b.source),
+                });
+                self.baseline = None;
+            }
+        }
+        let a = self.analyzer.analyse(&sig)?;
+        // the first window that ends within the healthy span becomes the baseline
+        if self.baseline.is_none() && self.opts.healthy_s.is_some_and(|h| t_end <= h) {
+            let source = format!("stream up to {t_end:.1} s");
+            events.push(DiagEvent::Baseline {
+                source: source.clone(),
+            });
+            self.baseline = Some(Baseline {
+                source,
+                signal: sig.clone(),
+                analysis: a.clone(),
+            });
+        }
+        let base = self.baseline.as_ref().map(|b| &b.analysis);
+        let cmp = base.map(|b| compare(&a, b, fs));
+        events.push(DiagEvent::Analysis {
+            verdict: a.verdict,
+            t_s: t_end,
+            residual_shaft_db: cmp.as_ref().map(|c| {
+                [
+                    c.residual_shaft_below_5khz_db,
+                    c.residual_shaft_above_5khz_db,
+                ]
+            }),
+        });
+        let alarm_state = self.monitor.feed(&a);
+        let level = if alarm_state.verdict.is_fault() {
+            BearingAlarm::ERROR
+        } else {
+            BearingAlarm::OK
+        };
+        if alarm_state.changed {
+            events.push(DiagEvent::Alarm {
+                verdict: alarm_state.verdict,
+                level,
+                t_s: t_end,
+                reason: a.reason.clone(),
+            });
+        }
+        let header = Header {
+            stamp: self.last_stamp,
+            frame_id: self.frame_id.clone(),
+        };
+        let r = &a.separation.residual;
+        let hop = w.hop.min(r.len());
+        let residual = AccelBlock {
+            header: header.clone(),
+            first_sample_index: w.first_sample_index + (r.len() - hop) as u64,
+            sample_rate_hz: fs,
+            unit: crate::stream::ACCEL_UNIT.into(),
+            samples: r[r.len() - hop..].iter().map(|&v| v as f32).collect(),
+        };
+        let sl = &a.residual_shaft;
+        let levels = |s: &[nalgebra::Complex<f64>]| -> Vec<f32> {
+            s.iter().map(|c| power_db(c.norm()) as f32).collect()
+        };
+        let same_bins = base.filter(|b| b.residual_shaft.s.len() == sl.s.len());
+        let slice = SpectralSlice {
+            header: header.clone(),
+            signal: "residual".into(),
+            alpha_hz: sl.alpha_hz,
+            f0_hz: 0.0,
+            df_hz: sl.df_hz,
+            level_db: levels(&sl.s),
+            baseline_db: same_bins
+                .map(|b| levels(&b.residual_shaft.s))
+                .unwrap_or_default(),
+            difference_db: same_bins
+                .map(|b| {
+                    crate::dsp::scf::db_difference(&sl.s, &b.residual_shaft.s)
+                        .iter()
+                        .map(|v| *v as f32)
+                        .collect()
+                })
+                .unwrap_or_default(),
+        };
+        let window_samples = sig.samples.len() as u64;
+        let bearing = self.bearing;
+        let alarm = BearingAlarm {
+            header: header.clone(),
+            level,
+            bearing,
+            fault_class: alarm_state.verdict.class().as_str().into(),
+            verdict: alarm_state.verdict.as_str().into(),
+            indicator_db: alarm_state.indicator_db,
+            threshold_db: alarm_state.threshold_db,
+            window_first_sample_index: w.first_sample_index,
+            window_samples,
+            message: alarm_state.message.clone(),
+        };
+        let ind = &a.indicators;
+        let kv = |key: &str, value: String| KeyValue {
+            key: key.into(),
+            value,
+        };
+        let mut values = vec![
+            kv("verdict", alarm_state.verdict.as_str().into()),
+            kv(
+                "residual_kurtosis",
+                format!("{:.3}", ind.residual_local_kurtosis),
+            ),
+            kv("ses_ratio_bpfi", format!("{:.2}", ind.ses_ratio_bpfi)),
+            kv("ses_ratio_bpfo", format!("{:.2}", ind.ses_ratio_bpfo)),
+            kv("coherence_ratio", format!("{:.2}", ind.coherence_ratio)),
+            kv("window_s", format!("{:.2}", window_samples as f64 / fs)),
+        ];
+        if let Some(c) = &cmp {
+            for (k, v) in [
+                (
+                    "db_residual_shaft_below_5khz",
+                    c.residual_shaft_below_5khz_db,
+                ),
+                (
+                    "db_residual_shaft_above_5khz",
+                    c.residual_shaft_above_5khz_db,
+                ),
+                ("db_raw_alpha0_below_5khz", c.raw_alpha0_below_5khz_db),
+                ("db_raw_alpha0_above_5khz", c.raw_alpha0_above_5khz_db),
+            ] {
+                values.push(kv(k, format!("{v:.2}")));
+            }
+        }
+        let diagnostics = DiagnosticArray {
+            header,
+            status: vec![DiagnosticStatus {
+                level,
+                name: format!("rigsim_diag: bearing {bearing}"),
+                message: format!("{}: {}", alarm_state.verdict, alarm_state.message),
+                hardware_id: format!("{}/bearing{bearing}", self.opts.hardware_prefix),
+                values,
+            }],
+        };
+        Ok(Outputs {
+            events,
+            residual,
+            slice,
+            alarm,
+            diagnostics,
+            alarm_changed: alarm_state.changed,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{FaultKind, RigConfig};
+    use crate::daq::Daq;
+
+    fn blocks(kind: FaultKind, seconds: f64) -> (RigState, Vec<AccelBlock>, Vec<TachoBlock>) {
+        let mut cfg = RigConfig::default();
+        cfg.fault.kind = kind;
+        cfg.seed = 901;
+        let mut daq = Daq::new(&cfg).unwrap_or_else(|e| panic!("{e}"));
+        let n = (seconds * cfg.daq.sample_rate_hz / cfg.daq.block_size as f64) as usize;
+        let (mut a, mut t) = (Vec::new(), Vec::new());
+        for _ in 0..n {
+            let m = crate::stream::block_messages(&cfg, 0, &daq.next_block());
+            a.extend(m.accel);
+            t.push(m.tacho);
+        }
+        (crate::stream::rig_state(&cfg, 0), a, t)
+    }
+
+    fn live(window_s: f64, hop_s: f64) -> LiveDiagnosis<u8> {
+        let mut o = LiveOptions::new(window_s, hop_s).unwrap_or_else(|e| panic!("{e}"));
+        o.hysteresis = 1;
+        LiveDiagnosis::new(o, None)
+    }
+
+    #[test]
+    fn the_tacho_alone_gives_the_speed_and_a_gap_restarts_the_window() {
+        let (_, accel, tacho) = blocks(FaultKind::None, 5.0);
+        let mut d = live(2.0, 1.0);
+        let (mut outs, mut events) = (Vec::new(), Vec::new());
+        for (k, (a, t)) in accel.iter().zip(&tacho).enumerate() {
+            if k == 25 {
+                continue; // the block at 2.5 s is lost
+            }
+            d.on_tacho(t);
+            events.extend(d.on_accel(1, a));
+            while let Some(o) = d.poll() {
+                outs.push(o.unwrap_or_else(|e| panic!("{e}")));
+            }
+        }
+        assert_eq!(
+            events,
+            vec![DiagEvent::Gap {
+                expected: 25 * 4800,
+                got: 26 * 4800
+            }]
+        );
+        // one window before the gap (0-2 s), one after it refilled (2.6-4.6 s)
+        let firsts: Vec<u64> = outs
+            .iter()
+            .map(|o| o.alarm.window_first_sample_index)
+            .collect();
+        assert_eq!(firsts, vec![0, 26 * 4800]);
+        assert!(outs.iter().all(|o| o.alarm.verdict == "good"));
+    }
+
+    #[test]
+    fn a_localized_fault_alarms_once_and_the_outputs_fit_the_window() {
+        let (state, accel, _) = blocks(FaultKind::InnerLocalized, 5.0);
+        let mut d = live(3.0, 1.0);
+        d.on_state(&state);
+        let mut outs = Vec::new();
+        for a in &accel {
+            d.on_accel(1, a);
+            while let Some(o) = d.poll() {
+                outs.push(o.unwrap_or_else(|e| panic!("{e}")));
+            }
+        }
+        // windows end at 3, 4 and 5 s
+        assert_eq!(outs.len(), 3);
+        let first = &outs[0];
+        assert_eq!(first.alarm.verdict, "inner-localized");
+        assert_eq!(first.alarm.fault_class, "localized");
+        assert!(first.alarm_changed);
+        assert_eq!(first.alarm.window_samples, 3 * 48_000);
+        // the residual block is the newest hop of the window
+        assert_eq!(first.residual.samples.len(), 48_000);
+        assert_eq!(first.residual.first_sample_index, 2 * 48_000);
+        assert!(first.events.iter().any(|e| matches!(
+            e,
+            DiagEvent::Alarm {
+                verdict: Verdict::InnerLocalized,
+                ..
+            }
+        )));
+        assert!(outs[1..].iter().all(|o| !o.alarm_changed));
+        assert!(
+            first.diagnostics.status[0]
+                .values
+                .iter()
+                .any(|kv| kv.key == "ses_ratio_bpfi")
+        );
+    }
+
+    #[test]
+    fn a_baseline_of_another_speed_is_rejected_not_compared() {
+        let (state, accel, _) = blocks(FaultKind::None, 3.0);
+        let mut an = Analyzer::new(Thresholds::default());
+        let samples: Vec<f64> = accel
+            .iter()
+            .flat_map(|a| a.samples.iter().map(|&v| v as f64))
+            .collect();
+        let signal = Signal {
+            samples,
+            sample_rate_hz: 48_000.0,
+            shaft_speed_hz: 12.0,
+            geometry: BearingGeometry::koyo_1205(),
+        };
+        let analysis = an.analyse(&signal).unwrap_or_else(|e| panic!("{e}"));
+        let base = Baseline {
+            source: "base.mcap".into(),
+            signal,
+            analysis,
+        };
+        let mut o = LiveOptions::new(2.0, 1.0).unwrap_or_else(|e| panic!("{e}"));
+        o.hysteresis = 1;
+        let mut d = LiveDiagnosis::new(o, Some(base));
+        d.on_state(&state);
+        let mut events = Vec::new();
+        for a in &accel {
+            d.on_accel(7u8, a);
+            while let Some(out) = d.poll() {
+                events.extend(out.unwrap_or_else(|e| panic!("{e}")).events);
+            }
+        }
+        assert!(
+            matches!(&events[0], DiagEvent::BaselineRejected { reason } if reason.contains("shaft speed")),
+            "{events:?}"
+        );
+        assert!(events.iter().all(|e| !matches!(
+            e,
+            DiagEvent::Analysis {
+                residual_shaft_db: Some(_),
+                ..
+            }
+        )));
+    }
+}

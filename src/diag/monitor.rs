@@ -1,0 +1,131 @@
+//! From verdicts to an alarm, pure: a new verdict must hold for a number of consecutive
+//! windows before the alarm changes (hysteresis); the alarm carries the indicator behind
+//! its own level, in dB against its threshold.
+
+use super::{Analysis, Thresholds, Verdict};
+use crate::dsp::db::power_db;
+
+/// Verdict with hysteresis: a new verdict must repeat `n` times before it is adopted.
+#[derive(Debug, Clone)]
+pub struct Hysteresis {
+    current: Verdict,
+    pending: Option<(Verdict, u32)>,
+    n: u32,
+}
+
+impl Hysteresis {
+    pub fn new(n: u32) -> Self {
+        Hysteresis {
+            current: Verdict::Good,
+            pending: None,
+            n: n.max(1),
+        }
+    }
+    /// The adopted verdict.
+    pub fn current(&self) -> Verdict {
+        self.current
+    }
+    /// Feeds one verdict; returns true when the adopted verdict changed.
+    pub fn feed(&mut self, v: Verdict) -> bool {
+        if v == self.current {
+            self.pending = None;
+            return false;
+        }
+        let count = match self.pending {
+            Some((p, c)) if p == v => c + 1,
+            _ => 1,
+        };
+        if count >= self.n {
+            self.current = v;
+            self.pending = None;
+            true
+        } else {
+            self.pending = Some((v, count));
+            false
+        }
+    }
+}
+
+/// What the alarm says after one window.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AlarmState {
+    pub verdict: Verdict,
+    /// the adopted verdict changed with this window
+    pub changed: bool,
+    /// the indicator of the adopted verdict's class and its threshold, dB
+    pub indicator_db: f64,
+    pub threshold_db: f64,
+    /// why: the analysis' reason, marked when a different verdict is still pending
+    pub message: String,
+}
+
+/// Hysteresis over the verdicts of successive windows.
+#[derive(Debug, Clone)]
+pub struct Monitor {
+    hysteresis: Hysteresis,
+    thresholds: Thresholds,
+}
+
+impl Monitor {
+    pub fn new(hysteresis: u32, thresholds: Thresholds) -> Self {
+        Monitor {
+            hysteresis: Hysteresis::new(hysteresis),
+            thresholds,
+        }
+    }
+
+    pub fn current(&self) -> Verdict {
+        self.hysteresis.current()
+    }
+
+    /// Takes one window's analysis.
+    pub fn feed(&mut self, a: &Analysis) -> AlarmState {
+        let changed = self.hysteresis.feed(a.verdict);
+        let current = self.hysteresis.current();
+        let (i, th) = (&a.indicators, &self.thresholds);
+        let (indicator, threshold) = match current.class() {
+            super::FaultClass::Localized => (i.ses_ratio_bpfi.max(i.ses_ratio_bpfo), th.ses_ratio),
+            super::FaultClass::Extended => (i.coherence_ratio, th.coherence_ratio),
+            // the closest any fault came, on the extended scale
+            super::FaultClass::None => (
+                i.coherence_ratio
+                    .max(i.ses_ratio_bpfi / th.ses_ratio * th.coherence_ratio),
+                th.coherence_ratio,
+            ),
+        };
+        let message = if a.verdict == current {
+            a.reason.clone()
+        } else {
+            format!("{current}; pending {}: {}", a.verdict, a.reason)
+        };
+        AlarmState {
+            verdict: current,
+            changed,
+            indicator_db: power_db(indicator.max(1e-12)),
+            threshold_db: power_db(threshold),
+            message,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_new_verdict_must_persist() {
+        let mut h = Hysteresis::new(2);
+        assert!(!h.feed(Verdict::InnerExtended));
+        assert_eq!(h.current(), Verdict::Good);
+        // interrupted: the count starts again
+        assert!(!h.feed(Verdict::Good));
+        assert!(!h.feed(Verdict::InnerExtended));
+        assert!(h.feed(Verdict::InnerExtended));
+        assert_eq!(h.current(), Verdict::InnerExtended);
+        // a different fault also has to persist
+        assert!(!h.feed(Verdict::OuterLocalized));
+        assert!(h.feed(Verdict::OuterLocalized));
+        let mut one = Hysteresis::new(0);
+        assert!(one.feed(Verdict::InnerLocalized), "n = 0 acts as 1");
+    }
+}

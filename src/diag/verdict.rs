@@ -1,0 +1,95 @@
+//! What the diagnosis can conclude: one list of names, used by the verdict, the alarms,
+//! `/diagnostics` and `summary.json`.
+
+use serde::{Deserialize, Serialize};
+
+/// The diagnosis of a window of signal. The names (kebab-case) are the strings of
+/// `summary.json`, the alarm's `verdict` and the simulator's `fault.kind`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Verdict {
+    #[default]
+    Good,
+    InnerLocalized,
+    OuterLocalized,
+    InnerExtended,
+}
+
+/// The alarm's `fault_class`: what kind of damage, without where.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FaultClass {
+    None,
+    Localized,
+    Extended,
+}
+
+impl Verdict {
+    pub const ALL: [Verdict; 4] = [
+        Verdict::Good,
+        Verdict::InnerLocalized,
+        Verdict::OuterLocalized,
+        Verdict::InnerExtended,
+    ];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Verdict::Good => "good",
+            Verdict::InnerLocalized => "inner-localized",
+            Verdict::OuterLocalized => "outer-localized",
+            Verdict::InnerExtended => "inner-extended",
+        }
+    }
+
+    /// The verdict of a name (`summary.json`, an alarm, a recorded fault kind; `none` is a
+    /// good bearing).
+    pub fn from_name(name: &str) -> Option<Verdict> {
+        if name == "none" {
+            return Some(Verdict::Good);
+        }
+        Verdict::ALL.into_iter().find(|v| v.as_str() == name)
+    }
+
+    pub fn class(self) -> FaultClass {
+        match self {
+            Verdict::Good => FaultClass::None,
+            Verdict::InnerLocalized | Verdict::OuterLocalized => FaultClass::Localized,
+            Verdict::InnerExtended => FaultClass::Extended,
+        }
+    }
+
+    pub fn is_fault(self) -> bool {
+        self != Verdict::Good
+    }
+}
+
+impl FaultClass {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            FaultClass::None => "none",
+            FaultClass::Localized => "localized",
+            FaultClass::Extended => "extended",
+        }
+    }
+}
+
+impl std::fmt::Display for Verdict {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_agree_with_serde_and_the_fault_kinds() {
+        for v in Verdict::ALL {
+            let json = serde_json::to_string(&v).unwrap_or_default();
+            assert_eq!(json, format!("\"{}\"", v.as_str()));
+            assert_eq!(Verdict::from_name(v.as_str()), Some(v));
+        }
+        assert_eq!(Verdict::from_name("gear-crack"), None);
+    }
+}

@@ -1,0 +1,9 @@
+//! The random-number streams drawn from the one master seed: each consumer has its own
+//! ChaCha stream, so adding draws to one never changes another.
+
+/// The extended fault's roughness.
+pub const STREAM_ROUGHNESS: u64 = 1;
+/// The rolling elements' slip.
+pub const STREAM_SLIP: u64 = 2;
+/// The first sensor's noise (further sensors derive theirs from their names).
+pub const STREAM_NOISE: u64 = 3;
