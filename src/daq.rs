@@ -44,6 +44,10 @@ pub enum DaqError {
     StepTooLong { rate: f64, dt: f64, max: f64 },
 }
 
+/// Upper edge of the anti-alias filter's passband, as a fraction of the output sample rate:
+/// above it the signal is the filter's transition band (typical DAQs: 0.40-0.45).
+pub const ANTI_ALIAS_PASSBAND: f64 = 0.4167;
+
 /// The RNG stream of a channel's noise: the first channel keeps the historical stream;
 /// the others are keyed by the sensor name, so adding a sensor leaves the others' noise as
 /// it was.
@@ -95,8 +99,14 @@ impl Daq {
         let model = Model::from_config(cfg);
         let rev = (fs / model.kinematics.slowest_shaft_speed_hz()).round() as i64;
         let rig = Rig::new(model, dt, -(warm_steps as f64) * dt, cfg.seed)?;
-        let taps = (substeps > 1)
-            .then(|| kaiser_lowpass(fs * substeps as f64, 0.4167 * fs, 0.5833 * fs, 80.0));
+        let taps = (substeps > 1).then(|| {
+            kaiser_lowpass(
+                fs * substeps as f64,
+                ANTI_ALIAS_PASSBAND * fs,
+                0.5833 * fs, // the stop band mirrors the passband about fs / 2
+                80.0,
+            )
+        });
         let channels = cfg
             .sensors()
             .iter()
@@ -128,10 +138,11 @@ impl Daq {
             next_index: 0,
         };
         daq.last_pulse_count = daq.pulse_count();
-        // warm-up: run up to t = 0, measuring each channel's power over the last revolution
+        // warm-up: run until every output before sample 0 has left the decimators (the
+        // centred filter delivers output m half a filter length after input m * substeps),
+        // measuring each channel's power over the last revolution before it
         let mut acc = vec![(0.0, 0usize); daq.channels.len()];
-        while daq.internal < 0 {
-            daq.advance();
+        loop {
             for (ch, (sum, cnt)) in daq.channels.iter_mut().zip(acc.iter_mut()) {
                 while let Some(&(m, y)) = ch.ready.front() {
                     if m >= 0 {
@@ -144,6 +155,10 @@ impl Daq {
                     ch.ready.pop_front();
                 }
             }
+            if daq.channels[0].ready.front().is_some_and(|&(m, _)| m >= 0) {
+                break;
+            }
+            daq.advance();
         }
         daq.tacho.retain(|&p| p >= 0.0);
         for (ch, &(sum, cnt)) in daq.channels.iter_mut().zip(&acc) {
@@ -236,6 +251,8 @@ impl Daq {
             }
             for (ch, o) in self.channels.iter_mut().zip(out.iter_mut()) {
                 if let Some((m, y)) = ch.ready.pop_front() {
+                    // sample k is the sensor at t = k / fs (the release-mode test of this is
+                    // `accel_and_tacho_share_sample_zero_for_every_substep_count`)
                     debug_assert_eq!(m as u64, first + produced as u64);
                     o.clean.push(y as f32);
                     o.samples

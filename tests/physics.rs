@@ -318,6 +318,59 @@ fn halving_the_step_changes_the_output_little() {
     }
 }
 
+/// (clean accel, tacho pulse positions) of the first `n` samples at `substeps`.
+fn clean_and_tacho(substeps: u32, n: usize) -> (Vec<f64>, Vec<f64>) {
+    let mut cfg = config(FaultKind::InnerLocalized, 41);
+    cfg.daq.substeps = substeps;
+    let mut d = rigsim::daq::Daq::new(&cfg).unwrap_or_else(|e| panic!("{e}"));
+    let (mut x, mut p) = (Vec::new(), Vec::new());
+    while x.len() < n {
+        let b = d.next_block();
+        x.extend(b.channels[0].clean.iter().map(|&v| v as f64));
+        p.extend(b.tacho_positions);
+    }
+    x.truncate(n);
+    (x, p)
+}
+
+#[test]
+fn accel_and_tacho_share_sample_zero_for_every_substep_count() {
+    // With one step per sample the accel is sampled without a filter: sample k is the sprung
+    // mass at t = k / fs, the time base of the tacho positions. With more steps the centred
+    // anti-alias filter must not delay it: the lag of best correlation with the unfiltered
+    // run is 0, and the impacts of a spall make a wrong lag obvious (one sample of lag
+    // drops the correlation of these 10 kHz-wide impulses far below its peak).
+    let n = 24_000;
+    let (x1, p1) = clean_and_tacho(1, n);
+    for s in [2, 3, 4] {
+        let (xs, ps) = clean_and_tacho(s, n);
+        let corr = |lag: i64| -> f64 {
+            let (mut xy, mut xx, mut yy) = (0.0, 0.0, 0.0);
+            for k in 100..n - 100 {
+                let (a, b) = (x1[k], xs[(k as i64 + lag) as usize]);
+                xy += a * b;
+                xx += a * a;
+                yy += b * b;
+            }
+            xy / (xx * yy).sqrt()
+        };
+        let (best, c) = (-30..=30)
+            .map(|l| (l, corr(l)))
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap_or((i64::MAX, 0.0));
+        assert_eq!(best, 0, "substeps {s}: accel lags by {best} samples");
+        // the filtered and unfiltered runs differ only above 20 kHz and by the step size
+        assert!(c > 0.95, "substeps {s}: correlation {c}");
+        // the tacho is the same instant whatever the step: the pulses agree to 1e-3 sample
+        // (the shaft turns 1.3e-3 rad per sample; interpolating its angle linearly within a
+        // step is exact for the nominal rotation)
+        assert_eq!(ps.len(), p1.len(), "substeps {s}");
+        for (a, b) in p1.iter().zip(&ps) {
+            assert!((a - b).abs() < 1e-3, "substeps {s}: pulse at {a} vs {b}");
+        }
+    }
+}
+
 #[test]
 fn same_seed_same_bits_other_seed_other_signal() {
     let cfg = config(FaultKind::InnerExtended, 5);

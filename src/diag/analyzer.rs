@@ -118,21 +118,23 @@ fn analyse(plans: &mut Plans, sig: &Signal, th: &Thresholds) -> Result<Analysis,
     }
     let kg = kurtogram(plans, res, fs, 6)?;
     let orders = sig.geometry.orders().at(shaft);
-    // envelope band: the kurtogram's, unless it finds nothing impulsive (then the band
-    // above the gear-dominated range)
-    // (wide enough to carry BPFI with its sidebands)
-    let band =
-        if kg.best.kurtosis > 0.5 && kg.best.f_high_hz - kg.best.f_low_hz >= 4.0 * orders.bpfi {
-            kg.best
-        } else {
-            Band {
-                level: 0.0,
-                index: 0,
-                f_low_hz: 5_000.0f64.min(0.2 * fs),
-                f_high_hz: 0.46 * fs,
-                kurtosis: 0.0,
-            }
-        };
+    // envelope band: the kurtogram's (wide enough to carry BPFI with its sidebands), unless
+    // it finds nothing impulsive (then the band above the gear-dominated range). Only bands
+    // inside the anti-alias passband count: above it the signal is the filter's transition
+    // band, where a few of the largest impacts can out-kurtose the resonance band without
+    // its ball-pass periodicity.
+    let top = crate::daq::ANTI_ALIAS_PASSBAND * fs;
+    let best = kg.best_where(|b| b.f_high_hz <= top + 1e-9);
+    let band = match best {
+        Some(b) if b.kurtosis > 0.5 && b.f_high_hz - b.f_low_hz >= 4.0 * orders.bpfi => b,
+        _ => Band {
+            level: 0.0,
+            index: 0,
+            f_low_hz: 5_000.0f64.min(0.2 * fs),
+            f_high_hz: 0.46 * fs,
+            kurtosis: 0.0,
+        },
+    };
     let banded = bandpass_fft(plans, res, fs, band.f_low_hz, band.f_high_hz);
     let ses = squared_envelope_spectrum(plans, &banded);
     let df = fs / res.len() as f64;

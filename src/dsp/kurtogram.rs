@@ -25,6 +25,18 @@ impl Band {
     }
 }
 
+impl Kurtogram {
+    /// The most impulsive band among those `allowed` accepts.
+    pub fn best_where(&self, allowed: impl Fn(&Band) -> bool) -> Option<Band> {
+        self.rows
+            .iter()
+            .flatten()
+            .filter(|b| allowed(b))
+            .copied()
+            .max_by(|a, b| a.kurtosis.total_cmp(&b.kurtosis))
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct Kurtogram {
     /// Rows by level; each row the bands of that level from low to high frequency.
