@@ -30,7 +30,7 @@ fn main() {
     let mut x = Vec::new();
     while x.len() < (10.0 * fs) as usize {
         x.extend(
-            daq.next_block().channels[0]
+            daq.next_block().expect("finite").channels[0]
                 .samples
                 .iter()
                 .map(|&v| v as f64),

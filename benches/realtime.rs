@@ -41,7 +41,7 @@ fn main() {
             let t = Instant::now();
             let mut check = 0.0f64;
             for _ in 0..blocks {
-                let b = daq.next_block();
+                let b = daq.next_block().expect("finite");
                 check += b.channels[0].samples[0] as f64;
             }
             std::hint::black_box(check);

@@ -285,7 +285,7 @@ impl RigConfig {
 
     /// Reads a TOML file laid over the defaults.
     pub fn from_file(path: &Path, overrides: &[String]) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+        let text = read_bounded(path, MAX_CONFIG_BYTES).map_err(|source| ConfigError::Read {
             path: path.display().to_string(),
             source,
         })?;
@@ -513,8 +513,21 @@ impl RigConfig {
             );
         }
         v.range("daq.snr_db", q.snr_db, -40.0, 200.0);
-        v.non_negative("daq.noise_rms_m_s2", q.noise_rms_m_s2);
+        // 1e6 m/s^2 is 100 000 g, beyond any accelerometer's range
+        v.range("daq.noise_rms_m_s2", q.noise_rms_m_s2, 0.0, 1e6);
         v.range("daq.warmup_s", q.warmup_s, 0.0, 60.0);
+        // the SNR is set against the signal power of the warm-up's last revolution
+        let rev_s = 1.0 / self.rig.shaft_speed_hz;
+        if q.noise_rms_m_s2 == 0.0 && q.warmup_s < rev_s {
+            v.fail(
+                "daq.warmup_s",
+                q.warmup_s,
+                &format!(
+                    "must be at least one shaft revolution ({rev_s:.4} s) when daq.snr_db sets the noise; \
+                     or set daq.noise_rms_m_s2"
+                ),
+            );
+        }
         if q.sensor_bearing >= nb {
             v.fail(
                 "daq.sensor_bearing",
@@ -549,6 +562,28 @@ impl RigConfig {
             .map(|c| c.frequency_hz)
             .fold(self.bearing.resonance_frequency_hz, f64::max)
     }
+}
+
+/// A config file larger than this is refused (the full default is 6 kB).
+pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
+
+/// Reads a regular file of at most `max` bytes as UTF-8 (a device or a pipe could be endless).
+fn read_bounded(path: &Path, max: u64) -> std::io::Result<String> {
+    use std::io::Read;
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() {
+        return Err(std::io::Error::other("not a regular file"));
+    }
+    let mut text = String::new();
+    std::fs::File::open(path)?
+        .take(max + 1)
+        .read_to_string(&mut text)?;
+    if text.len() as u64 > max {
+        return Err(std::io::Error::other(format!(
+            "larger than {max} bytes; a config is a short TOML file"
+        )));
+    }
+    Ok(text)
 }
 
 /// Deserializes a partial document against the schema with every field optional, so that a

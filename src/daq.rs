@@ -42,6 +42,16 @@ pub enum DaqError {
          the step must be below {max:.3e} s for the contact stiffness; raise daq.substeps"
     )]
     StepTooLong { rate: f64, dt: f64, max: f64 },
+    #[error(
+        "sensor {channel} sample {sample_index} is {value} (not finite): the model diverged or a \
+         setting overflowed (daq.noise_rms_m_s2, the stiffnesses or the loads); nothing \
+         non-finite is ever written"
+    )]
+    NonFinite {
+        channel: usize,
+        sample_index: u64,
+        value: f32,
+    },
 }
 
 /// Upper edge of the anti-alias filter's passband, as a fraction of the output sample rate:
@@ -232,8 +242,8 @@ impl Daq {
         self.next_index
     }
 
-    /// Simulates and returns the next block.
-    pub fn next_block(&mut self) -> Block {
+    /// Simulates and returns the next block; a non-finite sample is an error, never data.
+    pub fn next_block(&mut self) -> Result<Block, DaqError> {
         let first = self.next_index;
         let n = self.block_size;
         let mut out: Vec<ChannelBlock> = (0..self.channels.len())
@@ -271,11 +281,30 @@ impl Daq {
             tacho_positions.push(p);
             self.tacho.pop_front();
         }
-        Block {
+        for (channel, o) in out.iter().enumerate() {
+            let bad = o
+                .samples
+                .iter()
+                .chain(&o.clean)
+                .position(|v| !v.is_finite());
+            if let Some(i) = bad {
+                let i = i % n;
+                return Err(DaqError::NonFinite {
+                    channel,
+                    sample_index: first + i as u64,
+                    value: if o.samples[i].is_finite() {
+                        o.clean[i]
+                    } else {
+                        o.samples[i]
+                    },
+                });
+            }
+        }
+        Ok(Block {
             first_sample_index: first,
             channels: out,
             tacho_positions,
-        }
+        })
     }
 }
 
@@ -298,6 +327,22 @@ fn cfg_checks(cfg: &RigConfig) -> Result<(), DaqError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_non_finite_sample_is_an_error_naming_where_not_data() {
+        let mut d = Daq::new(&RigConfig::default()).unwrap_or_else(|e| panic!("{e}"));
+        assert!(d.next_block().is_ok());
+        // what an overflowing noise setting would do
+        d.channels[0].noise_rms = f64::INFINITY;
+        match d.next_block() {
+            Err(DaqError::NonFinite {
+                channel: 0,
+                sample_index,
+                ..
+            }) => assert_eq!(sample_index, 4800),
+            other => panic!("{other:?}"),
+        }
+    }
 
     #[test]
     fn noise_streams_are_stable_and_distinct() {

@@ -11,13 +11,13 @@
 //! use rigsim::{config::RigConfig, daq::Daq, diag};
 //! let cfg = RigConfig::default();
 //! let mut daq = Daq::new(&cfg).expect("the defaults are valid");
-//! let block = daq.next_block();
+//! let block = daq.next_block().expect("finite");
 //! assert_eq!(block.channels[0].samples.len(), cfg.daq.block_size);
 //!
 //! // ten seconds of the sensor, diagnosed
 //! let mut x: Vec<f64> = Vec::new();
 //! while x.len() < 480_000 {
-//!     x.extend(daq.next_block().channels[0].samples.iter().map(|&v| v as f64));
+//!     x.extend(daq.next_block().expect("finite").channels[0].samples.iter().map(|&v| v as f64));
 //! }
 //! let signal = diag::Signal {
 //!     samples: x,
@@ -35,9 +35,11 @@ pub mod config;
 pub mod daq;
 pub mod diag;
 pub mod dsp;
+pub mod flags;
 pub mod msgs;
 pub mod offline;
 pub mod report;
 pub mod rig;
 pub mod ros;
+pub mod stop;
 pub mod stream;

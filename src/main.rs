@@ -4,10 +4,10 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use rigsim::config::{DEFAULT_TOML, FaultKind, RigConfig};
+use rigsim::flags::{self, Rate};
 use rigsim::offline::{SimulateOptions, simulate_to_bag};
+use rigsim::stop::Stop;
 use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 #[derive(Parser)]
 #[command(
@@ -26,14 +26,15 @@ enum Command {
     Simulate(SimulateArgs),
     /// The main job on the embedded defaults: simulator and diagnostic node together over
     /// ROS 2, an extended inner-race fault appearing after a healthy third of the run;
-    /// prints alarms as they come and records bags/demo.mcap.
+    /// prints alarms as they come and records bags/demo.mcap (bags/demo-2.mcap, ... when
+    /// that exists: a recording is never overwritten).
     Demo {
         /// simulated seconds
-        #[arg(long, default_value_t = 30.0)]
+        #[arg(long, default_value_t = 30.0, value_parser = flags::seconds)]
         seconds: f64,
-        /// pace: times real time, or `max`
+        /// pace: times real time (0.001 to 1000), or `max`
         #[arg(long, default_value = "1")]
-        rate: rigsim::ros::sim::Rate,
+        rate: Rate,
     },
     /// Diagnose a bag offline: DRS separation, spectral correlation at alpha = 0 and
     /// alpha = shaft speed, envelope and kurtogram; writes summary.json (with "verdict"),
@@ -59,14 +60,14 @@ enum Command {
         bag: PathBuf,
         #[command(flatten)]
         ros: RosArgs,
-        /// Times the recorded speed.
-        #[arg(long, default_value_t = 1.0)]
-        rate: f64,
+        /// Times the recorded speed (0.001 to 1000), or `max`.
+        #[arg(long, default_value = "1")]
+        rate: Rate,
         /// Start again at the end.
         #[arg(long = "loop")]
         looped: bool,
-        /// Skip the first S seconds.
-        #[arg(long, default_value_t = 0.0)]
+        /// Skip the first S seconds (must be before the end of the bag).
+        #[arg(long, default_value_t = 0.0, value_parser = flags::offset_seconds)]
         start: f64,
     },
     /// Print or check configuration files.
@@ -89,6 +90,16 @@ enum Command {
 enum BagCommand {
     /// Topics, types, message counts and the recorded rig state of a bag.
     Info { bag: PathBuf },
+    /// Rebuild a finished, indexed bag from one whose writer died (every complete chunk).
+    Recover {
+        /// the damaged bag
+        input: PathBuf,
+        /// the new bag
+        output: PathBuf,
+        /// overwrite OUTPUT if it exists
+        #[arg(long)]
+        force: bool,
+    },
 }
 
 #[derive(Args, Clone)]
@@ -99,8 +110,8 @@ struct RigArgs {
     /// Fault kind (sets fault.kind).
     #[arg(long)]
     fault: Option<FaultKind>,
-    /// Master seed (slip, roughness, noise).
-    #[arg(long)]
+    /// Master seed (slip, roughness, noise), 0 to 9223372036854775807.
+    #[arg(long, value_parser = flags::seed)]
     seed: Option<u64>,
     /// Override any configuration field, e.g. --set fault.onset_s=2 (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -118,11 +129,11 @@ struct RosArgs {
     /// QoS reliability of the streams: reliable or best_effort.
     #[arg(long, default_value = "reliable")]
     qos_reliability: String,
-    /// QoS keep-last depth of the streams.
-    #[arg(long, default_value_t = 10)]
-    qos_depth: usize,
-    /// DDS domain (default: ROS_DOMAIN_ID, else 0).
-    #[arg(long)]
+    /// QoS keep-last depth of the streams (1 to 10000).
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    qos_depth: u32,
+    /// DDS domain, 0 to 232 (default: ROS_DOMAIN_ID, else 0).
+    #[arg(long, value_parser = flags::domain_id)]
     domain_id: Option<u16>,
 }
 
@@ -141,7 +152,7 @@ impl RosArgs {
                 .clone()
                 .unwrap_or_else(|| default_name.to_string()),
             reliable,
-            depth: self.qos_depth,
+            depth: self.qos_depth as usize,
             domain_id: self.domain_id,
         })
     }
@@ -155,9 +166,10 @@ struct SimArgs {
     ros: RosArgs,
     /// Pace: R times real time, or `max` (as fast as subscribers take it; publishes /clock).
     #[arg(long, default_value = "1")]
-    rate: rigsim::ros::sim::Rate,
-    /// Stop after S simulated seconds (default: run until stopped).
-    #[arg(long)]
+    rate: Rate,
+    /// Stop after S simulated seconds, rounded up to whole blocks (default: run until
+    /// stopped).
+    #[arg(long, value_parser = flags::seconds)]
     seconds: Option<f64>,
     /// Record the published messages to this MCAP file.
     #[arg(long, value_name = "BAG")]
@@ -165,8 +177,8 @@ struct SimArgs {
     /// Overwrite an existing recording.
     #[arg(long)]
     force: bool,
-    /// Wait up to S seconds for a first accel subscriber before starting.
-    #[arg(long, value_name = "S")]
+    /// Wait up to S seconds (at most 86400) for a first accel subscriber before starting.
+    #[arg(long, value_name = "S", value_parser = flags::wait_seconds)]
     wait_for_subscriber: Option<f64>,
 }
 
@@ -181,19 +193,19 @@ struct DiagArgs {
     #[arg(long, default_value_t = 1.0)]
     hop: f64,
     /// Windows a new verdict must persist before the alarm changes.
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..=1000))]
     hysteresis: u32,
     /// Stop after S seconds of received signal.
-    #[arg(long)]
+    #[arg(long, value_parser = flags::seconds)]
     seconds: Option<f64>,
-    /// Stop when no data arrived for S seconds after the stream started.
-    #[arg(long)]
+    /// Stop when no data arrived for S seconds (at most 86400) after the stream started.
+    #[arg(long, value_parser = flags::wait_seconds)]
     idle_timeout: Option<f64>,
     /// A recording of the good rig to compare with (dB in /diagnostics and sc_slice).
     #[arg(long, value_name = "BAG")]
     baseline: Option<PathBuf>,
     /// Or: the first S seconds of the stream are healthy and become the baseline.
-    #[arg(long, value_name = "S", conflicts_with = "baseline")]
+    #[arg(long, value_name = "S", conflicts_with = "baseline", value_parser = flags::seconds)]
     healthy_seconds: Option<f64>,
 }
 
@@ -201,8 +213,8 @@ struct DiagArgs {
 struct SimulateArgs {
     #[command(flatten)]
     rig: RigArgs,
-    /// Simulated seconds.
-    #[arg(long, default_value_t = 10.0)]
+    /// Simulated seconds, rounded up to whole blocks (0.1 s by default).
+    #[arg(long, default_value_t = 10.0, value_parser = flags::seconds)]
     seconds: f64,
     /// Output MCAP file.
     #[arg(long, value_name = "BAG")]
@@ -240,11 +252,11 @@ fn now_ns() -> u64 {
         .unwrap_or(0)
 }
 
-fn install_stop() -> Result<Arc<AtomicBool>> {
-    let stop = Arc::new(AtomicBool::new(false));
+fn install_stop() -> Result<Stop> {
+    let stop = Stop::new();
     let s = stop.clone();
     ctrlc::set_handler(move || {
-        if s.swap(true, Ordering::SeqCst) {
+        if s.request() {
             // second signal: the user insists
             std::process::exit(130);
         }
@@ -297,7 +309,15 @@ fn run_simulation(cfg: &RigConfig, opts: SimulateOptions) -> Result<()> {
 fn main() {
     let cli = Cli::parse();
     if let Err(e) = run(cli) {
-        eprintln!("rigsim: error: {e:#}");
+        // the chain of causes, each once (most messages already quote their cause)
+        let mut msg = e.to_string();
+        for cause in e.chain().skip(1) {
+            let c = cause.to_string();
+            if !msg.contains(&c) {
+                msg = format!("{msg}: {c}");
+            }
+        }
+        eprintln!("rigsim: error: {msg}");
         std::process::exit(1);
     }
 }
@@ -329,7 +349,7 @@ fn run(cli: Cli) -> Result<()> {
                 ],
             )?;
             let stop = install_stop()?;
-            let diag_stop = Arc::new(AtomicBool::new(false));
+            let diag_stop = Stop::new();
             let ds = diag_stop.clone();
             let diag = std::thread::spawn(move || {
                 let opts = rigsim::ros::diag::DiagOptions {
@@ -348,28 +368,42 @@ fn run(cli: Cli) -> Result<()> {
                     }
                 })
             });
+            // a new recording every run: an earlier one is never overwritten
+            std::fs::create_dir_all("bags").context("cannot create the folder bags/")?;
+            let record = (1..)
+                .map(|k| match k {
+                    1 => PathBuf::from("bags/demo.mcap"),
+                    k => PathBuf::from(format!("bags/demo-{k}.mcap")),
+                })
+                .find(|p| !p.exists())
+                .unwrap_or_else(|| PathBuf::from("bags/demo.mcap"));
             let opts = rigsim::ros::sim::SimOptions {
                 rate,
                 seconds: Some(seconds),
-                record: Some(PathBuf::from("bags/demo.mcap")),
-                force: true,
+                record: Some(record.clone()),
+                force: false,
                 ros: rigsim::ros::RosOptions::new("rigsim_sim"),
                 wait_for_subscriber_s: Some(5.0),
             };
             eprintln!(
-                "rigsim demo: {seconds} s of the UNSW rig, extended inner-race fault from t = {onset:.1} s; publishing on /rig/*, recording bags/demo.mcap"
+                "rigsim demo: {seconds} s of the UNSW rig, extended inner-race fault from t = {onset:.1} s; publishing on /rig/*, recording {}",
+                record.display()
             );
             let s = rigsim::ros::sim::run(&cfg, &opts, &stop);
-            std::thread::sleep(std::time::Duration::from_secs(2));
-            diag_stop.store(true, Ordering::SeqCst);
+            stop.sleep(std::time::Duration::from_secs(2));
+            diag_stop.request();
             let d = diag
                 .join()
                 .map_err(|_| anyhow::anyhow!("the diagnostic node panicked"))?;
             let s = s?;
             d?;
             eprintln!(
-                "rigsim demo: {} blocks published, lateness p99 {:.3} ms, {} late; bag bags/demo.mcap ({} messages)",
-                s.blocks, s.lateness_p99_ms, s.late_blocks, s.recorded_messages
+                "rigsim demo: {} blocks published, lateness p99 {:.3} ms, {} late; bag {} ({} messages)",
+                s.blocks,
+                s.lateness_p99_ms,
+                s.late_blocks,
+                record.display(),
+                s.recorded_messages
             );
             Ok(())
         }
@@ -496,12 +530,41 @@ fn run(cli: Cli) -> Result<()> {
             match check {
                 Some(p) => {
                     let cfg = RigConfig::from_file(&p, &[])?;
+                    // every check a run makes: the model is built, split into modes and
+                    // warmed up, exactly as `simulate` does before its first sample
+                    rigsim::daq::Daq::new(&cfg)
+                        .with_context(|| format!("{}: the model cannot run", p.display()))?;
                     print!("{}", cfg.to_toml());
-                    eprintln!("{}: valid", p.display());
+                    eprintln!("{}: valid (the model was built and warmed up)", p.display());
                     Ok(())
                 }
                 None => bail!("nothing to do: pass --print-default or --check FILE"),
             }
+        }
+        Command::Bag {
+            command:
+                BagCommand::Recover {
+                    input,
+                    output,
+                    force,
+                },
+        } => {
+            let r = rigsim::bag::recover::recover(&input, &output, force)?;
+            eprintln!(
+                "recovered {} messages on {} topics into {}{}",
+                r.messages,
+                r.topics,
+                output.display(),
+                match (&r.damage, r.first_log_time_ns.zip(r.last_log_time_ns)) {
+                    (Some(d), Some((a, b))) => format!(
+                        "; the input stops {:.3} s after its first message: {d}",
+                        b.saturating_sub(a) as f64 * 1e-9
+                    ),
+                    (Some(d), None) => format!("; nothing before the damage: {d}"),
+                    (None, _) => "; the input was complete".into(),
+                }
+            );
+            Ok(())
         }
         Command::Bag {
             command: BagCommand::Info { bag },

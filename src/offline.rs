@@ -5,9 +5,9 @@ use crate::bag::{BagError, BagWriter, QosProfile};
 use crate::config::RigConfig;
 use crate::daq::{Daq, DaqError};
 use crate::msgs::{AccelBlock, RigState, TachoBlock};
+use crate::stop::Stop;
 use crate::stream::{self, NamespaceError, block_messages, check_namespace, rig_state, topic};
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
@@ -49,7 +49,7 @@ pub struct RunSummary {
 pub fn simulate_to_bag(
     cfg: &RigConfig,
     opts: &SimulateOptions,
-    stop: &AtomicBool,
+    stop: &Stop,
     mut progress: impl FnMut(f64),
 ) -> Result<RunSummary, RunError> {
     if !(opts.seconds.is_finite() && opts.seconds > 0.0) {
@@ -76,11 +76,11 @@ pub fn simulate_to_bag(
     let mut interrupted = false;
     let result: Result<(), RunError> = (|| {
         while blocks < total {
-            if stop.load(Ordering::Relaxed) {
+            if stop.is_requested() {
                 interrupted = true;
                 break;
             }
-            let m = block_messages(cfg, anchor, &daq.next_block());
+            let m = block_messages(cfg, anchor, &daq.next_block()?);
             let t = m.stamp_ns;
             for (ch, accel) in ch_accel.iter().zip(&m.accel) {
                 bag.write(*ch, t, t, accel)?;

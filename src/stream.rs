@@ -7,7 +7,7 @@
 //! use rigsim::{config::RigConfig, daq::Daq, stream};
 //! let cfg = RigConfig::default();
 //! let mut daq = Daq::new(&cfg).expect("the defaults are valid");
-//! let msgs = stream::block_messages(&cfg, 0, &daq.next_block());
+//! let msgs = stream::block_messages(&cfg, 0, &daq.next_block().expect("finite"));
 //! assert_eq!(msgs.accel.len(), 1);
 //! assert_eq!(stream::accel_topics(&cfg, "/rig"), ["/rig/accel"]);
 //! ```

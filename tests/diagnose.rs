@@ -84,7 +84,10 @@ fn the_papers_claims_hold_on_simulated_bags() {
     let good = &b[0];
     let loc = diagnose(&b[1], Some(good), &out("claims-loc"), |_| {}).unwrap();
     let ext = diagnose(&b[3], Some(good), &out("claims-ext"), |_| {}).unwrap();
-    let (li, ei) = (&loc.indicators, &ext.indicators);
+    let (li, ei) = (
+        loc.indicators.as_ref().expect("analysed"),
+        ext.indicators.as_ref().expect("analysed"),
+    );
     // the DRS residual is impulsive for the localized fault, not for the extended one
     // (mean kurtosis over 10 ms windows; Gaussian = 3)
     assert!(

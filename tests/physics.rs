@@ -325,7 +325,7 @@ fn clean_and_tacho(substeps: u32, n: usize) -> (Vec<f64>, Vec<f64>) {
     let mut d = rigsim::daq::Daq::new(&cfg).unwrap_or_else(|e| panic!("{e}"));
     let (mut x, mut p) = (Vec::new(), Vec::new());
     while x.len() < n {
-        let b = d.next_block();
+        let b = d.next_block().unwrap_or_else(|e| panic!("{e}"));
         x.extend(b.channels[0].clean.iter().map(|&v| v as f64));
         p.extend(b.tacho_positions);
     }
@@ -399,7 +399,7 @@ fn noise_is_set_by_the_snr_and_tacho_pulses_come_once_per_revolution() {
     let mut pulses = Vec::new();
     let mut sig = Vec::new();
     for _ in 0..20 {
-        let b = d.next_block();
+        let b = d.next_block().unwrap_or_else(|e| panic!("{e}"));
         let ch = &b.channels[0];
         assert_eq!(ch.samples.len(), 4800);
         noise.extend(

@@ -1,6 +1,8 @@
-//! rosbag2-compatible MCAP: writing, reading and recovering recordings.
+//! rosbag2-compatible MCAP: writing, reading (streamed, CRC-checked, bounded) and recovering
+//! recordings whose writer died.
 
 pub mod read;
+pub mod recover;
 pub mod write;
 
 pub use read::{Recording, read_recording};

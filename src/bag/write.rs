@@ -123,6 +123,25 @@ impl BagWriter {
         ch.map_err(|e| self.err(e))
     }
 
+    /// Adds a channel with the schema, encodings and metadata of another bag's (recovery).
+    pub fn add_channel_like(
+        &mut self,
+        schema: Option<(&str, &str, &[u8])>,
+        topic: &str,
+        message_encoding: &str,
+        metadata: &BTreeMap<String, String>,
+    ) -> Result<u16, BagError> {
+        let w = self.w()?;
+        let sid = match schema {
+            Some((name, encoding, data)) => w.add_schema(name, encoding, data),
+            None => Ok(0),
+        };
+        let sid = sid.map_err(|e| self.err(e))?;
+        let w = self.w()?;
+        let ch = w.add_channel(sid, topic, message_encoding, metadata);
+        ch.map_err(|e| self.err(e))
+    }
+
     /// Writes one message: CDR-encoded exactly as on the wire.
     pub fn write<T: Serialize>(
         &mut self,

@@ -66,6 +66,8 @@ pub enum Continuity {
     Restart { expected: u64, got: u64 },
     /// a block already received (or overlapping one); dropped
     Duplicate { first_sample_index: u64 },
+    /// blocks of a retired publisher still arrive; dropped (reported once per publisher)
+    Ignored { first_sample_index: u64 },
 }
 
 /// A window ready for analysis.
@@ -93,6 +95,8 @@ pub struct StreamAssembler<S> {
     spec: WindowSpec,
     source: Option<S>,
     retired: HashSet<S>,
+    /// retired publishers whose late blocks were reported
+    reported: HashSet<S>,
     buf: VecDeque<f32>,
     /// stream index of buf[0]
     buf_first: u64,
@@ -108,6 +112,7 @@ impl<S: Clone + Eq + std::hash::Hash> StreamAssembler<S> {
             spec,
             source: None,
             retired: HashSet::new(),
+            reported: HashSet::new(),
             buf: VecDeque::new(),
             buf_first: 0,
             expected: None,
@@ -125,6 +130,11 @@ impl<S: Clone + Eq + std::hash::Hash> StreamAssembler<S> {
     pub fn received(&self) -> u64 {
         self.received
     }
+    /// False for a retired publisher (its blocks are dropped).
+    pub fn accepts(&self, source: &S) -> bool {
+        !self.retired.contains(source)
+    }
+
     /// Samples held for the next window.
     pub fn buffered(&self) -> usize {
         self.buf.len()
@@ -145,7 +155,10 @@ impl<S: Clone + Eq + std::hash::Hash> StreamAssembler<S> {
         samples: &[f32],
     ) -> Option<Continuity> {
         if self.retired.contains(&source) {
-            return None;
+            return self
+                .reported
+                .insert(source)
+                .then_some(Continuity::Ignored { first_sample_index });
         }
         let mut event = None;
         if let Some(old) = self.source.take_if(|s| *s != source) {
@@ -334,8 +347,13 @@ mod tests {
             }]
         );
         assert_eq!(s.buffered(), 200);
-        // a late block of the retired publisher changes nothing
-        assert!(feed(&mut s, 1, 5..6).is_empty());
+        // late blocks of the retired publisher change nothing and are reported once
+        assert_eq!(
+            feed(&mut s, 1, 5..7),
+            vec![Continuity::Ignored {
+                first_sample_index: 500
+            }]
+        );
         assert_eq!(s.buffered(), 200);
     }
 

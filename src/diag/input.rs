@@ -2,6 +2,7 @@
 //! speed and the bearing geometry, with every problem named.
 
 use super::Signal;
+use super::quality::{Problem, assess};
 use crate::bag::Recording;
 use crate::config::RigConfig;
 use crate::rig::BearingGeometry;
@@ -32,6 +33,11 @@ pub enum InputError {
     },
     #[error("{what}: no shaft speed: it has neither a rigsim_msgs/msg/RigState nor tacho pulses")]
     NoSpeed { what: String },
+    #[error("{what} cannot serve as a baseline: {problem}")]
+    InvalidBaseline {
+        what: String,
+        problem: super::quality::Problem,
+    },
     #[error(
         "baseline {field} {baseline} differs from the bag's {bag}; compare recordings of one operating point"
     )]
@@ -51,6 +57,22 @@ pub struct Assembled {
     pub warnings: Vec<String>,
     /// true when the state message said which fault it is (simulated ground truth)
     pub truth: Option<String>,
+    /// why the signal cannot be diagnosed (stuck, clipped, non-finite), if it cannot
+    pub problem: Option<Problem>,
+}
+
+/// The longest run of finite samples, as [start, end).
+fn longest_finite(x: &[f64]) -> (usize, usize) {
+    let (mut best, mut start) = ((0, 0), 0);
+    for i in 0..=x.len() {
+        if i == x.len() || !x[i].is_finite() {
+            if i - start > best.1 - best.0 {
+                best = (start, i);
+            }
+            start = i + 1;
+        }
+    }
+    best
 }
 
 /// Builds the signal from the longest gap-free run of accel blocks.
@@ -158,10 +180,32 @@ pub fn assemble(
             kept[best.0].first_sample_index
         ));
     }
-    let samples: Vec<f64> = kept[best.0..best.1]
+    let mut samples: Vec<f64> = kept[best.0..best.1]
         .iter()
         .flat_map(|b| b.samples.iter().map(|&v| v as f64))
         .collect();
+    let mut first_index = kept[best.0].first_sample_index;
+    // non-finite samples split the stream like gaps; a stuck or clipped sensor cannot be
+    // diagnosed at all
+    let mut problem = assess(&samples, first_index, fs);
+    if let Some(p @ Problem::NonFinite { .. }) = &problem {
+        let (a, b) = longest_finite(&samples);
+        if b - a >= need {
+            warnings.push(format!(
+                "{what}: {p}; analysed the longest finite stretch ({} samples from sample {})",
+                b - a,
+                first_index + a as u64
+            ));
+            samples = samples[a..b].to_vec();
+            first_index += a as u64;
+            problem = assess(&samples, first_index, fs);
+        }
+    }
+    if let Some(c) = rec.capped {
+        warnings.push(format!(
+            "{what}: longer than {c} s; the first {c} s were read (the analysis holds at most that)"
+        ));
+    }
     let cfg = rec
         .state
         .as_ref()
@@ -190,9 +234,10 @@ pub fn assemble(
             shaft_speed_hz: shaft,
             geometry,
         },
-        first_sample_index: kept[best.0].first_sample_index,
+        first_sample_index: first_index,
         warnings,
         truth: rec.state.as_ref().map(|s| s.fault_kind.clone()),
+        problem,
     })
 }
 

@@ -51,6 +51,16 @@ pub enum DiagEvent {
     BaselineRejected {
         reason: String,
     },
+    /// a window that cannot be diagnosed (non-finite, stuck or clipped samples)
+    InvalidData {
+        t_s: f64,
+        reason: String,
+    },
+    /// blocks of an earlier publisher still arrive and are ignored (two simulators on one
+    /// namespace?); said once per publisher
+    IgnoredPublisher {
+        first_sample_index: u64,
+    },
 }
 
 impl From<Continuity> for DiagEvent {
@@ -60,6 +70,9 @@ impl From<Continuity> for DiagEvent {
             Continuity::Restart { expected, got } => DiagEvent::Restart { expected, got },
             Continuity::Duplicate { first_sample_index } => {
                 DiagEvent::Duplicate { first_sample_index }
+            }
+            Continuity::Ignored { first_sample_index } => {
+                DiagEvent::IgnoredPublisher { first_sample_index }
             }
         }
     }
@@ -91,9 +104,9 @@ impl LiveOptions {
 #[derive(Debug, Clone)]
 pub struct Outputs {
     pub events: Vec<DiagEvent>,
-    /// the newest hop of the residual
-    pub residual: AccelBlock,
-    pub slice: SpectralSlice,
+    /// the newest hop of the residual (None for a window that could not be analysed)
+    pub residual: Option<AccelBlock>,
+    pub slice: Option<SpectralSlice>,
     pub alarm: BearingAlarm,
     pub diagnostics: DiagnosticArray,
     /// the alarm changed with this window (publish it now, whatever the rate limit)
@@ -129,11 +142,21 @@ impl Baseline {
         analyzer: &mut Analyzer,
     ) -> Result<Self, BaselineError> {
         let what = path.display().to_string();
-        let rec = crate::bag::read_recording(path).map_err(|source| BaselineError::Bag {
-            path: what.clone(),
-            source,
+        let limits = crate::bag::read::ReadLimits {
+            max_accel_s: Some(super::pipeline::MAX_DIAGNOSE_S),
+        };
+        let rec = crate::bag::read::read_recording_with(path, limits).map_err(|source| {
+            BaselineError::Bag {
+                path: what.clone(),
+                source,
+            }
         })?;
-        let Assembled { signal, .. } = super::input::assemble(&rec, &what, super::min_samples)?;
+        let Assembled {
+            signal, problem, ..
+        } = super::input::assemble(&rec, &what, super::min_samples)?;
+        if let Some(problem) = problem {
+            return Err(InputError::InvalidBaseline { what, problem }.into());
+        }
         let analysis = analyzer
             .analyse(&signal)
             .map_err(|source| BaselineError::Analysis {
@@ -215,13 +238,14 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
 
     /// One accel block from publisher `source`; returns a break in continuity, if any.
     pub fn on_accel(&mut self, source: S, a: &AccelBlock) -> Option<DiagEvent> {
+        let accepted = self.assembler.accepts(&source);
         let c = self
             .assembler
             .push(source, a.first_sample_index, a.sample_rate_hz, &a.samples);
         if matches!(c, Some(Continuity::Restart { .. })) {
             self.speed.restart();
         }
-        if !matches!(c, Some(Continuity::Duplicate { .. })) {
+        if accepted && !matches!(c, Some(Continuity::Duplicate { .. })) {
             self.frame_id = a.header.frame_id.clone();
             self.last_stamp = a.header.stamp;
         }
@@ -235,9 +259,67 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
         Some(self.analyse(w, shaft))
     }
 
+    /// The alarm and /diagnostics of a window that cannot be analysed.
+    fn invalid(&mut self, w: &Window, problem: super::quality::Problem) -> Outputs {
+        let reason = problem.to_string();
+        let st = self.monitor.feed_invalid(&reason);
+        let level = st.verdict.alarm_level();
+        let header = Header {
+            stamp: self.last_stamp,
+            frame_id: self.frame_id.clone(),
+        };
+        let bearing = self.bearing;
+        let mut events = vec![DiagEvent::InvalidData {
+            t_s: w.end_s(),
+            reason: reason.clone(),
+        }];
+        if st.changed {
+            events.push(DiagEvent::Alarm {
+                verdict: st.verdict,
+                level,
+                t_s: w.end_s(),
+                reason: st.message.clone(),
+            });
+        }
+        Outputs {
+            events,
+            residual: None,
+            slice: None,
+            alarm: BearingAlarm {
+                header: header.clone(),
+                level,
+                bearing,
+                fault_class: st.verdict.class().as_str().into(),
+                verdict: st.verdict.as_str().into(),
+                indicator_db: st.indicator_db,
+                threshold_db: st.threshold_db,
+                window_first_sample_index: w.first_sample_index,
+                window_samples: w.samples.len() as u64,
+                message: st.message.clone(),
+            },
+            diagnostics: DiagnosticArray {
+                header,
+                status: vec![DiagnosticStatus {
+                    level,
+                    name: format!("rigsim_diag: bearing {bearing}"),
+                    message: st.message,
+                    hardware_id: format!("{}/bearing{bearing}", self.opts.hardware_prefix),
+                    values: vec![KeyValue {
+                        key: "verdict".into(),
+                        value: st.verdict.as_str().into(),
+                    }],
+                }],
+            },
+            alarm_changed: st.changed,
+        }
+    }
+
     fn analyse(&mut self, w: Window, shaft: f64) -> Result<Outputs, DspError> {
         let fs = w.sample_rate_hz;
         let t_end = w.end_s();
+        if let Some(p) = super::quality::assess(&w.samples, w.first_sample_index, fs) {
+            return Ok(self.invalid(&w, p));
+        }
         let sig = Signal {
             samples: w.samples,
             sample_rate_hz: fs,
@@ -282,11 +364,7 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
             }),
         });
         let alarm_state = self.monitor.feed(&a);
-        let level = if alarm_state.verdict.is_fault() {
-            BearingAlarm::ERROR
-        } else {
-            BearingAlarm::OK
-        };
+        let level = alarm_state.verdict.alarm_level();
         if alarm_state.changed {
             events.push(DiagEvent::Alarm {
                 verdict: alarm_state.verdict,
@@ -390,8 +468,8 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
         };
         Ok(Outputs {
             events,
-            residual,
-            slice,
+            residual: Some(residual),
+            slice: Some(slice),
             alarm,
             diagnostics,
             alarm_changed: alarm_state.changed,
@@ -413,7 +491,8 @@ mod tests {
         let n = (seconds * cfg.daq.sample_rate_hz / cfg.daq.block_size as f64) as usize;
         let (mut a, mut t) = (Vec::new(), Vec::new());
         for _ in 0..n {
-            let m = crate::stream::block_messages(&cfg, 0, &daq.next_block());
+            let b = daq.next_block().unwrap_or_else(|e| panic!("{e}"));
+            let m = crate::stream::block_messages(&cfg, 0, &b);
             a.extend(m.accel);
             t.push(m.tacho);
         }
@@ -477,8 +556,12 @@ mod tests {
         assert!(first.alarm_changed);
         assert_eq!(first.alarm.window_samples, 3 * 48_000);
         // the residual block is the newest hop of the window
-        assert_eq!(first.residual.samples.len(), 48_000);
-        assert_eq!(first.residual.first_sample_index, 2 * 48_000);
+        let residual = first
+            .residual
+            .as_ref()
+            .unwrap_or_else(|| panic!("analysed"));
+        assert_eq!(residual.samples.len(), 48_000);
+        assert_eq!(residual.first_sample_index, 2 * 48_000);
         assert!(first.events.iter().any(|e| matches!(
             e,
             DiagEvent::Alarm {
@@ -492,6 +575,35 @@ mod tests {
                 .values
                 .iter()
                 .any(|kv| kv.key == "ses_ratio_bpfi")
+        );
+    }
+
+    #[test]
+    fn a_stuck_window_raises_invalid_data_at_once_never_good() {
+        let (state, accel, _) = blocks(FaultKind::None, 4.0);
+        let mut d = live(2.0, 1.0);
+        d.on_state(&state);
+        let mut outs = Vec::new();
+        for (k, a) in accel.iter().enumerate() {
+            let mut a = a.clone();
+            if k >= 25 {
+                a.samples.fill(0.5); // the sensor sticks at 2.5 s
+            }
+            d.on_accel(1, &a);
+            while let Some(o) = d.poll() {
+                outs.push(o.unwrap_or_else(|e| panic!("{e}")));
+            }
+        }
+        let verdicts: Vec<&str> = outs.iter().map(|o| o.alarm.verdict.as_str()).collect();
+        // windows end at 2, 3 and 4 s: the first is clean, the next two hold the stuck part
+        assert_eq!(verdicts, ["good", "invalid-data", "invalid-data"]);
+        assert_eq!(outs[1].alarm.level, BearingAlarm::WARN);
+        assert!(outs[1].alarm_changed && outs[1].residual.is_none());
+        assert!(
+            outs[1]
+                .events
+                .iter()
+                .any(|e| matches!(e, DiagEvent::InvalidData { .. }))
         );
     }
 

@@ -21,6 +21,7 @@ pub mod input;
 pub mod live;
 pub mod monitor;
 pub mod pipeline;
+pub mod quality;
 pub mod speed;
 mod verdict;
 

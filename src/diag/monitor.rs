@@ -25,6 +25,14 @@ impl Hysteresis {
     pub fn current(&self) -> Verdict {
         self.current
     }
+    /// Adopts `v` at once (no hysteresis); returns true when the adopted verdict changed.
+    pub fn force(&mut self, v: Verdict) -> bool {
+        self.pending = None;
+        let changed = self.current != v;
+        self.current = v;
+        changed
+    }
+
     /// Feeds one verdict; returns true when the adopted verdict changed.
     pub fn feed(&mut self, v: Verdict) -> bool {
         if v == self.current {
@@ -78,6 +86,19 @@ impl Monitor {
         self.hysteresis.current()
     }
 
+    /// Takes a window that could not be analysed: the alarm says so at once (a sensor
+    /// fault is not a diagnosis to confirm), and a later verdict must persist as usual.
+    pub fn feed_invalid(&mut self, reason: &str) -> AlarmState {
+        let changed = self.hysteresis.force(Verdict::InvalidData);
+        AlarmState {
+            verdict: Verdict::InvalidData,
+            changed,
+            indicator_db: 0.0,
+            threshold_db: 0.0,
+            message: format!("invalid data: {reason}"),
+        }
+    }
+
     /// Takes one window's analysis.
     pub fn feed(&mut self, a: &Analysis) -> AlarmState {
         let changed = self.hysteresis.feed(a.verdict);
@@ -86,6 +107,8 @@ impl Monitor {
         let (indicator, threshold) = match current.class() {
             super::FaultClass::Localized => (i.ses_ratio_bpfi.max(i.ses_ratio_bpfo), th.ses_ratio),
             super::FaultClass::Extended => (i.coherence_ratio, th.coherence_ratio),
+            // not reached: invalid data is never analysed
+            super::FaultClass::Unknown => (0.0, th.coherence_ratio),
             // the closest any fault came, on the extended scale
             super::FaultClass::None => (
                 i.coherence_ratio
@@ -125,6 +148,10 @@ mod tests {
         // a different fault also has to persist
         assert!(!h.feed(Verdict::OuterLocalized));
         assert!(h.feed(Verdict::OuterLocalized));
+        // invalid data is adopted at once, and leaving it takes the usual persistence
+        assert!(h.force(Verdict::InvalidData));
+        assert!(!h.feed(Verdict::Good));
+        assert!(h.feed(Verdict::Good));
         let mut one = Hysteresis::new(0);
         assert!(one.feed(Verdict::InnerLocalized), "n = 0 acts as 1");
     }

@@ -4,6 +4,7 @@
 use super::Analysis;
 use super::input::{self, InputError};
 use super::{Analyzer, Comparison, Indicators, Thresholds, Verdict, compare, min_samples};
+use crate::bag::read::{ReadLimits, read_recording_with};
 use crate::report::{
     DrawResult, Envelope, Slices, plot_envelope, plot_kurtogram, plot_scf_map, plot_separation,
     plot_slices,
@@ -41,7 +42,8 @@ pub struct Summary {
     pub analysed_samples: usize,
     pub first_sample_index: u64,
     pub bearing_frequencies: BearingFrequencies,
-    pub indicators: Indicators,
+    /// None when the data could not be analysed (verdict `invalid-data`)
+    pub indicators: Option<Indicators>,
     pub thresholds: Thresholds,
     pub comparison_with_baseline: Option<Comparison>,
     pub warnings: Vec<String>,
@@ -62,18 +64,19 @@ impl Summary {
             "shaft {:.2} Hz, BPFI {:.2} Hz, BPFO {:.2} Hz, BSF {:.2} Hz, FTF {:.2} Hz\n",
             f.shaft_hz, f.bpfi_hz, f.bpfo_hz, f.bsf_hz, f.ftf_hz
         );
-        let i = &self.indicators;
-        s += &format!(
-            "envelope (band {:.0}-{:.0} Hz): BPFI {:.1}x, BPFO {:.1}x, 2xBSF {:.1}x median; residual kurtosis {:.2} (10 ms windows); shaft-speed coherence 0.5-5 kHz {:.3} ({:.1}x floor)\n",
-            i.envelope_band_hz[0],
-            i.envelope_band_hz[1],
-            i.ses_ratio_bpfi,
-            i.ses_ratio_bpfo,
-            i.ses_ratio_2bsf,
-            i.residual_local_kurtosis,
-            i.coherence_at_shaft,
-            i.coherence_ratio
-        );
+        if let Some(i) = &self.indicators {
+            s += &format!(
+                "envelope (band {:.0}-{:.0} Hz): BPFI {:.1}x, BPFO {:.1}x, 2xBSF {:.1}x median; residual kurtosis {:.2} (10 ms windows); shaft-speed coherence 0.5-5 kHz {:.3} ({:.1}x floor)\n",
+                i.envelope_band_hz[0],
+                i.envelope_band_hz[1],
+                i.ses_ratio_bpfi,
+                i.ses_ratio_bpfo,
+                i.ses_ratio_2bsf,
+                i.residual_local_kurtosis,
+                i.coherence_at_shaft,
+                i.coherence_ratio
+            );
+        }
         if let Some(c) = &self.comparison_with_baseline {
             s += &format!(
                 "vs baseline (dB, <5 kHz / >5 kHz): raw a=0 {:+.1}/{:+.1}, raw a=shaft {:+.1}/{:+.1}, residual a=0 {:+.1}/{:+.1}, residual a=shaft {:+.1}/{:+.1}\n",
@@ -118,6 +121,52 @@ pub enum DiagnoseError {
     Write { dir: String, source: std::io::Error },
 }
 
+/// `diagnose` reads at most this much accel of a bag: its memory is bounded whatever the
+/// bag's length (60 s at 48 kHz: 11.5 MB of samples; the paper analyses seconds).
+pub const MAX_DIAGNOSE_S: f64 = 60.0;
+const LIMITS: ReadLimits = ReadLimits {
+    max_accel_s: Some(MAX_DIAGNOSE_S),
+};
+
+/// The summary of data that cannot be diagnosed: verdict `invalid-data`, no figures.
+fn invalid(
+    bag: &Path,
+    baseline: Option<&Path>,
+    out: &Path,
+    asm: &input::Assembled,
+    problem: &super::quality::Problem,
+    warnings: Vec<String>,
+) -> Result<Summary, DiagnoseError> {
+    let o = asm.signal.geometry.orders().at(asm.signal.shaft_speed_hz);
+    let summary = Summary {
+        verdict: Verdict::InvalidData,
+        reason: format!("the data cannot be diagnosed: {problem}"),
+        bag: bag.display().to_string(),
+        baseline: baseline.map(|p| p.display().to_string()),
+        recorded_fault: asm.truth.clone(),
+        sample_rate_hz: asm.signal.sample_rate_hz,
+        analysed_samples: 0,
+        first_sample_index: asm.first_sample_index,
+        bearing_frequencies: BearingFrequencies {
+            shaft_hz: asm.signal.shaft_speed_hz,
+            ftf_hz: o.ftf,
+            bpfo_hz: o.bpfo,
+            bpfi_hz: o.bpfi,
+            bsf_hz: o.bsf,
+        },
+        indicators: None,
+        thresholds: Thresholds::default(),
+        comparison_with_baseline: None,
+        warnings,
+        figures: Vec::new(),
+    };
+    write_summary(out, &summary).map_err(|source| DiagnoseError::Write {
+        dir: out.display().to_string(),
+        source,
+    })?;
+    Ok(summary)
+}
+
 /// The offline procedure on a bag (and optional baseline bag): writes summary.json,
 /// summary.txt and the figures into `out`, and returns the summary. `progress` is told
 /// each stage.
@@ -130,15 +179,25 @@ pub fn diagnose(
     let th = Thresholds::default();
     let mut analyzer = Analyzer::new(th);
     progress("reading the bag");
-    let rec = crate::bag::read_recording(bag)?;
+    let rec = read_recording_with(bag, LIMITS)?;
     let what = bag.display().to_string();
     let asm = input::assemble(&rec, &what, min_samples)?;
     let mut warnings = asm.warnings.clone();
+    if let Some(p) = &asm.problem {
+        return invalid(bag, baseline, out, &asm, p, warnings);
+    }
     let base = match baseline {
         Some(p) => {
             progress("reading the baseline");
-            let r = crate::bag::read_recording(p)?;
+            let r = read_recording_with(p, LIMITS)?;
             let b = input::assemble(&r, &p.display().to_string(), min_samples)?;
+            if let Some(problem) = b.problem {
+                return Err(InputError::InvalidBaseline {
+                    what: p.display().to_string(),
+                    problem,
+                }
+                .into());
+            }
             input::check_baseline(&asm.signal, &b.signal)?;
             warnings.extend(b.warnings.iter().cloned());
             Some(b)
@@ -249,7 +308,7 @@ pub fn diagnose(
             bpfi_hz: o.bpfi,
             bsf_hz: o.bsf,
         },
-        indicators: a.indicators.clone(),
+        indicators: Some(a.indicators.clone()),
         thresholds: th,
         comparison_with_baseline: comparison,
         warnings,

@@ -13,6 +13,8 @@ pub enum Verdict {
     InnerLocalized,
     OuterLocalized,
     InnerExtended,
+    /// the data could not be diagnosed (non-finite, stuck or clipped); never "good"
+    InvalidData,
 }
 
 /// The alarm's `fault_class`: what kind of damage, without where.
@@ -22,14 +24,17 @@ pub enum FaultClass {
     None,
     Localized,
     Extended,
+    /// nothing can be said (invalid data)
+    Unknown,
 }
 
 impl Verdict {
-    pub const ALL: [Verdict; 4] = [
+    pub const ALL: [Verdict; 5] = [
         Verdict::Good,
         Verdict::InnerLocalized,
         Verdict::OuterLocalized,
         Verdict::InnerExtended,
+        Verdict::InvalidData,
     ];
 
     pub fn as_str(self) -> &'static str {
@@ -38,6 +43,7 @@ impl Verdict {
             Verdict::InnerLocalized => "inner-localized",
             Verdict::OuterLocalized => "outer-localized",
             Verdict::InnerExtended => "inner-extended",
+            Verdict::InvalidData => "invalid-data",
         }
     }
 
@@ -55,11 +61,23 @@ impl Verdict {
             Verdict::Good => FaultClass::None,
             Verdict::InnerLocalized | Verdict::OuterLocalized => FaultClass::Localized,
             Verdict::InnerExtended => FaultClass::Extended,
+            Verdict::InvalidData => FaultClass::Unknown,
         }
     }
 
+    /// A bearing fault (not good, not invalid data).
     pub fn is_fault(self) -> bool {
-        self != Verdict::Good
+        !matches!(self, Verdict::Good | Verdict::InvalidData)
+    }
+
+    /// The level of an alarm (and of /diagnostics) carrying this verdict.
+    pub fn alarm_level(self) -> u8 {
+        use crate::msgs::BearingAlarm;
+        match self {
+            Verdict::Good => BearingAlarm::OK,
+            Verdict::InvalidData => BearingAlarm::WARN,
+            _ => BearingAlarm::ERROR,
+        }
     }
 }
 
@@ -69,6 +87,7 @@ impl FaultClass {
             FaultClass::None => "none",
             FaultClass::Localized => "localized",
             FaultClass::Extended => "extended",
+            FaultClass::Unknown => "unknown",
         }
     }
 }

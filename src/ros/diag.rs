@@ -7,8 +7,8 @@ use super::{RosError, RosOptions, latched_qos, node, spin, stream_qos, topic};
 use crate::diag::live::{Baseline, BaselineError, LiveDiagnosis, LiveOptions, Outputs};
 use crate::diag::{Analyzer, Thresholds, assembler::WindowError};
 use crate::msgs::{AccelBlock, BearingAlarm, DiagnosticArray, RigState, SpectralSlice, TachoBlock};
+use crate::stop::Stop;
 use crate::stream;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 pub use crate::diag::live::DiagEvent;
@@ -55,8 +55,8 @@ pub enum DiagError {
     Baseline(#[from] BaselineError),
     #[error(transparent)]
     Ros(#[from] RosError),
-    #[error("publishing on {topic} failed: {message}")]
-    Publish { topic: String, message: String },
+    #[error(transparent)]
+    Publish(#[from] super::PublishError),
     #[error("waiting on the subscriptions failed: {0}")]
     Wait(std::io::Error),
 }
@@ -65,9 +65,11 @@ fn published<T: std::fmt::Debug>(
     r: Result<(), ros2_client::WriteError<T>>,
     topic: &str,
 ) -> Result<(), DiagError> {
-    r.map_err(|e| DiagError::Publish {
-        topic: topic.into(),
-        message: format!("{e:?}"),
+    r.map_err(|e| {
+        DiagError::Publish(super::PublishError {
+            topic: topic.into(),
+            message: format!("{e:?}"),
+        })
     })
 }
 
@@ -75,7 +77,7 @@ fn published<T: std::fmt::Debug>(
 /// Returns the number of samples received.
 pub fn run(
     opts: &DiagOptions,
-    stop: &AtomicBool,
+    stop: &Stop,
     mut events: impl FnMut(&DiagEvent),
 ) -> Result<u64, DiagError> {
     // everything that can be checked without DDS first
@@ -152,8 +154,12 @@ pub fn run(
             for e in &o.events {
                 core_events(e);
             }
-            published(p_res.publish(o.residual), "residual")?;
-            published(p_slice.publish(o.slice), "sc_slice")?;
+            if let Some(r) = o.residual {
+                published(p_res.publish(r), "residual")?;
+            }
+            if let Some(s) = o.slice {
+                published(p_slice.publish(s), "sc_slice")?;
+            }
             if o.alarm_changed || last_alarm.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
                 published(p_alarm.publish(o.alarm), "alarm")?;
                 published(p_diag.publish(o.diagnostics), "/diagnostics")?;
@@ -162,7 +168,7 @@ pub fn run(
             Ok(())
         };
     loop {
-        if stop.load(Ordering::Relaxed)
+        if stop.is_requested()
             || last_data.is_some_and(|t| t.elapsed().as_secs_f64() > opts.idle_timeout_s)
             || opts.seconds.is_some_and(|s| core.received_s() >= s)
         {

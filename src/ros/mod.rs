@@ -47,15 +47,13 @@ impl RosOptions {
 /// The domain id: the option, else ROS_DOMAIN_ID, else 0.
 pub fn domain_id(opt: Option<u16>) -> Result<u16, RosError> {
     if let Some(d) = opt {
-        return Ok(d);
+        return crate::flags::domain_id(&d.to_string())
+            .map_err(|_| RosError::Domain(d.to_string()));
     }
     match std::env::var("ROS_DOMAIN_ID") {
-        Ok(s) if !s.trim().is_empty() => s
-            .trim()
-            .parse::<u16>()
-            .ok()
-            .filter(|d| *d <= 232)
-            .ok_or(RosError::Domain(s)),
+        Ok(s) if !s.trim().is_empty() => {
+            crate::flags::domain_id(&s).map_err(|_| RosError::Domain(s))
+        }
         _ => Ok(0),
     }
 }
@@ -145,9 +143,54 @@ pub fn spin(node: &mut Node) -> Result<(), RosError> {
     Ok(())
 }
 
+/// A publication that failed, naming the topic.
+#[derive(Debug, thiserror::Error)]
+#[error("publishing on {topic} failed: {message}")]
+pub struct PublishError {
+    pub topic: String,
+    pub message: String,
+}
+
+/// Publishes `msg` on `topic`. With `wait_when_full` a full reliable window is waited out
+/// (the consumers set the pace) until `stop`; otherwise it is an error.
+pub fn publish<M: serde::Serialize + Clone + std::fmt::Debug>(
+    p: &ros2_client::Publisher<M>,
+    msg: M,
+    topic: &str,
+    wait_when_full: bool,
+    stop: &crate::stop::Stop,
+) -> Result<(), PublishError> {
+    let mut m = msg;
+    loop {
+        match p.publish(m) {
+            Ok(()) => return Ok(()),
+            Err(ros2_client::WriteError::WouldBlock { data })
+                if wait_when_full && !stop.is_requested() =>
+            {
+                m = data;
+            }
+            Err(e) => {
+                return Err(PublishError {
+                    topic: topic.into(),
+                    message: format!("{e:?}"),
+                });
+            }
+        }
+    }
+}
+
 /// CPU time (user + system) this process has used, seconds (Linux; None elsewhere).
 pub fn process_cpu_s() -> Option<f64> {
-    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    cpu_s_of("/proc/self/stat")
+}
+
+/// CPU time (user + system) the calling thread has used, seconds (Linux; None elsewhere).
+pub fn thread_cpu_s() -> Option<f64> {
+    cpu_s_of("/proc/thread-self/stat")
+}
+
+fn cpu_s_of(path: &str) -> Option<f64> {
+    let stat = std::fs::read_to_string(path).ok()?;
     // fields after the command name, which is in parentheses and may hold spaces
     let rest = &stat[stat.rfind(')')? + 2..];
     let f: Vec<&str> = rest.split_whitespace().collect();

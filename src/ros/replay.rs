@@ -3,15 +3,16 @@
 
 use super::{RosError, RosOptions, latched_qos, node, spin, stream_qos, topic};
 use crate::bag::{BagError, read_recording};
+use crate::flags::Rate;
 use crate::msgs::{AccelBlock, RigState, TachoBlock};
+use crate::stop::Stop;
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 #[derive(Debug, Clone)]
 pub struct ReplayOptions {
-    /// pace: times the recorded speed
-    pub rate: f64,
+    /// pace: times the recorded speed, or as fast as the subscribers take it
+    pub rate: Rate,
     pub looped: bool,
     /// skip the first seconds of the recording
     pub start_s: f64,
@@ -26,15 +27,20 @@ pub enum ReplayError {
     Ros(#[from] RosError),
     #[error("{0} has no accel blocks to replay")]
     Empty(String),
-    #[error("--rate {0}: must be a positive number")]
-    Rate(f64),
+    #[error(
+        "--start {start_s} s is after the end of {bag} ({length_s:.3} s of accel); use a start before the end"
+    )]
+    StartAfterEnd {
+        bag: String,
+        start_s: f64,
+        length_s: f64,
+    },
+    #[error("publishing on {topic} failed: {message}")]
+    Publish { topic: String, message: String },
 }
 
 /// Replays until the end (or forever with `looped`), or `stop`. Returns blocks published.
-pub fn run(bag: &Path, opts: &ReplayOptions, stop: &AtomicBool) -> Result<u64, ReplayError> {
-    if !(opts.rate.is_finite() && opts.rate > 0.0) {
-        return Err(ReplayError::Rate(opts.rate));
-    }
+pub fn run(bag: &Path, opts: &ReplayOptions, stop: &Stop) -> Result<u64, ReplayError> {
     let rec = read_recording(bag)?;
     if let Some(t) = &rec.truncated {
         eprintln!(
@@ -44,6 +50,22 @@ pub fn run(bag: &Path, opts: &ReplayOptions, stop: &AtomicBool) -> Result<u64, R
     }
     if rec.accel.is_empty() {
         return Err(ReplayError::Empty(bag.display().to_string()));
+    }
+    let t_first = rec.accel[0].header.stamp.to_nanos();
+    let length_s = rec
+        .accel
+        .iter()
+        .map(|a| {
+            (a.header.stamp.to_nanos() - t_first) as f64 * 1e-9
+                + a.samples.len() as f64 / a.sample_rate_hz
+        })
+        .fold(0.0, f64::max);
+    if opts.start_s >= length_s {
+        return Err(ReplayError::StartAfterEnd {
+            bag: bag.display().to_string(),
+            start_s: opts.start_s,
+            length_s,
+        });
     }
     let ctx = super::context(&opts.ros)?;
     let mut n = node(&ctx, &opts.ros)?;
@@ -56,15 +78,23 @@ pub fn run(bag: &Path, opts: &ReplayOptions, stop: &AtomicBool) -> Result<u64, R
     let pt = n.create_publisher::<TachoBlock>(&tt, None).map_err(dds)?;
     let ps = n.create_publisher::<RigState>(&ts, None).map_err(dds)?;
     spin(&mut n)?;
+    let published_on = |topic: &str, r: Result<(), String>| {
+        r.map_err(|message| ReplayError::Publish {
+            topic: topic.into(),
+            message,
+        })
+    };
     if let Some(s) = &rec.state {
-        let _ = ps.publish(s.clone());
+        published_on(
+            crate::stream::STATE,
+            ps.publish(s.clone()).map_err(|e| format!("{e:?}")),
+        )?;
     }
-    let t_first = rec.accel[0].header.stamp.to_nanos();
     let mut published = 0;
     loop {
         let t0 = Instant::now();
         for (i, a) in rec.accel.iter().enumerate() {
-            if stop.load(Ordering::Relaxed) {
+            if stop.is_requested() {
                 return Ok(published);
             }
             let rel = (a.header.stamp.to_nanos() - t_first) as f64 * 1e-9;
@@ -73,18 +103,25 @@ pub fn run(bag: &Path, opts: &ReplayOptions, stop: &AtomicBool) -> Result<u64, R
             }
             // publish when the block's last sample was recorded
             let end = rel - opts.start_s + a.samples.len() as f64 / a.sample_rate_hz;
-            let deadline = t0 + Duration::from_secs_f64(end / opts.rate);
-            let now = Instant::now();
-            if deadline > now {
-                std::thread::sleep(deadline - now);
+            if let Some(due) = opts.rate.due_after(end) {
+                let stopped = match t0.checked_add(due) {
+                    Some(deadline) => stop.sleep_until(deadline),
+                    None => stop.sleep(Duration::MAX),
+                };
+                if stopped {
+                    return Ok(published);
+                }
             }
-            let _ = pa.publish(a.clone());
+            published_on("accel", pa.publish(a.clone()).map_err(|e| format!("{e:?}")))?;
             if let Some(t) = rec
                 .tacho
                 .get(i)
                 .filter(|t| t.first_sample_index == a.first_sample_index)
             {
-                let _ = pt.publish(t.clone());
+                published_on(
+                    crate::stream::TACHO,
+                    pt.publish(t.clone()).map_err(|e| format!("{e:?}")),
+                )?;
             }
             published += 1;
         }

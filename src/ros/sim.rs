@@ -2,38 +2,20 @@
 //! publishing loop sends each block on a wall-clock deadline computed from one anchor (no
 //! drift), and records the same messages to MCAP.
 
-use super::{RosError, RosOptions, latched_qos, node, spin, stream_qos, topic};
+use super::{
+    PublishError, RosError, RosOptions, latched_qos, node, publish, spin, stream_qos, topic,
+};
 use crate::bag::{BagError, BagWriter, QosProfile as BagQos};
 use crate::config::RigConfig;
 use crate::daq::{Block, Daq, DaqError};
+pub use crate::flags::Rate;
 use crate::msgs::{AccelBlock, Clock, RigState, TachoBlock, Time};
+use crate::stop::Stop;
 use crate::stream::{self, block_messages, rig_state, stamp_ns, topic as bag_topic};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
-
-/// Pacing: R times real time, or as fast as the consumers take the data.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Rate {
-    Factor(f64),
-    Max,
-}
-
-impl std::str::FromStr for Rate {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Rate, String> {
-        if s == "max" {
-            return Ok(Rate::Max);
-        }
-        match s.parse::<f64>() {
-            Ok(r) if r.is_finite() && r > 0.0 => Ok(Rate::Factor(r)),
-            _ => Err(format!(
-                "`{s}`: a positive number (times real time) or `max`"
-            )),
-        }
-    }
-}
 
 #[derive(Debug, Clone)]
 pub struct SimOptions {
@@ -54,8 +36,10 @@ pub enum SimError {
     Daq(#[from] DaqError),
     #[error(transparent)]
     Bag(#[from] BagError),
-    #[error("publishing on {topic} failed: {message}")]
-    Publish { topic: String, message: String },
+    #[error(transparent)]
+    Publish(#[from] PublishError),
+    #[error("--seconds {0}: must be a positive number of simulated seconds")]
+    Seconds(f64),
 }
 
 /// Figures of a run.
@@ -80,30 +64,42 @@ fn now_ns() -> u64 {
         .unwrap_or(0)
 }
 
-fn publish<M: serde::Serialize + Clone + std::fmt::Debug>(
-    p: &ros2_client::Publisher<M>,
-    msg: M,
-    name: &str,
-    max_mode: bool,
-    stop: &AtomicBool,
-) -> Result<(), SimError> {
-    let mut m = msg;
-    loop {
-        match p.publish(m) {
-            Ok(()) => return Ok(()),
-            Err(ros2_client::WriteError::WouldBlock { data })
-                if max_mode && !stop.load(Ordering::Relaxed) =>
-            {
-                // the reliable window is full: the consumers set the pace
-                m = data;
-            }
-            Err(e) => {
-                return Err(SimError::Publish {
-                    topic: name.into(),
-                    message: format!("{e:?}"),
-                });
+/// A block from the model thread with what it cost.
+struct Produced {
+    block: Block,
+    wall_s: f64,
+    cpu_s: Option<f64>,
+}
+
+/// Why blocks are late: the model needs more than a core at this rate, or the machine does
+/// not give it the core (its thread got a small share of the wall time it took).
+fn why_late(cost: &std::collections::VecDeque<(f64, Option<f64>)>, budget_s: f64) -> String {
+    let wall: f64 = cost.iter().map(|c| c.0).sum();
+    let n = cost.len().max(1) as f64;
+    let cpu: Option<f64> = cost.iter().map(|c| c.1).sum();
+    match cpu {
+        Some(cpu) if wall > 0.0 => {
+            let share = cpu / wall;
+            let need = cpu / n / budget_s;
+            if share < 0.7 && need < 1.0 {
+                format!(
+                    "the machine is busy: the model thread got {:.0} % of a core while computing (it needs {:.0} % at this rate)",
+                    100.0 * share,
+                    100.0 * need
+                )
+            } else {
+                format!(
+                    "the model is too slow for this rate: a block takes {:.0} ms of CPU, {:.0} ms are available",
+                    1e3 * cpu / n,
+                    1e3 * budget_s
+                )
             }
         }
+        _ => format!(
+            "the model took {:.0} ms per block, {:.0} ms are available",
+            1e3 * wall / n,
+            1e3 * budget_s
+        ),
     }
 }
 
@@ -116,7 +112,12 @@ fn percentile(v: &mut [f64], p: f64) -> f64 {
 }
 
 /// Runs the node until `seconds` of simulated time or `stop`.
-pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &AtomicBool) -> Result<SimStats, SimError> {
+pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, SimError> {
+    if let Some(s) = opts.seconds
+        && !(s.is_finite() && s > 0.0)
+    {
+        return Err(SimError::Seconds(s));
+    }
     let fs = cfg.daq.sample_rate_hz;
     let block_s = cfg.daq.block_size as f64 / fs;
     let total_blocks = opts.seconds.map(|s| (s / block_s).ceil() as u64);
@@ -166,15 +167,15 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &AtomicBool) -> Result<SimS
     };
     spin(&mut n)?;
     if let Some(w) = opts.wait_for_subscriber_s {
-        let until = Instant::now() + Duration::from_secs_f64(w.max(0.0));
+        let until = Duration::try_from_secs_f64(w.max(0.0))
+            .ok()
+            .and_then(|d| Instant::now().checked_add(d));
         while p_accel[0].get_subscription_count(&n) == 0
-            && Instant::now() < until
-            && !stop.load(Ordering::Relaxed)
-        {
-            std::thread::sleep(Duration::from_millis(20));
-        }
+            && until.is_none_or(|u| Instant::now() < u)
+            && !stop.sleep(Duration::from_millis(20))
+        {}
         // let the new reader's discovery settle before the first sample
-        std::thread::sleep(Duration::from_millis(200));
+        stop.sleep(Duration::from_millis(200));
     }
     let ns = opts.ros.namespace.clone();
     let bq = BagQos {
@@ -201,7 +202,9 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &AtomicBool) -> Result<SimS
     }
 
     // producer: the rig runs ahead, bounded by the channel
-    let (tx, rx) = mpsc::sync_channel::<Block>(16);
+    // (each block with the wall and CPU seconds its thread spent making it, so a late block
+    // can be told from a slow model or a busy machine)
+    let (tx, rx) = mpsc::sync_channel::<Result<Produced, DaqError>>(16);
     let producer_stop = std::sync::Arc::new(AtomicBool::new(false));
     let ps = producer_stop.clone();
     let producer = std::thread::Builder::new()
@@ -209,7 +212,14 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &AtomicBool) -> Result<SimS
         .spawn(move || {
             let mut k = 0u64;
             while !ps.load(Ordering::Relaxed) && total_blocks.is_none_or(|t| k < t) {
-                if tx.send(daq.next_block()).is_err() {
+                let (wall, cpu) = (Instant::now(), super::thread_cpu_s());
+                let made = daq.next_block().map(|block| Produced {
+                    block,
+                    wall_s: wall.elapsed().as_secs_f64(),
+                    cpu_s: super::thread_cpu_s().zip(cpu).map(|(b, a)| b - a),
+                });
+                let failed = made.is_err();
+                if tx.send(made).is_err() || failed {
                     break;
                 }
                 k += 1;
@@ -222,29 +232,41 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &AtomicBool) -> Result<SimS
         Rate::Factor(r) => r,
         Rate::Max => f64::INFINITY,
     };
+    // the model's recent cost: (wall, cpu) seconds over the last 20 blocks
+    let mut cost: std::collections::VecDeque<(f64, Option<f64>)> = Default::default();
     let t0 = Instant::now();
     let mut lateness = Vec::new();
     let mut stats = SimStats::default();
     let mut warned_at: Option<Instant> = None;
     let result = (|| -> Result<(), SimError> {
         loop {
-            if stop.load(Ordering::Relaxed) {
+            if stop.is_requested() {
                 stats.interrupted = true;
                 break;
             }
-            let b = match rx.recv_timeout(Duration::from_millis(200)) {
-                Ok(b) => b,
+            let p = match rx.recv_timeout(Duration::from_millis(200)) {
+                Ok(p) => p?,
                 Err(mpsc::RecvTimeoutError::Timeout) => continue,
                 Err(mpsc::RecvTimeoutError::Disconnected) => break,
             };
+            cost.push_back((p.wall_s, p.cpu_s));
+            if cost.len() > 20 {
+                cost.pop_front();
+            }
+            let b = p.block;
             let k = stats.blocks;
-            if !max_mode {
+            if let Some(due) = opts.rate.due_after((k + 1) as f64 * block_s) {
                 // the block is "acquired" when its last sample is: deadline from the anchor
-                let deadline = t0 + Duration::from_secs_f64((k + 1) as f64 * block_s / factor);
-                let now = Instant::now();
-                if deadline > now {
-                    std::thread::sleep(deadline - now);
+                let deadline = t0.checked_add(due);
+                let stopped = match deadline {
+                    Some(d) => stop.sleep_until(d),
+                    None => stop.sleep(Duration::MAX),
+                };
+                if stopped {
+                    stats.interrupted = true;
+                    break;
                 }
+                let deadline = deadline.unwrap_or(t0);
                 let late = Instant::now()
                     .saturating_duration_since(deadline)
                     .as_secs_f64()
@@ -255,8 +277,9 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &AtomicBool) -> Result<SimS
                     stats.late_blocks += 1;
                     if warned_at.is_none_or(|w| w.elapsed() > Duration::from_secs(5)) {
                         eprintln!(
-                            "rigsim sim: WARNING: the model cannot keep up with {factor}x real time: {} late blocks so far ({late:.0} ms behind)",
-                            stats.late_blocks
+                            "rigsim sim: WARNING: {} late blocks so far ({late:.0} ms behind {factor}x real time): {}",
+                            stats.late_blocks,
+                            why_late(&cost, block_s / factor)
                         );
                         warned_at = Some(Instant::now());
                     }
@@ -301,4 +324,25 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &AtomicBool) -> Result<SimS
     // let DDS deliver what is queued before the context goes
     std::thread::sleep(Duration::from_millis(300));
     Ok(stats)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn late_blocks_tell_a_busy_machine_from_a_slow_model() {
+        // 20 blocks of 0.1 s at real time; the model thread used 30 ms of CPU per block
+        let busy: std::collections::VecDeque<(f64, Option<f64>)> =
+            (0..20).map(|_| (0.15, Some(0.03))).collect();
+        let m = why_late(&busy, 0.1);
+        assert!(m.contains("machine is busy") && m.contains("20 %"), "{m}");
+        let slow: std::collections::VecDeque<(f64, Option<f64>)> =
+            (0..20).map(|_| (0.15, Some(0.145))).collect();
+        let m = why_late(&slow, 0.1);
+        assert!(m.contains("too slow") && m.contains("145 ms"), "{m}");
+        let unknown: std::collections::VecDeque<(f64, Option<f64>)> =
+            (0..20).map(|_| (0.15, None)).collect();
+        assert!(why_late(&unknown, 0.1).contains("150 ms per block"));
+    }
 }

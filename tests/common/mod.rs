@@ -103,7 +103,7 @@ pub fn signal(cfg: &RigConfig, seconds: f64) -> (Vec<f64>, Vec<f64>) {
     let n = (seconds * cfg.daq.sample_rate_hz) as usize;
     let (mut x, mut c) = (Vec::with_capacity(n), Vec::with_capacity(n));
     while x.len() < n {
-        let b = d.next_block();
+        let b = d.next_block().unwrap_or_else(|e| panic!("{e}"));
         x.extend(b.channels[0].samples.iter().map(|&v| v as f64));
         c.extend(b.channels[0].clean.iter().map(|&v| v as f64));
     }

@@ -1,0 +1,143 @@
+//! Is a stretch of signal fit to be diagnosed? Non-finite samples, a stuck sensor and a
+//! clipped one are found here, by sample index, before any analysis: data the analysis cannot
+//! trust gets the verdict `invalid-data`, never `good`.
+
+/// A run of identical samples this long (10 ms) is a stuck sensor: a live accelerometer's
+/// noise alone moves it by many ADC codes within a sample.
+pub const STUCK_S: f64 = 0.01;
+
+/// A signal whose extreme magnitude is reached this many times (and at least this fraction
+/// of its samples) is clipped: a continuous-amplitude signal reaches its maximum once.
+pub const CLIPPED_MIN_COUNT: usize = 10;
+pub const CLIPPED_MIN_FRACTION: f64 = 1e-4;
+
+/// What is wrong with a stretch, with the stream index of where.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Problem {
+    NonFinite {
+        count: usize,
+        first_index: u64,
+    },
+    Stuck {
+        from_index: u64,
+        samples: usize,
+        value: f64,
+    },
+    Clipped {
+        level: f64,
+        count: usize,
+    },
+}
+
+impl std::fmt::Display for Problem {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Problem::NonFinite { count, first_index } => write!(
+                f,
+                "{count} non-finite samples (NaN or inf), the first at sample {first_index}"
+            ),
+            Problem::Stuck {
+                from_index,
+                samples,
+                value,
+            } => write!(
+                f,
+                "the sensor is stuck at {value} for {samples} samples from sample {from_index}"
+            ),
+            Problem::Clipped { level, count } => write!(
+                f,
+                "the signal is clipped: {count} samples at its extreme magnitude {level}"
+            ),
+        }
+    }
+}
+
+/// The first problem of `x` (stream index of `x[0]` is `first_index`), or None.
+pub fn assess(x: &[f64], first_index: u64, sample_rate_hz: f64) -> Option<Problem> {
+    let bad: Vec<usize> = x
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| !v.is_finite())
+        .map(|(i, _)| i)
+        .collect();
+    if let Some(&i) = bad.first() {
+        return Some(Problem::NonFinite {
+            count: bad.len(),
+            first_index: first_index + i as u64,
+        });
+    }
+    let stuck = ((STUCK_S * sample_rate_hz) as usize).max(2);
+    let mut run_start = 0;
+    for i in 1..=x.len() {
+        if i == x.len() || x[i] != x[run_start] {
+            if i - run_start >= stuck {
+                return Some(Problem::Stuck {
+                    from_index: first_index + run_start as u64,
+                    samples: i - run_start,
+                    value: x[run_start],
+                });
+            }
+            run_start = i;
+        }
+    }
+    let top = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let count = x.iter().filter(|v| v.abs() == top).count();
+    if top > 0.0
+        && count >= CLIPPED_MIN_COUNT
+        && count as f64 >= CLIPPED_MIN_FRACTION * x.len() as f64
+    {
+        return Some(Problem::Clipped { level: top, count });
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn noise(n: usize) -> Vec<f64> {
+        // a deterministic, aperiodic test signal
+        (0..n)
+            .map(|i| ((i as f64) * 0.7).sin() + ((i as f64) * 1.3).cos() * 0.5)
+            .collect()
+    }
+
+    #[test]
+    fn a_live_signal_passes_and_each_fault_is_named_where_it_is() {
+        let x = noise(48_000);
+        assert_eq!(assess(&x, 0, 48_000.0), None);
+        let mut nan = x.clone();
+        nan[1234] = f64::NAN;
+        nan[2000] = f64::INFINITY;
+        assert_eq!(
+            assess(&nan, 100, 48_000.0),
+            Some(Problem::NonFinite {
+                count: 2,
+                first_index: 1334
+            })
+        );
+        let mut stuck = x.clone();
+        stuck[10_000..10_480].iter_mut().for_each(|v| *v = 0.25);
+        assert!(matches!(
+            assess(&stuck, 0, 48_000.0),
+            Some(Problem::Stuck {
+                from_index: 10_000,
+                samples: 480,
+                ..
+            })
+        ));
+        // shorter than 10 ms of identical samples is not stuck
+        let mut short = x.clone();
+        short[5..400].iter_mut().for_each(|v| *v = 0.25);
+        assert_eq!(assess(&short, 0, 48_000.0), None);
+        let clipped: Vec<f64> = x.iter().map(|v| v.clamp(-1.2, 1.2)).collect();
+        assert!(matches!(
+            assess(&clipped, 0, 48_000.0),
+            Some(Problem::Clipped { .. })
+        ));
+        assert!(matches!(
+            assess(&vec![0.0; 1000], 0, 48_000.0),
+            Some(Problem::Stuck { samples: 1000, .. })
+        ));
+    }
+}

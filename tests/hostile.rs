@@ -1,0 +1,347 @@
+//! Bad input as a hostile user gives it: every value outside its rule is refused by name
+//! (no panic, no hang), devices and damaged bags are reported, and data that cannot be
+//! diagnosed is never called "good". Commands that could open DDS sockets run inside the
+//! private network namespace the whole suite runs in (scripts/test).
+
+mod common;
+use common::{rigsim, simulate, temp_dir};
+use rigsim::bag::{BagWriter, QosProfile, read_recording};
+use rigsim::diag::Verdict;
+use rigsim::diag::pipeline::diagnose;
+use rigsim::msgs::{AccelBlock, RigState, TachoBlock};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+/// This file's bags, shared by its tests.
+fn dir() -> &'static PathBuf {
+    static D: OnceLock<PathBuf> = OnceLock::new();
+    D.get_or_init(|| common::shared_dir("hostile"))
+}
+
+/// 5 s with an inner-race spall (seed 9301, not used for tuning), simulated once.
+fn spall_bag() -> &'static PathBuf {
+    static B: OnceLock<PathBuf> = OnceLock::new();
+    B.get_or_init(|| {
+        simulate(
+            &dir().join("spall.mcap"),
+            &[
+                "--seconds",
+                "5",
+                "--seed",
+                "9301",
+                "--fault",
+                "inner-localized",
+            ],
+        )
+    })
+}
+
+/// Runs `cmd` with a time limit; returns (exit code, stderr). A hang fails the test.
+fn run_limited(cmd: &mut Command, limit: Duration) -> (i32, String) {
+    let mut child = cmd
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("spawn: {e}"));
+    let t = Instant::now();
+    loop {
+        if let Ok(Some(status)) = child.try_wait() {
+            let mut err = String::new();
+            if let Some(mut s) = child.stderr.take() {
+                use std::io::Read;
+                let _ = s.read_to_string(&mut err);
+            }
+            return (status.code().unwrap_or(-1), err);
+        }
+        if t.elapsed() > limit {
+            let _ = child.kill();
+            panic!("{cmd:?} still running after {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn values_outside_their_rules_are_refused_by_name_without_a_panic() {
+    let bag = dir().join("one.mcap");
+    simulate(&bag, &["--seconds", "1"]);
+    let b = bag.to_str().unwrap_or_default();
+    // (arguments, words the error must contain)
+    let cases: &[(&[&str], &[&str])] = &[
+        (
+            &["sim", "--rate", "1e-20", "--seconds", "1"],
+            &["1e-20", "0.001"],
+        ),
+        (&["sim", "--rate", "1e-300"], &["1e-300", "--rate"]),
+        (&["replay", b, "--rate", "1e-300"], &["1e-300", "--rate"]),
+        (&["demo", "--rate", "1e-300", "--seconds", "1"], &["1e-300"]),
+        (
+            &["sim", "--wait-for-subscriber", "1e300"],
+            &["1e300", "86400"],
+        ),
+        (
+            &["diag", "--window", "2", "--hop", "4"],
+            &["--hop 4", "--window 2"],
+        ),
+        (&["diag", "--window", "0"], &["--window 0", "(0, 600]"]),
+        (&["diag", "--window=-5"], &["--window -5"]),
+        (&["diag", "--window", "NaN"], &["--window NaN"]),
+        (&["diag", "--window", "1e9"], &["--window 1000000000"]),
+        (&["diag", "--hop", "0"], &["--hop 0"]),
+        (&["diag", "--hop=-1"], &["--hop -1"]),
+        (&["diag", "--hysteresis", "0"], &["hysteresis"]),
+        (&["sim", "--seconds", "0"], &["`0`", "seconds"]),
+        (&["sim", "--seconds=-5"], &["`-5`"]),
+        (&["sim", "--seconds", "NaN"], &["`NaN`"]),
+        (&["sim", "--domain-id", "300"], &["300", "232"]),
+        (
+            &["replay", b, "--start", "100"],
+            &["--start 100", "after the end"],
+        ),
+        (
+            &[
+                "simulate",
+                "--seed",
+                "9223372036854775808",
+                "--out",
+                "/nonexistent/x",
+            ],
+            &["9223372036854775808", "9223372036854775807"],
+        ),
+        (
+            &[
+                "simulate",
+                "--set",
+                "daq.noise_rms_m_s2=1e39",
+                "--out",
+                "/nonexistent/x",
+            ],
+            &["daq.noise_rms_m_s2", "between 0 and 1000000"],
+        ),
+        (
+            &[
+                "simulate",
+                "--set",
+                "daq.warmup_s=0",
+                "--out",
+                "/nonexistent/x",
+            ],
+            &["daq.warmup_s", "revolution"],
+        ),
+    ];
+    for (args, words) in cases {
+        let (code, err) = run_limited(rigsim().args(*args), Duration::from_secs(30));
+        assert!(
+            code == 1 || code == 2,
+            "{args:?}: exit {code} (a refusal is 1 or 2, a panic 101): {err}"
+        );
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        for w in *words {
+            assert!(err.contains(w), "{args:?}: `{w}` missing in: {err}");
+        }
+    }
+    // a domain id out of range from the environment is refused the same way
+    let (code, err) = run_limited(
+        rigsim()
+            .args(["sim", "--seconds", "1"])
+            .env("ROS_DOMAIN_ID", "300"),
+        Duration::from_secs(30),
+    );
+    assert!(
+        code == 1 && err.contains("ROS_DOMAIN_ID") && err.contains("300"),
+        "{err}"
+    );
+}
+
+#[test]
+fn devices_and_endless_files_are_refused_at_once() {
+    for args in [
+        &["bag", "info", "/dev/zero"][..],
+        &["diagnose", "/dev/zero", "--out"][..],
+        &["config", "--check", "/dev/zero"][..],
+    ] {
+        let out = temp_dir("dev");
+        let mut cmd = rigsim();
+        cmd.args(args);
+        if args[0] == "diagnose" {
+            cmd.arg(out.path());
+        }
+        // bounded reads: an answer in well under the 20 s that used to end in the OOM killer
+        let (code, err) = run_limited(&mut cmd, Duration::from_secs(10));
+        assert_eq!(code, 1, "{args:?}: {err}");
+        assert!(err.contains("not a regular file"), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn config_check_runs_every_check_a_run_makes() {
+    let d = temp_dir("cfg");
+    let p = d.path().join("heavy.toml");
+    std::fs::write(&p, "[drive]\nflywheel_inertia_kg_m2 = 1e30\n").unwrap_or_default();
+    let (code, err) = run_limited(
+        rigsim().args(["config", "--check"]).arg(&p),
+        Duration::from_secs(60),
+    );
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("the model cannot run") && err.contains("modes"),
+        "{err}"
+    );
+}
+
+/// Copies `src` with its accel samples changed by `f` (stream index of each block's first).
+fn rewrite(src: &Path, dst: &Path, f: impl Fn(u64, &mut [f32])) {
+    let rec = read_recording(src).unwrap_or_else(|e| panic!("{e}"));
+    let mut w = BagWriter::create(dst, true).unwrap_or_else(|e| panic!("{e}"));
+    let cs = w.add_topic::<RigState>("/rig/state", QosProfile::latched());
+    let ca = w.add_topic::<AccelBlock>("/rig/accel", QosProfile::stream(10));
+    let ct = w.add_topic::<TachoBlock>("/rig/tacho", QosProfile::stream(10));
+    let (cs, ca, ct) = match (cs, ca, ct) {
+        (Ok(a), Ok(b), Ok(c)) => (a, b, c),
+        _ => panic!("topics"),
+    };
+    if let Some(st) = &rec.state {
+        w.write(cs, 0, 0, st).unwrap_or_else(|e| panic!("{e}"));
+    }
+    for (a, t) in rec.accel.iter().zip(&rec.tacho) {
+        let mut a = a.clone();
+        f(a.first_sample_index, &mut a.samples);
+        let ts = a.header.stamp.to_nanos() as u64;
+        w.write(ca, ts, ts, &a).unwrap_or_else(|e| panic!("{e}"));
+        w.write(ct, ts, ts, t).unwrap_or_else(|e| panic!("{e}"));
+    }
+    w.finish().unwrap_or_else(|e| panic!("{e}"));
+}
+
+#[test]
+fn data_that_cannot_be_diagnosed_is_never_called_good() {
+    let src = spall_bag();
+    let out = temp_dir("quality");
+    let verdict = |name: &str, f: &dyn Fn(u64, &mut [f32])| {
+        let p = dir().join(format!("{name}.mcap"));
+        rewrite(src, &p, f);
+        diagnose(&p, None, &out.path().join(name), |_| {}).unwrap_or_else(|e| panic!("{e}"))
+    };
+    // one NaN: it splits the stream like a gap; the longest finite stretch is diagnosed
+    let one = verdict("one-nan", &|first, x| {
+        if first == 24_000 * 4 {
+            x[17] = f32::NAN;
+        }
+    });
+    assert_eq!(one.verdict, Verdict::InnerLocalized, "{}", one.reason);
+    assert!(
+        one.warnings
+            .iter()
+            .any(|w| w.contains("non-finite") && w.contains("96017")),
+        "{:?}",
+        one.warnings
+    );
+    // NaN and inf every 0.1 s: nothing long enough is left
+    for (name, v) in [("nans", f32::NAN), ("infs", f32::INFINITY)] {
+        let s = verdict(name, &|_, x| x[100] = v);
+        assert_eq!(s.verdict, Verdict::InvalidData, "{name}: {}", s.reason);
+        assert!(s.reason.contains("non-finite"), "{}", s.reason);
+    }
+    let all_inf = verdict("all-inf", &|_, x| x.fill(f32::INFINITY));
+    assert_eq!(all_inf.verdict, Verdict::InvalidData);
+    // a stuck sensor (a constant from 2 s on) and a clipped one (at 30 % of the peak)
+    let stuck = verdict("stuck", &|first, x| {
+        if first >= 96_000 {
+            x.fill(0.125);
+        }
+    });
+    assert_eq!(stuck.verdict, Verdict::InvalidData, "{}", stuck.reason);
+    assert!(stuck.reason.contains("stuck"), "{}", stuck.reason);
+    let rec = read_recording(src).unwrap_or_else(|e| panic!("{e}"));
+    let peak = rec
+        .accel
+        .iter()
+        .flat_map(|a| a.samples.iter())
+        .fold(0.0f32, |m, v| m.max(v.abs()));
+    let clipped = verdict("clipped", &move |_, x| {
+        x.iter_mut()
+            .for_each(|v| *v = v.clamp(-0.3 * peak, 0.3 * peak))
+    });
+    assert_eq!(clipped.verdict, Verdict::InvalidData, "{}", clipped.reason);
+    assert!(clipped.reason.contains("clipped"), "{}", clipped.reason);
+    let j: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.path().join("clipped/summary.json")).unwrap_or_default(),
+    )
+    .unwrap_or_default();
+    assert_eq!(j["verdict"], "invalid-data");
+}
+
+#[test]
+fn damaged_and_cut_bags_are_reported_never_read_silently() {
+    let full = std::fs::read(spall_bag()).unwrap_or_default();
+    // one byte flipped inside a compressed chunk: the chunk CRC catches it
+    let mut flipped = full.clone();
+    let at = flipped.len() * 3 / 4;
+    flipped[at] ^= 0x40;
+    let p = dir().join("flipped.mcap");
+    std::fs::write(&p, &flipped).unwrap_or_default();
+    let rec = read_recording(&p).unwrap_or_else(|e| panic!("{e}"));
+    let t = rec.truncated.unwrap_or_default();
+    assert!(t.contains("CRC"), "{t}");
+    let s =
+        diagnose(&p, None, &dir().join("flipped-out"), |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    assert!(
+        s.warnings.iter().any(|w| w.contains("CRC")),
+        "{:?}",
+        s.warnings
+    );
+    // the last 100 bytes cut (the footer): every message is there, the cut is reported
+    let p = dir().join("cut.mcap");
+    std::fs::write(&p, &full[..full.len() - 100]).unwrap_or_default();
+    let rec = read_recording(&p).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(rec.accel.len(), 50);
+    assert!(rec.truncated.is_some(), "a cut footer must be reported");
+}
+
+#[test]
+fn a_slow_paced_run_ends_at_once_on_sigterm_with_a_finished_bag() {
+    let d = temp_dir("slow");
+    let bag = d.path().join("slow.mcap");
+    // at 1/1000 of real time the next block is due in 100 s
+    let mut child = rigsim()
+        .args(["sim", "--rate", "0.001", "--seconds", "5", "--record"])
+        .arg(&bag)
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{e}"));
+    std::thread::sleep(Duration::from_millis(2500));
+    let pid = child.id().to_string();
+    let t = Instant::now();
+    let st = Command::new("kill").args(["-TERM", &pid]).status();
+    assert!(st.is_ok_and(|s| s.success()));
+    let status = child.wait().unwrap_or_else(|e| panic!("{e}"));
+    assert!(status.success(), "{status:?}");
+    // the wait wakes on the signal; DDS teardown takes a fraction of a second
+    assert!(t.elapsed() < Duration::from_secs(3), "{:?}", t.elapsed());
+    let rec = read_recording(&bag).unwrap_or_else(|e| panic!("{e}"));
+    assert!(rec.truncated.is_none(), "{:?}", rec.truncated);
+    assert!(rec.state.is_some());
+}
+
+#[test]
+fn the_demo_never_overwrites_a_recording() {
+    let d = temp_dir("demo");
+    let bags = d.path().join("bags");
+    std::fs::create_dir_all(&bags).unwrap_or_default();
+    std::fs::write(bags.join("demo.mcap"), b"precious").unwrap_or_default();
+    let (code, err) = run_limited(
+        rigsim()
+            .args(["demo", "--seconds", "1", "--rate", "4"])
+            .current_dir(d.path()),
+        Duration::from_secs(60),
+    );
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(
+        std::fs::read(bags.join("demo.mcap")).unwrap_or_default(),
+        b"precious"
+    );
+    let rec = read_recording(&bags.join("demo-2.mcap")).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(rec.accel.len(), 10, "{err}");
+}
