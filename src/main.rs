@@ -550,6 +550,15 @@ fn run(cli: Cli) -> Result<()> {
                 },
         } => {
             let r = rigsim::bag::recover::recover(&input, &output, force)?;
+            for (at, why) in &r.skipped_chunks {
+                eprintln!("skipped the damaged chunk near byte {at}: {why}");
+            }
+            if r.orphaned_messages > 0 {
+                eprintln!(
+                    "dropped {} messages whose channel was defined in a damaged chunk",
+                    r.orphaned_messages
+                );
+            }
             eprintln!(
                 "recovered {} messages on {} topics into {}{}",
                 r.messages,

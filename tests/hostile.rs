@@ -300,8 +300,25 @@ fn damaged_and_cut_bags_are_reported_never_read_silently() {
     assert!(rec.truncated.is_some(), "a cut footer must be reported");
 }
 
+/// Sends `signal` to `child`; it must exit successfully within `limit`.
+fn signal_and_wait(child: &mut std::process::Child, signal: &str, limit: Duration) {
+    let t = Instant::now();
+    let st = Command::new("kill")
+        .args([signal, &child.id().to_string()])
+        .status();
+    assert!(st.is_ok_and(|s| s.success()));
+    let status = child.wait().unwrap_or_else(|e| panic!("{e}"));
+    assert!(status.success(), "{status:?}");
+    assert!(
+        t.elapsed() < limit,
+        "{signal}: exit after {:?}",
+        t.elapsed()
+    );
+}
+
 #[test]
 fn a_slow_paced_run_ends_at_once_on_sigterm_with_a_finished_bag() {
+    common::require_private_network();
     let d = temp_dir("slow");
     let bag = d.path().join("slow.mcap");
     // at 1/1000 of real time the next block is due in 100 s
@@ -312,21 +329,25 @@ fn a_slow_paced_run_ends_at_once_on_sigterm_with_a_finished_bag() {
         .spawn()
         .unwrap_or_else(|e| panic!("{e}"));
     std::thread::sleep(Duration::from_millis(2500));
-    let pid = child.id().to_string();
-    let t = Instant::now();
-    let st = Command::new("kill").args(["-TERM", &pid]).status();
-    assert!(st.is_ok_and(|s| s.success()));
-    let status = child.wait().unwrap_or_else(|e| panic!("{e}"));
-    assert!(status.success(), "{status:?}");
     // the wait wakes on the signal; DDS teardown takes a fraction of a second
-    assert!(t.elapsed() < Duration::from_secs(3), "{:?}", t.elapsed());
+    signal_and_wait(&mut child, "-TERM", Duration::from_secs(3));
     let rec = read_recording(&bag).unwrap_or_else(|e| panic!("{e}"));
     assert!(rec.truncated.is_none(), "{:?}", rec.truncated);
     assert!(rec.state.is_some());
+    // replay at 1/1000 of the recorded pace: the same
+    let mut child = rigsim()
+        .args(["replay", "--rate", "0.001"])
+        .arg(spall_bag())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{e}"));
+    std::thread::sleep(Duration::from_millis(1500));
+    signal_and_wait(&mut child, "-INT", Duration::from_secs(3));
 }
 
 #[test]
 fn the_demo_never_overwrites_a_recording() {
+    common::require_private_network();
     let d = temp_dir("demo");
     let bags = d.path().join("bags");
     std::fs::create_dir_all(&bags).unwrap_or_default();

@@ -49,6 +49,22 @@ pub struct StreamEnd {
     pub ends_with_magic: bool,
 }
 
+/// Opens a bag that must be a regular file (a device or a pipe could be endless).
+pub(crate) fn open_regular(path: &Path) -> Result<(std::fs::File, std::fs::Metadata), BagError> {
+    let open = |source| BagError::Open {
+        path: path.display().to_string(),
+        source,
+    };
+    let meta = std::fs::metadata(path).map_err(open)?;
+    if !meta.is_file() {
+        return Err(BagError::Content {
+            path: path.display().to_string(),
+            message: "not a regular file; give the path of an .mcap file".into(),
+        });
+    }
+    Ok((std::fs::File::open(path).map_err(open)?, meta))
+}
+
 /// Streams every message of an MCAP file to `on_message` (which returns false to stop),
 /// with chunk CRCs checked and record lengths bounded: memory is bounded by a chunk, not by
 /// the file. A damaged or cut file is read up to the damage, which [`StreamEnd`] names.
@@ -58,19 +74,11 @@ pub fn for_each_message(
 ) -> Result<StreamEnd, BagError> {
     use mcap::sans_io::{LinearReaderOptions, MessageReadEvent, MessageReader};
     use std::io::{Read, Seek, SeekFrom};
-    let p = path.display().to_string();
+    let (mut file, meta) = open_regular(path)?;
     let open = |source| BagError::Open {
-        path: p.clone(),
+        path: path.display().to_string(),
         source,
     };
-    let meta = std::fs::metadata(path).map_err(open)?;
-    if !meta.is_file() {
-        return Err(BagError::Content {
-            path: p.clone(),
-            message: "not a regular file; give the path of an .mcap file".into(),
-        });
-    }
-    let mut file = std::fs::File::open(path).map_err(open)?;
     let mut tail = [0u8; 8];
     let ends_with_magic = meta.len() >= 16
         && file.seek(SeekFrom::End(-8)).is_ok()

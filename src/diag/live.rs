@@ -259,57 +259,71 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
         Some(self.analyse(w, shaft))
     }
 
-    /// The alarm and /diagnostics of a window that cannot be analysed.
-    fn invalid(&mut self, w: &Window, problem: super::quality::Problem) -> Outputs {
-        let reason = problem.to_string();
-        let st = self.monitor.feed_invalid(&reason);
-        let level = st.verdict.alarm_level();
+    /// The alarm and the /diagnostics status of a window, with its key/values.
+    fn alarm_messages(
+        &self,
+        st: &super::AlarmState,
+        (first_sample_index, samples): (u64, usize),
+        values: Vec<KeyValue>,
+    ) -> (BearingAlarm, DiagnosticArray) {
         let header = Header {
             stamp: self.last_stamp,
             frame_id: self.frame_id.clone(),
         };
-        let bearing = self.bearing;
+        let (level, bearing) = (st.verdict.alarm_level(), self.bearing);
+        let alarm = BearingAlarm {
+            header: header.clone(),
+            level,
+            bearing,
+            fault_class: st.verdict.class().as_str().into(),
+            verdict: st.verdict.as_str().into(),
+            indicator_db: st.indicator_db,
+            threshold_db: st.threshold_db,
+            window_first_sample_index: first_sample_index,
+            window_samples: samples as u64,
+            message: st.message.clone(),
+        };
+        let diagnostics = DiagnosticArray {
+            header,
+            status: vec![DiagnosticStatus {
+                level,
+                name: format!("rigsim_diag: bearing {bearing}"),
+                message: format!("{}: {}", st.verdict, st.message),
+                hardware_id: format!("{}/bearing{bearing}", self.opts.hardware_prefix),
+                values,
+            }],
+        };
+        (alarm, diagnostics)
+    }
+
+    /// The alarm and /diagnostics of a window that cannot be analysed.
+    fn invalid(&mut self, w: &Window, problem: super::quality::Problem) -> Outputs {
+        let reason = problem.to_string();
+        let st = self.monitor.feed_invalid(&reason);
         let mut events = vec![DiagEvent::InvalidData {
             t_s: w.end_s(),
-            reason: reason.clone(),
+            reason,
         }];
         if st.changed {
             events.push(DiagEvent::Alarm {
                 verdict: st.verdict,
-                level,
+                level: st.verdict.alarm_level(),
                 t_s: w.end_s(),
                 reason: st.message.clone(),
             });
         }
+        let values = vec![KeyValue {
+            key: "verdict".into(),
+            value: st.verdict.as_str().into(),
+        }];
+        let (alarm, diagnostics) =
+            self.alarm_messages(&st, (w.first_sample_index, w.samples.len()), values);
         Outputs {
             events,
             residual: None,
             slice: None,
-            alarm: BearingAlarm {
-                header: header.clone(),
-                level,
-                bearing,
-                fault_class: st.verdict.class().as_str().into(),
-                verdict: st.verdict.as_str().into(),
-                indicator_db: st.indicator_db,
-                threshold_db: st.threshold_db,
-                window_first_sample_index: w.first_sample_index,
-                window_samples: w.samples.len() as u64,
-                message: st.message.clone(),
-            },
-            diagnostics: DiagnosticArray {
-                header,
-                status: vec![DiagnosticStatus {
-                    level,
-                    name: format!("rigsim_diag: bearing {bearing}"),
-                    message: st.message,
-                    hardware_id: format!("{}/bearing{bearing}", self.opts.hardware_prefix),
-                    values: vec![KeyValue {
-                        key: "verdict".into(),
-                        value: st.verdict.as_str().into(),
-                    }],
-                }],
-            },
+            alarm,
+            diagnostics,
             alarm_changed: st.changed,
         }
     }
@@ -411,19 +425,6 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
                 .unwrap_or_default(),
         };
         let window_samples = sig.samples.len() as u64;
-        let bearing = self.bearing;
-        let alarm = BearingAlarm {
-            header: header.clone(),
-            level,
-            bearing,
-            fault_class: alarm_state.verdict.class().as_str().into(),
-            verdict: alarm_state.verdict.as_str().into(),
-            indicator_db: alarm_state.indicator_db,
-            threshold_db: alarm_state.threshold_db,
-            window_first_sample_index: w.first_sample_index,
-            window_samples,
-            message: alarm_state.message.clone(),
-        };
         let ind = &a.indicators;
         let kv = |key: &str, value: String| KeyValue {
             key: key.into(),
@@ -456,16 +457,11 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
                 values.push(kv(k, format!("{v:.2}")));
             }
         }
-        let diagnostics = DiagnosticArray {
-            header,
-            status: vec![DiagnosticStatus {
-                level,
-                name: format!("rigsim_diag: bearing {bearing}"),
-                message: format!("{}: {}", alarm_state.verdict, alarm_state.message),
-                hardware_id: format!("{}/bearing{bearing}", self.opts.hardware_prefix),
-                values,
-            }],
-        };
+        let (alarm, diagnostics) = self.alarm_messages(
+            &alarm_state,
+            (w.first_sample_index, window_samples as usize),
+            values,
+        );
         Ok(Outputs {
             events,
             residual: Some(residual),

@@ -6,8 +6,11 @@
 /// noise alone moves it by many ADC codes within a sample.
 pub const STUCK_S: f64 = 0.01;
 
-/// A signal whose extreme magnitude is reached this many times (and at least this fraction
-/// of its samples) is clipped: a continuous-amplitude signal reaches its maximum once.
+/// A signal that sits at its extreme magnitude for two consecutive samples this many times
+/// (and in at least this fraction of its samples) is clipped: a continuous-amplitude signal
+/// reaches its maximum once, and even a pure tone whose f32 samples repeat its peak value
+/// never holds it from one sample to the next; a rail holds it as long as the signal is
+/// beyond it.
 pub const CLIPPED_MIN_COUNT: usize = 10;
 pub const CLIPPED_MIN_FRACTION: f64 = 1e-4;
 
@@ -46,7 +49,8 @@ impl std::fmt::Display for Problem {
             ),
             Problem::Clipped { level, count } => write!(
                 f,
-                "the signal is clipped: {count} samples at its extreme magnitude {level}"
+                "the signal is clipped: {count} times it holds its extreme magnitude {level} \
+                 for two samples"
             ),
         }
     }
@@ -81,7 +85,10 @@ pub fn assess(x: &[f64], first_index: u64, sample_rate_hz: f64) -> Option<Proble
         }
     }
     let top = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    let count = x.iter().filter(|v| v.abs() == top).count();
+    let count = x
+        .windows(2)
+        .filter(|w| w[0].abs() == top && w[1] == w[0])
+        .count();
     if top > 0.0
         && count >= CLIPPED_MIN_COUNT
         && count as f64 >= CLIPPED_MIN_FRACTION * x.len() as f64
@@ -131,6 +138,11 @@ mod tests {
         short[5..400].iter_mut().for_each(|v| *v = 0.25);
         assert_eq!(assess(&short, 0, 48_000.0), None);
         let clipped: Vec<f64> = x.iter().map(|v| v.clamp(-1.2, 1.2)).collect();
+        // a pure tone in f32 repeats its peak value, but never on consecutive samples
+        let tone: Vec<f64> = (0..144_000)
+            .map(|i| (i as f32 * 0.37).sin() as f64)
+            .collect();
+        assert_eq!(assess(&tone, 0, 48_000.0), None);
         assert!(matches!(
             assess(&clipped, 0, 48_000.0),
             Some(Problem::Clipped { .. })

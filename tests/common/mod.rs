@@ -79,6 +79,23 @@ pub fn in_netns(script: &str) -> (bool, String, String) {
     (out.status.success(), text(&out.stdout), text(&out.stderr))
 }
 
+/// Refuses to go on outside a private network namespace: a test that starts a DDS node
+/// itself (not through [`in_netns`]) must see no network interface but loopback.
+pub fn require_private_network() {
+    // /proc/net/dev lists the interfaces of this process's network namespace
+    let ifaces: Vec<String> = std::fs::read_to_string("/proc/net/dev")
+        .unwrap_or_default()
+        .lines()
+        .skip(2)
+        .filter_map(|l| l.split(':').next())
+        .map(|i| i.trim().to_string())
+        .collect();
+    assert!(
+        ifaces.iter().all(|i| i == "lo"),
+        "this test opens DDS sockets: run it inside scripts/netns (scripts/test does); interfaces here: {ifaces:?}"
+    );
+}
+
 /// The Python of the independent peers (installed by scripts/setup).
 pub fn python() -> PathBuf {
     let p = root().join("target/py/bin/python");

@@ -1,0 +1,126 @@
+//! SIGKILL at seeded random moments during `simulate` and `sim --record`: `rigsim bag recover`
+//! rebuilds every file into a finished bag that rosbags opens, and the signal lost is within
+//! the stated bound (the recorders close a chunk every second of signal). `sim` opens DDS
+//! sockets: the suite runs inside the private network namespace (scripts/test).
+
+mod common;
+use common::{python, rigsim, run_ok, temp_dir};
+use rigsim::bag::read_recording;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
+
+/// Signal a recorder may lose on a crash: the chunk that was being filled (at most one
+/// second of signal, 10 blocks) plus the block being written, and 0.1 s of slack for the
+/// process start and the kill itself.
+const LOSS_BOUND_S: f64 = 1.2;
+
+/// A small deterministic generator for the kill times (seeded: the same trials every run).
+struct Lcg(u64);
+impl Lcg {
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        lo + (hi - lo) * ((self.0 >> 11) as f64 / (1u64 << 53) as f64)
+    }
+}
+
+fn now_ns() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_nanos() as u64)
+        .unwrap_or(0)
+}
+
+/// Starts `args`, kills it with SIGKILL after `after_s`; returns the kill time (ns).
+fn kill_after(args: &[&str], out: &Path, after_s: f64) -> u64 {
+    let mut child = rigsim()
+        .args(args)
+        .arg(out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{e}"));
+    std::thread::sleep(Duration::from_secs_f64(after_s));
+    let t = now_ns();
+    child.kill().unwrap_or_else(|e| panic!("SIGKILL: {e}"));
+    let _ = child.wait();
+    t
+}
+
+/// Recovers `bag` and checks the result: finished, accel contiguous from sample 0, one tacho
+/// block per accel block. Returns the recovered bag and the stamp (ns) where its signal ends.
+fn recover_and_check(bag: &Path) -> (PathBuf, Option<u64>) {
+    let fixed = bag.with_extension("recovered.mcap");
+    run_ok(rigsim().args(["bag", "recover"]).arg(bag).arg(&fixed));
+    let rec = read_recording(&fixed).unwrap_or_else(|e| panic!("{e}"));
+    assert!(
+        rec.truncated.is_none(),
+        "{}: {:?}",
+        fixed.display(),
+        rec.truncated
+    );
+    for (k, a) in rec.accel.iter().enumerate() {
+        assert_eq!(a.first_sample_index, k as u64 * 4800, "{}", fixed.display());
+    }
+    assert_eq!(rec.accel.len(), rec.tacho.len(), "{}", fixed.display());
+    let end = rec
+        .accel
+        .last()
+        .map(|a| a.header.stamp.to_nanos() as u64 + 100_000_000);
+    (fixed, end)
+}
+
+/// rosbags (an independent reader that seeks through the summary) opens every file.
+fn rosbags_opens(bags: &[PathBuf]) {
+    let script = "import sys\nfrom pathlib import Path\nfrom rosbags.highlevel import AnyReader\n\
+                  for p in sys.argv[1:]:\n    with AnyReader([Path(p)]) as r:\n        \
+                  n = sum(1 for _ in r.messages())\n    print(p, n)\n";
+    let out = run_ok(Command::new(python()).arg("-c").arg(script).args(bags));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(text.lines().count(), bags.len(), "{text}");
+}
+
+#[test]
+fn sigkill_during_simulate_leaves_a_recoverable_bag() {
+    let d = temp_dir("kill-sim");
+    let mut rng = Lcg(20261214);
+    let mut fixed = Vec::new();
+    for trial in 0..12 {
+        let bag = d.path().join(format!("simulate-{trial}.mcap"));
+        kill_after(
+            &["simulate", "--seconds", "600", "--force", "--out"],
+            &bag,
+            rng.uniform(0.3, 2.0),
+        );
+        fixed.push(recover_and_check(&bag).0);
+    }
+    rosbags_opens(&fixed);
+}
+
+#[test]
+fn sigkill_during_sim_record_loses_at_most_the_bound() {
+    common::require_private_network();
+    let d = temp_dir("kill-live");
+    let mut rng = Lcg(7);
+    let mut fixed = Vec::new();
+    let mut worst: f64 = 0.0;
+    for trial in 0..10 {
+        let bag = d.path().join(format!("live-{trial}.mcap"));
+        // real-time paced: the stamps are wall-clock time, so the loss is measurable
+        let killed = kill_after(&["sim", "--record"], &bag, rng.uniform(1.2, 3.5));
+        let (f, end) = recover_and_check(&bag);
+        let end = end.unwrap_or_else(|| panic!("trial {trial}: nothing recovered"));
+        let lost = (killed as f64 - end as f64) * 1e-9;
+        assert!(
+            (-0.05..=LOSS_BOUND_S).contains(&lost),
+            "trial {trial}: {lost:.3} s lost (bound {LOSS_BOUND_S} s)"
+        );
+        worst = worst.max(lost);
+        fixed.push(f);
+    }
+    eprintln!("worst loss over 10 SIGKILL trials of sim --record: {worst:.3} s");
+    rosbags_opens(&fixed);
+}
