@@ -89,6 +89,7 @@ pub fn for_each_message(
         LinearReaderOptions::default()
             .with_skip_end_magic(true)
             .with_validate_chunk_crcs(true)
+            .with_validate_data_section_crc(true)
             .with_record_length_limit(RECORD_LENGTH_LIMIT),
     );
     let mut end = StreamEnd {

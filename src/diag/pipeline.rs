@@ -122,8 +122,8 @@ pub enum DiagnoseError {
 }
 
 /// `diagnose` reads at most this much accel of a bag: its memory is bounded whatever the
-/// bag's length (60 s at 48 kHz: 11.5 MB of samples; the paper analyses seconds).
-pub const MAX_DIAGNOSE_S: f64 = 60.0;
+/// bag's length (30 s at 48 kHz: 5.8 MB of samples; the paper analyses seconds).
+pub const MAX_DIAGNOSE_S: f64 = 30.0;
 const LIMITS: ReadLimits = ReadLimits {
     max_accel_s: Some(MAX_DIAGNOSE_S),
 };
