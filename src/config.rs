@@ -205,6 +205,20 @@ pub struct RigConfig {
     pub casing: Vec<CasingMode>,
     pub fault: FaultSection,
     pub daq: DaqSection,
+    /// Accelerometers beyond the first (which sits on `daq.sensor_bearing`), in channel order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sensor: Vec<SensorSection>,
+}
+
+/// A further accelerometer: `[[sensor]]` with a name, a location and a frame id.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorSection {
+    /// lower-case letters, digits and '_'; the topic is `<ns>/accel/<name>`
+    pub name: String,
+    /// `bearing0` .. `bearing3`: the housing (sprung mass) of that bearing
+    pub location: String,
+    pub frame_id: String,
 }
 
 impl Default for RigConfig {
@@ -535,6 +549,49 @@ impl RigConfig {
                 &format!("must be 0..={} for preset {:?}", nb - 1, self.rig.preset),
             );
         }
+        let mut names = vec![format!("bearing{}", q.sensor_bearing)];
+        for (i, s) in self.sensor.iter().enumerate() {
+            let field = |f: &str| format!("sensor[{i}].{f}");
+            let ok_name = !s.name.is_empty()
+                && s.name.len() <= 64
+                && s.name.starts_with(|c: char| c.is_ascii_lowercase())
+                && s.name
+                    .chars()
+                    .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_');
+            if !ok_name {
+                v.fail(
+                    &field("name"),
+                    format!("\"{}\"", s.name),
+                    "must start with a lower-case letter and hold only a-z, 0-9 and '_' (it names a topic)",
+                );
+            }
+            if names.contains(&s.name) {
+                v.fail(
+                    &field("name"),
+                    format!("\"{}\"", s.name),
+                    &format!(
+                        "must differ from the other sensors' names ({})",
+                        names.join(", ")
+                    ),
+                );
+            }
+            names.push(s.name.clone());
+            match bearing_location(&s.location) {
+                Some(b) if b < nb => {}
+                _ => v.fail(
+                    &field("location"),
+                    format!("\"{}\"", s.location),
+                    &format!(
+                        "must be bearing0..=bearing{} for preset {:?}",
+                        nb - 1,
+                        self.rig.preset
+                    ),
+                ),
+            }
+            if s.frame_id.is_empty() {
+                v.fail(&field("frame_id"), "\"\"", "must not be empty");
+            }
+        }
         if q.tacho_pulses_per_rev == 0 || q.tacho_pulses_per_rev > 1024 {
             v.fail(
                 "daq.tacho_pulses_per_rev",
@@ -545,14 +602,24 @@ impl RigConfig {
         v.finish()
     }
 
-    /// The accelerometers, in channel order (the first publishes on `accel`). Today one, on
-    /// the housing of `daq.sensor_bearing`; a sensor list in the config extends this.
+    /// The accelerometers, in channel order: the first on the housing of
+    /// `daq.sensor_bearing` (topic `accel`), then the `[[sensor]]` list (a validated config
+    /// has only valid locations; an invalid one is left out).
     pub fn sensors(&self) -> Vec<SensorSpec> {
-        vec![SensorSpec {
+        let first = SensorSpec {
             name: format!("bearing{}", self.daq.sensor_bearing),
             location: SensorLocation::Bearing(self.daq.sensor_bearing),
             frame_id: self.daq.frame_id.clone(),
-        }]
+        };
+        std::iter::once(first)
+            .chain(self.sensor.iter().filter_map(|s| {
+                Some(SensorSpec {
+                    name: s.name.clone(),
+                    location: SensorLocation::Bearing(bearing_location(&s.location)?),
+                    frame_id: s.frame_id.clone(),
+                })
+            }))
+            .collect()
     }
 
     /// The highest resonance the model is built to carry (sprung mass, casing modes).
@@ -562,6 +629,11 @@ impl RigConfig {
             .map(|c| c.frequency_hz)
             .fold(self.bearing.resonance_frequency_hz, f64::max)
     }
+}
+
+/// The bearing index of a location name `bearing<N>`.
+fn bearing_location(location: &str) -> Option<usize> {
+    location.strip_prefix("bearing")?.parse().ok()
 }
 
 /// A config file larger than this is refused (the full default is 6 kB).
@@ -667,6 +739,45 @@ mod tests {
         .unwrap();
         assert_eq!(c.bearing.clearance_m, 5e-6);
         assert_eq!(c.fault.kind, FaultKind::InnerExtended);
+    }
+
+    #[test]
+    fn further_sensors_are_checked_by_name_location_and_frame() {
+        let text = "[[sensor]]\nname = \"bearing2\"\nlocation = \"bearing2\"\nframe_id = \"b2\"\n";
+        let c =
+            RigConfig::from_layers(Some(("two.toml", text)), &[]).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(c.sensors().len(), 2);
+        assert_eq!(c.sensors()[1].location, SensorLocation::Bearing(2));
+        // the default config serializes as before (no sensor list)
+        assert!(!RigConfig::default().to_toml().contains("sensor]"));
+        for (bad, field) in [
+            (
+                "name = \"bearing1\"\nlocation = \"bearing2\"\nframe_id = \"x\"",
+                "sensor[0].name",
+            ),
+            (
+                "name = \"Bad\"\nlocation = \"bearing2\"\nframe_id = \"x\"",
+                "sensor[0].name",
+            ),
+            (
+                "name = \"s\"\nlocation = \"casing\"\nframe_id = \"x\"",
+                "sensor[0].location",
+            ),
+            (
+                "name = \"s\"\nlocation = \"bearing4\"\nframe_id = \"x\"",
+                "sensor[0].location",
+            ),
+            (
+                "name = \"s\"\nlocation = \"bearing0\"\nframe_id = \"\"",
+                "sensor[0].frame_id",
+            ),
+        ] {
+            let e = RigConfig::from_layers(Some(("s.toml", &format!("[[sensor]]\n{bad}\n"))), &[])
+                .map(|_| ())
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(field), "{bad}: {e}");
+        }
     }
 
     #[test]

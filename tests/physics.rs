@@ -428,3 +428,61 @@ fn noise_is_set_by_the_snr_and_tacho_pulses_come_once_per_revolution() {
         );
     }
 }
+
+#[test]
+fn a_second_accelerometer_is_a_config_change_and_hears_its_own_bearing_best() {
+    // an inner-race spall on bearing 2, sensors on bearings 1 (the default) and 2
+    let mut one = config(FaultKind::InnerLocalized, 9402);
+    one.fault.bearing = 2;
+    let mut two = one.clone();
+    two.sensor.push(rigsim::config::SensorSection {
+        name: "bearing2".into(),
+        location: "bearing2".into(),
+        frame_id: "bearing2_accel".into(),
+    });
+    two.validate().unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(
+        rigsim::stream::accel_topics(&two, "/rig"),
+        ["/rig/accel", "/rig/accel/bearing2"]
+    );
+    let run = |cfg: &RigConfig| {
+        let mut d = rigsim::daq::Daq::new(cfg).unwrap_or_else(|e| panic!("{e}"));
+        let mut ch: Vec<(Vec<f64>, Vec<f64>)> = vec![Default::default(); d.channels()];
+        for _ in 0..30 {
+            let b = d.next_block().unwrap_or_else(|e| panic!("{e}"));
+            for (c, blk) in ch.iter_mut().zip(&b.channels) {
+                c.0.extend(blk.samples.iter().map(|&v| v as f64));
+                c.1.extend(blk.clean.iter().map(|&v| v as f64));
+            }
+        }
+        ch
+    };
+    let (a, b) = (run(&one), run(&two));
+    assert_eq!((a.len(), b.len()), (1, 2));
+    // the first channel's noise is its own: the same with and without the second sensor
+    let noise = |c: &(Vec<f64>, Vec<f64>)| -> Vec<f64> {
+        c.0.iter().zip(&c.1).map(|(x, y)| x - y).collect()
+    };
+    let (na, nb) = (noise(&a[0]), noise(&b[0]));
+    let worst = na
+        .iter()
+        .zip(&nb)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max);
+    // f32 rounding of signal + noise and of the signal alone: ~1e-6 of the signal level
+    assert!(worst < 1e-4, "noise of channel 0 changed by {worst}");
+    assert!(rigsim::dsp::stats::rms(&noise(&b[1])) > 0.0);
+    // the faulty bearing's own housing carries the stronger BPFI line
+    let fs = 48_000.0;
+    let shaft = one.rig.shaft_speed_hz;
+    let bpfi = BearingGeometry::from_config(&one.bearing)
+        .orders()
+        .at(shaft)
+        .bpfi;
+    let r = |x: &[f64]| ses_peak_ratio(&ses_of(x, fs), fs, x.len(), bpfi, 1.0);
+    let (far, near) = (r(&b[0].1), r(&b[1].1));
+    assert!(
+        near > far && near > 10.0,
+        "BPFI at bearing 1 {far}, at bearing 2 {near}"
+    );
+}
