@@ -73,11 +73,16 @@ fn recover_and_check(bag: &Path) -> (PathBuf, Option<u64>) {
     (fixed, end)
 }
 
-/// rosbags (an independent reader that seeks through the summary) opens every file.
+/// rosbags and mcap's seeking reader (independent readers that go through the summary and
+/// its indexes) open every file and agree on the message count.
 fn rosbags_opens(bags: &[PathBuf]) {
     let script = "import sys\nfrom pathlib import Path\nfrom rosbags.highlevel import AnyReader\n\
+                  from mcap.reader import make_reader\n\
                   for p in sys.argv[1:]:\n    with AnyReader([Path(p)]) as r:\n        \
-                  n = sum(1 for _ in r.messages())\n    print(p, n)\n";
+                  n = sum(1 for _ in r.messages())\n    \
+                  with open(p, 'rb') as f:\n        rd = make_reader(f)\n        \
+                  s = rd.get_summary()\n        m = sum(1 for _ in rd.iter_messages())\n    \
+                  assert s is not None and m == n, (p, n, m)\n    print(p, n, m)\n";
     let out = run_ok(Command::new(python()).arg("-c").arg(script).args(bags));
     let text = String::from_utf8_lossy(&out.stdout);
     assert_eq!(text.lines().count(), bags.len(), "{text}");
