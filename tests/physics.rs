@@ -16,9 +16,10 @@ fn bench_config() -> RigConfig {
 }
 
 /// Independent quasi-static solution of the bench at t = 0 (ball 0 at angle 0, so a ball
-/// sits at 270 deg and the problem is symmetric about y: x = 0). Unknown u = y_s - y_p:
-///   shaft:     0 = -k_s y_s - f_y(u) - m_s g - W
-///   pedestal:  0 = -k_p y_p + f_y(u) - (m_p + m_r) g   (the sprung mass hangs on it)
+/// sits at 270 deg and the problem is symmetric about y: x = 0). The shaft's support k_s is
+/// unstressed at the equilibrium, so the bearing carries the radial load and the shaft's
+/// weight. Unknown u = y_s - y_p:
+///   shaft:     0 = -f_y(u) - m_s g - W
 /// with f_y(u) = sum_j k_b (u sin(phi_j) - c)^1.5 sin(phi_j) over loaded balls.
 fn bench_quasi_static(cfg: &RigConfig) -> f64 {
     let b = &cfg.bearing;
@@ -37,12 +38,7 @@ fn bench_quasi_static(cfg: &RigConfig) -> f64 {
             })
             .sum()
     };
-    let resid = |u: f64| {
-        let ys = (-fy(u) - b.shaft_mass_kg * g - w) / b.shaft_stiffness_n_per_m;
-        let yp =
-            (fy(u) - (b.pedestal_mass_kg + b.resonance_mass_kg) * g) / b.pedestal_stiffness_n_per_m;
-        ys - yp - u
-    };
+    let resid = |u: f64| fy(u) + b.shaft_mass_kg * g + w;
     let (mut lo, mut hi) = (-1e-3, 0.0);
     assert!(resid(lo) * resid(hi) < 0.0, "bracket");
     for _ in 0..200 {
@@ -74,6 +70,17 @@ fn bench_statics_match_the_quasi_static_hertz_solution() {
             "static {} vs {}",
             q0[ys] - q0[yp],
             u
+        );
+        // the bearing carries the stated radial load and the shaft's weight (the shaft's
+        // support is unstressed at the equilibrium): the contact force on the shaft
+        let mut f = vec![0.0; model.n()];
+        let v = vec![0.0; model.n()];
+        model.add_nonlinear_forces(0.0, &q0, &v, rig.balls(), &mut f);
+        let carried = f[ys];
+        let load = cfg.rig.bench_radial_load_n + cfg.bearing.shaft_mass_kg * cfg.rig.gravity_m_s2;
+        assert!(
+            (carried - load).abs() < 1e-6 * load,
+            "the bearing carries {carried} N of {load} N"
         );
         // settled dynamic response: the balls turn, the mean deflection stays within 2 %
         // (the load is shared by 3-4 balls, so the deflection ripples with the ball passes)

@@ -134,6 +134,10 @@ pub struct Model {
     pub fault: Option<(usize, BearingFault)>,
     /// the accelerometers, in the order of the output channels
     pub sensors: Vec<SensorPoint>,
+    /// links the static load does not go through: unstressed at the equilibrium, they act
+    /// on the motion about it only (the bench's shaft support, so that the stated radial
+    /// load goes through the bearing)
+    pub unloaded_links: Vec<usize>,
     /// DOF whose angle the tacho reads (plus the nominal rotation); none on the bench
     pub tacho_dof: Option<usize>,
     pub slip_sigma_rad: f64,
@@ -212,9 +216,11 @@ impl Model {
         let mut tacho_dof = None;
         let mut torques: Vec<(usize, f64)> = Vec::new();
         let mut extra_forces: Vec<(usize, f64)> = Vec::new();
+        let mut unloaded_links = Vec::new();
         match cfg.rig.preset {
             Preset::BearingBench => {
                 let bc = add_bearing(&mut b, cfg, 0);
+                unloaded_links.extend([b.links.len(), b.links.len() + 1]);
                 b.ground(
                     "b0.shaft_x",
                     bc.xs,
@@ -426,6 +432,7 @@ impl Model {
             kinematics: Kinematics::constant(cfg.rig.shaft_speed_hz),
             fault: fault.map(|f| (cfg.fault.bearing, f)),
             sensors,
+            unloaded_links,
             tacho_dof,
             slip_sigma_rad: super::slip::SlipJitter::sigma_for_percent(
                 cfg.bearing.slip_percent,
@@ -445,6 +452,15 @@ impl Model {
     /// Linear stiffness and damping matrices from the links, plus the mean mesh stiffness
     /// and the mesh damping (tooth contact assumed, as in the paper).
     pub fn linear_kc(&self) -> (DMatrix<f64>, DMatrix<f64>) {
+        self.linear_kc_without(&[])
+    }
+
+    /// The stiffness that carries the static load: without [`Model::unloaded_links`].
+    pub fn static_stiffness(&self) -> DMatrix<f64> {
+        self.linear_kc_without(&self.unloaded_links).0
+    }
+
+    fn linear_kc_without(&self, skip: &[usize]) -> (DMatrix<f64>, DMatrix<f64>) {
         let n = self.n();
         let mut k = DMatrix::zeros(n, n);
         let mut c = DMatrix::zeros(n, n);
@@ -456,8 +472,10 @@ impl Model {
                 }
             }
         };
-        for l in &self.links {
-            add(&l.terms, l.stiffness, l.damping);
+        for (i, l) in self.links.iter().enumerate() {
+            if !skip.contains(&i) {
+                add(&l.terms, l.stiffness, l.damping);
+            }
         }
         if let Some(m) = &self.mesh {
             add(&m.terms, m.stiffness.mean_n_per_m(), m.damping_n_s_per_m);

@@ -14,10 +14,12 @@ pub enum StaticsError {
     Singular,
 }
 
-/// Solves F_static + f_nl(q) - K q = 0 at time `t` (balls frozen) by damped Newton steps.
+/// Solves F_static + f_nl(q) - K q = 0 at time `t` (balls frozen) by damped Newton steps,
+/// with the stiffness that carries static load (links marked unloaded are unstressed at the
+/// solution).
 pub fn equilibrium(model: &Model, t: f64, balls: &BallAngles) -> Result<Vec<f64>, StaticsError> {
     let n = model.n();
-    let (k, _) = model.linear_kc();
+    let k = model.static_stiffness();
     let fs = DVector::from_vec(model.static_force.clone());
     // first guess: every contact set replaced by a linear spring of the order of the
     // loaded Hertz stiffness, which gives the right load path
