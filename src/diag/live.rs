@@ -56,6 +56,11 @@ pub enum DiagEvent {
         t_s: f64,
         reason: String,
     },
+    /// a window's worth of signal arrived but neither a RigState nor enough tacho pulses to
+    /// know the shaft speed: nothing is analysed until one comes (said once)
+    NoSpeed {
+        received_s: f64,
+    },
     /// blocks of an earlier publisher still arrive and are ignored (two simulators on one
     /// namespace?); said once per publisher
     IgnoredPublisher {
@@ -185,6 +190,7 @@ pub struct LiveDiagnosis<S> {
     bearing: u8,
     frame_id: String,
     last_stamp: Time,
+    no_speed_reported: bool,
 }
 
 impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
@@ -201,6 +207,7 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
             bearing: 1,
             frame_id: String::new(),
             last_stamp: Time::default(),
+            no_speed_reported: false,
             opts,
         }
     }
@@ -250,6 +257,19 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
             self.last_stamp = a.header.stamp;
         }
         c.map(DiagEvent::from)
+    }
+
+    /// Once, when a window's worth of signal has come without any way to know the speed.
+    pub fn waiting_for_speed(&mut self) -> Option<DiagEvent> {
+        let waiting = self.speed.shaft_speed_hz().is_none()
+            && self.received_s() >= self.opts.window.window_s();
+        if waiting && !self.no_speed_reported {
+            self.no_speed_reported = true;
+            return Some(DiagEvent::NoSpeed {
+                received_s: self.received_s(),
+            });
+        }
+        None
     }
 
     /// Analyses the next window when one is ready.
@@ -530,6 +550,19 @@ mod tests {
             .collect();
         assert_eq!(firsts, vec![0, 26 * 4800]);
         assert!(outs.iter().all(|o| o.alarm.verdict == "good"));
+    }
+
+    #[test]
+    fn a_stream_without_state_or_tacho_says_once_that_it_waits_for_the_speed() {
+        let (_, accel, _) = blocks(FaultKind::None, 3.0);
+        let mut d = live(2.0, 1.0);
+        let mut said = Vec::new();
+        for a in &accel {
+            d.on_accel(1, a);
+            said.extend(d.waiting_for_speed());
+            assert!(d.poll().is_none(), "nothing is analysed without a speed");
+        }
+        assert_eq!(said, vec![DiagEvent::NoSpeed { received_s: 2.0 }]);
     }
 
     #[test]

@@ -191,6 +191,9 @@ pub fn run(
             if let Some(e) = core.on_accel(info.publisher_gid(), &a) {
                 events(&e);
             }
+            if let Some(e) = core.waiting_for_speed() {
+                events(&e);
+            }
         }
         // one analysis per wake-up: a node that fell behind analyses the newest window and
         // skips the hops in between rather than falling further behind
