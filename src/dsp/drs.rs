@@ -4,7 +4,7 @@
 
 use super::DspError;
 use super::Plans;
-use super::spectrum::parzen;
+use super::plan::WindowKind;
 use rustfft::num_complex::Complex;
 
 /// DRS parameters, in samples.
@@ -69,13 +69,13 @@ pub fn drs(plans: &mut Plans, x: &[f64], p: &DrsParams) -> Result<Separation, Ds
             have: x.len(),
         });
     }
+    let w = plans.window(WindowKind::Parzen, n);
     let Plans {
         complex: planner,
         real,
         ..
     } = plans;
     let rfft = real.plan_fft_forward(n);
-    let w = parzen(n);
     let nb = n / 2 + 1;
     let mut num = vec![Complex::new(0.0, 0.0); nb];
     let mut den = vec![0.0; nb];

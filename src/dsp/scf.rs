@@ -5,6 +5,7 @@
 
 use super::DspError;
 use super::Plans;
+use super::plan::WindowKind;
 use super::spectrum::{hann, welch_csd3};
 use rustfft::num_complex::Complex;
 use std::f64::consts::PI;
@@ -135,7 +136,7 @@ impl ScMap {
 
 /// Short-time Fourier transform with a local time origin: frames at k hop, Hann window.
 fn stft(plans: &mut Plans, x: &[f64], nw: usize, hop: usize) -> Vec<Vec<Complex<f64>>> {
-    let w = hann(nw);
+    let w = plans.window(WindowKind::Hann, nw);
     let fft = plans.complex.plan_fft_forward(nw);
     let mut frames = Vec::new();
     let mut s = 0;
@@ -188,7 +189,7 @@ pub fn fast_sc(
     let la = next_fast_len(k);
     let dalpha = fs / (hop as f64 * la as f64);
     let na = ((alpha_max_hz / dalpha).floor() as usize + 1).min(la / 2);
-    let w = hann(nw);
+    let w = plans.window(WindowKind::Hann, nw);
     let w2: f64 = w.iter().map(|v| v * v).sum();
     let gain = |delta: f64| -> f64 {
         let (mut c, mut s) = (0.0, 0.0);

@@ -1,6 +1,7 @@
 //! Power and cross spectra (Welch), windows.
 
 use super::Plans;
+use super::plan::WindowKind;
 use rustfft::num_complex::Complex;
 use std::f64::consts::PI;
 
@@ -29,7 +30,7 @@ pub fn parzen(n: usize) -> Vec<f64> {
 /// One-sided Welch PSD (units^2 / Hz), Hann window of `nfft`, 50 % overlap, segment means
 /// removed. Bin k is at k * fs / nfft, for k = 0 ..= nfft / 2.
 pub fn welch_psd(plans: &mut Plans, x: &[f64], fs: f64, nfft: usize) -> Vec<f64> {
-    let w = hann(nfft);
+    let w = plans.window(WindowKind::Hann, nfft);
     let norm: f64 = w.iter().map(|v| v * v).sum();
     let fft = plans.real.plan_fft_forward(nfft);
     let mut inp = fft.make_input_vec();
@@ -42,7 +43,7 @@ pub fn welch_psd(plans: &mut Plans, x: &[f64], fs: f64, nfft: usize) -> Vec<f64>
     while start + nfft <= x.len() {
         let seg = &x[start..start + nfft];
         let m = seg.iter().sum::<f64>() / nfft as f64;
-        for ((b, s), wi) in inp.iter_mut().zip(seg).zip(&w) {
+        for ((b, s), wi) in inp.iter_mut().zip(seg).zip(w.iter()) {
             *b = (s - m) * wi;
         }
         // the buffers match the plan by construction
@@ -73,7 +74,7 @@ pub fn welch_csd3(
     nfft: usize,
 ) -> (Vec<Complex<f64>>, Vec<f64>, Vec<f64>) {
     let n = u.len().min(v.len());
-    let w = hann(nfft);
+    let w = plans.window(WindowKind::Hann, nfft);
     let norm: f64 = w.iter().map(|x| x * x).sum();
     let fft = plans.complex.plan_fft_forward(nfft);
     let mut uv = vec![Complex::new(0.0, 0.0); nfft];
