@@ -85,3 +85,32 @@ fn both_python_readers_decode_bags_from_their_embedded_schemas() {
         }
     }
 }
+
+#[test]
+fn rosout_carries_the_alarm_changes_for_an_independent_peer() {
+    let out = tmp("rosout.json");
+    let script = format!(
+        "{py} {sub} 16 > {o} & P=$!; sleep 2; {b} diag --idle-timeout 3 > /dev/null & D=$!; \
+         {b} sim --rate 4 --seconds 16 --fault inner-localized --seed 9501 --wait-for-subscriber 10; \
+         wait $D; wait $P",
+        py = python().display(),
+        sub = root().join("tests/py/cyclone_rosout.py").display(),
+        o = out.display(),
+        b = bin(),
+    );
+    let (ok, _, err) = in_netns(&script);
+    assert!(ok, "{err}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap_or_default())
+            .unwrap_or_else(|e| panic!("rosout peer output: {e}"));
+    let lines = v.as_array().cloned().unwrap_or_default();
+    // [level, node name, message]; WARN is 30 in rcl_interfaces/msg/Log
+    assert!(
+        lines.iter().any(|l| l[0] == 30
+            && l[1] == "rigsim_diag"
+            && l[2]
+                .as_str()
+                .is_some_and(|m| m.starts_with("alarm inner-localized"))),
+        "{v}"
+    );
+}

@@ -73,6 +73,29 @@ fn published<T: std::fmt::Debug>(
     })
 }
 
+/// What of the events goes to /rosout, and at which level (analyses are too frequent; the
+/// alarm and /diagnostics carry them).
+fn rosout_line(e: &DiagEvent) -> Option<(ros2_client::ros2::LogLevel, String)> {
+    use ros2_client::ros2::LogLevel::{Info, Warn};
+    Some(match e {
+        DiagEvent::Alarm {
+            verdict,
+            level,
+            t_s,
+            reason,
+        } => (
+            if *level == 0 { Info } else { Warn },
+            format!("alarm {verdict} (level {level}) at t = {t_s:.1} s: {reason}"),
+        ),
+        DiagEvent::Analysis { .. } => return None,
+        DiagEvent::Baseline { source } => (Info, format!("baseline: {source}")),
+        other => (
+            Warn,
+            serde_json::to_string(other).unwrap_or_else(|_| format!("{other:?}")),
+        ),
+    })
+}
+
 /// Runs until `stop`, `seconds` of signal, or the idle timeout; calls `events` for each event.
 /// Returns the number of samples received.
 pub fn run(
@@ -130,6 +153,14 @@ pub fn run(
         .create_publisher::<DiagnosticArray>(&t_diag, None)
         .map_err(dds)?;
     spin(&mut n)?;
+    // every event to the caller, and the ones worth a line to /rosout
+    let node = &n;
+    let mut events = |e: &DiagEvent| {
+        if let Some((level, line)) = rosout_line(e) {
+            ros2_client::rosout!(*node, level, "{line}");
+        }
+        events(e);
+    };
 
     // wake on any of the three readers, or every 100 ms to check stop and idleness
     let mut poll = mio::Poll::new().map_err(DiagError::Wait)?;

@@ -276,11 +276,13 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
                 if late > 1000.0 * block_s {
                     stats.late_blocks += 1;
                     if warned_at.is_none_or(|w| w.elapsed() > Duration::from_secs(5)) {
-                        eprintln!(
-                            "rigsim sim: WARNING: {} late blocks so far ({late:.0} ms behind {factor}x real time): {}",
+                        let line = format!(
+                            "{} late blocks so far ({late:.0} ms behind {factor}x real time): {}",
                             stats.late_blocks,
                             why_late(&cost, block_s / factor)
                         );
+                        eprintln!("rigsim sim: WARNING: {line}");
+                        ros2_client::rosout!(n, ros2_client::ros2::LogLevel::Warn, "{line}");
                         warned_at = Some(Instant::now());
                     }
                 }
