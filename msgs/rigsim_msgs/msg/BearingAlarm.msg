@@ -4,7 +4,7 @@ uint8 WARN=1
 uint8 ERROR=2
 std_msgs/Header header
 uint8 level                     # OK, WARN or ERROR
-uint8 bearing                   # the monitored bearing (see the config's [fault] section)
+uint8 bearing                   # the monitored bearing (numbered as in the config's fault section)
 string fault_class              # none | localized | extended
 string verdict                  # good | inner-localized | outer-localized | inner-extended
 float64 indicator_db            # the deciding indicator, dB over its reference

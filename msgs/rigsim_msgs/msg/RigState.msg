@@ -3,7 +3,7 @@ std_msgs/Header header
 float64 shaft_speed_hz
 float64 load_torque_nm
 string fault_kind               # none | inner-localized | outer-localized | inner-extended
-uint8 fault_bearing             # 0..3, see the config's [fault] section
+uint8 fault_bearing             # 0..3, numbered as in the config's fault section
 float64 fault_onset_s           # simulated time of onset (the bearing is good before)
 float64 fault_size_m            # spall width, or the extended fault's arc length at onset
 float64 fault_depth_m           # spall depth limit, or the extended fault's cavity depth
