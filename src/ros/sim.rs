@@ -103,12 +103,58 @@ fn why_late(cost: &std::collections::VecDeque<(f64, Option<f64>)>, budget_s: f64
     }
 }
 
-fn percentile(v: &mut [f64], p: f64) -> f64 {
-    if v.is_empty() {
-        return 0.0;
+/// Publication lateness in bounded memory (a node may run for weeks): a histogram with bins
+/// 1 % wide from 1 us to 1000 s; quantiles are good to the bin width.
+struct Lateness {
+    bins: Vec<u64>,
+    below: u64,
+    count: u64,
+    max_ms: f64,
+}
+
+impl Lateness {
+    const LOWEST_MS: f64 = 1e-3;
+    const STEP: f64 = 1.01;
+    // ln(1e6) / ln(1.01): 1 us to 1000 s
+    const BINS: usize = 1389;
+
+    fn add(&mut self, ms: f64) {
+        self.count += 1;
+        self.max_ms = self.max_ms.max(ms);
+        if ms < Self::LOWEST_MS {
+            self.below += 1;
+            return;
+        }
+        let k = ((ms / Self::LOWEST_MS).ln() / Self::STEP.ln()) as usize;
+        self.bins[k.min(Self::BINS - 1)] += 1;
     }
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[((v.len() - 1) as f64 * p).round() as usize]
+
+    /// The `q` quantile, ms (the upper edge of its bin; 0 below 1 us).
+    fn quantile(&self, q: f64) -> f64 {
+        let rank = (q * self.count as f64).ceil().max(1.0) as u64;
+        if self.count == 0 || rank <= self.below {
+            return 0.0;
+        }
+        let mut seen = self.below;
+        for (k, n) in self.bins.iter().enumerate() {
+            seen += n;
+            if seen >= rank {
+                return (Self::LOWEST_MS * Self::STEP.powi(k as i32 + 1)).min(self.max_ms);
+            }
+        }
+        self.max_ms
+    }
+}
+
+impl Default for Lateness {
+    fn default() -> Self {
+        Lateness {
+            bins: vec![0; Self::BINS],
+            below: 0,
+            count: 0,
+            max_ms: 0.0,
+        }
+    }
 }
 
 /// Runs the node until `seconds` of simulated time or `stop`.
@@ -235,7 +281,7 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
     // the model's recent cost: (wall, cpu) seconds over the last 20 blocks
     let mut cost: std::collections::VecDeque<(f64, Option<f64>)> = Default::default();
     let t0 = Instant::now();
-    let mut lateness = Vec::new();
+    let mut lateness = Lateness::default();
     let mut stats = SimStats::default();
     let mut warned_at: Option<Instant> = None;
     let result = (|| -> Result<(), SimError> {
@@ -271,7 +317,7 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
                     .saturating_duration_since(deadline)
                     .as_secs_f64()
                     * 1e3;
-                lateness.push(late);
+                lateness.add(late);
                 stats.final_drift_ms = late;
                 if late > 1000.0 * block_s {
                     stats.late_blocks += 1;
@@ -320,9 +366,9 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
     }
     result?;
     stats.simulated_s = stats.blocks as f64 * block_s;
-    stats.lateness_p50_ms = percentile(&mut lateness.clone(), 0.5);
-    stats.lateness_p99_ms = percentile(&mut lateness.clone(), 0.99);
-    stats.lateness_max_ms = lateness.iter().cloned().fold(0.0, f64::max);
+    stats.lateness_p50_ms = lateness.quantile(0.5);
+    stats.lateness_p99_ms = lateness.quantile(0.99);
+    stats.lateness_max_ms = lateness.max_ms;
     // let DDS deliver what is queued before the context goes
     std::thread::sleep(Duration::from_millis(300));
     Ok(stats)
@@ -331,6 +377,25 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn lateness_quantiles_hold_to_the_bin_width_in_fixed_memory() {
+        let mut l = Lateness::default();
+        // 0.01 .. 10 ms, evenly
+        for i in 1..=1000 {
+            l.add(i as f64 * 0.01);
+        }
+        let (p50, p99) = (l.quantile(0.5), l.quantile(0.99));
+        assert!((p50 / 5.0 - 1.0).abs() < 0.011, "{p50}");
+        assert!((p99 / 9.9 - 1.0).abs() < 0.011, "{p99}");
+        assert_eq!(l.max_ms, 10.0);
+        assert_eq!(
+            l.bins.len(),
+            Lateness::BINS,
+            "memory does not grow with the run"
+        );
+        assert_eq!(Lateness::default().quantile(0.99), 0.0);
+    }
 
     #[test]
     fn late_blocks_tell_a_busy_machine_from_a_slow_model() {
