@@ -14,12 +14,7 @@ import cyclonedds.idl.types as t
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from cyclonedds.util import duration
-
-
-@dataclass
-class Time_(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
-    sec: t.int32
-    nanosec: t.uint32
+from ros_types import Time_
 
 
 @dataclass
