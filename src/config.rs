@@ -259,6 +259,19 @@ impl RigConfig {
         file: Option<(&str, &str)>,
         overrides: &[String],
     ) -> Result<Self, ConfigError> {
+        let keyed = overrides
+            .iter()
+            .map(|ov| parse_override(ov).map(|(k, v)| (k, v, format!("override `{ov}`"))))
+            .collect::<Result<Vec<_>, _>>()?;
+        Self::from_keyed(file, &keyed)
+    }
+
+    /// Like [`RigConfig::from_layers`], with the overrides already parsed: `(dotted key,
+    /// value, origin)`, where the origin names the layer in error messages.
+    pub fn from_keyed(
+        file: Option<(&str, &str)>,
+        keyed: &[(String, toml::Value, String)],
+    ) -> Result<Self, ConfigError> {
         let mut value: toml::Value =
             toml::from_str(DEFAULT_TOML).map_err(|e| parse_err("<embedded defaults>", e))?;
         if let Some((origin, text)) = file {
@@ -268,26 +281,9 @@ impl RigConfig {
             check_partial(origin, &user)?;
             merge(&mut value, user);
         }
-        for ov in overrides {
-            let (key, raw) = ov
-                .split_once('=')
-                .ok_or_else(|| ConfigError::Override(ov.clone()))?;
-            let key = key.trim();
-            if key.is_empty() {
-                return Err(ConfigError::Override(ov.clone()));
-            }
-            let raw = raw.trim();
-            let parsed: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {raw}")) {
-                Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(raw.into())),
-                Err(_) => toml::Value::String(raw.to_string()),
-            };
-            let mut nested = parsed;
-            for part in key.split('.').rev() {
-                let mut t = toml::Table::new();
-                t.insert(part.to_string(), nested);
-                nested = toml::Value::Table(t);
-            }
-            check_partial(&format!("override `{ov}`"), &nested)?;
+        for (key, v, origin) in keyed {
+            let nested = nest(key, v.clone());
+            check_partial(origin, &nested)?;
             merge(&mut value, nested);
         }
         let cfg: RigConfig = value
@@ -640,7 +636,7 @@ fn bearing_location(location: &str) -> Option<usize> {
 pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
 
 /// Reads a regular file of at most `max` bytes as UTF-8 (a device or a pipe could be endless).
-fn read_bounded(path: &Path, max: u64) -> std::io::Result<String> {
+pub(crate) fn read_bounded(path: &Path, max: u64) -> std::io::Result<String> {
     use std::io::Read;
     let meta = std::fs::metadata(path)?;
     if !meta.is_file() {
@@ -656,6 +652,34 @@ fn read_bounded(path: &Path, max: u64) -> std::io::Result<String> {
         )));
     }
     Ok(text)
+}
+
+/// `KEY=VALUE` with a TOML value (a bare word is taken as a string).
+fn parse_override(ov: &str) -> Result<(String, toml::Value), ConfigError> {
+    let (key, raw) = ov
+        .split_once('=')
+        .ok_or_else(|| ConfigError::Override(ov.to_string()))?;
+    let key = key.trim();
+    if key.is_empty() {
+        return Err(ConfigError::Override(ov.to_string()));
+    }
+    let raw = raw.trim();
+    let parsed = match toml::from_str::<toml::Table>(&format!("v = {raw}")) {
+        Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(raw.into())),
+        Err(_) => toml::Value::String(raw.to_string()),
+    };
+    Ok((key.to_string(), parsed))
+}
+
+/// `a.b.c` and a value as the table `{a = {b = {c = value}}}`.
+fn nest(key: &str, value: toml::Value) -> toml::Value {
+    let mut nested = value;
+    for part in key.split('.').rev() {
+        let mut t = toml::Table::new();
+        t.insert(part.to_string(), nested);
+        nested = toml::Value::Table(t);
+    }
+    nested
 }
 
 /// Deserializes a partial document against the schema with every field optional, so that a

@@ -33,6 +33,7 @@
 pub mod bag;
 pub mod config;
 pub mod daq;
+pub mod dataset;
 pub mod diag;
 pub mod dsp;
 pub mod flags;

@@ -9,6 +9,8 @@ use rigsim::offline::{SimulateOptions, simulate_to_bag};
 use rigsim::stop::Stop;
 use std::path::PathBuf;
 
+mod cli;
+
 #[derive(Parser)]
 #[command(
     name = "rigsim",
@@ -79,6 +81,10 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         check: Option<PathBuf>,
     },
+    /// Make a labelled dataset: the items of a spec (a grid and/or a random design over
+    /// any config keys), one recording each, and manifest.csv; on every core, resumable,
+    /// shardable over a cluster scheduler.
+    Dataset(cli::dataset::DatasetArgs),
     /// Inspect bags.
     Bag {
         #[command(subcommand)]
@@ -519,6 +525,7 @@ fn run(cli: Cli) -> Result<()> {
             );
             Ok(())
         }
+        Command::Dataset(a) => cli::dataset::run_dataset(a, install_stop),
         Command::Config {
             print_default,
             check,

@@ -38,10 +38,17 @@ pub struct SimulateOptions {
 pub struct RunSummary {
     pub blocks: u64,
     pub simulated_s: f64,
+    /// samples per channel
+    pub samples: u64,
     pub messages: u64,
     pub interrupted: bool,
     /// per sensor
     pub noise_rms_m_s2: Vec<f64>,
+}
+
+/// Blocks in `seconds` of simulation (rounded up to whole blocks).
+pub fn block_count(cfg: &RigConfig, seconds: f64) -> u64 {
+    (seconds * cfg.daq.sample_rate_hz / cfg.daq.block_size as f64).ceil() as u64
 }
 
 /// Runs the simulation into a bag. `stop` ends the run early (Ctrl-C); the bag is finished
@@ -70,7 +77,7 @@ pub fn simulate_to_bag(
     let anchor = opts.anchor_ns;
     bag.write(ch_state, anchor, anchor, &rig_state(cfg, anchor))?;
     let fs = cfg.daq.sample_rate_hz;
-    let total = (opts.seconds * fs / cfg.daq.block_size as f64).ceil() as u64;
+    let total = block_count(cfg, opts.seconds);
     let flush_every = ((fs / cfg.daq.block_size as f64).ceil() as u64).max(1);
     let mut blocks = 0;
     let mut interrupted = false;
@@ -102,6 +109,7 @@ pub fn simulate_to_bag(
     Ok(RunSummary {
         blocks,
         simulated_s: daq.next_sample_index() as f64 / fs,
+        samples: daq.next_sample_index(),
         messages,
         interrupted,
         noise_rms_m_s2: daq.noise_rms(),

@@ -77,25 +77,74 @@ pub fn stamp_ns(anchor_ns: u64, index: u64, sample_rate_hz: f64) -> u64 {
     anchor_ns + (index as f64 / sample_rate_hz * 1e9).round() as u64
 }
 
-/// The ground-truth message of a configuration.
-pub fn rig_state(cfg: &RigConfig, stamp_ns: u64) -> RigState {
+/// What a run really is: the labels of a recording. `RigState` and a dataset's manifest are
+/// both made from this, so they cannot disagree.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GroundTruth {
+    /// `none` or a [`crate::config::FaultKind`] name
+    pub fault_kind: &'static str,
+    /// the failing component: `none` or `bearing0` .. `bearing3`
+    pub fault_component: String,
+    pub fault_bearing: u8,
+    pub fault_onset_s: f64,
+    /// the first sample at or after the onset (the model's sample n is at n / fs); `None`
+    /// for good bearings
+    pub fault_onset_sample_index: Option<u64>,
+    pub fault_size_m: f64,
+    pub fault_depth_m: f64,
+    pub fault_roughness_rms_m: f64,
+    pub fault_growth_per_s: f64,
+    pub shaft_speed_hz: f64,
+    pub load_torque_nm: f64,
+    pub sample_rate_hz: f64,
+    pub seed: u64,
+}
+
+/// The ground truth of a configuration.
+pub fn ground_truth(cfg: &RigConfig) -> GroundTruth {
     let f = &cfg.fault;
     let size = FaultSize::of(f, &BearingGeometry::from_config(&cfg.bearing));
+    let faulty = f.kind.is_fault();
+    GroundTruth {
+        fault_kind: f.kind.as_str(),
+        fault_component: if faulty {
+            format!("bearing{}", f.bearing)
+        } else {
+            "none".into()
+        },
+        fault_bearing: f.bearing as u8,
+        fault_onset_s: f.onset_s,
+        fault_onset_sample_index: faulty
+            .then(|| (f.onset_s * cfg.daq.sample_rate_hz - 1e-9).ceil().max(0.0) as u64),
+        fault_size_m: size.size_m,
+        fault_depth_m: size.depth_m,
+        fault_roughness_rms_m: size.roughness_rms_m,
+        fault_growth_per_s: f.growth_per_s,
+        shaft_speed_hz: cfg.rig.shaft_speed_hz,
+        load_torque_nm: cfg.rig.load_torque_nm,
+        sample_rate_hz: cfg.daq.sample_rate_hz,
+        seed: cfg.seed,
+    }
+}
+
+/// The ground-truth message of a configuration.
+pub fn rig_state(cfg: &RigConfig, stamp_ns: u64) -> RigState {
+    let g = ground_truth(cfg);
     RigState {
         header: Header {
             stamp: Time::from_nanos(stamp_ns),
             frame_id: cfg.daq.frame_id.clone(),
         },
-        shaft_speed_hz: cfg.rig.shaft_speed_hz,
-        load_torque_nm: cfg.rig.load_torque_nm,
-        fault_kind: f.kind.as_str().to_string(),
-        fault_bearing: f.bearing as u8,
-        fault_onset_s: f.onset_s,
-        fault_size_m: size.size_m,
-        fault_depth_m: size.depth_m,
-        fault_roughness_rms_m: size.roughness_rms_m,
-        fault_growth_per_s: f.growth_per_s,
-        seed: cfg.seed,
+        shaft_speed_hz: g.shaft_speed_hz,
+        load_torque_nm: g.load_torque_nm,
+        fault_kind: g.fault_kind.to_string(),
+        fault_bearing: g.fault_bearing,
+        fault_onset_s: g.fault_onset_s,
+        fault_size_m: g.fault_size_m,
+        fault_depth_m: g.fault_depth_m,
+        fault_roughness_rms_m: g.fault_roughness_rms_m,
+        fault_growth_per_s: g.fault_growth_per_s,
+        seed: g.seed,
         config_toml: cfg.to_toml(),
     }
 }
@@ -156,6 +205,20 @@ mod tests {
             stamp_ns(0, 4_800 * 1_000_000, 48_000.0),
             100_000 * 1_000_000_000
         );
+    }
+
+    #[test]
+    fn onset_sample_is_the_first_at_or_after_the_onset() {
+        let mut cfg = RigConfig::default();
+        cfg.fault.kind = crate::config::FaultKind::OuterLocalized;
+        cfg.daq.sample_rate_hz = 48_000.0;
+        for (onset_s, index) in [(0.0, 0), (1.0, 48_000), (0.5 + 0.1 / 48_000.0, 24_001)] {
+            cfg.fault.onset_s = onset_s;
+            assert_eq!(ground_truth(&cfg).fault_onset_sample_index, Some(index));
+        }
+        cfg.fault.kind = crate::config::FaultKind::None;
+        assert_eq!(ground_truth(&cfg).fault_onset_sample_index, None);
+        assert_eq!(ground_truth(&cfg).fault_component, "none");
     }
 
     #[test]

@@ -1,0 +1,3 @@
+//! The command line's own parts (the binary's, not the library's).
+
+pub mod dataset;

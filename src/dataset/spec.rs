@@ -1,0 +1,559 @@
+//! A dataset spec and the plan it expands to, pure: TOML text in, the list of items out.
+//!
+//! ```
+//! use rigsim::dataset::spec::Plan;
+//! let plan = Plan::from_toml("spec.toml", r#"
+//!     seconds = 1.0
+//!     [grid]
+//!     "fault.kind" = ["none", "outer-localized"]
+//!     seed = [1, 2]
+//! "#, None).expect("a valid spec");
+//! assert_eq!(plan.items.len(), 4);
+//! assert_eq!(plan.axes, ["fault.kind", "seed"]);
+//! ```
+
+use super::DatasetError;
+use crate::config::RigConfig;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Deserialize;
+use sha2::{Digest, Sha256};
+use std::collections::BTreeMap;
+use toml::Value;
+
+/// The largest plan (items) a spec may expand to; a typo in a grid should not plan a
+/// billion recordings.
+pub const MAX_ITEMS: usize = 1_000_000;
+
+/// The key of an axis that sets the item's simulated seconds rather than a config field.
+pub const SECONDS_KEY: &str = "seconds";
+
+/// The spec file as written.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SpecFile {
+    /// simulated seconds per item (an axis `seconds` overrides it)
+    #[serde(default = "one_second")]
+    seconds: f64,
+    /// the spec's own seed: draws of the random design
+    #[serde(default)]
+    seed: u64,
+    /// a base configuration file, relative to the spec's folder
+    config: Option<String>,
+    /// stamp of every item's first sample, ns since the Unix epoch (fixed, so the same spec
+    /// gives the same bytes)
+    #[serde(default)]
+    start_time_ns: u64,
+    /// topic namespace of the bags
+    #[serde(default = "rig_namespace")]
+    namespace: String,
+    #[serde(default)]
+    base: toml::Table,
+    #[serde(default)]
+    grid: toml::Table,
+    #[serde(default)]
+    random: toml::Table,
+}
+
+fn one_second() -> f64 {
+    1.0
+}
+
+fn rig_namespace() -> String {
+    "/rig".into()
+}
+
+/// A distribution of the random design.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Draw {
+    /// uniform in [lo, hi]
+    Uniform(f64, f64),
+    /// log-uniform in [lo, hi], both > 0 (sizes, speeds: equal weight per octave)
+    LogUniform(f64, f64),
+    /// an integer in [lo, hi], each equally likely
+    Integer(i64, i64),
+    /// one of the values, each equally likely
+    Choice(Vec<Value>),
+}
+
+const DRAWS: &str = "`{ uniform = [lo, hi] }`, `{ log_uniform = [lo, hi] }`, \
+                     `{ integer = [lo, hi] }` or `{ choice = [a, b, ...] }`";
+
+impl Draw {
+    fn parse(key: &str, t: &toml::Table) -> Result<Self, DatasetError> {
+        let bad = |why: String| DatasetError::Spec {
+            key: format!("random.\"{key}\""),
+            message: why,
+        };
+        if t.len() != 1 {
+            return Err(bad(format!("must be exactly one of {DRAWS}")));
+        }
+        let (kind, v) = t
+            .iter()
+            .next()
+            .ok_or_else(|| bad(format!("one of {DRAWS}")))?;
+        let pair = |v: &Value| -> Result<(f64, f64), DatasetError> {
+            let a = v.as_array().filter(|a| a.len() == 2);
+            let num = |x: &Value| x.as_float().or_else(|| x.as_integer().map(|i| i as f64));
+            match a.map(|a| (num(&a[0]), num(&a[1]))) {
+                Some((Some(lo), Some(hi))) if lo.is_finite() && hi.is_finite() && lo <= hi => {
+                    Ok((lo, hi))
+                }
+                _ => Err(bad(format!(
+                    "`{kind}` needs [lo, hi]: two finite numbers with lo <= hi"
+                ))),
+            }
+        };
+        match kind.as_str() {
+            "uniform" => pair(v).map(|(lo, hi)| Draw::Uniform(lo, hi)),
+            "log_uniform" => {
+                let (lo, hi) = pair(v)?;
+                if lo <= 0.0 {
+                    return Err(bad("`log_uniform` needs lo > 0".into()));
+                }
+                Ok(Draw::LogUniform(lo, hi))
+            }
+            "integer" => {
+                let a = v.as_array().filter(|a| a.len() == 2);
+                match a.map(|a| (a[0].as_integer(), a[1].as_integer())) {
+                    Some((Some(lo), Some(hi))) if lo <= hi => Ok(Draw::Integer(lo, hi)),
+                    _ => Err(bad(
+                        "`integer` needs [lo, hi]: two integers, lo <= hi".into()
+                    )),
+                }
+            }
+            "choice" => match v.as_array() {
+                Some(a) if !a.is_empty() => Ok(Draw::Choice(a.clone())),
+                _ => Err(bad("`choice` needs a non-empty list".into())),
+            },
+            other => Err(bad(format!("`{other}` is not a distribution: use {DRAWS}"))),
+        }
+    }
+
+    fn sample(&self, rng: &mut ChaCha8Rng) -> Value {
+        match self {
+            Draw::Uniform(lo, hi) => Value::Float(lo + (hi - lo) * rng.random::<f64>()),
+            Draw::LogUniform(lo, hi) => {
+                Value::Float((lo.ln() + (hi.ln() - lo.ln()) * rng.random::<f64>()).exp())
+            }
+            Draw::Integer(lo, hi) => Value::Integer(rng.random_range(*lo..=*hi)),
+            Draw::Choice(v) => v[rng.random_range(0..v.len())].clone(),
+        }
+    }
+}
+
+/// One recording of the dataset.
+#[derive(Debug, Clone)]
+pub struct Item {
+    /// position in the plan (shards and the manifest's row order follow it)
+    pub index: usize,
+    /// stable name: a hash of everything that makes the recording's bytes
+    pub id: String,
+    /// the swept values, in the order of [`Plan::axes`]
+    pub values: Vec<Value>,
+    pub seconds: f64,
+    pub cfg: RigConfig,
+    /// sha256 of the item's configuration as TOML (the text its `RigState` carries)
+    pub config_sha256: String,
+}
+
+/// The items of a spec, checked.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    /// the swept keys: the grid's (sorted), then the random design's (sorted)
+    pub axes: Vec<String>,
+    pub items: Vec<Item>,
+    pub start_time_ns: u64,
+    pub namespace: String,
+}
+
+/// Leaves of a table as dotted keys: `[grid] fault.kind = [...]` and
+/// `[grid] "fault.kind" = [...]` are the same axis. `leaf` says where a table stops being a
+/// path (a distribution table is a leaf).
+fn flatten(
+    prefix: &str,
+    t: &toml::Table,
+    leaf: &dyn Fn(&toml::Table) -> bool,
+) -> Vec<(String, Value)> {
+    let mut out = Vec::new();
+    for (k, v) in t {
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        match v {
+            Value::Table(sub) if !leaf(sub) => out.extend(flatten(&key, sub, leaf)),
+            _ => out.push((key, v.clone())),
+        }
+    }
+    out
+}
+
+fn is_distribution(t: &toml::Table) -> bool {
+    t.len() == 1
+        && t.keys()
+            .all(|k| matches!(k.as_str(), "uniform" | "log_uniform" | "integer" | "choice"))
+}
+
+/// A value as one CSV/plan cell: strings bare, everything else as inline TOML.
+pub fn cell(v: &Value) -> String {
+    match v {
+        Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    hex(&Sha256::digest(bytes))
+}
+
+pub fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+impl Plan {
+    /// Expands a spec. `origin` names it in errors; `base_config` is the text of the file
+    /// the spec's `config` key names, read by the caller (`None`: the spec names none).
+    pub fn from_toml(
+        origin: &str,
+        text: &str,
+        base_config: Option<(&str, &str)>,
+    ) -> Result<Plan, DatasetError> {
+        let spec: SpecFile = toml::from_str(text).map_err(|e| DatasetError::Spec {
+            key: origin.to_string(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        if spec.config.is_some() != base_config.is_some() {
+            return Err(DatasetError::Spec {
+                key: "config".into(),
+                message: "the base configuration file was not read".into(),
+            });
+        }
+        crate::stream::check_namespace(&spec.namespace).map_err(|e| DatasetError::Spec {
+            key: "namespace".into(),
+            message: e.to_string(),
+        })?;
+        let base: Vec<(String, Value, String)> = spec
+            .base
+            .iter()
+            .map(|(k, v)| (k.clone(), v.clone(), format!("{origin} [base] `{k}`")))
+            .collect();
+
+        let grid = flatten("", &spec.grid, &|_| false);
+        for (k, v) in &grid {
+            match v.as_array() {
+                Some(a) if !a.is_empty() => {}
+                _ => {
+                    return Err(DatasetError::Spec {
+                        key: format!("grid.\"{k}\""),
+                        message: "a grid axis is a non-empty list of values".into(),
+                    });
+                }
+            }
+        }
+        let mut count = None;
+        let mut draws = Vec::new();
+        for (k, v) in flatten("", &spec.random, &is_distribution) {
+            if k == "count" {
+                count =
+                    Some(
+                        v.as_integer()
+                            .filter(|&c| c > 0)
+                            .ok_or_else(|| DatasetError::Spec {
+                                key: "random.count".into(),
+                                message: format!("{v}: the number of draws, an integer >= 1"),
+                            })? as usize,
+                    );
+                continue;
+            }
+            let t = v.as_table().ok_or_else(|| DatasetError::Spec {
+                key: format!("random.\"{k}\""),
+                message: format!("must be one of {DRAWS}"),
+            })?;
+            let d = Draw::parse(&k, t)?;
+            draws.push((k, d));
+        }
+        let count = match (count, draws.is_empty()) {
+            (None, false) => {
+                return Err(DatasetError::Spec {
+                    key: "random.count".into(),
+                    message: "a random design needs `count`, the number of draws".into(),
+                });
+            }
+            (c, _) => c.unwrap_or(1),
+        };
+        let mut axes: Vec<String> = grid.iter().map(|(k, _)| k.clone()).collect();
+        for (k, _) in &draws {
+            if axes.contains(k) {
+                return Err(DatasetError::Spec {
+                    key: k.clone(),
+                    message: "is both a grid axis and a random one".into(),
+                });
+            }
+            axes.push(k.clone());
+        }
+
+        let points: usize = grid
+            .iter()
+            .map(|(_, v)| v.as_array().map_or(1, Vec::len))
+            .try_fold(1usize, |acc, n| acc.checked_mul(n))
+            .and_then(|p| p.checked_mul(count))
+            .filter(|&n| n <= MAX_ITEMS)
+            .ok_or_else(|| DatasetError::Spec {
+                key: "grid".into(),
+                message: format!("the spec expands to more than {MAX_ITEMS} items"),
+            })?;
+
+        let mut items = Vec::with_capacity(points);
+        let mut errors = Vec::new();
+        let mut seen: BTreeMap<String, usize> = BTreeMap::new();
+        for index in 0..points {
+            // the grid's last axis varies fastest, then the draws of one grid point
+            let mut rest = index / count;
+            let mut values = vec![Value::Boolean(false); grid.len()];
+            for (slot, (_, v)) in values.iter_mut().zip(&grid).rev() {
+                let a = v.as_array().map(Vec::as_slice).unwrap_or(&[]);
+                *slot = a[rest % a.len()].clone();
+                rest /= a.len();
+            }
+            let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
+            rng.set_stream(index as u64);
+            values.extend(draws.iter().map(|(_, d)| d.sample(&mut rng)));
+            match build_item(origin, index, &axes, values, &spec, &base, base_config) {
+                Ok(item) => {
+                    if let Some(&first) = seen.get(&item.id) {
+                        errors.push(format!(
+                            "items {first} and {index} are the same recording (id {}): \
+                             make the axes differ, e.g. by seed",
+                            item.id
+                        ));
+                    }
+                    seen.insert(item.id.clone(), index);
+                    items.push(item);
+                }
+                Err(e) => errors.push(e),
+            }
+            if errors.len() >= 10 {
+                break;
+            }
+        }
+        if !errors.is_empty() {
+            return Err(DatasetError::Items(errors));
+        }
+        Ok(Plan {
+            axes,
+            items,
+            start_time_ns: spec.start_time_ns,
+            namespace: spec.namespace,
+        })
+    }
+
+    /// What makes a dataset folder this dataset: the axes, the items and the output format.
+    pub fn fingerprint(&self, format: &str) -> String {
+        let mut h = Sha256::new();
+        h.update(format.as_bytes());
+        for a in &self.axes {
+            h.update(b"\naxis ");
+            h.update(a.as_bytes());
+        }
+        for it in &self.items {
+            h.update(b"\n");
+            h.update(it.id.as_bytes());
+        }
+        hex(&h.finalize())
+    }
+}
+
+fn describe(axes: &[String], values: &[Value]) -> String {
+    axes.iter()
+        .zip(values)
+        .map(|(k, v)| format!("{k}={v}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn build_item(
+    origin: &str,
+    index: usize,
+    axes: &[String],
+    values: Vec<Value>,
+    spec: &SpecFile,
+    base: &[(String, Value, String)],
+    base_config: Option<(&str, &str)>,
+) -> Result<Item, String> {
+    let what = describe(axes, &values);
+    let mut layers = base.to_vec();
+    let mut seconds = spec.seconds;
+    for (k, v) in axes.iter().zip(&values) {
+        if k == SECONDS_KEY {
+            seconds = v
+                .as_float()
+                .or_else(|| v.as_integer().map(|i| i as f64))
+                .unwrap_or(f64::NAN);
+        } else {
+            layers.push((k.clone(), v.clone(), format!("{origin} item {index} `{k}`")));
+        }
+    }
+    if !(seconds.is_finite() && seconds > 0.0 && seconds <= 86_400.0) {
+        return Err(format!(
+            "item {index} ({what}): seconds = {seconds}: must be a number in (0, 86400]"
+        ));
+    }
+    let cfg = RigConfig::from_keyed(base_config, &layers)
+        .map_err(|e| format!("item {index} ({what}): {e}"))?;
+    let toml_text = cfg.to_toml();
+    let config_sha256 = sha256_hex(toml_text.as_bytes());
+    let id = sha256_hex(
+        format!(
+            "{toml_text}\nseconds={seconds}\nstart_time_ns={}\nnamespace={}",
+            spec.start_time_ns, spec.namespace
+        )
+        .as_bytes(),
+    )[..16]
+        .to_string();
+    Ok(Item {
+        index,
+        id,
+        values,
+        seconds,
+        cfg,
+        config_sha256,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plan(text: &str) -> Result<Plan, DatasetError> {
+        Plan::from_toml("spec", text, None)
+    }
+
+    #[test]
+    fn the_grid_is_the_cartesian_product_last_axis_fastest() {
+        let p = plan(
+            r#"
+            [grid]
+            "fault.kind" = ["none", "inner-localized", "outer-localized", "inner-extended"]
+            seed = [1, 2]
+            "#,
+        )
+        .expect("valid");
+        assert_eq!(p.items.len(), 8);
+        let cells: Vec<String> = p
+            .items
+            .iter()
+            .map(|i| describe(&p.axes, &i.values))
+            .collect();
+        assert_eq!(cells[0], r#"fault.kind="none", seed=1"#);
+        assert_eq!(cells[1], r#"fault.kind="none", seed=2"#);
+        assert_eq!(cells[7], r#"fault.kind="inner-extended", seed=2"#);
+        assert_eq!(p.items[7].cfg.seed, 2);
+        assert_eq!(p.items[7].cfg.fault.kind.as_str(), "inner-extended");
+        // ids differ and do not depend on the position in the plan
+        let again = plan(
+            r#"
+            [grid]
+            seed = [2]
+            "fault.kind" = ["inner-extended"]
+            "#,
+        )
+        .expect("valid");
+        assert_eq!(again.items[0].id, p.items[7].id);
+    }
+
+    #[test]
+    fn nested_and_quoted_keys_are_the_same_axis() {
+        let a = plan("[grid]\nfault.kind = [\"none\"]\n[base]\ndaq.snr_db = 12.0").expect("ok");
+        let b =
+            plan("[grid]\n\"fault.kind\" = [\"none\"]\n[base]\n\"daq.snr_db\" = 12.0").expect("ok");
+        assert_eq!(a.axes, b.axes);
+        assert_eq!(a.items[0].id, b.items[0].id);
+        assert_eq!(a.items[0].cfg.daq.snr_db, 12.0);
+    }
+
+    #[test]
+    fn random_draws_are_reproducible_and_in_range() {
+        let text = r#"
+            seed = 7
+            [grid]
+            "fault.kind" = ["outer-localized", "inner-localized"]
+            [random]
+            count = 5
+            "fault.spall_width_m" = { log_uniform = [0.5e-3, 2e-3] }
+            "seed" = { integer = [0, 1000] }
+            "#;
+        let a = plan(text).expect("valid");
+        let b = plan(text).expect("valid");
+        assert_eq!(a.items.len(), 10);
+        for (x, y) in a.items.iter().zip(&b.items) {
+            assert_eq!(x.id, y.id);
+            let w = x.cfg.fault.spall_width_m;
+            assert!((0.5e-3..=2e-3).contains(&w), "{w}");
+            assert!(x.cfg.seed <= 1000);
+        }
+        // draws differ between items, and another spec seed gives other draws
+        let widths: std::collections::BTreeSet<u64> = a
+            .items
+            .iter()
+            .map(|i| i.cfg.fault.spall_width_m.to_bits())
+            .collect();
+        assert_eq!(widths.len(), 10);
+        let c = plan(&text.replace("seed = 7", "seed = 8")).expect("valid");
+        assert_ne!(a.items[0].id, c.items[0].id);
+    }
+
+    #[test]
+    fn bad_specs_name_what_is_wrong() {
+        let cases = [
+            ("[grid]\n\"fault.kind\" = []", "non-empty list"),
+            ("[grid]\n\"fault.kind\" = \"none\"", "non-empty list"),
+            ("[random]\n\"seed\" = { integer = [0, 9] }", "needs `count`"),
+            (
+                "[random]\ncount = 2\n\"seed\" = { normal = [0, 9] }",
+                "must be one of",
+            ),
+            (
+                "[random]\ncount = 2\n\"x\" = { log_uniform = [0, 9] }",
+                "lo > 0",
+            ),
+            ("[random]\ncount = 0", "integer >= 1"),
+            ("speed = 3", "unknown field"),
+            (
+                "[grid]\n\"fault.kind\" = [\"inner\"]",
+                "item 0 (fault.kind=\"inner\")",
+            ),
+            (
+                "[grid]\n\"bearing.clearance_m\" = [-1.0]",
+                "bearing.clearance_m",
+            ),
+            (
+                "[grid]\nseconds = [1, -2]",
+                "item 1 (seconds=-2): seconds = -2",
+            ),
+            (
+                "[grid]\n\"daq.snr_db\" = [12.0, 12.0]",
+                "items 0 and 1 are the same",
+            ),
+            (
+                "[grid]\na = [1,2,3,4,5,6,7,8,9,10]\nb = [1,2,3,4,5,6,7,8,9,10]\nc = [1,2,3,4,5,6,7,8,9,10]\nd = [1,2,3,4,5,6,7,8,9,10]\ne = [1,2,3,4,5,6,7,8,9,10]\nf = [1,2,3,4,5,6,7,8,9,10]\ng = [1,2]",
+                "more than",
+            ),
+            ("namespace = \"rig\"", "namespace"),
+        ];
+        for (text, want) in cases {
+            let e = plan(text).expect_err(text).to_string();
+            assert!(e.contains(want), "{text}: {e}");
+        }
+    }
+
+    #[test]
+    fn the_fingerprint_follows_items_and_format() {
+        let a = plan("[grid]\nseed = [1, 2]").expect("ok");
+        let b = plan("[grid]\nseed = [1, 3]").expect("ok");
+        assert_eq!(a.fingerprint("mcap"), a.fingerprint("mcap"));
+        assert_ne!(a.fingerprint("mcap"), a.fingerprint("npy"));
+        assert_ne!(a.fingerprint("mcap"), b.fingerprint("mcap"));
+    }
+}

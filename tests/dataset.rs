@@ -1,0 +1,483 @@
+//! `rigsim dataset`: the same bytes whatever the jobs and the shards, resumable after a
+//! kill, damaged items redone, labels equal to the bags' `RigState`, `.npy` equal to MCAP.
+
+mod common;
+
+use common::{python, rigsim, run_ok, temp_dir};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+/// Eight items, one second each, one of every fault kind with two seeds.
+const SPEC: &str = r#"
+seconds = 1.0
+seed = 7
+[base]
+"daq.snr_db" = 12.0
+[grid]
+"fault.kind" = ["none", "inner-localized", "outer-localized", "inner-extended"]
+"seed" = [1, 2]
+"#;
+
+fn write_spec(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    p
+}
+
+fn dataset(spec: &Path, out: &Path, args: &[&str]) -> Output {
+    run_ok(
+        rigsim()
+            .arg("dataset")
+            .arg(spec)
+            .arg("--out")
+            .arg(out)
+            .args(args),
+    )
+}
+
+/// Every file of a folder (recursively) by its relative path.
+fn contents(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    fn walk(base: &Path, d: &Path, out: &mut BTreeMap<String, Vec<u8>>) {
+        let entries = std::fs::read_dir(d).unwrap_or_else(|e| panic!("{}: {e}", d.display()));
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk(base, &p, out);
+            } else {
+                let rel = p.strip_prefix(base).map(|r| r.display().to_string());
+                let bytes = std::fs::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+                out.insert(rel.unwrap_or_default(), bytes);
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    walk(dir, dir, &mut out);
+    out
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+fn manifest(dir: &Path, name: &str) -> Vec<BTreeMap<String, String>> {
+    let p = dir.join(name);
+    let mut rd = csv::Reader::from_path(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    let header: Vec<String> = rd
+        .headers()
+        .unwrap_or_else(|e| panic!("{e}"))
+        .iter()
+        .map(str::to_string)
+        .collect();
+    rd.records()
+        .map(|r| {
+            let r = r.unwrap_or_else(|e| panic!("{e}"));
+            header
+                .iter()
+                .cloned()
+                .zip(r.iter().map(str::to_string))
+                .collect()
+        })
+        .collect()
+}
+
+#[test]
+fn jobs_and_shards_give_the_same_bytes() {
+    let tmp = temp_dir("dataset-same");
+    let spec = write_spec(tmp.path(), "spec.toml", SPEC);
+    let one = tmp.path().join("one");
+    let two = tmp.path().join("two");
+    dataset(&spec, &one, &["--jobs", "1"]);
+    dataset(&spec, &two, &["--jobs", "2"]);
+    let a = contents(&one);
+    assert_eq!(
+        a.len(),
+        8 + 2,
+        "8 bags, dataset.json, manifest.csv: {:?}",
+        a.keys()
+    );
+    assert_eq!(a, contents(&two), "--jobs 1 and --jobs 2 differ");
+    let rows = manifest(&one, "manifest.csv");
+    assert_eq!(rows.len(), 8);
+    assert_eq!(rows[7]["axis.fault.kind"], "inner-extended");
+    assert_eq!(rows[7]["axis.seed"], "2");
+
+    // three shards, one of them chosen by a Kubernetes index, one by a Slurm array task
+    // counted from 1, merged: the same folder as the whole run
+    let sharded = tmp.path().join("sharded");
+    dataset(&spec, &sharded, &["--shard", "0/3", "--jobs", "2"]);
+    run_ok(
+        rigsim()
+            .args(["dataset"])
+            .arg(&spec)
+            .arg("--out")
+            .arg(&sharded)
+            .args(["--shard-count", "3"])
+            .env("JOB_COMPLETION_INDEX", "1"),
+    );
+    run_ok(
+        rigsim()
+            .args(["dataset"])
+            .arg(&spec)
+            .arg("--out")
+            .arg(&sharded)
+            .env("SLURM_ARRAY_TASK_ID", "3")
+            .env("SLURM_ARRAY_TASK_MIN", "1")
+            .env("SLURM_ARRAY_TASK_COUNT", "3"),
+    );
+    let parts: Vec<String> = contents(&sharded)
+        .into_keys()
+        .filter(|k| k.starts_with("manifest."))
+        .collect();
+    assert_eq!(
+        parts,
+        [
+            "manifest.0-of-3.csv",
+            "manifest.1-of-3.csv",
+            "manifest.2-of-3.csv"
+        ]
+    );
+    let part1 = manifest(&sharded, "manifest.1-of-3.csv");
+    let ids: Vec<&str> = part1.iter().map(|r| r["id"].as_str()).collect();
+    assert_eq!(ids, [&rows[1]["id"], &rows[4]["id"], &rows[7]["id"]]);
+    run_ok(rigsim().args(["dataset", "merge"]).arg(&sharded));
+    let mut merged = contents(&sharded);
+    merged.retain(|k, _| !k.starts_with("manifest.") || k == "manifest.csv");
+    assert_eq!(a, merged, "merged shards differ from the whole run");
+
+    // the scheduler's variables select what --shard selects
+    let plan = |envs: &[(&str, &str)], args: &[&str]| -> String {
+        let mut c = rigsim();
+        c.arg("dataset").arg(&spec).arg("--plan").args(args);
+        for (k, v) in envs {
+            c.env(k, v);
+        }
+        text(&run_ok(&mut c).stdout)
+    };
+    for i in 0..3 {
+        let by_flag = plan(&[], &["--shard", &format!("{i}/3")]);
+        let k8s = plan(
+            &[("JOB_COMPLETION_INDEX", &i.to_string())],
+            &["--shard-count", "3"],
+        );
+        let slurm = plan(
+            &[
+                ("SLURM_ARRAY_TASK_ID", &i.to_string()),
+                ("SLURM_ARRAY_TASK_COUNT", "3"),
+            ],
+            &[],
+        );
+        assert_eq!(by_flag, k8s);
+        assert_eq!(by_flag, slurm);
+        assert!(by_flag.contains("in shard"), "{by_flag}");
+    }
+}
+
+#[test]
+fn merge_names_missing_and_damaged_items() {
+    let tmp = temp_dir("dataset-merge");
+    let spec = write_spec(tmp.path(), "spec.toml", SPEC);
+    let dir = tmp.path().join("ds");
+    dataset(&spec, &dir, &["--shard", "0/2"]);
+    let out = rigsim()
+        .args(["dataset", "merge"])
+        .arg(&dir)
+        .output()
+        .expect("runs");
+    let err = text(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        err.contains("4 planned items are missing") && err.contains("shard 1/2"),
+        "{err}"
+    );
+    dataset(&spec, &dir, &["--shard", "1/2"]);
+    // a shard of another count holding the same items is a duplicate, named
+    let dup = std::fs::read(dir.join("manifest.0-of-2.csv")).expect("part");
+    std::fs::write(dir.join("manifest.0-of-3.csv"), dup).expect("write");
+    let out = rigsim()
+        .args(["dataset", "merge"])
+        .arg(&dir)
+        .output()
+        .expect("runs");
+    let err = text(&out.stderr);
+    assert!(err.contains("4 items are in more than one part"), "{err}");
+    std::fs::remove_file(dir.join("manifest.0-of-3.csv")).expect("rm");
+    // a bag changed after its shard finished is named
+    let rows = manifest(&dir, "manifest.1-of-2.csv");
+    let victim = dir.join(&rows[0]["file"]);
+    let mut b = std::fs::read(&victim).expect("bag");
+    let mid = b.len() / 2;
+    b[mid] ^= 0x55;
+    std::fs::write(&victim, b).expect("write");
+    let out = rigsim()
+        .args(["dataset", "merge"])
+        .arg(&dir)
+        .output()
+        .expect("runs");
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("1 files are missing or differ") && err.contains(&rows[0]["file"]),
+        "{err}"
+    );
+    // the shard's rerun redoes it, and merge succeeds
+    let out = dataset(&spec, &dir, &["--shard", "1/2"]);
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("3 already complete, 1 written (1 redone)"),
+        "{err}"
+    );
+    run_ok(rigsim().args(["dataset", "merge"]).arg(&dir));
+    assert_eq!(manifest(&dir, "manifest.csv").len(), 8);
+}
+
+fn journal_rows(dir: &Path) -> usize {
+    std::fs::read_to_string(dir.join("journal.0-of-1.csv"))
+        .map(|t| {
+            t.lines()
+                .skip(1)
+                .filter(|l| l.ends_with(|c: char| c.is_ascii_hexdigit()))
+                .count()
+        })
+        .unwrap_or(0)
+}
+
+fn modified(p: &Path) -> std::time::SystemTime {
+    std::fs::metadata(p)
+        .and_then(|m| m.modified())
+        .unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+#[test]
+fn a_killed_run_resumes_to_the_same_bytes_and_a_damaged_item_is_redone() {
+    let tmp = temp_dir("dataset-kill");
+    // longer items, so the kill lands in the middle of the run
+    let spec_text = SPEC.replace("seconds = 1.0", "seconds = 3.0");
+    let spec = write_spec(tmp.path(), "spec.toml", &spec_text);
+    let reference = tmp.path().join("reference");
+    dataset(&spec, &reference, &["--jobs", "2"]);
+
+    let dir = tmp.path().join("killed");
+    let mut child = rigsim()
+        .arg("dataset")
+        .arg(&spec)
+        .arg("--out")
+        .arg(&dir)
+        .args(["--jobs", "1"])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("starts");
+    let t0 = Instant::now();
+    while journal_rows(&dir) < 3 && t0.elapsed() < Duration::from_secs(120) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.kill().expect("SIGKILL");
+    let _ = child.wait();
+    let complete = journal_rows(&dir);
+    assert!((3..8).contains(&complete), "killed after {complete} items");
+    let rows = std::fs::read_to_string(dir.join("journal.0-of-1.csv")).expect("journal");
+    let done_files: Vec<(PathBuf, std::time::SystemTime)> = rows
+        .lines()
+        .skip(1)
+        .filter_map(|l| l.split(',').nth(1))
+        .map(|f| (dir.join(f), modified(&dir.join(f))))
+        .collect();
+    assert_eq!(done_files.len(), complete);
+
+    let out = dataset(&spec, &dir, &["--jobs", "2"]);
+    let err = text(&out.stderr);
+    assert!(
+        err.contains(&format!(
+            "{complete} already complete, {} written",
+            8 - complete
+        )),
+        "{err}"
+    );
+    for (p, t) in &done_files {
+        assert_eq!(modified(p), *t, "{} was redone", p.display());
+    }
+    assert_eq!(
+        contents(&reference),
+        contents(&dir),
+        "the resumed run differs"
+    );
+
+    // a damaged bag is found by its hash and redone; the others are not touched
+    let rows = manifest(&dir, "manifest.csv");
+    let victim = dir.join(&rows[2]["file"]);
+    let mut b = std::fs::read(&victim).expect("bag");
+    let at = b.len() / 3;
+    b[at] ^= 0x01;
+    std::fs::write(&victim, b).expect("write");
+    let out = dataset(&spec, &dir, &[]);
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("7 already complete, 1 written (1 redone)"),
+        "{err}"
+    );
+    assert_eq!(contents(&reference), contents(&dir));
+}
+
+#[test]
+fn ctrl_c_stops_cleanly_and_another_spec_is_refused() {
+    let tmp = temp_dir("dataset-int");
+    let spec_text = SPEC.replace("seconds = 1.0", "seconds = 3.0");
+    let spec = write_spec(tmp.path(), "spec.toml", &spec_text);
+    let dir = tmp.path().join("ds");
+    let child = rigsim()
+        .arg("dataset")
+        .arg(&spec)
+        .arg("--out")
+        .arg(&dir)
+        .args(["--jobs", "1"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("starts");
+    let t0 = Instant::now();
+    while journal_rows(&dir) < 1 && t0.elapsed() < Duration::from_secs(120) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let pid = child.id().to_string();
+    run_ok(Command::new("kill").args(["-INT", &pid]));
+    let out = child.wait_with_output().expect("ends");
+    let err = text(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        err.contains("interrupted:") && err.contains("run the same command again"),
+        "{err}"
+    );
+    let left: Vec<String> = contents(&dir)
+        .into_keys()
+        .filter(|k| k.contains(".partial"))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+    assert!(!dir.join("manifest.csv").exists());
+
+    // another spec in the same folder is refused, and --force makes it anew
+    let other = write_spec(tmp.path(), "other.toml", &SPEC.replace("[1, 2]", "[3]"));
+    let out = rigsim()
+        .arg("dataset")
+        .arg(&other)
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .expect("runs");
+    let err = text(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("holds another dataset"),
+        "{err}"
+    );
+    dataset(&other, &dir, &["--force"]);
+    let files = contents(&dir);
+    assert_eq!(files.len(), 4 + 2, "{:?}", files.keys());
+    // a folder that is no dataset is refused too
+    let foreign = tmp.path().join("foreign");
+    std::fs::create_dir_all(&foreign).expect("mkdir");
+    std::fs::write(foreign.join("notes.txt"), "mine").expect("write");
+    let out = rigsim()
+        .arg("dataset")
+        .arg(&other)
+        .arg("--out")
+        .arg(&foreign)
+        .output()
+        .expect("runs");
+    assert!(text(&out.stderr).contains("holds no dataset.json"));
+}
+
+#[test]
+fn labels_equal_the_rig_state_and_npy_equals_mcap() {
+    let tmp = temp_dir("dataset-labels");
+    // a second sensor and a late onset, so both show in the labels and the arrays
+    let spec_text = format!(
+        "{SPEC}\"fault.onset_s\" = [0.25]\n\
+         [[base.sensor]]\nname = \"housing0\"\nlocation = \"bearing0\"\nframe_id = \"b0\"\n"
+    );
+    let spec = write_spec(tmp.path(), "spec.toml", &spec_text);
+    let mcap = tmp.path().join("mcap");
+    let npy = tmp.path().join("npy");
+    dataset(&spec, &mcap, &[]);
+    dataset(&spec, &npy, &["--format", "npy"]);
+    let rows = manifest(&mcap, "manifest.csv");
+    assert_eq!(rows.len(), 8);
+    for r in &rows {
+        let rec = rigsim::bag::read::read_recording(&mcap.join(&r["file"]))
+            .unwrap_or_else(|e| panic!("{e}"));
+        let s = rec.state.expect("a state message");
+        let num = |k: &str| -> f64 { r[k].parse().unwrap_or_else(|_| panic!("{k}: {}", r[k])) };
+        assert_eq!(r["fault_kind"], s.fault_kind);
+        assert_eq!(num("fault_bearing"), s.fault_bearing as f64);
+        // the manifest prints the shortest text that reads back to the same f64: exact
+        assert_eq!(num("fault_size_m"), s.fault_size_m);
+        assert_eq!(num("fault_depth_m"), s.fault_depth_m);
+        assert_eq!(num("fault_roughness_rms_m"), s.fault_roughness_rms_m);
+        assert_eq!(num("fault_onset_s"), s.fault_onset_s);
+        assert_eq!(num("shaft_speed_hz"), s.shaft_speed_hz);
+        assert_eq!(num("load_torque_nm"), s.load_torque_nm);
+        assert_eq!(num("seed"), s.seed as f64);
+        assert_eq!(
+            r["config_sha256"],
+            rigsim::dataset::spec::sha256_hex(s.config_toml.as_bytes())
+        );
+        let fs = rec.accel[0].sample_rate_hz;
+        assert_eq!(num("sample_rate_hz"), fs);
+        let n: usize = rec.accel.iter().map(|b| b.samples.len()).sum();
+        assert_eq!(num("sample_count"), n as f64);
+        assert_eq!(r["sensors"], "bearing1 housing0");
+        if s.fault_kind == "none" {
+            assert_eq!(r["fault_component"], "none");
+            assert_eq!(r["fault_onset_sample_index"], "");
+        } else {
+            assert_eq!(r["fault_component"], format!("bearing{}", s.fault_bearing));
+            assert_eq!(
+                num("fault_onset_sample_index"),
+                (s.fault_onset_s * fs).ceil()
+            );
+        }
+    }
+    let npy_rows = manifest(&npy, "manifest.csv");
+    for (a, b) in rows.iter().zip(&npy_rows) {
+        assert_eq!(a["id"], b["id"]);
+        assert_eq!(b["file"], format!("{}/meta.json", a["id"]));
+    }
+    let out = run_ok(
+        Command::new(python())
+            .arg(common::root().join("tests/py/check_npy.py"))
+            .arg(&npy)
+            .arg(&mcap),
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(v["problems"], serde_json::json!([]), "{v}");
+    assert_eq!(v["items"], 8);
+    // two sensors and the tacho per item
+    assert_eq!(v["arrays"], 24);
+}
+
+#[test]
+fn invalid_items_are_named_before_anything_runs() {
+    let tmp = temp_dir("dataset-bad");
+    let spec = write_spec(
+        tmp.path(),
+        "spec.toml",
+        "[grid]\n\"fault.kind\" = [\"none\", \"outer\"]\n\"fault.bearing\" = [1, 9]\n",
+    );
+    let dir = tmp.path().join("ds");
+    let out = rigsim()
+        .arg("dataset")
+        .arg(&spec)
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .expect("runs");
+    let err = text(&out.stderr);
+    assert!(!out.status.success());
+    // axes in key order: fault.bearing, then fault.kind (the last varies fastest)
+    assert!(
+        err.contains("item 1 (fault.bearing=1, fault.kind=\"outer\")"),
+        "{err}"
+    );
+    assert!(
+        err.contains("item 2 (fault.bearing=9, fault.kind=\"none\")"),
+        "{err}"
+    );
+    assert!(!dir.exists(), "nothing may be written");
+}
