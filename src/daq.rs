@@ -101,7 +101,7 @@ pub struct Daq {
 impl Daq {
     /// Builds the model and the chain, runs the warm-up and calibrates the noise.
     pub fn new(cfg: &RigConfig) -> Result<Daq, DaqError> {
-        cfg_checks(cfg)?;
+        check_config(cfg)?;
         let fs = cfg.daq.sample_rate_hz;
         let substeps = cfg.daq.substeps as usize;
         let dt = 1.0 / (fs * substeps as f64);
@@ -308,7 +308,9 @@ impl Daq {
     }
 }
 
-fn cfg_checks(cfg: &RigConfig) -> Result<(), DaqError> {
+/// The checks of a configuration that need no model (cheap: a dataset's plan runs them on
+/// every item before anything is simulated).
+pub fn check_config(cfg: &RigConfig) -> Result<(), DaqError> {
     // stability of the explicitly treated contact remainder: omega dt < ~1 with margin, taking
     // the stiffest plausible loaded contact (all balls of a bearing on the lightest mass)
     let rate = cfg.daq.sample_rate_hz * cfg.daq.substeps as f64;

@@ -480,4 +480,46 @@ fn invalid_items_are_named_before_anything_runs() {
         "{err}"
     );
     assert!(!dir.exists(), "nothing may be written");
+
+    // bad flags and scheduler variables: a clear error, nothing written
+    let good = write_spec(tmp.path(), "good.toml", SPEC);
+    let cases: [(&[&str], &[(&str, &str)], &str); 5] = [
+        (&["--shard", "3/3"], &[], "0 <= I < N"),
+        (&["--shard", "x"], &[], "expected I/N"),
+        (&[], &[("JOB_COMPLETION_INDEX", "1")], "--shard-count"),
+        (
+            &[],
+            &[
+                ("SLURM_ARRAY_TASK_ID", "5"),
+                ("SLURM_ARRAY_TASK_COUNT", "4"),
+            ],
+            "does not exist",
+        ),
+        (&["--jobs", "0"], &[], "--jobs"),
+    ];
+    for (args, envs, want) in cases {
+        let mut c = rigsim();
+        c.arg("dataset")
+            .arg(&good)
+            .arg("--out")
+            .arg(&dir)
+            .args(args);
+        for (k, v) in envs {
+            c.env(k, v);
+        }
+        let out = c.output().expect("runs");
+        let err = text(&out.stderr);
+        assert!(
+            !out.status.success() && err.contains(want),
+            "{args:?} {envs:?}: {err}"
+        );
+        assert!(!dir.exists(), "{args:?}: nothing may be written");
+    }
+    let out = rigsim()
+        .arg("dataset")
+        .arg(tmp.path().join("missing.toml"))
+        .arg("--plan")
+        .output()
+        .expect("runs");
+    assert!(text(&out.stderr).contains("cannot read the dataset spec"));
 }

@@ -28,11 +28,16 @@ use std::path::Path;
 /// Reads a spec file and the base configuration file it names (relative to the spec's
 /// folder) and expands it.
 pub fn load_plan(path: &Path) -> Result<spec::Plan, DatasetError> {
-    let read = |p: &Path| {
-        crate::config::read_bounded(p, crate::config::MAX_CONFIG_BYTES)
-            .map_err(|e| DatasetError::io(p, e))
+    let read = |p: &Path, what| {
+        crate::config::read_bounded(p, crate::config::MAX_CONFIG_BYTES).map_err(|source| {
+            DatasetError::Read {
+                what,
+                path: p.display().to_string(),
+                source,
+            }
+        })
     };
-    let text = read(path)?;
+    let text = read(path, "dataset spec")?;
     let origin = path.display().to_string();
     // the spec's `config` key, if any, read before the spec is expanded
     let named: Option<String> = toml::from_str::<toml::Table>(&text)
@@ -41,7 +46,7 @@ pub fn load_plan(path: &Path) -> Result<spec::Plan, DatasetError> {
     match named {
         Some(rel) => {
             let p = path.parent().unwrap_or(Path::new(".")).join(&rel);
-            let base = read(&p)?;
+            let base = read(&p, "base configuration")?;
             spec::Plan::from_toml(&origin, &text, Some((&p.display().to_string(), &base)))
         }
         None => spec::Plan::from_toml(&origin, &text, None),
@@ -59,6 +64,12 @@ pub enum DatasetError {
     Folder { path: String, message: String },
     #[error("{path}: {source}")]
     Io {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("cannot read the {what} {path}: {source}")]
+    Read {
+        what: &'static str,
         path: String,
         source: std::io::Error,
     },

@@ -152,7 +152,7 @@ fn prepare(dir: &Path, want: &DatasetFile, force: bool) -> Result<(), DatasetErr
                      or --force to delete that dataset's files and make this one",
                     old.items.len(),
                     old.format,
-                    &old.fingerprint[..12.min(old.fingerprint.len())]
+                    old.fingerprint.chars().take(12).collect::<String>()
                 ),
             ));
         }

@@ -402,6 +402,7 @@ fn build_item(
     }
     let cfg = RigConfig::from_keyed(base_config, &layers)
         .map_err(|e| format!("item {index} ({what}): {e}"))?;
+    crate::daq::check_config(&cfg).map_err(|e| format!("item {index} ({what}): {e}"))?;
     let toml_text = cfg.to_toml();
     let config_sha256 = sha256_hex(toml_text.as_bytes());
     let id = sha256_hex(
@@ -541,6 +542,11 @@ mod tests {
                 "more than",
             ),
             ("namespace = \"rig\"", "namespace"),
+            // the model's own checks run in the plan too
+            (
+                "[grid]\n\"bearing.hertz_constant_n_per_m1_5\" = [1e14]",
+                "raise daq.substeps",
+            ),
         ];
         for (text, want) in cases {
             let e = plan(text).expect_err(text).to_string();
