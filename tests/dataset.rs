@@ -483,7 +483,8 @@ fn invalid_items_are_named_before_anything_runs() {
 
     // bad flags and scheduler variables: a clear error, nothing written
     let good = write_spec(tmp.path(), "good.toml", SPEC);
-    let cases: [(&[&str], &[(&str, &str)], &str); 5] = [
+    type Case<'a> = (&'a [&'a str], &'a [(&'a str, &'a str)], &'a str);
+    let cases: [Case; 5] = [
         (&["--shard", "3/3"], &[], "0 <= I < N"),
         (&["--shard", "x"], &[], "expected I/N"),
         (&[], &[("JOB_COMPLETION_INDEX", "1")], "--shard-count"),
