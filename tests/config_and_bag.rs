@@ -245,12 +245,17 @@ fn simulate_writes_a_complete_rosbag2_mcap() {
         assert!(qos.contains("reliability: 1"), "{qos}");
         // the schema stored is the package's text
         let s = c.schema.as_ref().unwrap();
-        let expect = match s.name.as_str() {
-            "rigsim_msgs/msg/AccelBlock" => AccelBlock::schema_text(),
-            "rigsim_msgs/msg/TachoBlock" => TachoBlock::schema_text(),
-            _ => RigState::schema_text(),
+        let (expect, hash) = match s.name.as_str() {
+            "rigsim_msgs/msg/AccelBlock" => (AccelBlock::schema_text(), AccelBlock::type_hash()),
+            "rigsim_msgs/msg/TachoBlock" => (TachoBlock::schema_text(), TachoBlock::type_hash()),
+            _ => (RigState::schema_text(), RigState::type_hash()),
         };
         assert_eq!(String::from_utf8_lossy(&s.data), expect);
+        // the type hash where rosbag2 (Jazzy) keeps it; its value is checked against
+        // rosbags' in python_peers
+        let hash = hash.unwrap_or_else(|e| panic!("{e}"));
+        assert!(hash.starts_with("RIHS01_"), "{hash}");
+        assert_eq!(c.metadata["topic_type_hash"], hash);
     }
 
     let rec = read_recording(&bag).unwrap();

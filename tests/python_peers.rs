@@ -114,3 +114,46 @@ fn rosout_carries_the_alarm_changes_for_an_independent_peer() {
         "{v}"
     );
 }
+
+/// rigsim's RIHS01 hashes against rosbags': of rigsim's own definitions (the same text, an
+/// independent implementation of the algorithm) and of the standard types against rosbags'
+/// Jazzy store (which also checks that rigsim's copies of those definitions are Jazzy's).
+#[test]
+fn type_hashes_equal_rosbags_and_jazzy() {
+    use rigsim::msgs::*;
+    fn entry<T: RosMessage>() -> (String, String, String) {
+        let h = T::type_hash().unwrap_or_else(|e| panic!("{e}"));
+        (T::TYPE_NAME.to_string(), T::schema_text(), h)
+    }
+    let ours = [
+        entry::<AccelBlock>(),
+        entry::<TachoBlock>(),
+        entry::<RigState>(),
+        entry::<SpectralSlice>(),
+        entry::<BearingAlarm>(),
+        entry::<DiagnosticArray>(),
+        entry::<Clock>(),
+    ];
+    let schemas: serde_json::Map<String, serde_json::Value> = ours
+        .iter()
+        .map(|(n, s, _)| (n.clone(), serde_json::Value::String(s.clone())))
+        .collect();
+    let file = tmp("schemas.json");
+    std::fs::write(&file, serde_json::Value::Object(schemas).to_string()).unwrap();
+    let out = common::run_ok(
+        Command::new(python())
+            .arg(root().join("tests/py/type_hashes.py"))
+            .arg(&file),
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for (name, _, h) in &ours {
+        assert_eq!(v["from_text"][name], h.as_str(), "{name}");
+    }
+    for std_type in [
+        "diagnostic_msgs/msg/DiagnosticArray",
+        "rosgraph_msgs/msg/Clock",
+    ] {
+        let ours = &ours.iter().find(|(n, _, _)| n == std_type).unwrap().2;
+        assert_eq!(v["jazzy"][std_type], ours.as_str(), "{std_type}");
+    }
+}

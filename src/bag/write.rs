@@ -111,12 +111,16 @@ impl BagWriter {
         qos: QosProfile,
     ) -> Result<u16, BagError> {
         let schema = T::schema_text();
+        let hash = T::type_hash().map_err(|e| BagError::Content {
+            path: self.path.display().to_string(),
+            message: e.to_string(),
+        })?;
         let w = self.w()?;
         let sid = w.add_schema(T::TYPE_NAME, "ros2msg", schema.as_bytes());
         let sid = sid.map_err(|e| self.err(e))?;
         let meta = BTreeMap::from([
             ("offered_qos_profiles".to_string(), qos.to_rosbag2_yaml()),
-            ("topic_type_hash".to_string(), String::new()),
+            ("topic_type_hash".to_string(), hash),
         ]);
         let w = self.w()?;
         let ch = w.add_channel(sid, topic, "cdr", &meta);

@@ -5,14 +5,16 @@
 //! definitions are embedded from the package, so the schema in a bag is the package's text;
 //! a test decodes encoded messages with a decoder driven only by that text.
 
+pub mod type_hash;
+
 use byteorder::LittleEndian;
 use serde::{Deserialize, Serialize, de::DeserializeOwned};
 
-pub const ACCEL_BLOCK_MSG: &str = include_str!("../msgs/rigsim_msgs/msg/AccelBlock.msg");
-pub const TACHO_BLOCK_MSG: &str = include_str!("../msgs/rigsim_msgs/msg/TachoBlock.msg");
-pub const RIG_STATE_MSG: &str = include_str!("../msgs/rigsim_msgs/msg/RigState.msg");
-pub const SPECTRAL_SLICE_MSG: &str = include_str!("../msgs/rigsim_msgs/msg/SpectralSlice.msg");
-pub const BEARING_ALARM_MSG: &str = include_str!("../msgs/rigsim_msgs/msg/BearingAlarm.msg");
+pub const ACCEL_BLOCK_MSG: &str = include_str!("../../msgs/rigsim_msgs/msg/AccelBlock.msg");
+pub const TACHO_BLOCK_MSG: &str = include_str!("../../msgs/rigsim_msgs/msg/TachoBlock.msg");
+pub const RIG_STATE_MSG: &str = include_str!("../../msgs/rigsim_msgs/msg/RigState.msg");
+pub const SPECTRAL_SLICE_MSG: &str = include_str!("../../msgs/rigsim_msgs/msg/SpectralSlice.msg");
+pub const BEARING_ALARM_MSG: &str = include_str!("../../msgs/rigsim_msgs/msg/BearingAlarm.msg");
 /// `diagnostic_msgs/DiagnosticArray` and its parts.
 pub const DIAGNOSTIC_ARRAY_MSG: &str = "std_msgs/Header header\nDiagnosticStatus[] status\n";
 pub const DIAGNOSTIC_STATUS_MSG: &str = "byte OK=0\nbyte WARN=1\nbyte ERROR=2\nbyte STALE=3\nbyte level\nstring name\nstring message\nstring hardware_id\nKeyValue[] values\n";
@@ -165,6 +167,11 @@ pub trait RosMessage: Serialize + DeserializeOwned {
         let pkg = Self::TYPE_NAME.split('/').next().unwrap_or_default();
         let name = Self::TYPE_NAME.rsplit('/').next().unwrap_or_default();
         format!("{pkg}::msg::dds_::{name}_")
+    }
+
+    /// The RIHS01 type hash (REP-2011) of the definition, as Jazzy announces it.
+    fn type_hash() -> Result<String, type_hash::TypeHashError> {
+        type_hash::type_hash(Self::TYPE_NAME, Self::DEFINITION, Self::DEPENDENCIES)
     }
 
     /// The rosbag2 `ros2msg` schema: the definition, then each dependency after a line of
