@@ -157,3 +157,103 @@ fn type_hashes_equal_rosbags_and_jazzy() {
         assert_eq!(v["jazzy"][std_type], ours.as_str(), "{std_type}");
     }
 }
+
+fn summary(bag: &Path, baseline: Option<&Path>, out: &Path) -> serde_json::Value {
+    let mut c = Command::new(bin());
+    c.arg("diagnose").arg(bag).arg("--out").arg(out);
+    if let Some(b) = baseline {
+        c.arg("--baseline").arg(b);
+    }
+    common::run_ok(&mut c);
+    let text = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    // what names the input or output files; everything else must be equal
+    for k in ["bag", "baseline", "figures"] {
+        v.as_object_mut().unwrap().remove(k);
+    }
+    v
+}
+
+/// The rosbag2 layouts people have, made by independent tools from a rigsim bag: sqlite3
+/// (rosbags-convert), an MCAP folder (rosbags-convert) and a folder split into two MCAP
+/// files (rosbags' writer). Each gives the same samples and the same diagnosis.
+#[test]
+fn rosbag2_folders_and_sqlite3_read_like_the_mcap() {
+    let bag = tmp("convert.mcap");
+    common::simulate(
+        &bag,
+        &[
+            "--seconds",
+            "4",
+            "--fault",
+            "outer-localized",
+            "--seed",
+            "61",
+        ],
+    );
+    let convert = |dst: &Path, storage: &str| {
+        let _ = std::fs::remove_dir_all(dst);
+        common::run_ok(
+            Command::new(python().with_file_name("rosbags-convert"))
+                .arg("--src")
+                .arg(&bag)
+                .arg("--dst")
+                .arg(dst)
+                .args(["--dst-storage", storage]),
+        );
+    };
+    let sqlite = tmp("convert-sqlite3");
+    convert(&sqlite, "sqlite3");
+    let folder = tmp("convert-mcap");
+    convert(&folder, "mcap");
+    let split = tmp("convert-split");
+    common::run_ok(
+        Command::new(python())
+            .arg(root().join("tests/py/split_bag.py"))
+            .arg(&bag)
+            .arg(&split),
+    );
+    let db3 = std::fs::read_dir(&sqlite)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .find(|p| p.extension().is_some_and(|e| e == "db3"))
+        .expect("a .db3 in the converted folder");
+
+    let original = rigsim::bag::read_recording(&bag).unwrap();
+    let reference = summary(&bag, None, &tmp("convert-d0"));
+    assert_eq!(reference["verdict"], "outer-localized", "{reference}");
+    for (k, other) in [&sqlite, &db3, &folder, &split].into_iter().enumerate() {
+        let rec = rigsim::bag::read_recording(other).unwrap_or_else(|e| panic!("{e}"));
+        assert!(
+            rec.truncated.is_none(),
+            "{}: {:?}",
+            other.display(),
+            rec.truncated
+        );
+        assert_eq!(rec.accel, original.accel, "{}", other.display());
+        assert_eq!(rec.tacho, original.tacho, "{}", other.display());
+        assert_eq!(rec.state, original.state, "{}", other.display());
+        let d = summary(other, None, &tmp(&format!("convert-d{}", k + 1)));
+        assert_eq!(d, reference, "{}", other.display());
+    }
+    // a converted bag serves as the baseline, too (the same recording: every dB is 0)
+    let with_base = summary(&bag, Some(&sqlite), &tmp("convert-db"));
+    let base_mcap = summary(&bag, Some(&bag), &tmp("convert-dm"));
+    assert_eq!(with_base, base_mcap);
+
+    // a split file that is missing is named, and what came before it is read
+    let files: Vec<PathBuf> = std::fs::read_dir(&split)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|e| e == "mcap"))
+        .collect();
+    assert_eq!(files.len(), 2);
+    let second = files.iter().max().unwrap();
+    std::fs::remove_file(second).unwrap();
+    let rec = rigsim::bag::read_recording(&split).unwrap();
+    let why = rec.truncated.expect("the missing file is reported");
+    assert!(why.contains("missing"), "{why}");
+    assert!(!rec.accel.is_empty() && rec.accel.len() < original.accel.len());
+}

@@ -1,8 +1,11 @@
 //! rosbag2-compatible MCAP: writing, reading (streamed, CRC-checked, bounded) and recovering
-//! recordings whose writer died.
+//! recordings whose writer died; reading rosbag2's other layouts too (sqlite3 `.db3` files,
+//! bag folders with `metadata.yaml`, split or not).
 
 pub mod read;
 pub mod recover;
+pub mod source;
+pub mod sqlite;
 pub mod write;
 
 pub use read::{Recording, read_recording};

@@ -35,7 +35,8 @@ pub struct ReadLimits {
 /// well under 1 MiB; a corrupt length field must not become an allocation).
 pub const RECORD_LENGTH_LIMIT: usize = 256 << 20;
 
-/// Reads every message of the rigsim types from an MCAP file, whatever the topic namespace.
+/// Reads every message of the rigsim types from a bag (an MCAP file, a rosbag2 `.db3` or a
+/// rosbag2 folder), whatever the topic namespace.
 pub fn read_recording(path: &Path) -> Result<Recording, BagError> {
     read_recording_with(path, ReadLimits::default())
 }
@@ -130,33 +131,24 @@ pub fn for_each_message(
 pub fn read_recording_with(path: &Path, limits: ReadLimits) -> Result<Recording, BagError> {
     let mut rec = Recording::default();
     let mut accel_samples: Vec<(String, f64)> = Vec::new();
-    let end = for_each_message(path, |m| {
-        let schema = m
-            .channel
-            .schema
-            .as_ref()
-            .map(|s| s.name.clone())
-            .unwrap_or_default();
-        match rec
-            .topics
-            .iter_mut()
-            .find(|(t, _, _)| *t == m.channel.topic)
-        {
+    let end = super::source::for_each_bag_message(path, |m| {
+        let schema = m.type_name;
+        match rec.topics.iter_mut().find(|(t, _, _)| *t == m.topic) {
             Some(t) => t.2 += 1,
             None => rec
                 .topics
-                .push((m.channel.topic.clone(), schema.clone(), 1)),
+                .push((m.topic.to_string(), schema.to_string(), 1)),
         }
         // a message that does not decode is damage: read up to it, keep what came before
         let bad = |e: crate::msgs::CdrError| {
             format!(
                 "message on {} at log time {} does not decode: {e}",
-                m.channel.topic, m.log_time
+                m.topic, m.log_time_ns
             )
         };
         macro_rules! decode {
             ($t:ty) => {
-                match from_cdr::<$t>(&m.data) {
+                match from_cdr::<$t>(m.data) {
                     Ok(v) => v,
                     Err(e) => {
                         rec.truncated = Some(bad(e));
@@ -167,11 +159,11 @@ pub fn read_recording_with(path: &Path, limits: ReadLimits) -> Result<Recording,
         }
         if schema == AccelBlock::TYPE_NAME {
             let block = decode!(AccelBlock);
-            let topic = &m.channel.topic;
+            let topic = m.topic;
             let seconds = block.samples.len() as f64 / block.sample_rate_hz;
             match rec.other_accel.iter_mut().find(|(t, _)| t == topic) {
                 Some((_, v)) => v.push(block),
-                None => rec.other_accel.push((topic.clone(), vec![block])),
+                None => rec.other_accel.push((topic.to_string(), vec![block])),
             }
             let total = match accel_samples.iter_mut().find(|(t, _)| t == topic) {
                 Some((_, s)) => {
@@ -179,7 +171,7 @@ pub fn read_recording_with(path: &Path, limits: ReadLimits) -> Result<Recording,
                     *s
                 }
                 None => {
-                    accel_samples.push((topic.clone(), seconds));
+                    accel_samples.push((topic.to_string(), seconds));
                     seconds
                 }
             };
