@@ -71,6 +71,9 @@ enum Command {
         /// Skip the first S seconds (must be before the end of the bag).
         #[arg(long, default_value_t = 0.0, value_parser = flags::offset_seconds)]
         start: f64,
+        /// Wait up to S seconds (at most 86400) for a first accel subscriber before starting.
+        #[arg(long, value_name = "S", value_parser = flags::wait_seconds)]
+        wait_for_subscriber: Option<f64>,
     },
     /// Print or check configuration files.
     Config {
@@ -460,6 +463,7 @@ fn run(cli: Cli) -> Result<()> {
             rate,
             looped,
             start,
+            wait_for_subscriber,
         } => {
             let stop = install_stop()?;
             let opts = rigsim::ros::replay::ReplayOptions {
@@ -467,6 +471,7 @@ fn run(cli: Cli) -> Result<()> {
                 looped,
                 start_s: start,
                 ros: ros.options("rigsim_replay")?,
+                wait_for_subscriber_s: wait_for_subscriber,
             };
             let n = rigsim::ros::replay::run(&bag, &opts, &stop)?;
             eprintln!("rigsim replay: published {n} blocks from {}", bag.display());

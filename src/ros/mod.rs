@@ -151,6 +151,37 @@ pub struct PublishError {
     pub message: String,
 }
 
+/// Waits up to `wait_s` seconds (until `stop`) for a first accel reader (`accel_readers`
+/// counts them), then up to a second more for a tacho reader (a node that takes both
+/// creates them one after the other; one that takes only accel is not held up long), then
+/// a little longer so the readers' discovery settles before the first message.
+pub fn wait_for_readers(
+    accel_readers: &dyn Fn() -> usize,
+    tacho_readers: &dyn Fn() -> usize,
+    wait_s: f64,
+    stop: &crate::stop::Stop,
+) {
+    let now = std::time::Instant::now;
+    let deadline = |s: f64| {
+        Duration::try_from_secs_f64(s.max(0.0))
+            .ok()
+            .and_then(|d| now().checked_add(d))
+    };
+    let until = deadline(wait_s);
+    while accel_readers() == 0
+        && until.is_none_or(|u| now() < u)
+        && !stop.sleep(Duration::from_millis(20))
+    {}
+    if accel_readers() > 0 {
+        let until = deadline(1.0);
+        while tacho_readers() == 0
+            && until.is_none_or(|u| now() < u)
+            && !stop.sleep(Duration::from_millis(20))
+        {}
+    }
+    stop.sleep(Duration::from_millis(200));
+}
+
 /// Publishes `msg` on `topic`. With `wait_when_full` a full reliable window is waited out
 /// (the consumers set the pace) until `stop`; otherwise it is an error.
 pub fn publish<M: serde::Serialize + Clone + std::fmt::Debug>(

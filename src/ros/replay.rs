@@ -17,6 +17,8 @@ pub struct ReplayOptions {
     /// skip the first seconds of the recording
     pub start_s: f64,
     pub ros: RosOptions,
+    /// wait up to this long for a first accel reader before the first block
+    pub wait_for_subscriber_s: Option<f64>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -78,6 +80,14 @@ pub fn run(bag: &Path, opts: &ReplayOptions, stop: &Stop) -> Result<u64, ReplayE
     let pt = n.create_publisher::<TachoBlock>(&tt, None).map_err(dds)?;
     let ps = n.create_publisher::<RigState>(&ts, None).map_err(dds)?;
     spin(&mut n)?;
+    if let Some(w) = opts.wait_for_subscriber_s {
+        super::wait_for_readers(
+            &|| pa.get_subscription_count(&n),
+            &|| pt.get_subscription_count(&n),
+            w,
+            stop,
+        );
+    }
     let published_on = |topic: &str, r: Result<(), String>| {
         r.map_err(|message| ReplayError::Publish {
             topic: topic.into(),

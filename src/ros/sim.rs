@@ -213,15 +213,12 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
     };
     spin(&mut n)?;
     if let Some(w) = opts.wait_for_subscriber_s {
-        let until = Duration::try_from_secs_f64(w.max(0.0))
-            .ok()
-            .and_then(|d| Instant::now().checked_add(d));
-        while p_accel[0].get_subscription_count(&n) == 0
-            && until.is_none_or(|u| Instant::now() < u)
-            && !stop.sleep(Duration::from_millis(20))
-        {}
-        // let the new reader's discovery settle before the first sample
-        stop.sleep(Duration::from_millis(200));
+        super::wait_for_readers(
+            &|| p_accel[0].get_subscription_count(&n),
+            &|| p_tacho.get_subscription_count(&n),
+            w,
+            stop,
+        );
     }
     let ns = opts.ros.namespace.clone();
     let bq = BagQos {

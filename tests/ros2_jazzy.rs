@@ -1,0 +1,209 @@
+//! The real-ROS tier: a stock ROS 2 Jazzy node (rclpy on rmw_fastrtps_cpp, from PyPI's
+//! wheels, with msgs/rigsim_msgs built by colcon; scripts/setup makes target/ros) against
+//! rigsim's nodes, in private network namespaces.
+
+mod common;
+use common::{bin, in_netns, root};
+use rigsim::msgs::{AccelBlock, BearingAlarm, RigState, RosMessage, SpectralSlice, TachoBlock};
+use serde_json::Value;
+use std::path::PathBuf;
+
+fn ros_ready() -> PathBuf {
+    let ros = root().join("target/ros");
+    assert!(
+        ros.join(".ready").exists(),
+        "{} missing: run scripts/setup (scripts/test does)",
+        ros.display()
+    );
+    ros
+}
+
+fn scratch(name: &str) -> PathBuf {
+    static D: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    D.get_or_init(|| common::shared_dir("ros2_jazzy"))
+        .join(name)
+}
+
+/// `scripts/ros2-env python tests/py/rclpy_peer.py ARGS`, as a shell command.
+fn peer(args: &str) -> String {
+    format!(
+        "{env} {py} {peer} {args}",
+        env = root().join("scripts/ros2-env").display(),
+        py = ros_ready().join("bin/python").display(),
+        peer = root().join("tests/py/rclpy_peer.py").display(),
+    )
+}
+
+fn read_json(p: &PathBuf) -> Value {
+    let text = std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}: {text}", p.display()))
+}
+
+#[test]
+fn colcon_hashes_equal_rigsims() {
+    // rosidl writes each type's RIHS01 hash beside the built interface
+    let share = ros_ready().join("msgs/install/rigsim_msgs/share/rigsim_msgs/msg");
+    let ours = [
+        ("AccelBlock", AccelBlock::type_hash()),
+        ("TachoBlock", TachoBlock::type_hash()),
+        ("RigState", RigState::type_hash()),
+        ("SpectralSlice", SpectralSlice::type_hash()),
+        ("BearingAlarm", BearingAlarm::type_hash()),
+    ];
+    for (name, h) in ours {
+        let v = read_json(&share.join(format!("{name}.json")));
+        let theirs = &v["type_hashes"][0]["hash_string"];
+        assert_eq!(
+            v["type_hashes"][0]["type_name"],
+            format!("rigsim_msgs/msg/{name}")
+        );
+        assert_eq!(
+            theirs,
+            h.unwrap_or_else(|e| panic!("{e}")).as_str(),
+            "{name}"
+        );
+    }
+}
+
+#[test]
+fn a_jazzy_node_sees_the_simulator_and_the_diagnosis_as_ros_2_nodes() {
+    let out = scratch("live.json");
+    // the peer subscribes first and the simulator waits for it, so every block counts;
+    // the diagnostic node joins a second later (the simulator waits for the first reader,
+    // and RustDDS finds another RustDDS node sooner than Fast DDS finds it)
+    let ready = scratch("live.ready");
+    let _ = std::fs::remove_file(&ready);
+    let script = format!(
+        "PEER_READY_FILE={r} {peer} > {o} & P=$!; \
+         for i in $(seq 300); do [ -f {r} ] && break; sleep 0.1; done; \
+         (sleep 1; exec {b} diag --seconds 8 --idle-timeout 10 >/dev/null 2>&1) & D=$!; \
+         {b} sim --seconds 10 --fault inner-localized --wait-for-subscriber 30 >/dev/null 2>&1; \
+         wait $P; wait $D",
+        b = bin(),
+        peer = peer("/rig 100 60 /rig/rigsim_sim"),
+        o = out.display(),
+        r = ready.display(),
+    );
+    let (ok, _, err) = in_netns(&script);
+    assert!(ok, "{err}");
+    let v = read_json(&out);
+    // every block, in order, stamps exactly anchor + index / rate
+    let a = &v["accel"];
+    assert_eq!(a["count"], 100, "{v}");
+    assert_eq!(a["first"], 0, "{v}");
+    assert_eq!(a["gaps"], 0, "{v}");
+    assert_eq!(a["lengths"], serde_json::json!([4800]));
+    assert_eq!(a["stamp_errors_ns"], 0, "{v}");
+    assert_eq!(a["frames"], serde_json::json!(["bearing1_accel"]));
+    // one pulse per revolution at 10 Hz
+    assert_eq!(v["tacho"]["count"], 100);
+    assert_eq!(v["tacho"]["pulses"], 100);
+    // joined after a second of stream: the latched state still arrives
+    assert_eq!(v["state"]["fault_kind"], "inner-localized", "{v}");
+    // the alarm turns to the fault; every alarm's text opens with the verdict of its level
+    let alarms = v["alarms"].as_array().expect("alarms");
+    assert!(
+        alarms
+            .iter()
+            .any(|x| x["level"] == 2 && x["verdict"] == "inner-localized"),
+        "{v}"
+    );
+    for x in alarms {
+        let msg = x["message"].as_str().unwrap();
+        // an OK alarm describes the good level (a pending fault comes after it), a fault
+        // alarm the fault
+        assert_eq!(msg.starts_with("good"), x["level"] == 0, "{x}");
+    }
+    assert!(v["diagnostics"].as_u64().unwrap() >= 1, "{v}");
+    assert!(
+        v["rosout"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|r| r["name"] == "rigsim_diag"
+                && r["msg"].as_str().unwrap().contains("inner-localized")),
+        "{v}"
+    );
+    // the parameter services answer a Jazzy client
+    let p = &v["parameters"];
+    assert!(
+        p["names"]
+            .as_array()
+            .is_some_and(|n| n.contains(&"use_sim_time".into())),
+        "{v}"
+    );
+    assert_eq!(p["values"]["use_sim_time"]["type"], 1, "a bool: {v}");
+    assert_eq!(p["values"]["use_sim_time"]["bool"], false);
+    // the graph: both nodes, each topic with one type, the QoS the README promises
+    let g = &v["graph"];
+    let nodes = g["nodes"].as_array().unwrap();
+    for n in ["/rig/rigsim_sim", "/rig/rigsim_diag"] {
+        assert!(nodes.contains(&n.into()), "{n}: {g}");
+    }
+    for (t, ty) in [
+        ("/rig/accel", "rigsim_msgs/msg/AccelBlock"),
+        ("/rig/tacho", "rigsim_msgs/msg/TachoBlock"),
+        ("/rig/state", "rigsim_msgs/msg/RigState"),
+        ("/rig/alarm", "rigsim_msgs/msg/BearingAlarm"),
+        ("/rig/sc_slice", "rigsim_msgs/msg/SpectralSlice"),
+        ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"),
+        ("/rosout", "rcl_interfaces/msg/Log"),
+    ] {
+        assert_eq!(g["topics"][t], serde_json::json!([ty]), "{t}: {g}");
+    }
+    let ends = |t: &str| g["endpoints"][t].as_array().unwrap().clone();
+    let sim_accel = ends("/rig/accel")
+        .into_iter()
+        .find(|e| e["node"] == "/rig/rigsim_sim")
+        .expect("the simulator's accel writer");
+    assert_eq!(sim_accel["reliability"], "RELIABLE");
+    let state = ends("/rig/state")
+        .into_iter()
+        .find(|e| e["node"] == "/rig/rigsim_sim")
+        .expect("the state writer");
+    assert_eq!(state["durability"], "TRANSIENT_LOCAL");
+    // Jazzy's own endpoint for the type announces the hash rigsim computes
+    let mine = ends("/rig/accel")
+        .into_iter()
+        .find(|e| e["node"] == "/jazzy_peer")
+        .expect("the peer's reader");
+    assert_eq!(mine["hash"], AccelBlock::type_hash().unwrap().as_str());
+}
+
+#[test]
+fn a_jazzy_node_sees_a_replay_like_the_simulator() {
+    let bag = scratch("replay.mcap");
+    common::simulate(
+        &bag,
+        &[
+            "--seconds",
+            "4",
+            "--fault",
+            "outer-localized",
+            "--seed",
+            "3",
+        ],
+    );
+    let out = scratch("replay.json");
+    let script = format!(
+        "{peer} > {o} & P=$!; {b} replay {bag} --rate 2 --wait-for-subscriber 30 >/dev/null 2>&1; wait $P",
+        peer = peer("/rig 40 40"),
+        o = out.display(),
+        b = bin(),
+        bag = bag.display(),
+    );
+    let (ok, _, err) = in_netns(&script);
+    assert!(ok, "{err}");
+    let v = read_json(&out);
+    assert_eq!(v["accel"]["count"], 40, "{v}");
+    assert_eq!(v["accel"]["first"], 0, "{v}");
+    assert_eq!(v["accel"]["gaps"], 0, "{v}");
+    assert_eq!(v["accel"]["stamp_errors_ns"], 0, "{v}");
+    assert_eq!(v["tacho"]["count"], 40);
+    assert_eq!(v["state"]["fault_kind"], "outer-localized", "{v}");
+    assert_eq!(v["state"]["seed"], 3);
+    assert_eq!(
+        v["graph"]["topics"]["/rig/accel"],
+        serde_json::json!(["rigsim_msgs/msg/AccelBlock"])
+    );
+}
