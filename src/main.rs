@@ -144,6 +144,10 @@ struct RosArgs {
     /// DDS domain, 0 to 232 (default: ROS_DOMAIN_ID, else 0).
     #[arg(long, value_parser = flags::domain_id)]
     domain_id: Option<u16>,
+    /// Start with the node's use_sim_time parameter true: its clock follows /clock
+    /// (`sim` at a rate other than 1 sets it itself, as it stamps simulated time).
+    #[arg(long)]
+    use_sim_time: bool,
 }
 
 impl RosArgs {
@@ -163,6 +167,7 @@ impl RosArgs {
             reliable,
             depth: self.qos_depth as usize,
             domain_id: self.domain_id,
+            use_sim_time: self.use_sim_time,
         })
     }
 }

@@ -77,7 +77,7 @@ fn a_jazzy_node_sees_the_simulator_and_the_diagnosis_as_ros_2_nodes() {
         "PEER_READY_FILE={r} {peer} > {o} & P=$!; \
          for i in $(seq 300); do [ -f {r} ] && break; sleep 0.1; done; \
          (sleep 1; exec {b} diag --seconds 8 --idle-timeout 10 >/dev/null 2>&1) & D=$!; \
-         {b} sim --seconds 10 --fault inner-localized --wait-for-subscriber 30 >/dev/null 2>&1; \
+         {b} sim --seconds 10 --rate 2 --fault inner-localized --wait-for-subscriber 30 >/dev/null 2>&1; \
          wait $P; wait $D",
         b = bin(),
         peer = peer("/rig 100 60 /rig/rigsim_sim"),
@@ -133,7 +133,8 @@ fn a_jazzy_node_sees_the_simulator_and_the_diagnosis_as_ros_2_nodes() {
         "{v}"
     );
     assert_eq!(p["values"]["use_sim_time"]["type"], 1, "a bool: {v}");
-    assert_eq!(p["values"]["use_sim_time"]["bool"], false);
+    // at --rate 2 the simulator stamps simulated time and publishes /clock: use_sim_time
+    assert_eq!(p["values"]["use_sim_time"]["bool"], true);
     // the graph: both nodes, each topic with one type, the QoS the README promises
     let g = &v["graph"];
     let nodes = g["nodes"].as_array().unwrap();
@@ -148,6 +149,7 @@ fn a_jazzy_node_sees_the_simulator_and_the_diagnosis_as_ros_2_nodes() {
         ("/rig/sc_slice", "rigsim_msgs/msg/SpectralSlice"),
         ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"),
         ("/rosout", "rcl_interfaces/msg/Log"),
+        ("/clock", "rosgraph_msgs/msg/Clock"),
     ] {
         assert_eq!(g["topics"][t], serde_json::json!([ty]), "{t}: {g}");
     }
@@ -205,5 +207,52 @@ fn a_jazzy_node_sees_a_replay_like_the_simulator() {
     assert_eq!(
         v["graph"]["topics"]["/rig/accel"],
         serde_json::json!(["rigsim_msgs/msg/AccelBlock"])
+    );
+}
+
+#[test]
+fn a_jazzy_clock_drives_a_rigsim_node_with_use_sim_time() {
+    let out = scratch("clock.json");
+    // the clock starts at 1e6 s (January 1970): far from the system clock's 2020s
+    let script = format!(
+        "{env} {py} {clock} /rig/rigsim_diag 1000000 14 > {o} & P=$!; \
+         {b} diag --use-sim-time --seconds 8 --idle-timeout 10 >/dev/null 2>&1 & D=$!; \
+         {b} sim --seconds 9 --fault inner-localized --wait-for-subscriber 30 >/dev/null 2>&1; \
+         wait $D; wait $P",
+        env = root().join("scripts/ros2-env").display(),
+        py = ros_ready().join("bin/python").display(),
+        clock = root().join("tests/py/rclpy_clock.py").display(),
+        o = out.display(),
+        b = bin(),
+    );
+    let (ok, _, err) = in_netns(&script);
+    assert!(ok, "{err}");
+    let v = read_json(&out);
+    // one type on /clock: rigsim's spinner reads rosgraph_msgs/Clock like every ROS 2 node
+    assert_eq!(
+        v["clock_types"],
+        serde_json::json!(["rosgraph_msgs/msg/Clock"]),
+        "{v}"
+    );
+    assert_eq!(v["use_sim_time"], true, "{v}");
+    let (lo, hi) = (
+        v["clock_published"][0].as_f64().unwrap(),
+        v["clock_published"][1].as_f64().unwrap(),
+    );
+    let lines = v["rosout"].as_array().expect("rosout");
+    let alarm = lines
+        .iter()
+        .find(|l| {
+            l["msg"]
+                .as_str()
+                .unwrap()
+                .starts_with("alarm inner-localized")
+        })
+        .unwrap_or_else(|| panic!("no alarm line on /rosout: {v}"));
+    // stamped by the peer's clock (within the ticks it published), not the system clock
+    let t = alarm["stamp_s"].as_f64().unwrap();
+    assert!(
+        (lo..=hi).contains(&t),
+        "stamp {t} outside the clock's [{lo}, {hi}]: {v}"
     );
 }

@@ -157,7 +157,7 @@ pub fn run(
     let node = &n;
     let mut events = |e: &DiagEvent| {
         if let Some((level, line)) = rosout_line(e) {
-            ros2_client::rosout!(*node, level, "{line}");
+            super::log(node, level, &line);
         }
         events(e);
     };

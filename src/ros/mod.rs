@@ -30,6 +30,9 @@ pub struct RosOptions {
     pub depth: usize,
     /// None: from ROS_DOMAIN_ID (default 0)
     pub domain_id: Option<u16>,
+    /// the node's `use_sim_time` parameter at start: its clock (the /rosout stamps) follows
+    /// `/clock` (`rosgraph_msgs/Clock`) instead of the system clock
+    pub use_sim_time: bool,
 }
 
 impl RosOptions {
@@ -40,6 +43,7 @@ impl RosOptions {
             reliable: true,
             depth: 10,
             domain_id: None,
+            use_sim_time: false,
         }
     }
 }
@@ -84,8 +88,22 @@ pub fn context(opts: &RosOptions) -> Result<Context, RosError> {
 pub fn node(ctx: &Context, opts: &RosOptions) -> Result<Node, RosError> {
     let name = NodeName::new(&opts.namespace, &opts.node_name)
         .map_err(|e| RosError::Name(format!("{e:?}")))?;
-    ctx.new_node(name, NodeOptions::new().enable_rosout(true))
-        .map_err(|e| RosError::Dds(format!("{e:?}")))
+    let n = ctx
+        .new_node(name, NodeOptions::new().enable_rosout(true))
+        .map_err(|e| RosError::Dds(format!("{e:?}")))?;
+    if opts.use_sim_time {
+        n.set_parameter("use_sim_time", ros2_client::ParameterValue::Boolean(true))
+            .map_err(|e| RosError::Dds(format!("use_sim_time: {e}")))?;
+    }
+    Ok(n)
+}
+
+/// A line to /rosout, stamped by the node's clock: simulated time (the last `/clock`) when
+/// its `use_sim_time` parameter is true, set at start or later with `ros2 param set`.
+pub fn log(node: &Node, level: ros2_client::ros2::LogLevel, line: &str) {
+    use ros2_client::RosoutRaw;
+    let stamp = node.time_now().into();
+    node.rosout_raw(stamp, level, node.base_name(), line, file!(), "", line!());
 }
 
 /// The sample streams: reliable (never blocking the pacing loop for long) or best effort,

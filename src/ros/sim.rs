@@ -174,7 +174,13 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
         None => None,
     };
     let ctx = super::context(&opts.ros)?;
-    let mut n = node(&ctx, &opts.ros)?;
+    let sim_time = opts.rate != Rate::Factor(1.0);
+    // stamping simulated time (and publishing it on /clock) is what use_sim_time says
+    let ros = super::RosOptions {
+        use_sim_time: opts.ros.use_sim_time || sim_time,
+        ..opts.ros.clone()
+    };
+    let mut n = node(&ctx, &ros)?;
     let sq = stream_qos(&opts.ros);
     let accel_names: Vec<String> = cfg
         .sensors()
@@ -198,7 +204,6 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
     let p_state = n
         .create_publisher::<RigState>(&t_state, None)
         .map_err(|e| RosError::Dds(format!("{e:?}")))?;
-    let sim_time = opts.rate != Rate::Factor(1.0);
     let p_clock = if sim_time {
         let q = ros2_client::QosProfile::default()
             .reliability_best_effort()
@@ -325,7 +330,7 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
                             why_late(&cost, block_s / factor)
                         );
                         eprintln!("rigsim sim: WARNING: {line}");
-                        ros2_client::rosout!(n, ros2_client::ros2::LogLevel::Warn, "{line}");
+                        super::log(&n, ros2_client::ros2::LogLevel::Warn, &line);
                         warned_at = Some(Instant::now());
                     }
                 }

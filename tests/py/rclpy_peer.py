@@ -94,10 +94,14 @@ def main():
     graph = {}
     while time.time() - t0 < timeout and out["accel"]["count"] < want:
         rclpy.spin_once(node, timeout_sec=0.05)
-        # join the latched state late, after a second of stream
+        # join the latched state late, after a second of stream; ask for the parameters
+        # while the simulator surely still runs
         if state_sub is None and out["accel"]["count"] >= 10:
             state_sub = node.create_subscription(RigState, f"{ns}/state", on_state, latched)
-        if out["accel"]["count"] >= 10 and not graph:
+            if sim_node:
+                out["parameters"] = parameters(node, sim_node)
+        # the graph once half the stream is in, so that late nodes are found too
+        if out["accel"]["count"] >= max(10, want // 2) and not graph:
             graph["nodes"] = sorted(f"{n_ns.rstrip('/')}/{n}" for n, n_ns in node.get_node_names_and_namespaces())
             graph["topics"] = {t: types for t, types in node.get_topic_names_and_types()}
             graph["endpoints"] = {}
@@ -112,8 +116,6 @@ def main():
                     }
                     for i in node.get_publishers_info_by_topic(t) + node.get_subscriptions_info_by_topic(t)
                 ]
-            if sim_node:
-                out["parameters"] = parameters(node, sim_node)
     # a little longer for the latched state, the last alarms and /rosout
     t1 = time.time()
     while time.time() - t1 < 1.5:
@@ -127,11 +129,16 @@ def main():
 def call(node, client, request):
     if not client.wait_for_service(timeout_sec=5.0):
         return None
-    fut = client.call_async(request)
-    t0 = time.time()
-    while not fut.done() and time.time() - t0 < 5.0:
-        rclpy.spin_once(node, timeout_sec=0.05)
-    return fut.result() if fut.done() else None
+    # a request sent the moment the service is found can lose its reply while the reply
+    # path is still being matched (as with any DDS service): ask again, three times at most
+    for _ in range(3):
+        fut = client.call_async(request)
+        t0 = time.time()
+        while not fut.done() and time.time() - t0 < 2.0:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        if fut.done():
+            return fut.result()
+    return None
 
 
 def parameters(node, sim_node):
