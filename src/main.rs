@@ -221,6 +221,13 @@ struct DiagArgs {
     /// Or: the first S seconds of the stream are healthy and become the baseline.
     #[arg(long, value_name = "S", conflicts_with = "baseline", value_parser = flags::seconds)]
     healthy_seconds: Option<f64>,
+    /// Record what the node publishes (residual, sc_slice, alarm, /diagnostics) to this
+    /// MCAP file.
+    #[arg(long, value_name = "BAG")]
+    record: Option<PathBuf>,
+    /// Overwrite an existing recording.
+    #[arg(long)]
+    force: bool,
 }
 
 #[derive(Args)]
@@ -494,6 +501,8 @@ fn run(cli: Cli) -> Result<()> {
                 baseline_bag: a.baseline.clone(),
                 healthy_s: a.healthy_seconds,
                 ros: a.ros.options("rigsim_diag")?,
+                record: a.record.clone(),
+                force: a.force,
             };
             let received = rigsim::ros::diag::run(&opts, &stop, |e| {
                 if let Ok(line) = serde_json::to_string(e) {

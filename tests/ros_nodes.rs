@@ -274,3 +274,63 @@ fn diag_compares_with_a_baseline_bag_or_the_healthy_start() {
         );
     }
 }
+
+#[test]
+fn diag_records_what_it_publishes() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let out = tmp("drec.jsonl");
+    let rec = tmp("drec.mcap");
+    let script = format!(
+        "{b} diag --idle-timeout 4 --record {r} --force > {o} & D=$!; \
+         {b} sim --seconds 9 --rate 2 --fault outer-localized --wait-for-subscriber 5 >/dev/null 2>&1; \
+         wait $D",
+        b = bin(),
+        o = out.display(),
+        r = rec.display()
+    );
+    let (ok, _, err) = in_netns(&script);
+    assert!(ok, "{err}");
+    let published = alarms(&events(&out));
+    assert!(
+        published.iter().any(|(v, _)| v == "outer-localized"),
+        "{published:?}"
+    );
+    // a finished bag with every output topic, decodable by rigsim's reader and mcap's
+    let buf = std::fs::read(&rec).unwrap();
+    let summary = mcap::Summary::read(&buf).unwrap().expect("a finished bag");
+    let topics: std::collections::BTreeMap<String, u64> = summary
+        .channels
+        .values()
+        .map(|c| {
+            let n = summary.stats.as_ref().unwrap().channel_message_counts[&c.id];
+            (c.topic.clone(), n)
+        })
+        .collect();
+    for t in [
+        "/rig/residual",
+        "/rig/sc_slice",
+        "/rig/alarm",
+        "/diagnostics",
+    ] {
+        assert!(topics.get(t).is_some_and(|&n| n >= 1), "{t}: {topics:?}");
+    }
+    // the recorded alarms are the published ones, in order
+    let mut recorded = Vec::new();
+    for m in mcap::MessageStream::new(&buf).unwrap() {
+        let m = m.unwrap();
+        if m.channel.topic == "/rig/alarm" {
+            let a: rigsim::msgs::BearingAlarm = rigsim::msgs::from_cdr(&m.data).unwrap();
+            if recorded.last() != Some(&a.verdict) {
+                recorded.push(a.verdict);
+            }
+        }
+    }
+    assert_eq!(
+        recorded.last().map(String::as_str),
+        Some("outer-localized"),
+        "{recorded:?}"
+    );
+    let rd = rigsim::bag::read_recording(&rec).unwrap();
+    assert!(rd.truncated.is_none(), "{:?}", rd.truncated);
+    assert!(!rd.accel.is_empty(), "the residual blocks");
+}

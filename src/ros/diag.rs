@@ -30,6 +30,10 @@ pub struct DiagOptions {
     /// or: the first this many seconds of the stream are healthy and become the baseline
     pub healthy_s: Option<f64>,
     pub ros: RosOptions,
+    /// record what the node publishes (residual, sc_slice, alarm, /diagnostics) to this bag
+    pub record: Option<std::path::PathBuf>,
+    /// overwrite an existing recording
+    pub force: bool,
 }
 
 impl Default for DiagOptions {
@@ -43,6 +47,8 @@ impl Default for DiagOptions {
             baseline_bag: None,
             healthy_s: None,
             ros: RosOptions::new("rigsim_diag"),
+            record: None,
+            force: false,
         }
     }
 }
@@ -59,6 +65,52 @@ pub enum DiagError {
     Publish(#[from] super::PublishError),
     #[error("waiting on the subscriptions failed: {0}")]
     Wait(std::io::Error),
+    #[error(transparent)]
+    Record(#[from] crate::bag::BagError),
+}
+
+/// The bag of what the node publishes, one channel per output topic.
+struct Recorder {
+    bag: crate::bag::BagWriter,
+    residual: u16,
+    slice: u16,
+    alarm: u16,
+    diagnostics: u16,
+}
+
+impl Recorder {
+    fn create(path: &std::path::Path, force: bool, opts: &RosOptions) -> Result<Self, DiagError> {
+        use crate::bag::{BagWriter, QosProfile};
+        let mut bag = BagWriter::create(path, force)?;
+        let ns = &opts.namespace;
+        let depth = opts.depth as u32;
+        Ok(Recorder {
+            residual: bag.add_topic::<AccelBlock>(
+                &stream::topic(ns, "residual"),
+                QosProfile::stream(depth),
+            )?,
+            slice: bag.add_topic::<SpectralSlice>(
+                &stream::topic(ns, "sc_slice"),
+                QosProfile::stream(depth),
+            )?,
+            alarm: bag
+                .add_topic::<BearingAlarm>(&stream::topic(ns, "alarm"), QosProfile::latched())?,
+            diagnostics: bag
+                .add_topic::<DiagnosticArray>("/diagnostics", QosProfile::stream(depth))?,
+            bag,
+        })
+    }
+
+    /// Records a message at its header's stamp (the data's time, as the simulator's bags do).
+    fn write<T: serde::Serialize>(
+        &mut self,
+        channel: u16,
+        stamp: crate::msgs::Time,
+        m: &T,
+    ) -> Result<(), DiagError> {
+        let t = stamp.to_nanos().max(0) as u64;
+        Ok(self.bag.write(channel, t, t, m)?)
+    }
 }
 
 fn published<T: std::fmt::Debug>(
@@ -119,6 +171,11 @@ pub fn run(
         None => None,
     };
     let mut core = LiveDiagnosis::<ros2_client::gid::Gid>::new(live_opts, baseline);
+    // the recording exists (or its path fails) before the node does
+    let mut recorder = match &opts.record {
+        Some(p) => Some(Recorder::create(p, opts.force, &opts.ros)?),
+        None => None,
+    };
 
     let ctx = super::context(&opts.ros)?;
     let mut n = node(&ctx, &opts.ros)?;
@@ -186,54 +243,74 @@ pub fn run(
                 core_events(e);
             }
             if let Some(r) = o.residual {
+                if let Some(rec) = recorder.as_mut() {
+                    rec.write(rec.residual, r.header.stamp, &r)?;
+                }
                 published(p_res.publish(r), "residual")?;
             }
             if let Some(s) = o.slice {
+                if let Some(rec) = recorder.as_mut() {
+                    rec.write(rec.slice, s.header.stamp, &s)?;
+                }
                 published(p_slice.publish(s), "sc_slice")?;
             }
             if o.alarm_changed || last_alarm.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
+                if let Some(rec) = recorder.as_mut() {
+                    rec.write(rec.alarm, o.alarm.header.stamp, &o.alarm)?;
+                    rec.write(rec.diagnostics, o.diagnostics.header.stamp, &o.diagnostics)?;
+                    // a chunk a second: a crash loses at most about that
+                    rec.bag.flush()?;
+                }
                 published(p_alarm.publish(o.alarm), "alarm")?;
                 published(p_diag.publish(o.diagnostics), "/diagnostics")?;
                 last_alarm = Some(Instant::now());
             }
             Ok(())
         };
-    loop {
-        if stop.is_requested()
-            || last_data.is_some_and(|t| t.elapsed().as_secs_f64() > opts.idle_timeout_s)
-            || opts.seconds.is_some_and(|s| core.received_s() >= s)
-        {
-            break;
-        }
-        match poll.poll(&mut wake, Some(Duration::from_millis(100))) {
-            Ok(()) => {}
-            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-            Err(e) => return Err(DiagError::Wait(e)),
-        }
-        // readiness is edge-triggered: drain every reader, whichever woke us
-        while let Ok(Some((st, _))) = s_state.take() {
-            core.on_state(&st);
-        }
-        while let Ok(Some((t, _))) = s_tacho.take() {
-            core.on_tacho(&t);
-        }
-        while let Ok(Some((a, info))) = s_accel.take() {
-            last_data = Some(Instant::now());
-            if let Some(e) = core.on_accel(info.publisher_gid(), &a) {
-                events(&e);
+    let result: Result<(), DiagError> = (|| {
+        loop {
+            if stop.is_requested()
+                || last_data.is_some_and(|t| t.elapsed().as_secs_f64() > opts.idle_timeout_s)
+                || opts.seconds.is_some_and(|s| core.received_s() >= s)
+            {
+                break;
             }
-            if let Some(e) = core.waiting_for_speed() {
-                events(&e);
+            match poll.poll(&mut wake, Some(Duration::from_millis(100))) {
+                Ok(()) => {}
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(DiagError::Wait(e)),
+            }
+            // readiness is edge-triggered: drain every reader, whichever woke us
+            while let Ok(Some((st, _))) = s_state.take() {
+                core.on_state(&st);
+            }
+            while let Ok(Some((t, _))) = s_tacho.take() {
+                core.on_tacho(&t);
+            }
+            while let Ok(Some((a, info))) = s_accel.take() {
+                last_data = Some(Instant::now());
+                if let Some(e) = core.on_accel(info.publisher_gid(), &a) {
+                    events(&e);
+                }
+                if let Some(e) = core.waiting_for_speed() {
+                    events(&e);
+                }
+            }
+            // one analysis per wake-up: a node that fell behind analyses the newest window and
+            // skips the hops in between rather than falling further behind
+            match core.poll() {
+                Some(Ok(o)) => publish(o, &mut events)?,
+                Some(Err(e)) => eprintln!("rigsim diag: analysis skipped: {e}"),
+                None => {}
             }
         }
-        // one analysis per wake-up: a node that fell behind analyses the newest window and
-        // skips the hops in between rather than falling further behind
-        match core.poll() {
-            Some(Ok(o)) => publish(o, &mut events)?,
-            Some(Err(e)) => eprintln!("rigsim diag: analysis skipped: {e}"),
-            None => {}
-        }
-    }
+        Ok(())
+    })();
+    drop(publish);
+    // the recording is finished whatever ended the loop
+    let finished = recorder.map(|r| r.bag.finish()).transpose();
+    result?;
+    finished?;
     std::thread::sleep(Duration::from_millis(200));
     Ok(core.received_samples())
 }
