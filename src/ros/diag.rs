@@ -306,7 +306,6 @@ pub fn run(
         }
         Ok(())
     })();
-    drop(publish);
     // the recording is finished whatever ended the loop
     let finished = recorder.map(|r| r.bag.finish()).transpose();
     result?;
