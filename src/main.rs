@@ -249,6 +249,16 @@ struct SimulateArgs {
     /// Stamp of the first sample, ns since the Unix epoch (default: now).
     #[arg(long, value_name = "NS")]
     start_time_ns: Option<u64>,
+    /// Write a rosbag2 folder at --out (metadata.yaml and <name>_0.mcap, ...) instead of
+    /// one file.
+    #[arg(long)]
+    folder: bool,
+    /// Start the next file of the folder after S seconds of messages (implies --folder).
+    #[arg(long, value_name = "S", value_parser = flags::seconds)]
+    split_seconds: Option<f64>,
+    /// Start the next file of the folder once a file holds N MiB (implies --folder).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    split_mib: Option<u64>,
 }
 
 fn load_config(a: &RigArgs) -> Result<RigConfig> {
@@ -355,6 +365,11 @@ fn run(cli: Cli) -> Result<()> {
                     force: a.force,
                     namespace: a.namespace,
                     anchor_ns: a.start_time_ns.unwrap_or_else(now_ns),
+                    folder: (a.folder || a.split_seconds.is_some() || a.split_mib.is_some())
+                        .then_some(rigsim::bag::folder::Split {
+                            max_duration_ns: a.split_seconds.map(|s| (s * 1e9).round() as u64),
+                            max_bytes: a.split_mib.map(|m| m << 20),
+                        }),
                 },
             )
         }

@@ -1,9 +1,11 @@
 //! The offline run: simulate as fast as possible and record the `accel`, `tacho` and `state`
 //! topics to MCAP. The same messages the simulator node publishes.
 
+use crate::bag::folder::{FolderWriter, Split};
 use crate::bag::{BagError, BagWriter, QosProfile};
 use crate::config::RigConfig;
 use crate::daq::{Daq, DaqError};
+use crate::msgs::RosMessage;
 use crate::msgs::{AccelBlock, RigState, TachoBlock};
 use crate::stop::Stop;
 use crate::stream::{self, NamespaceError, block_messages, check_namespace, rig_state, topic};
@@ -31,6 +33,56 @@ pub struct SimulateOptions {
     pub namespace: String,
     /// time of sample 0, ns since the Unix epoch
     pub anchor_ns: u64,
+    /// `None`: one MCAP file at `out`; `Some`: a rosbag2 folder at `out`, split so
+    pub folder: Option<Split>,
+}
+
+/// One MCAP file or a rosbag2 folder, behind the same three calls.
+enum Sink {
+    File(BagWriter),
+    Folder(FolderWriter),
+}
+
+impl Sink {
+    fn add_topic<T: RosMessage>(
+        &mut self,
+        topic: &str,
+        qos: QosProfile,
+    ) -> Result<usize, BagError> {
+        match self {
+            Sink::File(b) => b.add_topic::<T>(topic, qos).map(usize::from),
+            Sink::Folder(f) => f.add_topic::<T>(topic, qos),
+        }
+    }
+    fn write<T: serde::Serialize>(
+        &mut self,
+        topic: usize,
+        t: u64,
+        msg: &T,
+    ) -> Result<(), BagError> {
+        match self {
+            Sink::File(b) => b.write(topic as u16, t, t, msg),
+            Sink::Folder(f) => f.write(topic, t, msg),
+        }
+    }
+    fn flush(&mut self) -> Result<(), BagError> {
+        match self {
+            Sink::File(b) => b.flush(),
+            Sink::Folder(f) => f.flush(),
+        }
+    }
+    fn messages(&self) -> u64 {
+        match self {
+            Sink::File(b) => b.messages(),
+            Sink::Folder(f) => f.messages(),
+        }
+    }
+    fn finish(self) -> Result<u64, BagError> {
+        match self {
+            Sink::File(b) => b.finish(),
+            Sink::Folder(f) => f.finish(),
+        }
+    }
 }
 
 /// Result of a run.
@@ -65,7 +117,10 @@ pub fn simulate_to_bag(
     check_namespace(&opts.namespace)?;
     // Set the model up before creating the file, so a bad model leaves no empty bag behind.
     let mut daq = Daq::new(cfg)?;
-    let mut bag = BagWriter::create(&opts.out, opts.force)?;
+    let mut bag = match opts.folder {
+        None => Sink::File(BagWriter::create(&opts.out, opts.force)?),
+        Some(split) => Sink::Folder(FolderWriter::create(&opts.out, opts.force, split)?),
+    };
     let ns = &opts.namespace;
     let ch_state = bag.add_topic::<RigState>(&topic(ns, stream::STATE), QosProfile::latched())?;
     let ch_accel = stream::accel_topics(cfg, ns)
@@ -75,7 +130,7 @@ pub fn simulate_to_bag(
     let ch_tacho =
         bag.add_topic::<TachoBlock>(&topic(ns, stream::TACHO), QosProfile::stream(10))?;
     let anchor = opts.anchor_ns;
-    bag.write(ch_state, anchor, anchor, &rig_state(cfg, anchor))?;
+    bag.write(ch_state, anchor, &rig_state(cfg, anchor))?;
     let fs = cfg.daq.sample_rate_hz;
     let total = block_count(cfg, opts.seconds);
     let flush_every = ((fs / cfg.daq.block_size as f64).ceil() as u64).max(1);
@@ -90,9 +145,9 @@ pub fn simulate_to_bag(
             let m = block_messages(cfg, anchor, &daq.next_block()?);
             let t = m.stamp_ns;
             for (ch, accel) in ch_accel.iter().zip(&m.accel) {
-                bag.write(*ch, t, t, accel)?;
+                bag.write(*ch, t, accel)?;
             }
-            bag.write(ch_tacho, t, t, &m.tacho)?;
+            bag.write(ch_tacho, t, &m.tacho)?;
             blocks += 1;
             if blocks % flush_every == 0 {
                 bag.flush()?;

@@ -257,3 +257,42 @@ fn rosbag2_folders_and_sqlite3_read_like_the_mcap() {
     assert!(why.contains("missing"), "{why}");
     assert!(!rec.accel.is_empty() && rec.accel.len() < original.accel.len());
 }
+
+/// `simulate --split-seconds` writes a rosbag2 folder that rosbags opens from its
+/// metadata.yaml, holding the same messages as the one-file bag of the same run.
+#[test]
+fn a_split_folder_is_a_rosbag2_bag_with_the_same_messages() {
+    let file = tmp("split-ref.mcap");
+    let args = [
+        "--seconds",
+        "5",
+        "--seed",
+        "71",
+        "--start-time-ns",
+        "1000000000000",
+    ];
+    common::simulate(&file, &args);
+    let folder = tmp("split-run");
+    let mut split_args = args.to_vec();
+    split_args.extend(["--split-seconds", "2"]);
+    common::simulate(&folder, &split_args);
+    let mcaps: Vec<String> = std::fs::read_dir(&folder)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".mcap"))
+        .collect();
+    // 5 s of messages in files of 2 s
+    assert_eq!(mcaps.len(), 3, "{mcaps:?}");
+    let (a, b) = (read_bag(&file), read_bag(&folder));
+    assert_eq!(a["rosbags"], b["rosbags"], "rosbags: file vs folder");
+    assert_eq!(a["mcap_ros2"], b["mcap_ros2"], "mcap: file vs folder");
+    assert_eq!(b["rosbags"]["/rig/accel"]["samples"], 5 * 48_000);
+    let (ra, rb) = (
+        rigsim::bag::read_recording(&file).unwrap(),
+        rigsim::bag::read_recording(&folder).unwrap(),
+    );
+    assert_eq!(ra.accel, rb.accel);
+    assert_eq!(ra.tacho, rb.tacho);
+    assert_eq!(ra.state, rb.state);
+}

@@ -2,6 +2,7 @@
 //! recordings whose writer died; reading rosbag2's other layouts too (sqlite3 `.db3` files,
 //! bag folders with `metadata.yaml`, split or not).
 
+pub mod folder;
 pub mod read;
 pub mod recover;
 pub mod source;

@@ -196,6 +196,11 @@ impl BagWriter {
         self.messages
     }
 
+    /// Bytes of the file on disk so far (closed chunks; the open one is in memory).
+    pub fn bytes_on_disk(&self) -> u64 {
+        std::fs::metadata(&self.path).map(|m| m.len()).unwrap_or(0)
+    }
+
     pub fn path(&self) -> &Path {
         &self.path
     }

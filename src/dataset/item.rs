@@ -118,6 +118,7 @@ fn write_mcap(
         force: true,
         namespace: namespace.to_string(),
         anchor_ns: start_time_ns,
+        folder: None,
     };
     let summary = simulate_to_bag(&item.cfg, &opts, stop, progress);
     let summary = match summary {

@@ -1,5 +1,6 @@
-"""Decodes a bag completely with two independent readers, from its embedded schemas only:
-rosbags (empty typestore) and mcap + mcap-ros2-support. Prints one JSON object."""
+"""Decodes a bag (an MCAP file or a rosbag2 folder of them) completely with two independent
+readers, from its embedded schemas only: rosbags (empty typestore) and mcap +
+mcap-ros2-support. Prints one JSON object."""
 import json
 import sys
 from pathlib import Path
@@ -8,6 +9,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
+from ruamel.yaml import YAML
 
 
 def main():
@@ -20,13 +22,20 @@ def main():
             d["count"] += 1
             if hasattr(m, "samples"):
                 d["samples"] += len(m.samples)
-    with open(bag, "rb") as f:
-        rd = make_reader(f, validate_crcs=True, decoder_factories=[DecoderFactory()])
-        for schema, channel, _message, msg in rd.iter_decoded_messages():
-            d = out["mcap_ros2"].setdefault(channel.topic, {"type": schema.name, "count": 0, "samples": 0})
-            d["count"] += 1
-            if hasattr(msg, "samples"):
-                d["samples"] += len(msg.samples)
+    # a rosbag2 folder: its files in the order its metadata.yaml lists them
+    if bag.is_dir():
+        info = YAML(typ="safe").load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        files = [bag / Path(p).name for p in info["relative_file_paths"]]
+    else:
+        files = [bag]
+    for path in files:
+        with open(path, "rb") as f:
+            rd = make_reader(f, validate_crcs=True, decoder_factories=[DecoderFactory()])
+            for schema, channel, _message, msg in rd.iter_decoded_messages():
+                d = out["mcap_ros2"].setdefault(channel.topic, {"type": schema.name, "count": 0, "samples": 0})
+                d["count"] += 1
+                if hasattr(msg, "samples"):
+                    d["samples"] += len(msg.samples)
     print(json.dumps(out))
 
 
