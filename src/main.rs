@@ -191,6 +191,8 @@ struct SimArgs {
     /// Overwrite an existing recording.
     #[arg(long)]
     force: bool,
+    #[command(flatten)]
+    layout: FolderArgs,
     /// Wait up to S seconds (at most 86400) for a first accel subscriber before starting.
     #[arg(long, value_name = "S", value_parser = flags::wait_seconds)]
     wait_for_subscriber: Option<f64>,
@@ -249,8 +251,14 @@ struct SimulateArgs {
     /// Stamp of the first sample, ns since the Unix epoch (default: now).
     #[arg(long, value_name = "NS")]
     start_time_ns: Option<u64>,
-    /// Write a rosbag2 folder at --out (metadata.yaml and <name>_0.mcap, ...) instead of
-    /// one file.
+    #[command(flatten)]
+    layout: FolderArgs,
+}
+
+/// The layout of a recording.
+#[derive(Args, Clone)]
+struct FolderArgs {
+    /// Write a rosbag2 folder (metadata.yaml and <name>_0.mcap, ...) instead of one file.
     #[arg(long)]
     folder: bool,
     /// Start the next file of the folder after S seconds of messages (implies --folder).
@@ -259,6 +267,17 @@ struct SimulateArgs {
     /// Start the next file of the folder once a file holds N MiB (implies --folder).
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
     split_mib: Option<u64>,
+}
+
+impl FolderArgs {
+    fn split(&self) -> Option<rigsim::bag::folder::Split> {
+        (self.folder || self.split_seconds.is_some() || self.split_mib.is_some()).then_some(
+            rigsim::bag::folder::Split {
+                max_duration_ns: self.split_seconds.map(|s| (s * 1e9).round() as u64),
+                max_bytes: self.split_mib.map(|m| m << 20),
+            },
+        )
+    }
 }
 
 fn load_config(a: &RigArgs) -> Result<RigConfig> {
@@ -365,11 +384,7 @@ fn run(cli: Cli) -> Result<()> {
                     force: a.force,
                     namespace: a.namespace,
                     anchor_ns: a.start_time_ns.unwrap_or_else(now_ns),
-                    folder: (a.folder || a.split_seconds.is_some() || a.split_mib.is_some())
-                        .then_some(rigsim::bag::folder::Split {
-                            max_duration_ns: a.split_seconds.map(|s| (s * 1e9).round() as u64),
-                            max_bytes: a.split_mib.map(|m| m << 20),
-                        }),
+                    folder: a.layout.split(),
                 },
             )
         }
@@ -417,6 +432,7 @@ fn run(cli: Cli) -> Result<()> {
                 rate,
                 seconds: Some(seconds),
                 record: Some(record.clone()),
+                record_folder: None,
                 force: false,
                 ros: rigsim::ros::RosOptions::new("rigsim_sim"),
                 wait_for_subscriber_s: Some(5.0),
@@ -450,6 +466,7 @@ fn run(cli: Cli) -> Result<()> {
                 rate: a.rate,
                 seconds: a.seconds,
                 record: a.record.clone(),
+                record_folder: a.layout.split(),
                 force: a.force,
                 ros: a.ros.options("rigsim_sim")?,
                 wait_for_subscriber_s: a.wait_for_subscriber,

@@ -1,11 +1,11 @@
 //! The offline run: simulate as fast as possible and record the `accel`, `tacho` and `state`
-//! topics to MCAP. The same messages the simulator node publishes.
+//! topics to MCAP (one file or a rosbag2 folder). The same messages the simulator node
+//! publishes.
 
-use crate::bag::folder::{FolderWriter, Split};
-use crate::bag::{BagError, BagWriter, QosProfile};
+use crate::bag::folder::Split;
+use crate::bag::{BagError, QosProfile, Recorder};
 use crate::config::RigConfig;
 use crate::daq::{Daq, DaqError};
-use crate::msgs::RosMessage;
 use crate::msgs::{AccelBlock, RigState, TachoBlock};
 use crate::stop::Stop;
 use crate::stream::{self, NamespaceError, block_messages, check_namespace, rig_state, topic};
@@ -35,54 +35,6 @@ pub struct SimulateOptions {
     pub anchor_ns: u64,
     /// `None`: one MCAP file at `out`; `Some`: a rosbag2 folder at `out`, split so
     pub folder: Option<Split>,
-}
-
-/// One MCAP file or a rosbag2 folder, behind the same three calls.
-enum Sink {
-    File(BagWriter),
-    Folder(FolderWriter),
-}
-
-impl Sink {
-    fn add_topic<T: RosMessage>(
-        &mut self,
-        topic: &str,
-        qos: QosProfile,
-    ) -> Result<usize, BagError> {
-        match self {
-            Sink::File(b) => b.add_topic::<T>(topic, qos).map(usize::from),
-            Sink::Folder(f) => f.add_topic::<T>(topic, qos),
-        }
-    }
-    fn write<T: serde::Serialize>(
-        &mut self,
-        topic: usize,
-        t: u64,
-        msg: &T,
-    ) -> Result<(), BagError> {
-        match self {
-            Sink::File(b) => b.write(topic as u16, t, t, msg),
-            Sink::Folder(f) => f.write(topic, t, msg),
-        }
-    }
-    fn flush(&mut self) -> Result<(), BagError> {
-        match self {
-            Sink::File(b) => b.flush(),
-            Sink::Folder(f) => f.flush(),
-        }
-    }
-    fn messages(&self) -> u64 {
-        match self {
-            Sink::File(b) => b.messages(),
-            Sink::Folder(f) => f.messages(),
-        }
-    }
-    fn finish(self) -> Result<u64, BagError> {
-        match self {
-            Sink::File(b) => b.finish(),
-            Sink::Folder(f) => f.finish(),
-        }
-    }
 }
 
 /// Result of a run.
@@ -117,10 +69,7 @@ pub fn simulate_to_bag(
     check_namespace(&opts.namespace)?;
     // Set the model up before creating the file, so a bad model leaves no empty bag behind.
     let mut daq = Daq::new(cfg)?;
-    let mut bag = match opts.folder {
-        None => Sink::File(BagWriter::create(&opts.out, opts.force)?),
-        Some(split) => Sink::Folder(FolderWriter::create(&opts.out, opts.force, split)?),
-    };
+    let mut bag = Recorder::create(&opts.out, opts.force, opts.folder)?;
     let ns = &opts.namespace;
     let ch_state = bag.add_topic::<RigState>(&topic(ns, stream::STATE), QosProfile::latched())?;
     let ch_accel = stream::accel_topics(cfg, ns)

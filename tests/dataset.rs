@@ -231,6 +231,30 @@ fn merge_names_missing_and_damaged_items() {
     assert_eq!(manifest(&dir, "manifest.csv").len(), 8);
 }
 
+/// `rigsim dataset SPEC --out DIR --jobs 1` in the background, returned once its journal
+/// holds `rows` complete items.
+fn start_and_wait_for_rows(
+    spec: &Path,
+    dir: &Path,
+    stderr: std::process::Stdio,
+    rows: usize,
+) -> std::process::Child {
+    let child = rigsim()
+        .arg("dataset")
+        .arg(spec)
+        .arg("--out")
+        .arg(dir)
+        .args(["--jobs", "1"])
+        .stderr(stderr)
+        .spawn()
+        .expect("starts");
+    let t0 = Instant::now();
+    while journal_rows(dir) < rows && t0.elapsed() < Duration::from_secs(120) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child
+}
+
 fn journal_rows(dir: &Path) -> usize {
     std::fs::read_to_string(dir.join("journal.0-of-1.csv"))
         .map(|t| {
@@ -258,19 +282,7 @@ fn a_killed_run_resumes_to_the_same_bytes_and_a_damaged_item_is_redone() {
     dataset(&spec, &reference, &["--jobs", "2"]);
 
     let dir = tmp.path().join("killed");
-    let mut child = rigsim()
-        .arg("dataset")
-        .arg(&spec)
-        .arg("--out")
-        .arg(&dir)
-        .args(["--jobs", "1"])
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .expect("starts");
-    let t0 = Instant::now();
-    while journal_rows(&dir) < 3 && t0.elapsed() < Duration::from_secs(120) {
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    let mut child = start_and_wait_for_rows(&spec, &dir, std::process::Stdio::null(), 3);
     child.kill().expect("SIGKILL");
     let _ = child.wait();
     let complete = journal_rows(&dir);
@@ -324,19 +336,7 @@ fn ctrl_c_stops_cleanly_and_another_spec_is_refused() {
     let spec_text = SPEC.replace("seconds = 1.0", "seconds = 3.0");
     let spec = write_spec(tmp.path(), "spec.toml", &spec_text);
     let dir = tmp.path().join("ds");
-    let child = rigsim()
-        .arg("dataset")
-        .arg(&spec)
-        .arg("--out")
-        .arg(&dir)
-        .args(["--jobs", "1"])
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .expect("starts");
-    let t0 = Instant::now();
-    while journal_rows(&dir) < 1 && t0.elapsed() < Duration::from_secs(120) {
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    let child = start_and_wait_for_rows(&spec, &dir, std::process::Stdio::piped(), 1);
     let pid = child.id().to_string();
     run_ok(Command::new("kill").args(["-INT", &pid]));
     let out = child.wait_with_output().expect("ends");

@@ -334,3 +334,33 @@ fn diag_records_what_it_publishes() {
     assert!(rd.truncated.is_none(), "{:?}", rd.truncated);
     assert!(!rd.accel.is_empty(), "the residual blocks");
 }
+
+#[test]
+fn sim_records_a_split_rosbag2_folder() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tmp("sim-folder");
+    let script = format!(
+        "{b} sim --seconds 3 --rate 4 --record {d} --force --split-seconds 1",
+        b = bin(),
+        d = dir.display()
+    );
+    let (ok, _, err) = in_netns(&script);
+    assert!(ok, "{err}");
+    let files: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".mcap"))
+        .collect();
+    // 3 s of messages, a file a second
+    assert_eq!(files.len(), 3, "{files:?}");
+    let rec = rigsim::bag::read_recording(&dir).unwrap();
+    assert!(rec.truncated.is_none(), "{:?}", rec.truncated);
+    assert_eq!(rec.accel.len(), 30);
+    assert!(rec.state.is_some());
+    let first: Vec<u64> = rec.accel.iter().map(|a| a.first_sample_index).collect();
+    assert!(
+        first.windows(2).all(|w| w[1] == w[0] + 4800),
+        "in order, no gap"
+    );
+}

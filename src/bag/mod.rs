@@ -5,11 +5,13 @@
 pub mod folder;
 pub mod read;
 pub mod recover;
+pub mod sink;
 pub mod source;
 pub mod sqlite;
 pub mod write;
 
 pub use read::{Recording, read_recording};
+pub use sink::Recorder;
 pub use write::{BagWriter, QosProfile};
 
 /// Everything that can go wrong with a bag, naming the file.

@@ -70,7 +70,7 @@ pub enum DiagError {
 }
 
 /// The bag of what the node publishes, one channel per output topic.
-struct Recorder {
+struct OutputBag {
     bag: crate::bag::BagWriter,
     residual: u16,
     slice: u16,
@@ -78,13 +78,13 @@ struct Recorder {
     diagnostics: u16,
 }
 
-impl Recorder {
+impl OutputBag {
     fn create(path: &std::path::Path, force: bool, opts: &RosOptions) -> Result<Self, DiagError> {
         use crate::bag::{BagWriter, QosProfile};
         let mut bag = BagWriter::create(path, force)?;
         let ns = &opts.namespace;
         let depth = opts.depth as u32;
-        Ok(Recorder {
+        Ok(OutputBag {
             residual: bag.add_topic::<AccelBlock>(
                 &stream::topic(ns, "residual"),
                 QosProfile::stream(depth),
@@ -173,7 +173,7 @@ pub fn run(
     let mut core = LiveDiagnosis::<ros2_client::gid::Gid>::new(live_opts, baseline);
     // the recording exists (or its path fails) before the node does
     let mut recorder = match &opts.record {
-        Some(p) => Some(Recorder::create(p, opts.force, &opts.ros)?),
+        Some(p) => Some(OutputBag::create(p, opts.force, &opts.ros)?),
         None => None,
     };
 

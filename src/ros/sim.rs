@@ -5,7 +5,7 @@
 use super::{
     PublishError, RosError, RosOptions, latched_qos, node, publish, spin, stream_qos, topic,
 };
-use crate::bag::{BagError, BagWriter, QosProfile as BagQos};
+use crate::bag::{BagError, QosProfile as BagQos, Recorder};
 use crate::config::RigConfig;
 use crate::daq::{Block, Daq, DaqError};
 pub use crate::flags::Rate;
@@ -22,6 +22,8 @@ pub struct SimOptions {
     pub rate: Rate,
     pub seconds: Option<f64>,
     pub record: Option<PathBuf>,
+    /// record a rosbag2 folder (split so) instead of one MCAP file
+    pub record_folder: Option<crate::bag::folder::Split>,
     pub force: bool,
     pub ros: RosOptions,
     /// wait up to this long for a first accel subscriber before starting
@@ -170,7 +172,7 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
     // the model first: a bad model must not leave an empty bag or a half-started node
     let mut daq = Daq::new(cfg)?;
     let mut bag = match &opts.record {
-        Some(p) => Some(BagWriter::create(p, opts.force)?),
+        Some(p) => Some(Recorder::create(p, opts.force, opts.record_folder)?),
         None => None,
     };
     let ctx = super::context(&opts.ros)?;
@@ -246,7 +248,7 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
     let state = rig_state(cfg, anchor);
     publish(&p_state, state.clone(), "state", false, stop)?;
     if let (Some(b), Some((cs, _, _))) = (&mut bag, &channels) {
-        b.write(*cs, anchor, anchor, &state)?;
+        b.write(*cs, anchor, &state)?;
     }
 
     // producer: the rig runs ahead, bounded by the channel
@@ -345,9 +347,9 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
             }
             if let (Some(bg), Some((_, ca, ct))) = (&mut bag, &channels) {
                 for (c, accel) in ca.iter().zip(&m.accel) {
-                    bg.write(*c, t, t, accel)?;
+                    bg.write(*c, t, accel)?;
                 }
-                bg.write(*ct, t, t, &m.tacho)?;
+                bg.write(*ct, t, &m.tacho)?;
                 if k % 10 == 9 {
                     bg.flush()?;
                 }
