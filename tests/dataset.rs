@@ -472,7 +472,7 @@ fn invalid_items_are_named_before_anything_runs() {
     assert!(!out.status.success());
     // axes in key order: fault.bearing, then fault.kind (the last varies fastest)
     assert!(
-        err.contains("item 1 (fault.bearing=1, fault.kind=\"outer\")"),
+        err.contains("items 1 (fault.bearing=1, fault.kind=\"outer\"), 3 (fault.bearing=9"),
         "{err}"
     );
     assert!(

@@ -307,6 +307,9 @@ impl Plan {
 
         let mut items = Vec::with_capacity(points);
         let mut errors = Vec::new();
+        // item failures by message: one message for many items is said once
+        let mut failed: Vec<(String, Vec<(usize, String)>)> = Vec::new();
+        let mut failures = 0;
         let mut seen: BTreeMap<String, usize> = BTreeMap::new();
         for index in 0..points {
             // the grid's last axis varies fastest, then the draws of one grid point
@@ -332,11 +335,39 @@ impl Plan {
                     seen.insert(item.id.clone(), index);
                     items.push(item);
                 }
-                Err(e) => errors.push(e),
+                Err((what, message)) => {
+                    failures += 1;
+                    match failed.iter_mut().find(|(m, _)| *m == message) {
+                        Some((_, at)) => at.push((index, what)),
+                        None => failed.push((message, vec![(index, what)])),
+                    }
+                }
             }
-            if errors.len() >= 10 {
+            if errors.len() >= 10 || failed.len() >= 10 || failures >= 1000 {
                 break;
             }
+        }
+        for (message, at) in &failed {
+            let named: Vec<String> = at
+                .iter()
+                .take(3)
+                .map(|(i, what)| match what.is_empty() {
+                    true => i.to_string(),
+                    false => format!("{i} ({what})"),
+                })
+                .collect();
+            let more = match at.len() {
+                n if n > 3 => format!(" and {} more", n - 3),
+                _ => String::new(),
+            };
+            let which = if at.len() == points && points > 1 {
+                format!("every item ({points})")
+            } else if at.len() == 1 {
+                format!("item {}", named[0])
+            } else {
+                format!("items {}{more}", named.join(", "))
+            };
+            errors.push(format!("{which}: {message}"));
         }
         if !errors.is_empty() {
             return Err(DatasetError::Items(errors));
@@ -381,7 +412,7 @@ fn build_item(
     spec: &SpecFile,
     base: &[(String, Value, String)],
     base_config: Option<(&str, &str)>,
-) -> Result<Item, String> {
+) -> Result<Item, (String, String)> {
     let what = describe(axes, &values);
     let mut layers = base.to_vec();
     let mut seconds = spec.seconds;
@@ -392,17 +423,18 @@ fn build_item(
                 .or_else(|| v.as_integer().map(|i| i as f64))
                 .unwrap_or(f64::NAN);
         } else {
-            layers.push((k.clone(), v.clone(), format!("{origin} item {index} `{k}`")));
+            layers.push((k.clone(), v.clone(), format!("{origin} `{k}` = {v}")));
         }
     }
     if !(seconds.is_finite() && seconds > 0.0 && seconds <= 86_400.0) {
-        return Err(format!(
-            "item {index} ({what}): seconds = {seconds}: must be a number in (0, 86400]"
+        return Err((
+            what,
+            format!("seconds = {seconds}: must be a number in (0, 86400]"),
         ));
     }
-    let cfg = RigConfig::from_keyed(base_config, &layers)
-        .map_err(|e| format!("item {index} ({what}): {e}"))?;
-    crate::daq::check_config(&cfg).map_err(|e| format!("item {index} ({what}): {e}"))?;
+    let cfg =
+        RigConfig::from_keyed(base_config, &layers).map_err(|e| (what.clone(), e.to_string()))?;
+    crate::daq::check_config(&cfg).map_err(|e| (what.clone(), e.to_string()))?;
     let toml_text = cfg.to_toml();
     let config_sha256 = sha256_hex(toml_text.as_bytes());
     let id = sha256_hex(
