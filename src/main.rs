@@ -57,7 +57,7 @@ enum Command {
     /// The diagnostic node: subscribes to accel and tacho, publishes residual, sc_slice,
     /// alarm and /diagnostics; prints alarms (one JSON object per line on stdout).
     Diag(DiagArgs),
-    /// Publish a bag's accel, tacho and state at their recorded pace.
+    /// Publish a bag's accel (every sensor's topic), tacho and state at their recorded pace.
     Replay {
         bag: PathBuf,
         #[command(flatten)]

@@ -296,3 +296,39 @@ fn a_split_folder_is_a_rosbag2_bag_with_the_same_messages() {
     assert_eq!(ra.tacho, rb.tacho);
     assert_eq!(ra.state, rb.state);
 }
+
+/// A recording of two sensors replays on both topics: a Cyclone DDS peer on the second
+/// sensor's topic receives every block of it.
+#[test]
+fn replay_publishes_every_sensors_topic() {
+    let bag = tmp("two-sensors.mcap");
+    common::simulate(
+        &bag,
+        &[
+            "--seconds",
+            "3",
+            "--set",
+            "sensor=[{name=\"housing0\", location=\"bearing0\", frame_id=\"b0\"}]",
+        ],
+    );
+    let rec = rigsim::bag::read_recording(&bag).unwrap();
+    assert_eq!(rec.other_accel.len(), 1, "two sensors in the bag");
+    let out = tmp("two-sensors.json");
+    let script = format!(
+        "{py} {sub} /rig/accel/housing0 12 > {o} & P=$!; \
+         {b} replay {bag} --rate 2 --wait-for-subscriber 20; wait $P",
+        py = python().display(),
+        sub = root().join("tests/py/cyclone_sub.py").display(),
+        o = out.display(),
+        b = bin(),
+        bag = bag.display(),
+    );
+    let (ok, _, err) = in_netns(&script);
+    assert!(ok, "{err}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(v["count"], 30, "{v}");
+    assert_eq!(v["first_indices"][0], 0, "{v}");
+    assert_eq!(v["contiguous"], true, "{v}");
+    assert_eq!(v["frames"], serde_json::json!(["b0"]));
+}

@@ -1,5 +1,6 @@
-//! `rigsim replay BAG`: publishes a bag's accel, tacho and state at their recorded pace, so
-//! a recording drives the diagnostic node exactly like the simulator does.
+//! `rigsim replay BAG`: publishes a bag's accel (every sensor's topic), tacho and state at
+//! their recorded pace, so a recording drives the diagnostic node exactly like the simulator
+//! does.
 
 use super::{RosError, RosOptions, latched_qos, node, spin, stream_qos, topic};
 use crate::bag::{BagError, read_recording};
@@ -77,12 +78,41 @@ pub fn run(bag: &Path, opts: &ReplayOptions, stop: &Stop) -> Result<u64, ReplayE
     let tt = topic::<TachoBlock>(&mut n, crate::stream::TACHO, &sq)?;
     let ts = topic::<RigState>(&mut n, crate::stream::STATE, &latched_qos())?;
     let pa = n.create_publisher::<AccelBlock>(&ta, None).map_err(dds)?;
+    // the further sensors' topics, under this node's namespace as under the bag's
+    let bag_ns = rec
+        .accel_topic
+        .as_deref()
+        .and_then(|t| t.strip_suffix("/accel"))
+        .unwrap_or("");
+    let mut others = Vec::new();
+    for (bag_topic, blocks) in &rec.other_accel {
+        let Some(rel) = bag_topic
+            .strip_prefix(bag_ns)
+            .and_then(|r| r.strip_prefix('/'))
+            .filter(|r| r.starts_with("accel/"))
+        else {
+            continue;
+        };
+        let t = topic::<AccelBlock>(&mut n, rel, &sq)?;
+        let p = n.create_publisher::<AccelBlock>(&t, None).map_err(dds)?;
+        // by first sample index: a sensor's block goes out with the first sensor's
+        let by_index: std::collections::HashMap<u64, &AccelBlock> =
+            blocks.iter().map(|b| (b.first_sample_index, b)).collect();
+        others.push((rel.to_string(), p, by_index));
+    }
     let pt = n.create_publisher::<TachoBlock>(&tt, None).map_err(dds)?;
     let ps = n.create_publisher::<RigState>(&ts, None).map_err(dds)?;
     spin(&mut n)?;
     if let Some(w) = opts.wait_for_subscriber_s {
+        // a reader of any sensor's topic counts
         super::wait_for_readers(
-            &|| pa.get_subscription_count(&n),
+            &|| {
+                pa.get_subscription_count(&n)
+                    + others
+                        .iter()
+                        .map(|(_, p, _)| p.get_subscription_count(&n))
+                        .sum::<usize>()
+            },
             &|| pt.get_subscription_count(&n),
             w,
             stop,
@@ -123,6 +153,11 @@ pub fn run(bag: &Path, opts: &ReplayOptions, stop: &Stop) -> Result<u64, ReplayE
                 }
             }
             published_on("accel", pa.publish(a.clone()).map_err(|e| format!("{e:?}")))?;
+            for (rel, p, by_index) in &others {
+                if let Some(b) = by_index.get(&a.first_sample_index) {
+                    published_on(rel, p.publish((*b).clone()).map_err(|e| format!("{e:?}")))?;
+                }
+            }
             if let Some(t) = rec
                 .tacho
                 .get(i)
