@@ -3,6 +3,8 @@
 //! bag folders with `metadata.yaml`, split or not).
 
 pub mod folder;
+pub mod mcap_file;
+pub mod message;
 pub mod read;
 pub mod recover;
 pub mod sink;

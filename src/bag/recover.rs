@@ -3,7 +3,7 @@
 //! CRC-valid chunk is copied into a new, finished and indexed bag, with its channels, schemas
 //! and QoS metadata; a damaged chunk is skipped (and counted), the reading goes on after it.
 
-use super::read::{RECORD_LENGTH_LIMIT, open_regular};
+use super::mcap_file::{RECORD_LENGTH_LIMIT, open_regular};
 use super::{BagError, BagWriter};
 use mcap::records::Record;
 use std::collections::BTreeMap;

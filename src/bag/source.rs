@@ -3,20 +3,10 @@
 //! or not, MCAP or sqlite3, read in the order the metadata lists them).
 
 use super::BagError;
-use super::read::{StreamEnd, for_each_message, open_regular};
+use super::mcap_file::{for_each_message, open_regular};
+use super::message::{RawMessage, StreamEnd};
 use std::io::Read;
 use std::path::{Path, PathBuf};
-
-/// One message, as every storage has it.
-#[derive(Debug, Clone, Copy)]
-pub struct RawMessage<'a> {
-    pub topic: &'a str,
-    /// `pkg/msg/Type`
-    pub type_name: &'a str,
-    pub log_time_ns: u64,
-    /// CDR with its encapsulation header
-    pub data: &'a [u8],
-}
 
 const SQLITE_MAGIC: &[u8; 16] = b"SQLite format 3\0";
 

@@ -2,8 +2,7 @@
 //! in time order, streamed row by row.
 
 use super::BagError;
-use super::read::StreamEnd;
-use super::source::RawMessage;
+use super::message::{RawMessage, StreamEnd};
 use rusqlite::{Connection, OpenFlags};
 use std::collections::BTreeMap;
 use std::path::Path;

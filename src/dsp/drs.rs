@@ -4,7 +4,7 @@
 
 use super::DspError;
 use super::Plans;
-use super::plan::WindowKind;
+use super::window::WindowKind;
 use rustfft::num_complex::Complex;
 
 /// DRS parameters, in samples.

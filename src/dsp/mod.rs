@@ -14,6 +14,7 @@ pub mod scf;
 pub mod spectrum;
 pub mod stats;
 pub mod tsa;
+pub mod window;
 
 pub use plan::Plans;
 

@@ -2,17 +2,11 @@
 //! processing takes its plan and window from here, so an analysis that runs every hop plans
 //! each length only once.
 
+use super::window::{WindowKind, hann, parzen};
 use realfft::RealFftPlanner;
 use rustfft::FftPlanner;
 use std::collections::HashMap;
 use std::sync::Arc;
-
-/// A data window's shape.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub(crate) enum WindowKind {
-    Hann,
-    Parzen,
-}
 
 /// The planners (they cache the plan of every length they were asked for) and the windows.
 pub struct Plans {
@@ -37,8 +31,8 @@ impl Plans {
         self.windows
             .entry((kind, n))
             .or_insert_with(|| match kind {
-                WindowKind::Hann => super::spectrum::hann(n).into(),
-                WindowKind::Parzen => super::spectrum::parzen(n).into(),
+                WindowKind::Hann => hann(n).into(),
+                WindowKind::Parzen => parzen(n).into(),
             })
             .clone()
     }

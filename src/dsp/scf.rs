@@ -5,8 +5,9 @@
 
 use super::DspError;
 use super::Plans;
-use super::plan::WindowKind;
-use super::spectrum::{hann, welch_csd3};
+use super::spectrum::welch_csd3;
+use super::window::WindowKind;
+use super::window::hann;
 use rustfft::num_complex::Complex;
 use std::f64::consts::PI;
 

@@ -1,31 +1,8 @@
 //! Power and cross spectra (Welch), windows.
 
 use super::Plans;
-use super::plan::WindowKind;
+use super::window::WindowKind;
 use rustfft::num_complex::Complex;
-use std::f64::consts::PI;
-
-/// Hann window of length n (periodic form, for spectral analysis).
-pub fn hann(n: usize) -> Vec<f64> {
-    (0..n)
-        .map(|i| 0.5 - 0.5 * (2.0 * PI * i as f64 / n as f64).cos())
-        .collect()
-}
-
-/// Parzen (de la Vallee Poussin) window of length n.
-pub fn parzen(n: usize) -> Vec<f64> {
-    let half = n as f64 / 2.0;
-    (0..n)
-        .map(|i| {
-            let x = ((i as f64 + 0.5) - half).abs() / half;
-            if x <= 0.5 {
-                1.0 - 6.0 * x * x + 6.0 * x * x * x
-            } else {
-                2.0 * (1.0 - x).powi(3)
-            }
-        })
-        .collect()
-}
 
 /// One-sided Welch PSD (units^2 / Hz), Hann window of `nfft`, 50 % overlap, segment means
 /// removed. Bin k is at k * fs / nfft, for k = 0 ..= nfft / 2.
@@ -142,7 +119,7 @@ mod tests {
 
     #[test]
     fn parzen_is_symmetric_and_peaks_at_one() {
-        let w = parzen(64);
+        let w = super::super::window::parzen(64);
         for i in 0..32 {
             assert!((w[i] - w[63 - i]).abs() < 1e-12);
         }
