@@ -460,6 +460,11 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Sim(a) => {
+            if a.record.is_none() && a.layout.split().is_some() {
+                bail!(
+                    "--folder, --split-seconds and --split-mib shape a recording: add --record BAG"
+                );
+            }
             let cfg = load_config(&a.rig)?;
             let stop = install_stop()?;
             let opts = rigsim::ros::sim::SimOptions {

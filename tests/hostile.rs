@@ -82,6 +82,28 @@ fn values_outside_their_rules_are_refused_by_name_without_a_panic() {
             &["1e300", "86400"],
         ),
         (
+            &["sim", "--split-seconds", "1", "--seconds", "1"],
+            &["--split-seconds", "--record"],
+        ),
+        (
+            &[
+                "simulate",
+                "--split-seconds",
+                "0",
+                "--out",
+                "/nonexistent/x",
+            ],
+            &["`0`", "seconds"],
+        ),
+        (
+            &["simulate", "--split-mib", "0", "--out", "/nonexistent/x"],
+            &["--split-mib", "0"],
+        ),
+        (
+            &["replay", b, "--wait-for-subscriber", "1e300"],
+            &["1e300", "86400"],
+        ),
+        (
             &["diag", "--window", "2", "--hop", "4"],
             &["--hop 4", "--window 2"],
         ),

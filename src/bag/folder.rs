@@ -182,8 +182,7 @@ impl FolderWriter {
             .ok_or_else(|| content(&self.dir, format!("no topic {topic}")))?;
         t.count += 1;
         if let Some(f) = self.files.last_mut() {
-            f.first_ns.get_or_insert(log_time_ns);
-            f.first_ns = f.first_ns.map(|s| s.min(log_time_ns));
+            f.first_ns = Some(f.first_ns.map_or(log_time_ns, |s| s.min(log_time_ns)));
             f.last_ns = f.last_ns.max(log_time_ns);
             f.count += 1;
         }

@@ -212,8 +212,8 @@ impl Journal {
                 .map_err(|e| DatasetError::io(path, e))?;
         } else {
             // a kill in the middle of a row leaves no newline: start the next row on its own
-            let text = std::fs::read(path).map_err(|e| DatasetError::io(path, e))?;
-            if text.last() != Some(&b'\n') {
+            let last = last_byte(path).map_err(|e| DatasetError::io(path, e))?;
+            if last != Some(b'\n') {
                 file.write_all(b"\n")
                     .map_err(|e| DatasetError::io(path, e))?;
             }
@@ -230,6 +230,18 @@ impl Journal {
             .and_then(|_| self.file.sync_data())
             .map_err(|e| DatasetError::io(&self.path, e))
     }
+}
+
+fn last_byte(path: &Path) -> std::io::Result<Option<u8>> {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut f = File::open(path)?;
+    if f.metadata()?.len() == 0 {
+        return Ok(None);
+    }
+    f.seek(SeekFrom::End(-1))?;
+    let mut b = [0u8; 1];
+    f.read_exact(&mut b)?;
+    Ok(Some(b[0]))
 }
 
 fn record(cells: &[String]) -> Vec<u8> {
