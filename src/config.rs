@@ -3,6 +3,7 @@
 //! [`RigConfig::default`] parses the embedded, commented file that `rigsim config
 //! --print-default` prints, so the printed file and the defaults can never drift apart.
 
+use crate::profile::Profile;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -92,7 +93,27 @@ pub struct RigSection {
     pub load_torque_nm: f64,
     pub gravity_m_s2: f64,
     pub bench_radial_load_n: f64,
+    /// `[[t_s, hz], ...]`: the input shaft's speed, piecewise linear in time, held before
+    /// the first and after the last point; empty: the constant `shaft_speed_hz`
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub speed_profile_hz: Vec<[f64; 2]>,
+    /// `[[t_s, nm], ...]`: the load torque, likewise; empty: the constant `load_torque_nm`
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub load_profile_nm: Vec<[f64; 2]>,
+    /// sinusoidal speed ripple, % of the speed (0: none)
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub speed_ripple_percent: f64,
+    /// frequency of the speed ripple, Hz
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub speed_ripple_hz: f64,
 }
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
+
+/// The speeds the model is valid for, Hz (see docs/model.md, "Varying speed").
+pub const SPEED_RANGE_HZ: (f64, f64) = (1.0, 60.0);
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -149,6 +170,44 @@ pub struct DriveSection {
     pub shaft_torsion_damping_nm_s_per_rad: f64,
     pub speed_control_stiffness_nm_per_rad: f64,
     pub speed_control_damping_nm_s_per_rad: f64,
+    /// the most torque the motor delivers: load plus the torque that accelerates the train
+    #[serde(default = "default_max_motor_torque")]
+    pub max_motor_torque_nm: f64,
+    /// a changed speed set point (timeline event, live parameter) is approached at this rate
+    #[serde(default = "default_speed_ramp")]
+    pub speed_ramp_hz_per_s: f64,
+    /// a changed load set point is approached at this rate
+    #[serde(default = "default_load_ramp")]
+    pub load_ramp_nm_per_s: f64,
+}
+
+// the defaults of fields added after recordings existed, so that an older recording's
+// configuration still reads (the embedded file sets the same values)
+fn default_max_motor_torque() -> f64 {
+    250.0
+}
+fn default_speed_ramp() -> f64 {
+    2.0
+}
+fn default_load_ramp() -> f64 {
+    500.0
+}
+
+impl DriveSection {
+    /// Moment of inertia of the whole train seen at the input shaft, kg m^2: the output
+    /// side's inertias count with the square of the speed ratio.
+    pub fn reflected_inertia_kg_m2(&self, gear: &GearSection) -> f64 {
+        let ratio = gear.pinion_teeth as f64 / gear.gear_teeth as f64;
+        let input = self.motor_inertia_kg_m2
+            + self.hub_inertia_kg_m2
+            + self.flywheel_inertia_kg_m2
+            + gear.pinion_inertia_kg_m2;
+        let output = gear.gear_inertia_kg_m2
+            + self.flywheel_inertia_kg_m2
+            + self.hub_inertia_kg_m2
+            + self.load_inertia_kg_m2;
+        input + output * ratio * ratio
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -208,6 +267,19 @@ pub struct RigConfig {
     /// Accelerometers beyond the first (which sits on `daq.sensor_bearing`), in channel order.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub sensor: Vec<SensorSection>,
+    /// The run's timeline: `[[event]]` tables, each setting changeable keys at a time.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub event: Vec<EventSection>,
+}
+
+/// A timeline event: at `at_s` (simulated time, s) the keys of `set` take new values.
+/// Which keys can change in a running model is [`crate::timeline::CHANGEABLE_KEYS`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EventSection {
+    pub at_s: f64,
+    /// dotted keys (`"fault.kind" = "inner-extended"`) or nested tables, alike
+    pub set: toml::Table,
 }
 
 /// A further accelerometer: `[[sensor]]` with a name, a location and a frame id.
@@ -311,7 +383,8 @@ impl RigConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
         let mut v = Validator::default();
         let r = &self.rig;
-        v.positive("rig.shaft_speed_hz", r.shaft_speed_hz);
+        let (lo_hz, hi_hz) = SPEED_RANGE_HZ;
+        v.range("rig.shaft_speed_hz", r.shaft_speed_hz, lo_hz, hi_hz);
         v.non_negative("rig.load_torque_nm", r.load_torque_nm);
         v.non_negative("rig.gravity_m_s2", r.gravity_m_s2);
         v.non_negative("rig.bench_radial_load_n", r.bench_radial_load_n);
@@ -527,7 +600,10 @@ impl RigConfig {
         v.range("daq.noise_rms_m_s2", q.noise_rms_m_s2, 0.0, 1e6);
         v.range("daq.warmup_s", q.warmup_s, 0.0, 60.0);
         // the SNR is set against the signal power of the warm-up's last revolution
-        let rev_s = 1.0 / self.rig.shaft_speed_hz;
+        let start_hz = self
+            .speed_profile_hz()
+            .map_or(self.rig.shaft_speed_hz, |p| p.value(0.0));
+        let rev_s = 1.0 / start_hz;
         if q.noise_rms_m_s2 == 0.0 && q.warmup_s < rev_s {
             v.fail(
                 "daq.warmup_s",
@@ -595,7 +671,231 @@ impl RigConfig {
                 "must be between 1 and 1024",
             );
         }
-        v.finish()
+        self.check_drive(&mut v);
+        v.finish()?;
+        self.check_events()
+    }
+
+    /// The speed and load as profiles (a constant one where no profile is given).
+    pub fn speed_profile_hz(&self) -> Result<Profile, ConfigError> {
+        profile_of(
+            "rig.speed_profile_hz",
+            &self.rig.speed_profile_hz,
+            self.rig.shaft_speed_hz,
+        )
+    }
+
+    /// See [`RigConfig::speed_profile_hz`].
+    pub fn load_profile_nm(&self) -> Result<Profile, ConfigError> {
+        profile_of(
+            "rig.load_profile_nm",
+            &self.rig.load_profile_nm,
+            self.rig.load_torque_nm,
+        )
+    }
+
+    /// The profiles, the ripple and the drive's limits: every speed inside
+    /// [`SPEED_RANGE_HZ`], and the motor able to deliver the load plus the torque that
+    /// accelerates the train, `J a`, at every point (bounded above on each piece).
+    fn check_drive(&self, v: &mut Validator) {
+        let r = &self.rig;
+        let d = &self.drive;
+        v.range(
+            "rig.speed_ripple_percent",
+            r.speed_ripple_percent,
+            0.0,
+            20.0,
+        );
+        v.range("rig.speed_ripple_hz", r.speed_ripple_hz, 0.0, 1000.0);
+        if r.speed_ripple_percent > 0.0 && r.speed_ripple_hz == 0.0 {
+            v.fail(
+                "rig.speed_ripple_hz",
+                r.speed_ripple_hz,
+                "must be > 0 when rig.speed_ripple_percent is set",
+            );
+        }
+        v.positive("drive.max_motor_torque_nm", d.max_motor_torque_nm);
+        v.positive("drive.speed_ramp_hz_per_s", d.speed_ramp_hz_per_s);
+        v.positive("drive.load_ramp_nm_per_s", d.load_ramp_nm_per_s);
+        let (speed, load) = match (self.speed_profile_hz(), self.load_profile_nm()) {
+            (Ok(s), Ok(l)) => (s, l),
+            (
+                Err(ConfigError::Invalid {
+                    field,
+                    value,
+                    allowed,
+                }),
+                _,
+            )
+            | (
+                _,
+                Err(ConfigError::Invalid {
+                    field,
+                    value,
+                    allowed,
+                }),
+            ) => {
+                return v.fail(&field, value, &allowed);
+            }
+            _ => return,
+        };
+        let (lo_hz, hi_hz) = SPEED_RANGE_HZ;
+        let ripple = r.speed_ripple_percent / 100.0;
+        for (field, knots) in [
+            ("rig.speed_profile_hz", &r.speed_profile_hz),
+            ("rig.load_profile_nm", &r.load_profile_nm),
+        ] {
+            if let Some((i, k)) = knots.iter().enumerate().find(|(_, k)| k[0] < 0.0) {
+                v.fail(
+                    &format!("{field}[{i}]"),
+                    format!("[{}, {}]", k[0], k[1]),
+                    "times must be >= 0 (the run starts at t = 0 s)",
+                );
+            }
+        }
+        for (i, k) in r.speed_profile_hz.iter().enumerate() {
+            let (lo, hi) = (k[1] * (1.0 - ripple), k[1] * (1.0 + ripple));
+            if lo < lo_hz || hi > hi_hz {
+                v.fail(
+                    &format!("rig.speed_profile_hz[{i}]"),
+                    format!("[{}, {}]", k[0], k[1]),
+                    &format!(
+                        "speeds (with the ripple) must stay within {lo_hz}-{hi_hz} Hz, \
+                         the range the model is valid for"
+                    ),
+                );
+            }
+        }
+        if self.rig.preset == Preset::BearingBench && !r.load_profile_nm.is_empty() {
+            v.fail(
+                "rig.load_profile_nm",
+                format!("{} points", r.load_profile_nm.len()),
+                "the bearing bench has no torque path; its load is rig.bench_radial_load_n",
+            );
+        }
+        if self.rig.preset != Preset::Gearbox {
+            return;
+        }
+        let (low_load, top_load) = load.range();
+        if low_load < 0.0 || top_load > d.max_motor_torque_nm {
+            v.fail(
+                if r.load_profile_nm.is_empty() {
+                    "rig.load_torque_nm"
+                } else {
+                    "rig.load_profile_nm"
+                },
+                if low_load < 0.0 { low_load } else { top_load },
+                &format!(
+                    "load torques must be between 0 and drive.max_motor_torque_nm = {} N m",
+                    d.max_motor_torque_nm
+                ),
+            );
+        }
+        let inertia = d.reflected_inertia_kg_m2(&self.gear);
+        let (_, top_hz) = speed.range();
+        let w_r = 2.0 * std::f64::consts::PI * r.speed_ripple_hz;
+        // the steepest acceleration on a piece of slope s: 2 pi (s (1 + a) + f a w_r)
+        let accel = |slope_hz_per_s: f64| {
+            2.0 * std::f64::consts::PI * (slope_hz_per_s * (1.0 + ripple) + top_hz * ripple * w_r)
+        };
+        let worst = inertia * accel(speed.steepest()) + top_load;
+        if worst > d.max_motor_torque_nm {
+            v.fail(
+                "rig.speed_profile_hz",
+                format!("a steepest slope of {:.3} Hz/s", speed.steepest()),
+                &format!(
+                    "needs up to {worst:.1} N m from the motor (load {top_load} N m + train \
+                     inertia {inertia:.4} kg m^2 x acceleration), more than \
+                     drive.max_motor_torque_nm = {}; make the ramps gentler or the ripple smaller",
+                    d.max_motor_torque_nm
+                ),
+            );
+        }
+        let ramp = inertia * accel(d.speed_ramp_hz_per_s) + top_load;
+        if ramp > d.max_motor_torque_nm && self.event.iter().any(|e| sets_speed(&e.set)) {
+            v.fail(
+                "drive.speed_ramp_hz_per_s",
+                d.speed_ramp_hz_per_s,
+                &format!(
+                    "a speed change at this rate needs {ramp:.1} N m, more than \
+                     drive.max_motor_torque_nm = {}",
+                    d.max_motor_torque_nm
+                ),
+            );
+        }
+    }
+
+    /// The configuration after `set` (dotted keys, TOML values) takes effect in a running
+    /// rig: only [`CHANGEABLE_KEYS`] may change, and the result must be valid. The timeline
+    /// is kept as it was (it is not re-checked).
+    pub fn with_changes(
+        &self,
+        set: &[(String, toml::Value)],
+        origin: &str,
+    ) -> Result<RigConfig, ConfigError> {
+        let mut base = self.clone();
+        let events = std::mem::take(&mut base.event);
+        let mut value = toml::Value::try_from(&base).map_err(|e| parse_err(origin, e))?;
+        for (key, v) in set {
+            if !CHANGEABLE_KEYS.contains(&key.as_str()) {
+                return Err(ConfigError::Invalid {
+                    field: format!("{origin}: {key}"),
+                    value: v.to_string(),
+                    allowed: format!(
+                        "cannot change in a running rig; the keys that can are {}",
+                        CHANGEABLE_KEYS.join(", ")
+                    ),
+                });
+            }
+            merge(&mut value, nest(key, v.clone()));
+        }
+        let mut cfg: RigConfig = value
+            .try_into()
+            .map_err(|e: toml::de::Error| parse_err(origin, e))?;
+        cfg.validate().map_err(|e| match e {
+            ConfigError::Invalid {
+                field,
+                value,
+                allowed,
+            } => ConfigError::Invalid {
+                field: format!("{origin}: {field}"),
+                value,
+                allowed,
+            },
+            other => other,
+        })?;
+        cfg.event = events;
+        Ok(cfg)
+    }
+
+    /// Every event in time order, each setting only changeable keys to valid values.
+    fn check_events(&self) -> Result<(), ConfigError> {
+        let mut cfg = self.clone();
+        let mut last = 0.0;
+        for (i, e) in self.event.iter().enumerate() {
+            let field = format!("event[{i}].at_s");
+            if !(e.at_s.is_finite() && e.at_s >= 0.0) {
+                return Err(invalid(&field, e.at_s, "must be a finite time >= 0 s"));
+            }
+            if e.at_s < last {
+                return Err(invalid(
+                    &field,
+                    e.at_s,
+                    &format!("events must be in time order (the one before is at {last} s)"),
+                ));
+            }
+            last = e.at_s;
+            let set = flatten_keys("", &e.set, &|_| false);
+            if set.is_empty() {
+                return Err(invalid(
+                    &format!("event[{i}].set"),
+                    "{}",
+                    "must set at least one key",
+                ));
+            }
+            cfg = cfg.with_changes(&set, &format!("event[{i}].set"))?;
+        }
+        Ok(())
     }
 
     /// The accelerometers, in channel order: the first on the housing of
@@ -625,6 +925,73 @@ impl RigConfig {
             .map(|c| c.frequency_hz)
             .fold(self.bearing.resonance_frequency_hz, f64::max)
     }
+}
+
+/// The keys a running rig can change (a timeline event, a live parameter). Everything else
+/// builds the model's linear part (masses, stiffnesses, geometry, casing: diagonalized once
+/// at the start), the stream's layout (sample rate, block size, sensors and their topics) or
+/// its random draws (the seed), which a running rig cannot rebuild.
+pub const CHANGEABLE_KEYS: &[&str] = &[
+    "rig.shaft_speed_hz",
+    "rig.load_torque_nm",
+    "fault.kind",
+    "fault.bearing",
+    "fault.onset_s",
+    "fault.growth_per_s",
+    "fault.spall_width_m",
+    "fault.spall_depth_m",
+    "fault.edge_fraction",
+    "fault.exit_edge_fraction",
+    "fault.position_deg",
+    "fault.extent_deg",
+    "fault.bucket_depth_m",
+    "fault.bucket_edge_fraction",
+    "fault.roughness_rms_m",
+];
+
+fn sets_speed(set: &toml::Table) -> bool {
+    flatten_keys("", set, &|_| false)
+        .iter()
+        .any(|(k, _)| k == "rig.shaft_speed_hz")
+}
+
+fn invalid(field: &str, value: impl std::fmt::Display, allowed: &str) -> ConfigError {
+    ConfigError::Invalid {
+        field: field.to_string(),
+        value: value.to_string(),
+        allowed: allowed.to_string(),
+    }
+}
+
+/// A profile from its config points, or the constant `value` when there are none.
+fn profile_of(field: &str, points: &[[f64; 2]], value: f64) -> Result<Profile, ConfigError> {
+    if points.is_empty() {
+        return Ok(Profile::constant(value));
+    }
+    Profile::new(points.iter().map(|p| (p[0], p[1])).collect())
+        .map_err(|e| invalid(field, format!("{points:?}"), &e.to_string()))
+}
+
+/// Leaves of a table as dotted keys: `fault.kind = ...` nested or `"fault.kind" = ...`
+/// quoted are the same key. `leaf` says where a table stops being a path.
+pub fn flatten_keys(
+    prefix: &str,
+    t: &toml::Table,
+    leaf: &dyn Fn(&toml::Table) -> bool,
+) -> Vec<(String, toml::Value)> {
+    let mut out = Vec::new();
+    for (k, v) in t {
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        match v {
+            toml::Value::Table(sub) if !leaf(sub) => out.extend(flatten_keys(&key, sub, leaf)),
+            _ => out.push((key, v.clone())),
+        }
+    }
+    out
 }
 
 /// The bearing index of a location name `bearing<N>`.

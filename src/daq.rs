@@ -8,6 +8,7 @@ use crate::dsp::filter::{Decimator, kaiser_lowpass};
 use crate::dsp::noise::PinkNoise;
 use crate::rig::streams::STREAM_NOISE;
 use crate::rig::{Model, Rig, RigError};
+use crate::timeline::Change;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::collections::VecDeque;
@@ -37,6 +38,13 @@ pub struct Block {
 pub enum DaqError {
     #[error(transparent)]
     Rig(#[from] RigError),
+    #[error(transparent)]
+    Timeline(#[from] crate::config::ConfigError),
+    #[error(
+        "a change at sample {sample_index} comes too late: the model has already simulated up \
+         to sample {reached}; schedule it at sample {reached} or later"
+    )]
+    ChangeInThePast { sample_index: u64, reached: u64 },
     #[error(
         "daq.sample_rate_hz x daq.substeps = {rate} Hz gives an integration step of {dt:.3e} s; \
          the step must be below {max:.3e} s for the contact stiffness; raise daq.substeps"
@@ -96,6 +104,8 @@ pub struct Daq {
     tacho: VecDeque<f64>,
     last_pulse_count: i64,
     next_index: u64,
+    /// changes not yet reached by the model, in sample order
+    pending: VecDeque<Change>,
 }
 
 impl Daq {
@@ -107,7 +117,8 @@ impl Daq {
         let dt = 1.0 / (fs * substeps as f64);
         let warm_steps = (cfg.daq.warmup_s / dt).round() as i64;
         let model = Model::from_config(cfg);
-        let rev = (fs / model.kinematics.slowest_shaft_speed_hz()).round() as i64;
+        let rev = (fs / model.kinematics.shaft_speed_hz(0.0)).round() as i64;
+        let pending = crate::timeline::events(cfg)?.into();
         let rig = Rig::new(model, dt, -(warm_steps as f64) * dt, cfg.seed)?;
         let taps = (substeps > 1).then(|| {
             kaiser_lowpass(
@@ -146,6 +157,7 @@ impl Daq {
             tacho: VecDeque::new(),
             last_pulse_count: 0,
             next_index: 0,
+            pending,
         };
         daq.last_pulse_count = daq.pulse_count();
         // warm-up: run until every output before sample 0 has left the decimators (the
@@ -188,6 +200,14 @@ impl Daq {
 
     /// One internal step: integrate, detect tacho edges, feed the decimators.
     fn advance(&mut self) {
+        // a change holds from its sample on: the model takes it at that sample's time
+        while let Some(c) = self.pending.front() {
+            if (c.sample_index as i64).saturating_mul(self.substeps as i64) > self.internal {
+                break;
+            }
+            self.rig.apply_changes(&c.config);
+            self.pending.pop_front();
+        }
         let a0 = self.rig.tacho_angle();
         self.rig.step();
         self.internal += 1;
@@ -240,6 +260,28 @@ impl Daq {
     /// Index of the next sample to be produced.
     pub fn next_sample_index(&self) -> u64 {
         self.next_index
+    }
+
+    /// The first sample the model has not simulated past: the earliest a change can take
+    /// effect (the model runs ahead of the delivered samples by the anti-alias filter's delay).
+    pub fn first_open_sample(&self) -> u64 {
+        (self.internal.max(0) as u64).div_ceil(self.substeps as u64)
+    }
+
+    /// Schedules a change (a live parameter) at its sample index.
+    pub fn schedule(&mut self, change: Change) -> Result<(), DaqError> {
+        let reached = self.first_open_sample();
+        if change.sample_index < reached {
+            return Err(DaqError::ChangeInThePast {
+                sample_index: change.sample_index,
+                reached,
+            });
+        }
+        let at = self
+            .pending
+            .partition_point(|c| c.sample_index <= change.sample_index);
+        self.pending.insert(at, change);
+        Ok(())
     }
 
     /// Simulates and returns the next block; a non-finite sample is an error, never data.

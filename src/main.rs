@@ -83,6 +83,9 @@ enum Command {
         /// Check a configuration file and print it merged with the defaults.
         #[arg(long, value_name = "FILE")]
         check: Option<PathBuf>,
+        /// List the keys a running rig can change ([[event]] tables, live parameters).
+        #[arg(long)]
+        changeable: bool,
     },
     /// Make a labelled dataset: the items of a spec (a grid and/or a random design over
     /// any config keys), one recording each, and manifest.csv; on every core, resumable,
@@ -585,9 +588,16 @@ fn run(cli: Cli) -> Result<()> {
         Command::Config {
             print_default,
             check,
+            changeable,
         } => {
             if print_default {
                 print!("{DEFAULT_TOML}");
+                return Ok(());
+            }
+            if changeable {
+                for k in rigsim::config::CHANGEABLE_KEYS {
+                    println!("{k}");
+                }
                 return Ok(());
             }
             match check {
@@ -598,10 +608,20 @@ fn run(cli: Cli) -> Result<()> {
                     rigsim::daq::Daq::new(&cfg)
                         .with_context(|| format!("{}: the model cannot run", p.display()))?;
                     print!("{}", cfg.to_toml());
+                    for c in rigsim::timeline::events(&cfg)? {
+                        let keys: Vec<&str> = c.set.iter().map(|(k, _)| k.as_str()).collect();
+                        eprintln!(
+                            "{}: at sample {} ({} s): {}",
+                            c.cause,
+                            c.sample_index,
+                            c.sample_index as f64 / cfg.daq.sample_rate_hz,
+                            keys.join(", ")
+                        );
+                    }
                     eprintln!("{}: valid (the model was built and warmed up)", p.display());
                     Ok(())
                 }
-                None => bail!("nothing to do: pass --print-default or --check FILE"),
+                None => bail!("nothing to do: pass --print-default, --changeable or --check FILE"),
             }
         }
         Command::Bag {

@@ -83,6 +83,8 @@ pub fn simulate_to_bag(
     let fs = cfg.daq.sample_rate_hz;
     let total = block_count(cfg, opts.seconds);
     let flush_every = ((fs / cfg.daq.block_size as f64).ceil() as u64).max(1);
+    let mut changes =
+        std::collections::VecDeque::from(crate::timeline::events(cfg).map_err(DaqError::from)?);
     let mut blocks = 0;
     let mut interrupted = false;
     let result: Result<(), RunError> = (|| {
@@ -97,6 +99,15 @@ pub fn simulate_to_bag(
                 bag.write(*ch, t, accel)?;
             }
             bag.write(ch_tacho, t, &m.tacho)?;
+            // a change is announced after the block that holds its sample
+            while let Some(c) = changes.front() {
+                if c.sample_index >= daq.next_sample_index() {
+                    break;
+                }
+                let st = stream::change_state(c, anchor);
+                bag.write(ch_state, st.header.stamp.to_nanos() as u64, &st)?;
+                changes.pop_front();
+            }
             blocks += 1;
             if blocks % flush_every == 0 {
                 bag.flush()?;

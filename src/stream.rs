@@ -17,6 +17,7 @@ use crate::daq::Block;
 use crate::msgs::{AccelBlock, Header, RigState, TachoBlock, Time};
 use crate::rig::BearingGeometry;
 use crate::rig::fault::FaultSize;
+use crate::timeline::{Cause, Change};
 
 /// Unit of the acceleration samples.
 pub const ACCEL_UNIT: &str = "m/s^2";
@@ -115,28 +116,58 @@ pub fn ground_truth(cfg: &RigConfig) -> GroundTruth {
         fault_bearing: f.bearing as u8,
         fault_onset_s: f.onset_s,
         fault_onset_sample_index: faulty
-            .then(|| (f.onset_s * cfg.daq.sample_rate_hz - 1e-9).ceil().max(0.0) as u64),
+            .then(|| crate::timeline::first_sample_at(f.onset_s, cfg.daq.sample_rate_hz)),
         fault_size_m: size.size_m,
         fault_depth_m: size.depth_m,
         fault_roughness_rms_m: size.roughness_rms_m,
         fault_growth_per_s: f.growth_per_s,
-        shaft_speed_hz: cfg.rig.shaft_speed_hz,
-        load_torque_nm: cfg.rig.load_torque_nm,
+        shaft_speed_hz: set_point(cfg.speed_profile_hz(), cfg.rig.shaft_speed_hz, 0.0),
+        load_torque_nm: set_point(cfg.load_profile_nm(), cfg.rig.load_torque_nm, 0.0),
         sample_rate_hz: cfg.daq.sample_rate_hz,
         seed: cfg.seed,
     }
 }
 
-/// The ground-truth message of a configuration.
+/// A profile's value at `t_s` (the constant where the profile does not hold).
+fn set_point(
+    p: Result<crate::profile::Profile, crate::config::ConfigError>,
+    constant: f64,
+    t_s: f64,
+) -> f64 {
+    p.map_or(constant, |p| p.value(t_s))
+}
+
+/// The ground-truth message of a configuration at the start of a run.
 pub fn rig_state(cfg: &RigConfig, stamp_ns: u64) -> RigState {
+    state_message(cfg, stamp_ns, 0, &Cause::Start)
+}
+
+/// The ground-truth message announcing a change, stamped at its sample.
+pub fn change_state(c: &Change, anchor_ns: u64) -> RigState {
+    let fs = c.config.daq.sample_rate_hz;
+    state_message(
+        &c.config,
+        stamp_ns(anchor_ns, c.sample_index, fs),
+        c.sample_index,
+        &c.cause,
+    )
+}
+
+fn state_message(cfg: &RigConfig, stamp_ns: u64, from_index: u64, cause: &Cause) -> RigState {
     let g = ground_truth(cfg);
+    let t_s = from_index as f64 / cfg.daq.sample_rate_hz;
+    let split = |points: &[[f64; 2]]| -> (Vec<f64>, Vec<f64>) {
+        points.iter().map(|p| (p[0], p[1])).unzip()
+    };
+    let (speed_t, speed_hz) = split(&cfg.rig.speed_profile_hz);
+    let (load_t, load_nm) = split(&cfg.rig.load_profile_nm);
     RigState {
         header: Header {
             stamp: Time::from_nanos(stamp_ns),
             frame_id: cfg.daq.frame_id.clone(),
         },
-        shaft_speed_hz: g.shaft_speed_hz,
-        load_torque_nm: g.load_torque_nm,
+        shaft_speed_hz: set_point(cfg.speed_profile_hz(), cfg.rig.shaft_speed_hz, t_s),
+        load_torque_nm: set_point(cfg.load_profile_nm(), cfg.rig.load_torque_nm, t_s),
         fault_kind: g.fault_kind.to_string(),
         fault_bearing: g.fault_bearing,
         fault_onset_s: g.fault_onset_s,
@@ -146,6 +177,14 @@ pub fn rig_state(cfg: &RigConfig, stamp_ns: u64) -> RigState {
         fault_growth_per_s: g.fault_growth_per_s,
         seed: g.seed,
         config_toml: cfg.to_toml(),
+        valid_from_sample_index: from_index,
+        cause: cause.to_string(),
+        speed_profile_t_s: speed_t,
+        speed_profile_hz: speed_hz,
+        load_profile_t_s: load_t,
+        load_profile_nm: load_nm,
+        speed_ripple_percent: cfg.rig.speed_ripple_percent,
+        speed_ripple_hz: cfg.rig.speed_ripple_hz,
     }
 }
 

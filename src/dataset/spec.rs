@@ -167,28 +167,7 @@ pub struct Plan {
     pub namespace: String,
 }
 
-/// Leaves of a table as dotted keys: `[grid] fault.kind = [...]` and
-/// `[grid] "fault.kind" = [...]` are the same axis. `leaf` says where a table stops being a
-/// path (a distribution table is a leaf).
-fn flatten(
-    prefix: &str,
-    t: &toml::Table,
-    leaf: &dyn Fn(&toml::Table) -> bool,
-) -> Vec<(String, Value)> {
-    let mut out = Vec::new();
-    for (k, v) in t {
-        let key = if prefix.is_empty() {
-            k.clone()
-        } else {
-            format!("{prefix}.{k}")
-        };
-        match v {
-            Value::Table(sub) if !leaf(sub) => out.extend(flatten(&key, sub, leaf)),
-            _ => out.push((key, v.clone())),
-        }
-    }
-    out
-}
+use crate::config::flatten_keys as flatten;
 
 fn is_distribution(t: &toml::Table) -> bool {
     t.len() == 1

@@ -6,7 +6,7 @@ use std::f64::consts::PI;
 
 /// Zeroth-order modified Bessel function of the first kind (series; converges fast for the
 /// Kaiser beta values used here).
-fn bessel_i0(x: f64) -> f64 {
+pub(crate) fn bessel_i0(x: f64) -> f64 {
     let mut sum = 1.0;
     let mut term = 1.0;
     let q = x * x / 4.0;

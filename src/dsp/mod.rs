@@ -9,6 +9,7 @@ pub mod envelope;
 pub mod filter;
 pub mod kurtogram;
 pub mod noise;
+pub mod order;
 mod plan;
 pub mod scf;
 pub mod spectrum;

@@ -87,6 +87,14 @@ pub struct RigState {
     pub fault_growth_per_s: f64,
     pub seed: u64,
     pub config_toml: String,
+    pub valid_from_sample_index: u64,
+    pub cause: String,
+    pub speed_profile_t_s: Vec<f64>,
+    pub speed_profile_hz: Vec<f64>,
+    pub load_profile_t_s: Vec<f64>,
+    pub load_profile_nm: Vec<f64>,
+    pub speed_ripple_percent: f64,
+    pub speed_ripple_hz: f64,
 }
 
 /// rigsim_msgs/SpectralSlice

@@ -109,6 +109,16 @@ pub struct Rig {
     balls: BallAngles,
     slip: SlipJitter,
     slip_now: Vec<f64>,
+    /// channels that can carry a force: all, or all but the drive's while it is steady
+    /// (their forces are exactly zero then, and skipping them saves their products)
+    active_channels: usize,
+}
+
+fn active_channels(model: &Model, channels: usize) -> usize {
+    match model.drive {
+        Some(_) if !model.drive_varies() => ForceLayout::drive(model.bearings.len()),
+        _ => channels,
+    }
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -148,9 +158,10 @@ impl Rig {
             0.618_034 * g.ball_spacing_rad() / model.kinematics.slowest_cage_speed_rad_s(&g)
         };
         let nb = model.balls_total();
-        let mut slip = SlipJitter::new(nb, knot_s, model.slip_sigma_rad, t0, rng);
+        let clock0 = model.kinematics.slip_clock_s(t0);
+        let mut slip = SlipJitter::new(nb, knot_s, model.slip_sigma_rad, clock0, rng);
         let mut slip_now = vec![0.0; nb];
-        slip.offsets(t0, &mut slip_now);
+        slip.offsets(clock0, &mut slip_now);
         let mut balls = model.new_ball_angles();
         model.ball_angles(t0, &slip_now, &mut balls);
         let q_eq = equilibrium(&model, t0, &balls)?;
@@ -185,6 +196,7 @@ impl Rig {
         let modes = modal.levels[0].decay.re.len();
         let load_scale = load_scales(&model, &u_eq, &y_eq);
         let channels = layout.inputs.len();
+        let active_channels = active_channels(&model, channels);
         Ok(Rig {
             n,
             dt,
@@ -212,8 +224,16 @@ impl Rig {
             balls,
             slip,
             slip_now,
+            active_channels,
             model,
         })
+    }
+
+    /// Takes what a running rig can change from `cfg` (the fault, the speed and load
+    /// profiles; see [`Model::apply_changes`]), from the next step on.
+    pub fn apply_changes(&mut self, cfg: &crate::config::RigConfig) {
+        self.model.apply_changes(cfg);
+        self.active_channels = active_channels(&self.model, self.u.len());
     }
 
     pub fn model(&self) -> &Model {
@@ -340,13 +360,15 @@ impl Rig {
         self.ticks += 1u64 << (MAX_LEVEL - level);
         self.level_prev = level;
         let t = self.time();
-        self.slip.offsets(t, &mut self.slip_now);
+        self.slip
+            .offsets(self.model.kinematics.slip_clock_s(t), &mut self.slip_now);
         self.model.ball_angles(t, &self.slip_now, &mut self.balls);
         kern.observe(&md.observe, &self.z, &self.y_eq, &mut self.y);
         // u_prev <- u (now the start of this step), u <- forces at its end
         std::mem::swap(&mut self.u_prev, &mut self.u);
         self.model
             .channel_forces(t, &self.y, &self.balls, &mut self.u);
+        self.model.drive_forces(t, &mut self.u);
         for (u, ue) in self.u.iter_mut().zip(&self.u_eq) {
             *u -= ue;
         }
@@ -370,7 +392,8 @@ impl Rig {
         // the forcing at the step's end replaces the older one; the step is corrected by
         // its difference from the prediction
         std::mem::swap(&mut self.w_prev, &mut self.w0);
-        kern.accumulate(&md.input, &self.u, &mut self.w0);
+        let active = self.active_channels;
+        kern.accumulate(&md.input[..active], &self.u[..active], &mut self.w0);
         kern.correct(&mut self.z, &self.w0, &self.w_pred, &coeffs.g1);
         miss
     }
@@ -627,6 +650,8 @@ fn load_scales(model: &Model, u_eq: &[f64], y_eq: &[f64]) -> Vec<f64> {
             if c < nb {
                 let b = ForceLayout::bearing(c / 2);
                 u_eq[b].hypot(u_eq[b + 1])
+            } else if c > nb {
+                0.0
             } else {
                 model
                     .mesh
@@ -637,6 +662,11 @@ fn load_scales(model: &Model, u_eq: &[f64], y_eq: &[f64]) -> Vec<f64> {
         .collect();
     let top = s.iter().cloned().fold(0.0, f64::max).max(1e-30);
     s.iter_mut().for_each(|x| *x = x.max(1e-6 * top));
+    // the drive's torques vary slowly and are linear in time within a step far more closely
+    // than the contacts: they never ask for a finer step
+    for x in s.iter_mut().skip(ForceLayout::drive(model.bearings.len())) {
+        *x = f64::INFINITY;
+    }
     s
 }
 

@@ -8,6 +8,7 @@ use super::fault::BearingFault;
 use super::gear::{MeshStiffness, TransmissionError};
 use super::kinematics::Kinematics;
 use crate::config::{Preset, RigConfig, SensorLocation};
+use crate::profile::Profile;
 use nalgebra::DMatrix;
 use std::f64::consts::PI;
 
@@ -109,6 +110,11 @@ impl ForceLayout {
     pub const fn mesh(bearings: usize) -> usize {
         2 * bearings
     }
+    /// The drive's two channels (inertial, load), after the mesh's one.
+    #[inline]
+    pub const fn drive(bearings: usize) -> usize {
+        2 * bearings + 1
+    }
 }
 
 /// An accelerometer of the model: the DOF whose acceleration it measures.
@@ -141,6 +147,23 @@ pub struct Model {
     /// DOF whose angle the tacho reads (plus the nominal rotation); none on the bench
     pub tacho_dof: Option<usize>,
     pub slip_sigma_rad: f64,
+    /// the load torque over time, N m, and the part of it the static equilibrium holds
+    pub load_nm: Profile,
+    pub load_static_nm: f64,
+    /// where the drive's varying torques act (gearbox only): see [`DriveInputs`]
+    pub drive: Option<DriveInputs>,
+}
+
+/// The drive's time-varying torques, as two force channels after the mesh's. The torsional
+/// DOFs are deviations from the nominal rotation, so a changing speed puts the inertial
+/// torque -J r a on each (r: its speed ratio to the input shaft, a: the nominal angular
+/// acceleration); a load different from the static one acts as the static torques do.
+#[derive(Debug, Clone)]
+pub struct DriveInputs {
+    /// (DOF, -J r): times the acceleration, rad/s^2
+    pub inertial: Vec<(usize, f64)>,
+    /// (DOF, torque per N m of load): times the load beyond the static one
+    pub load: Vec<(usize, f64)>,
 }
 
 struct Builder {
@@ -217,6 +240,13 @@ impl Model {
         let mut torques: Vec<(usize, f64)> = Vec::new();
         let mut extra_forces: Vec<(usize, f64)> = Vec::new();
         let mut unloaded_links = Vec::new();
+        let mut drive = None;
+        // a validated config has valid profiles; the constants stand in otherwise
+        let load_nm = cfg
+            .load_profile_nm()
+            .unwrap_or_else(|_| Profile::constant(cfg.rig.load_torque_nm));
+        // the run starts (warm-up, t < 0) with the profile's first value held
+        let load_static_nm = load_nm.value(f64::NEG_INFINITY);
         match cfg.rig.preset {
             Preset::BearingBench => {
                 let bc = add_bearing(&mut b, cfg, 0);
@@ -396,8 +426,21 @@ impl Model {
                     pinion_teeth: gr.pinion_teeth,
                     speed_ratio: ratio,
                 });
-                torques.push((motor, cfg.rig.load_torque_nm));
-                torques.push((load, -cfg.rig.load_torque_nm / ratio));
+                torques.push((motor, load_static_nm));
+                torques.push((load, -load_static_nm / ratio));
+                let inertia = |i: usize| b.dofs[i].mass;
+                drive = Some(DriveInputs {
+                    inertial: [motor, hub_in, fly_in, pinion]
+                        .into_iter()
+                        .map(|i| (i, -inertia(i)))
+                        .chain(
+                            [gear, fly_out, hub_out, load]
+                                .into_iter()
+                                .map(|i| (i, -inertia(i) * ratio)),
+                        )
+                        .collect(),
+                    load: vec![(motor, 1.0), (load, -1.0 / ratio)],
+                });
                 tacho_dof = Some(pinion);
             }
         }
@@ -429,7 +472,7 @@ impl Model {
             bearings,
             mesh,
             static_force,
-            kinematics: Kinematics::constant(cfg.rig.shaft_speed_hz),
+            kinematics: Kinematics::from_config(cfg),
             fault: fault.map(|f| (cfg.fault.bearing, f)),
             sensors,
             unloaded_links,
@@ -438,6 +481,40 @@ impl Model {
                 cfg.bearing.slip_percent,
                 cfg.bearing.balls,
             ),
+            load_nm,
+            load_static_nm,
+            drive,
+        }
+    }
+
+    /// Takes what a running rig can change from `cfg` (see
+    /// [`crate::config::CHANGEABLE_KEYS`]): the fault, the speed profile and the load
+    /// profile. The slip reference and the static load stay, so the motion is continuous.
+    pub fn apply_changes(&mut self, cfg: &RigConfig) {
+        let geometry = BearingGeometry::from_config(&cfg.bearing);
+        self.fault = BearingFault::from_config(&cfg.fault, &geometry, cfg.seed)
+            .map(|f| (cfg.fault.bearing, f));
+        self.kinematics = self.kinematics.rebuilt(&Kinematics::from_config(cfg));
+        if let Ok(load) = cfg.load_profile_nm() {
+            self.load_nm = load;
+        }
+    }
+
+    /// True when the drive's torques change over time (a speed or load profile).
+    pub fn drive_varies(&self) -> bool {
+        self.drive.is_some()
+            && !(self.kinematics.is_constant()
+                && self.load_nm.value(f64::NEG_INFINITY) == self.load_static_nm
+                && self.load_nm.is_constant())
+    }
+
+    /// Writes the drive channels' forces at time `t` (nothing on the bench).
+    #[inline]
+    pub fn drive_forces(&self, t: f64, u: &mut [f64]) {
+        if self.drive.is_some() {
+            let c = ForceLayout::drive(self.bearings.len());
+            u[c] = self.kinematics.shaft_accel_rad_s2(t);
+            u[c + 1] = self.load_nm.value(t) - self.load_static_nm;
         }
     }
 
@@ -597,6 +674,10 @@ impl Model {
             observations.push(pos(vec![(m.pinion_dof, 1.0)]));
             observations.push(pos(vec![(m.gear_dof, 1.0)]));
             inputs.push(m.terms.iter().map(|&(i, a)| (i, -a)).collect());
+        }
+        if let Some(d) = &self.drive {
+            inputs.push(d.inertial.clone());
+            inputs.push(d.load.clone());
         }
         ForceLayout {
             observations,

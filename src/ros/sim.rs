@@ -244,6 +244,9 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
         )),
         None => None,
     };
+    let mut changes = std::collections::VecDeque::from(
+        crate::timeline::events(cfg).map_err(crate::daq::DaqError::from)?,
+    );
     let anchor = now_ns();
     let state = rig_state(cfg, anchor);
     publish(&p_state, state.clone(), "state", false, stop)?;
@@ -358,6 +361,30 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
                 publish(p, accel, name, max_mode, stop)?;
             }
             publish(&p_tacho, m.tacho, stream::TACHO, max_mode, stop)?;
+            // a change is announced after the block that holds its sample
+            let end = b.first_sample_index + cfg.daq.block_size as u64;
+            while let Some(c) = changes.front() {
+                if c.sample_index >= end {
+                    break;
+                }
+                let st = stream::change_state(c, anchor);
+                if let (Some(bg), Some((cs, _, _))) = (&mut bag, &channels) {
+                    bg.write(*cs, st.header.stamp.to_nanos() as u64, &st)?;
+                }
+                let line = format!(
+                    "{} at sample {}: {}",
+                    c.cause,
+                    c.sample_index,
+                    c.set
+                        .iter()
+                        .map(|(k, v)| format!("{k} = {v}"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                );
+                super::log(&n, ros2_client::ros2::LogLevel::Info, &line);
+                publish(&p_state, st, "state", false, stop)?;
+                changes.pop_front();
+            }
             stats.blocks += 1;
         }
         Ok(())
