@@ -144,10 +144,19 @@ fn the_papers_claims_hold_on_simulated_bags() {
     }
 }
 
+/// A bag of synthetic blocks (first index, length, rate), with a 10 Hz tacho unless
+/// `with_tacho` is false.
 fn write_bag(path: &Path, blocks: &[(u64, usize, f64)], with_state: bool) {
+    write_bag_with(path, blocks, with_state, true)
+}
+
+fn write_bag_with(path: &Path, blocks: &[(u64, usize, f64)], with_state: bool, with_tacho: bool) {
     let mut w = BagWriter::create(path, true).unwrap();
     let ca = w
         .add_topic::<AccelBlock>("/rig/accel", QosProfile::stream(10))
+        .unwrap();
+    let ct = w
+        .add_topic::<rigsim::msgs::TachoBlock>("/rig/tacho", QosProfile::stream(10))
         .unwrap();
     if with_state {
         let cs = w
@@ -168,6 +177,21 @@ fn write_bag(path: &Path, blocks: &[(u64, usize, f64)], with_state: bool) {
             ..Default::default()
         };
         w.write(ca, t, t, &m).unwrap();
+        if with_tacho {
+            let rev = fs / 10.0;
+            let k0 = (first as f64 / rev).ceil() as u64;
+            let tacho = rigsim::msgs::TachoBlock {
+                first_sample_index: first,
+                sample_rate_hz: fs,
+                pulses_per_rev: 1,
+                pulse_sample_positions: (k0..)
+                    .map(|k| k as f64 * rev)
+                    .take_while(|&p| p < (first + n as u64) as f64)
+                    .collect(),
+                ..Default::default()
+            };
+            w.write(ct, t, t, &tacho).unwrap();
+        }
     }
     w.finish().unwrap();
 }
@@ -211,6 +235,11 @@ fn bad_input_gets_a_clear_error_or_a_reported_partial_result() {
         s.warnings
     );
     assert_eq!(s.analysed_samples, 30 * 4800);
+    // without a tacho there is no speed (a state message's speed is never used)
+    let p = dir().join("notacho.mcap");
+    write_bag_with(&p, &blocks, true, false);
+    let e = diag_err(&p, None);
+    assert!(e.contains("no shaft speed") && e.contains("tacho"), "{e}");
     // a gap that leaves no stretch long enough is an error naming the gap
     let p = dir().join("gaps.mcap");
     let blocks: Vec<(u64, usize, f64)> = (0..60)
@@ -256,4 +285,118 @@ fn bad_input_gets_a_clear_error_or_a_reported_partial_result() {
     std::fs::write(&p, &full[..full.len() / 20]).unwrap();
     let e = diag_err(&p, None);
     assert!(e.contains("truncated.mcap"), "{e}");
+}
+
+/// Run-ups and load steps on seeds never used for tuning: the speed comes from the tacho
+/// alone, the angle-domain path is taken where the speed varies, and the verdict is right for
+/// every fault kind; a good bearing gives no false alarm through the ramp.
+#[test]
+fn verdicts_hold_through_run_ups_and_load_steps() {
+    let kinds = [
+        "none",
+        "inner-localized",
+        "outer-localized",
+        "inner-extended",
+    ];
+    let cases: Vec<(String, String, &str)> = kinds
+        .iter()
+        .flat_map(|k| {
+            [
+                (
+                    format!("ramp-{k}"),
+                    "rig.speed_profile_hz=[[0, 6], [10, 18]]".to_string(),
+                    *k,
+                ),
+                (
+                    format!("load-{k}"),
+                    "rig.load_profile_nm=[[4, 100], [4.2, 200]]".to_string(),
+                    *k,
+                ),
+            ]
+        })
+        .collect();
+    let handles: Vec<_> = cases
+        .into_iter()
+        .map(|(name, set, kind)| {
+            std::thread::spawn(move || {
+                let p = simulate(
+                    &name,
+                    &[
+                        "--seconds",
+                        "10",
+                        "--seed",
+                        "7101",
+                        "--fault",
+                        kind,
+                        "--set",
+                        &set,
+                    ],
+                );
+                (name, kind, p)
+            })
+        })
+        .collect();
+    for h in handles {
+        let (name, kind, p) = h.join().unwrap_or_else(|_| panic!("simulation failed"));
+        let s = diagnose(&p, None, &out(&name), |_| {}).unwrap_or_else(|e| panic!("{e}"));
+        let want = if kind == "none" { "good" } else { kind };
+        assert_eq!(s.verdict.as_str(), want, "{name}: {}", s.reason);
+        let path = serde_json::to_value(s.speed.path).unwrap_or_default();
+        if name.starts_with("ramp") {
+            assert_eq!(path, "angle-domain", "{name}");
+            // the mean speed of 6 -> 18 Hz over 10 s is 12 Hz; the analysed stretch starts
+            // after a few revolutions and ends at the last whole one
+            assert!((s.speed.min_hz - 6.0).abs() < 0.5, "{:?}", s.speed);
+            assert!((s.speed.max_hz - 18.0).abs() < 0.5, "{:?}", s.speed);
+        } else {
+            // the load step winds up the couplings (100 N m / 1200 N m/rad): a real, brief
+            // change of speed, so either path may be taken; the mean stays at 10 Hz
+            assert!((s.speed.mean_hz - 10.0).abs() < 0.05, "{:?}", s.speed);
+        }
+    }
+}
+
+/// The diagnosis needs no RigState: the run-up bag of an inner spall with its state topic
+/// removed gets the same verdict (with a warning that the geometry was assumed).
+#[test]
+fn a_bag_without_its_state_gets_the_same_verdict() {
+    let p = simulate(
+        "nostate-src",
+        &[
+            "--seconds",
+            "10",
+            "--seed",
+            "7102",
+            "--fault",
+            "inner-localized",
+            "--set",
+            "rig.speed_profile_hz=[[0, 6], [10, 18]]",
+        ],
+    );
+    let rec = rigsim::bag::read_recording(&p).unwrap_or_else(|e| panic!("{e}"));
+    let stripped = dir().join("nostate.mcap");
+    let mut w = BagWriter::create(&stripped, true).unwrap_or_else(|e| panic!("{e}"));
+    let ca = w
+        .add_topic::<AccelBlock>("/rig/accel", QosProfile::stream(10))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let ct = w
+        .add_topic::<rigsim::msgs::TachoBlock>("/rig/tacho", QosProfile::stream(10))
+        .unwrap_or_else(|e| panic!("{e}"));
+    for (a, t) in rec.accel.iter().zip(&rec.tacho) {
+        let ns = a.header.stamp.to_nanos() as u64;
+        w.write(ca, ns, ns, a).unwrap_or_else(|e| panic!("{e}"));
+        w.write(ct, ns, ns, t).unwrap_or_else(|e| panic!("{e}"));
+    }
+    w.finish().unwrap_or_else(|e| panic!("{e}"));
+    let with = diagnose(&p, None, &out("state-kept"), |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    let without =
+        diagnose(&stripped, None, &out("state-gone"), |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(with.verdict.as_str(), "inner-localized", "{}", with.reason);
+    assert_eq!(without.verdict, with.verdict, "{}", without.reason);
+    assert_eq!(without.recorded_fault, None);
+    assert!(
+        without.warnings.iter().any(|w| w.contains("no rig state")),
+        "{:?}",
+        without.warnings
+    );
 }

@@ -31,7 +31,10 @@ pub enum InputError {
         found: f64,
         expected: f64,
     },
-    #[error("{what}: no shaft speed: it has neither a rigsim_msgs/msg/RigState nor tacho pulses")]
+    #[error(
+        "{what}: no shaft speed: fewer than three tacho pulses inside the analysed stretch (the \
+         speed is measured from the tacho, as on a real rig); record the tacho topic"
+    )]
     NoSpeed { what: String },
     #[error("{what} cannot serve as a baseline: {problem}")]
     InvalidBaseline {
@@ -39,7 +42,7 @@ pub enum InputError {
         problem: super::quality::Problem,
     },
     #[error(
-        "baseline {field} {baseline} differs from the bag's {bag}; compare recordings of one operating point"
+        "baseline {field} {baseline:.3} differs from the bag's {bag:.3}; compare recordings of one operating point"
     )]
     Mismatch {
         field: &'static str,
@@ -59,6 +62,8 @@ pub struct Assembled {
     pub truth: Option<String>,
     /// why the signal cannot be diagnosed (stuck, clipped, non-finite), if it cannot
     pub problem: Option<Problem>,
+    /// the speed the tacho measured, and whether the signal was resampled to angle
+    pub speed: super::speed::SpeedReport,
 }
 
 /// The longest run of finite samples, as [start, end).
@@ -219,37 +224,55 @@ pub fn assemble(
             BearingGeometry::koyo_1205()
         }
     };
-    let mut speed = super::speed::SpeedEstimator::new();
-    if let Some(s) = &rec.state {
-        speed.declare(s.shaft_speed_hz);
-    }
-    let shaft = match speed.shaft_speed_hz().or_else(|| tacho_speed(rec, fs)) {
-        Some(v) => v,
-        None => return Err(InputError::NoSpeed { what: what.into() }),
+    // the speed comes from the tacho alone, as on a real rig: the pulses inside the stretch,
+    // relative to its first sample
+    let ppr = rec.tacho.first().map_or(1, |t| t.pulses_per_rev.max(1));
+    let end = first_index as f64 + samples.len() as f64;
+    let mut pulses: Vec<f64> = rec
+        .tacho
+        .iter()
+        .flat_map(|t| t.pulse_sample_positions.iter().copied())
+        .filter(|p| p.is_finite() && *p >= first_index as f64 && *p < end)
+        .map(|p| p - first_index as f64)
+        .collect();
+    pulses.sort_by(f64::total_cmp);
+    pulses.dedup();
+    let Some(speed) = super::speed::SpeedReport::measure(&pulses, fs, ppr) else {
+        return Err(InputError::NoSpeed { what: what.into() });
+    };
+    let (samples, sample_rate_hz) = match speed.path {
+        super::speed::SpeedPath::Stationary => (samples, fs),
+        super::speed::SpeedPath::AngleDomain => {
+            let n_rev = crate::dsp::order::samples_per_rev_for(&pulses, ppr);
+            match crate::dsp::order::OrderResampler::new().resample(&samples, &pulses, ppr, n_rev) {
+                Ok(a) => {
+                    let mean = a.mean_speed_hz(fs);
+                    (a.samples, n_rev as f64 * mean)
+                }
+                Err(e) => {
+                    warnings.push(format!(
+                        "{what}: the speed varies ({:.2}-{:.2} Hz) but the signal could not be \
+                         resampled to shaft angle ({e}); analysed in time at the mean speed",
+                        speed.min_hz, speed.max_hz
+                    ));
+                    (samples, fs)
+                }
+            }
+        }
     };
     Ok(Assembled {
         signal: Signal {
             samples,
-            sample_rate_hz: fs,
-            shaft_speed_hz: shaft,
+            sample_rate_hz,
+            shaft_speed_hz: speed.mean_hz,
             geometry,
         },
         first_sample_index: first_index,
         warnings,
         truth: rec.state.as_ref().map(|s| s.fault_kind.clone()),
         problem,
+        speed,
     })
-}
-
-/// Mean shaft speed from the tacho pulses (see [`super::speed`]).
-pub fn tacho_speed(rec: &Recording, fs: f64) -> Option<f64> {
-    let ppr = rec.tacho.first()?.pulses_per_rev;
-    let p: Vec<f64> = rec
-        .tacho
-        .iter()
-        .flat_map(|t| t.pulse_sample_positions.iter().cloned())
-        .collect();
-    super::speed::speed_from_pulses(&p, fs, ppr)
 }
 
 /// Checks that a baseline was recorded at the same operating point.

@@ -225,9 +225,9 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
         self.assembler.received()
     }
 
-    /// The simulator's state: the declared speed, the bearing geometry, the sensor's bearing.
+    /// The simulator's state: the bearing geometry and the sensor's bearing (never the
+    /// speed: that comes from the tacho).
     pub fn on_state(&mut self, st: &RigState) {
-        self.speed.declare(st.shaft_speed_hz);
         self.bearing = st.fault_bearing;
         if let Ok(c) = toml::from_str::<RigConfig>(&st.config_toml) {
             self.geometry = BearingGeometry::from_config(&c.bearing);
@@ -567,11 +567,12 @@ mod tests {
 
     #[test]
     fn a_localized_fault_alarms_once_and_the_outputs_fit_the_window() {
-        let (state, accel, _) = blocks(FaultKind::InnerLocalized, 5.0);
+        let (state, accel, tacho) = blocks(FaultKind::InnerLocalized, 5.0);
         let mut d = live(3.0, 1.0);
         d.on_state(&state);
         let mut outs = Vec::new();
-        for a in &accel {
+        for (a, t) in accel.iter().zip(&tacho) {
+            d.on_tacho(t);
             d.on_accel(1, a);
             while let Some(o) = d.poll() {
                 outs.push(o.unwrap_or_else(|e| panic!("{e}")));
@@ -609,11 +610,12 @@ mod tests {
 
     #[test]
     fn a_stuck_window_raises_invalid_data_at_once_never_good() {
-        let (state, accel, _) = blocks(FaultKind::None, 4.0);
+        let (state, accel, tacho) = blocks(FaultKind::None, 4.0);
         let mut d = live(2.0, 1.0);
         d.on_state(&state);
         let mut outs = Vec::new();
-        for (k, a) in accel.iter().enumerate() {
+        for (k, (a, t)) in accel.iter().zip(&tacho).enumerate() {
+            d.on_tacho(t);
             let mut a = a.clone();
             if k >= 25 {
                 a.samples.fill(0.5); // the sensor sticks at 2.5 s
@@ -638,7 +640,7 @@ mod tests {
 
     #[test]
     fn a_baseline_of_another_speed_is_rejected_not_compared() {
-        let (state, accel, _) = blocks(FaultKind::None, 3.0);
+        let (state, accel, tacho) = blocks(FaultKind::None, 3.0);
         let mut an = Analyzer::new(Thresholds::default());
         let samples: Vec<f64> = accel
             .iter()
@@ -661,7 +663,8 @@ mod tests {
         let mut d = LiveDiagnosis::new(o, Some(base));
         d.on_state(&state);
         let mut events = Vec::new();
-        for a in &accel {
+        for (a, t) in accel.iter().zip(&tacho) {
+            d.on_tacho(t);
             d.on_accel(7u8, a);
             while let Some(out) = d.poll() {
                 events.extend(out.unwrap_or_else(|e| panic!("{e}")).events);

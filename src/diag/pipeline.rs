@@ -38,9 +38,13 @@ pub struct Summary {
     pub baseline: Option<String>,
     /// the fault the recording says it holds (simulated runs), for checking
     pub recorded_fault: Option<String>,
+    /// the rate of the analysed samples: the recording's, or on the angle-domain path the
+    /// samples per revolution times the mean speed (so Hz read as orders x mean speed)
     pub sample_rate_hz: f64,
     pub analysed_samples: usize,
     pub first_sample_index: u64,
+    /// the shaft speed the tacho measured and the path taken (stationary or angle-domain)
+    pub speed: super::speed::SpeedReport,
     pub bearing_frequencies: BearingFrequencies,
     /// None when the data could not be analysed (verdict `invalid-data`)
     pub indicators: Option<Indicators>,
@@ -59,6 +63,17 @@ impl Summary {
         if let Some(b) = &self.baseline {
             s += &format!("baseline: {b}\n");
         }
+        let sp = &self.speed;
+        s += &format!(
+            "speed (tacho) {:.3} Hz mean, {:.3}-{:.3} Hz; {} path\n",
+            sp.mean_hz,
+            sp.min_hz,
+            sp.max_hz,
+            match sp.path {
+                super::speed::SpeedPath::Stationary => "stationary",
+                super::speed::SpeedPath::AngleDomain => "angle-domain (resampled to shaft angle)",
+            }
+        );
         let f = &self.bearing_frequencies;
         s += &format!(
             "shaft {:.2} Hz, BPFI {:.2} Hz, BPFO {:.2} Hz, BSF {:.2} Hz, FTF {:.2} Hz\n",
@@ -147,6 +162,7 @@ fn invalid(
         sample_rate_hz: asm.signal.sample_rate_hz,
         analysed_samples: 0,
         first_sample_index: asm.first_sample_index,
+        speed: asm.speed,
         bearing_frequencies: BearingFrequencies {
             shaft_hz: asm.signal.shaft_speed_hz,
             ftf_hz: o.ftf,
@@ -301,6 +317,7 @@ pub fn diagnose(
         sample_rate_hz: fs,
         analysed_samples: asm.signal.samples.len(),
         first_sample_index: asm.first_sample_index,
+        speed: asm.speed,
         bearing_frequencies: BearingFrequencies {
             shaft_hz: shaft,
             ftf_hz: o.ftf,

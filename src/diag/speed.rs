@@ -1,6 +1,8 @@
-//! The shaft speed the analysis uses, one algorithm for a live stream and a bag: the speed
-//! the simulator's state message declares when there is one, else the median spacing of the
-//! tacho pulses (robust to a missed or a doubled pulse).
+//! The shaft speed the analysis uses, one algorithm for a live stream and a bag: measured
+//! from the tacho pulses alone, as on a real rig (a simulator's state message gives the
+//! geometry and the ground truth, never the speed). The median pulse spacing is robust to a
+//! missed or a doubled pulse; over a stretch, [`SpeedReport`] also says whether the speed
+//! varies enough to analyse in the angle domain.
 
 use std::collections::VecDeque;
 
@@ -30,11 +32,88 @@ pub fn speed_from_pulses(
     (v.is_finite() && v > 0.0).then_some(v)
 }
 
-/// The speed of a live stream: the declared speed if the state said it, else the tacho's,
-/// over the most recent pulses.
+/// How the analysis treats the speed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SpeedPath {
+    /// constant speed: the signal is analysed in time
+    Stationary,
+    /// varying speed: the signal is resampled to shaft angle first (computed order tracking)
+    AngleDomain,
+}
+
+/// Beyond this spread of the per-revolution speeds (max / min - 1) the angle-domain path is
+/// taken: at 1 % the fault lines of the envelope spectrum (BPFI at 71 Hz for 10 Hz) smear over
+/// 0.7 Hz, several lines of a 10 s record.
+pub const VARYING_SPEED: f64 = 0.01;
+
+/// The speed a stretch of tacho pulses measures.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct SpeedReport {
+    /// mean speed over the stretch (revolutions / time), Hz
+    pub mean_hz: f64,
+    /// slowest and fastest revolution, Hz
+    pub min_hz: f64,
+    pub max_hz: f64,
+    pub path: SpeedPath,
+}
+
+impl SpeedReport {
+    /// From sorted pulse positions (sample indices): None with fewer than three pulses.
+    pub fn measure(pulses: &[f64], sample_rate_hz: f64, pulses_per_rev: u32) -> Option<Self> {
+        let ppr = pulses_per_rev.max(1) as usize;
+        let median = speed_from_pulses(pulses, sample_rate_hz, pulses_per_rev)?;
+        let per_rev: Vec<f64> = pulses
+            .iter()
+            .step_by(ppr)
+            .collect::<Vec<_>>()
+            .windows(2)
+            .map(|w| sample_rate_hz / (w[1] - w[0]))
+            .filter(|v| v.is_finite() && *v > 0.0)
+            .collect();
+        if per_rev.len() < 2 {
+            return Some(SpeedReport {
+                mean_hz: median,
+                min_hz: median,
+                max_hz: median,
+                path: SpeedPath::Stationary,
+            });
+        }
+        let (lo, hi) = per_rev
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(a, b), &v| (a.min(v), b.max(v)));
+        // a missed or doubled pulse halves or doubles one revolution's speed: that is a
+        // damaged tacho, not a varying speed, so the median-based speed stands
+        // (against its neighbours: over a run-up the speed itself may triple)
+        let damaged = (0..per_rev.len()).any(|k| {
+            let (a, b) = (k.saturating_sub(1), (k + 1).min(per_rev.len() - 1));
+            let around = 0.5 * (per_rev[a] + per_rev[b]);
+            (per_rev[k] / around - 1.0).abs() > 0.3
+        });
+        let varying = !damaged && hi / lo - 1.0 > VARYING_SPEED;
+        let first = pulses[0];
+        let last = pulses[(per_rev.len()) * ppr];
+        let mean = if damaged {
+            median
+        } else {
+            per_rev.len() as f64 * sample_rate_hz / (last - first)
+        };
+        Some(SpeedReport {
+            mean_hz: mean,
+            min_hz: lo,
+            max_hz: hi,
+            path: if varying {
+                SpeedPath::AngleDomain
+            } else {
+                SpeedPath::Stationary
+            },
+        })
+    }
+}
+
+/// The speed of a live stream, from its most recent tacho pulses.
 #[derive(Debug, Clone, Default)]
 pub struct SpeedEstimator {
-    declared_hz: Option<f64>,
     pulses: VecDeque<f64>,
     sample_rate_hz: f64,
     pulses_per_rev: u32,
@@ -46,13 +125,6 @@ const PULSES_KEPT: usize = 64;
 impl SpeedEstimator {
     pub fn new() -> Self {
         Self::default()
-    }
-
-    /// The speed a state message declares (ignored unless finite and positive).
-    pub fn declare(&mut self, shaft_speed_hz: f64) {
-        if shaft_speed_hz.is_finite() && shaft_speed_hz > 0.0 {
-            self.declared_hz = Some(shaft_speed_hz);
-        }
     }
 
     /// One tacho block's pulses.
@@ -75,10 +147,8 @@ impl SpeedEstimator {
 
     /// The shaft speed, Hz, or None while neither the state nor enough pulses have come.
     pub fn shaft_speed_hz(&self) -> Option<f64> {
-        self.declared_hz.or_else(|| {
-            let (a, b) = self.pulses.as_slices();
-            speed_from_pulses(&[a, b].concat(), self.sample_rate_hz, self.pulses_per_rev)
-        })
+        let (a, b) = self.pulses.as_slices();
+        speed_from_pulses(&[a, b].concat(), self.sample_rate_hz, self.pulses_per_rev)
     }
 }
 
@@ -103,7 +173,7 @@ mod tests {
     }
 
     #[test]
-    fn the_declared_speed_wins_and_the_tacho_fills_in() {
+    fn the_live_speed_comes_from_the_recent_pulses() {
         let mut s = SpeedEstimator::new();
         assert_eq!(s.shaft_speed_hz(), None);
         for k in 0..3 {
@@ -111,9 +181,38 @@ mod tests {
         }
         let v = s.shaft_speed_hz().unwrap_or(0.0);
         assert!((v - 12.0).abs() < 1e-12, "{v}");
-        s.declare(f64::NAN);
-        assert!((s.shaft_speed_hz().unwrap_or(0.0) - 12.0).abs() < 1e-12);
-        s.declare(10.0);
-        assert_eq!(s.shaft_speed_hz(), Some(10.0));
+        // a new speed replaces the old once its pulses are the majority of those kept
+        for k in 3..(3 + PULSES_KEPT) {
+            s.push_tacho(48_000.0, 1, &[8_000.0 + (k - 2) as f64 * 4800.0]);
+        }
+        let v = s.shaft_speed_hz().unwrap_or(0.0);
+        assert!((v - 10.0).abs() < 1e-12, "{v}");
+        s.restart();
+        assert_eq!(s.shaft_speed_hz(), None);
+    }
+
+    /// A run-up's revolutions vary: the angle-domain path; a steady tacho: stationary; a
+    /// missed pulse is a damaged tacho, not a varying speed.
+    #[test]
+    fn the_report_tells_a_varying_speed_from_a_missed_pulse() {
+        let fs = 48_000.0;
+        let ramp: Vec<f64> = (0..100)
+            .map(|k: i32| (-6.0 + (36.0 + 2.4 * k as f64).sqrt()) / 1.2 * fs)
+            .collect();
+        let r = SpeedReport::measure(&ramp, fs, 1).unwrap_or_else(|| panic!("pulses"));
+        assert_eq!(r.path, SpeedPath::AngleDomain);
+        assert!(r.min_hz > 6.0 && r.max_hz < 17.0, "{r:?}");
+        let steady: Vec<f64> = (0..50).map(|k| 7.5 + 4800.0 * k as f64).collect();
+        let r = SpeedReport::measure(&steady, fs, 1).unwrap_or_else(|| panic!("pulses"));
+        assert_eq!(r.path, SpeedPath::Stationary);
+        assert!((r.mean_hz - 10.0).abs() < 1e-9);
+        let missed: Vec<f64> = steady
+            .iter()
+            .copied()
+            .filter(|&p| p != 7.5 + 4800.0 * 20.0)
+            .collect();
+        let r = SpeedReport::measure(&missed, fs, 1).unwrap_or_else(|| panic!("pulses"));
+        assert_eq!(r.path, SpeedPath::Stationary);
+        assert!((r.mean_hz - 10.0).abs() < 1e-9, "{r:?}");
     }
 }
