@@ -8,7 +8,7 @@ use crate::dsp::filter::{Decimator, kaiser_lowpass};
 use crate::dsp::noise::PinkNoise;
 use crate::rig::streams::STREAM_NOISE;
 use crate::rig::{Model, Rig, RigError};
-use crate::timeline::Change;
+use crate::timeline::{Cause, Change};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::collections::VecDeque;
@@ -32,6 +32,9 @@ pub struct Block {
     pub channels: Vec<ChannelBlock>,
     /// Tacho pulses inside [first, first + len) as fractional sample indices of the stream.
     pub tacho_positions: Vec<f64>,
+    /// The changes (timeline events, live parameters) that took effect at a sample of this
+    /// block, in order: what the stream announces after it.
+    pub changes: Vec<Change>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -104,8 +107,12 @@ pub struct Daq {
     tacho: VecDeque<f64>,
     last_pulse_count: i64,
     next_index: u64,
-    /// changes not yet reached by the model, in sample order
-    pending: VecDeque<Change>,
+    /// changes not yet delivered in a block, in sample order; the first `applied` of them
+    /// the model has already taken
+    changes: VecDeque<Change>,
+    applied: usize,
+    /// the configuration in force after the last change the model took
+    in_force: RigConfig,
 }
 
 impl Daq {
@@ -118,7 +125,7 @@ impl Daq {
         let warm_steps = (cfg.daq.warmup_s / dt).round() as i64;
         let model = Model::from_config(cfg);
         let rev = (fs / model.kinematics.shaft_speed_hz(0.0)).round() as i64;
-        let pending = crate::timeline::events(cfg)?.into();
+        let changes = crate::timeline::events(cfg)?.into();
         let rig = Rig::new(model, dt, -(warm_steps as f64) * dt, cfg.seed)?;
         let taps = (substeps > 1).then(|| {
             kaiser_lowpass(
@@ -157,7 +164,9 @@ impl Daq {
             tacho: VecDeque::new(),
             last_pulse_count: 0,
             next_index: 0,
-            pending,
+            changes,
+            applied: 0,
+            in_force: cfg.clone(),
         };
         daq.last_pulse_count = daq.pulse_count();
         // warm-up: run until every output before sample 0 has left the decimators (the
@@ -201,12 +210,13 @@ impl Daq {
     /// One internal step: integrate, detect tacho edges, feed the decimators.
     fn advance(&mut self) {
         // a change holds from its sample on: the model takes it at that sample's time
-        while let Some(c) = self.pending.front() {
+        while let Some(c) = self.changes.get(self.applied) {
             if (c.sample_index as i64).saturating_mul(self.substeps as i64) > self.internal {
                 break;
             }
             self.rig.apply_changes(&c.config);
-            self.pending.pop_front();
+            self.in_force = c.config.clone();
+            self.applied += 1;
         }
         let a0 = self.rig.tacho_angle();
         self.rig.step();
@@ -268,20 +278,30 @@ impl Daq {
         (self.internal.max(0) as u64).div_ceil(self.substeps as u64)
     }
 
-    /// Schedules a change (a live parameter) at its sample index.
-    pub fn schedule(&mut self, change: Change) -> Result<(), DaqError> {
-        let reached = self.first_open_sample();
-        if change.sample_index < reached {
-            return Err(DaqError::ChangeInThePast {
-                sample_index: change.sample_index,
-                reached,
-            });
+    /// Schedules a live change of `set` (changeable keys, as [`RigConfig::with_changes`]
+    /// takes them) at the first block boundary the model has not reached, on top of what is
+    /// in force there; the timeline's later events are rebased on it (they keep their own
+    /// keys and times). Returns the change as scheduled.
+    pub fn schedule_live(&mut self, set: Vec<(String, toml::Value)>) -> Result<Change, DaqError> {
+        let block = self.block_size as u64;
+        let index = self.first_open_sample().div_ceil(block) * block;
+        let at = self.changes.partition_point(|c| c.sample_index <= index);
+        let before = match at {
+            0 => &self.in_force,
+            k => &self.changes[k - 1].config,
+        };
+        let change = crate::timeline::change(before, set, index, Cause::Parameter)?;
+        // the later ones, rebuilt in order on the new state
+        let mut prev = change.config.clone();
+        let mut later = Vec::new();
+        for c in self.changes.drain(at..) {
+            let next = crate::timeline::change(&prev, c.set, c.sample_index, c.cause)?;
+            prev = next.config.clone();
+            later.push(next);
         }
-        let at = self
-            .pending
-            .partition_point(|c| c.sample_index <= change.sample_index);
-        self.pending.insert(at, change);
-        Ok(())
+        self.changes.push_back(change.clone());
+        self.changes.extend(later);
+        Ok(change)
     }
 
     /// Simulates and returns the next block; a non-finite sample is an error, never data.
@@ -323,6 +343,18 @@ impl Daq {
             tacho_positions.push(p);
             self.tacho.pop_front();
         }
+        let mut changes = Vec::new();
+        while self.applied > 0
+            && self
+                .changes
+                .front()
+                .is_some_and(|c| (c.sample_index as f64) < end)
+        {
+            if let Some(c) = self.changes.pop_front() {
+                changes.push(c);
+            }
+            self.applied -= 1;
+        }
         for (channel, o) in out.iter().enumerate() {
             let bad = o
                 .samples
@@ -346,6 +378,7 @@ impl Daq {
             first_sample_index: first,
             channels: out,
             tacho_positions,
+            changes,
         })
     }
 }

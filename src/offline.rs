@@ -83,8 +83,6 @@ pub fn simulate_to_bag(
     let fs = cfg.daq.sample_rate_hz;
     let total = block_count(cfg, opts.seconds);
     let flush_every = ((fs / cfg.daq.block_size as f64).ceil() as u64).max(1);
-    let mut changes =
-        std::collections::VecDeque::from(crate::timeline::events(cfg).map_err(DaqError::from)?);
     let mut blocks = 0;
     let mut interrupted = false;
     let result: Result<(), RunError> = (|| {
@@ -93,20 +91,17 @@ pub fn simulate_to_bag(
                 interrupted = true;
                 break;
             }
-            let m = block_messages(cfg, anchor, &daq.next_block()?);
+            let block = daq.next_block()?;
+            let m = block_messages(cfg, anchor, &block);
             let t = m.stamp_ns;
             for (ch, accel) in ch_accel.iter().zip(&m.accel) {
                 bag.write(*ch, t, accel)?;
             }
             bag.write(ch_tacho, t, &m.tacho)?;
             // a change is announced after the block that holds its sample
-            while let Some(c) = changes.front() {
-                if c.sample_index >= daq.next_sample_index() {
-                    break;
-                }
+            for c in &block.changes {
                 let st = stream::change_state(c, anchor);
                 bag.write(ch_state, st.header.stamp.to_nanos() as u64, &st)?;
-                changes.pop_front();
             }
             blocks += 1;
             if blocks % flush_every == 0 {

@@ -256,3 +256,81 @@ fn a_jazzy_clock_drives_a_rigsim_node_with_use_sim_time() {
         "stamp {t} outside the clock's [{lo}, {hi}]: {v}"
     );
 }
+
+/// `ros2 param`'s way (rclpy's parameter services) drives the running rig: the changeable
+/// keys are parameters with the config's names, an invalid value is refused with the rule as
+/// its reason, and switching the fault on gives a new RigState (cause "parameter") and, from
+/// the diagnostic node, the fault's alarm. The delay from the set to the alarm is the change's
+/// wait for the next block the model has not reached (the model runs up to 8 blocks, 0.8 s,
+/// ahead) plus the detection: a 5 s window re-analysed every second with a hysteresis of 2.
+/// 15 s bounds it with room for a busy machine; the measured delays are printed.
+#[test]
+fn a_jazzy_client_sets_the_fault_of_the_running_rig() {
+    let out = scratch("param.json");
+    let script = format!(
+        "{b} sim --seconds 40 >/dev/null 2>&1 & S=$!; \
+         {b} diag --seconds 38 --idle-timeout 10 >/dev/null 2>&1 & D=$!; \
+         {env} {py} {peer} /rig /rig/rigsim_sim outer-localized 25 > {o}; \
+         kill $S $D; wait $S $D",
+        b = bin(),
+        env = root().join("scripts/ros2-env").display(),
+        py = ros_ready().join("bin/python").display(),
+        peer = root().join("tests/py/rclpy_param.py").display(),
+        o = out.display(),
+    );
+    let (ok, _, err) = in_netns(&script);
+    assert!(ok, "{err}");
+    let v = read_json(&out);
+    let names: Vec<&str> = v["names"]
+        .as_array()
+        .unwrap_or_else(|| panic!("{v}"))
+        .iter()
+        .filter_map(|n| n.as_str())
+        .collect();
+    for key in rigsim::config::CHANGEABLE_KEYS {
+        assert!(names.contains(key), "{key} not declared: {names:?}");
+    }
+    let sets = v["sets"].as_array().unwrap_or_else(|| panic!("{v}"));
+    assert_eq!(sets[0]["successful"], false, "{v}");
+    assert!(
+        sets[0]["reason"]
+            .as_str()
+            .is_some_and(|r| r.contains("between 1 and 60")),
+        "{v}"
+    );
+    assert_eq!(sets[1]["successful"], false, "{v}");
+    assert!(
+        sets[1]["reason"]
+            .as_str()
+            .is_some_and(|r| r.contains("melted")),
+        "{v}"
+    );
+    assert_eq!(sets[2]["successful"], true, "{v}");
+    let set_at = v["set_at"].as_f64().unwrap_or_else(|| panic!("{v}"));
+    let states = v["states"].as_array().unwrap_or_else(|| panic!("{v}"));
+    let changed = states
+        .iter()
+        .find(|s| s["cause"] == "parameter")
+        .unwrap_or_else(|| panic!("no state announced the change: {v}"));
+    assert_eq!(changed["fault_kind"], "outer-localized");
+    // the change lands on a block boundary
+    let index = changed["valid_from_sample_index"].as_u64().unwrap_or(1);
+    assert_eq!(index % 4800, 0, "{v}");
+    let alarm = v["alarms"]
+        .as_array()
+        .and_then(|a| a.iter().find(|x| x["verdict"] == "outer-localized"))
+        .unwrap_or_else(|| panic!("the alarm did not follow: {v}"));
+    let state_s = changed["arrived"].as_f64().unwrap_or(0.0) - set_at;
+    let alarm_s = alarm["arrived"].as_f64().unwrap_or(0.0) - set_at;
+    eprintln!("live fault switch: state after {state_s:.2} s, alarm after {alarm_s:.2} s");
+    assert!(
+        alarm_s > 0.0 && alarm_s < 15.0,
+        "alarm after {alarm_s} s: {v}"
+    );
+    // nothing else changed: the speed set point was refused
+    assert!(
+        states
+            .iter()
+            .all(|s| s["cause"] != "parameter" || s["fault_kind"] == "outer-localized")
+    );
+}

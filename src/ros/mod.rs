@@ -2,6 +2,7 @@
 //! simulator and diagnostic nodes. A thin layer: the work is done by `daq`, `diag` and `bag`.
 
 pub mod diag;
+pub mod params;
 pub mod replay;
 pub mod sim;
 
@@ -86,10 +87,19 @@ pub fn context(opts: &RosOptions) -> Result<Context, RosError> {
 }
 
 pub fn node(ctx: &Context, opts: &RosOptions) -> Result<Node, RosError> {
+    node_with(ctx, opts, |o| o)
+}
+
+/// A node whose options `extra` extends (the simulator declares the rig's parameters).
+pub fn node_with(
+    ctx: &Context,
+    opts: &RosOptions,
+    extra: impl FnOnce(NodeOptions) -> NodeOptions,
+) -> Result<Node, RosError> {
     let name = NodeName::new(&opts.namespace, &opts.node_name)
         .map_err(|e| RosError::Name(format!("{e:?}")))?;
     let n = ctx
-        .new_node(name, NodeOptions::new().enable_rosout(true))
+        .new_node(name, extra(NodeOptions::new().enable_rosout(true)))
         .map_err(|e| RosError::Dds(format!("{e:?}")))?;
     if opts.use_sim_time {
         n.set_parameter("use_sim_time", ros2_client::ParameterValue::Boolean(true))

@@ -2,9 +2,7 @@
 //! publishing loop sends each block on a wall-clock deadline computed from one anchor (no
 //! drift), and records the same messages to MCAP.
 
-use super::{
-    PublishError, RosError, RosOptions, latched_qos, node, publish, spin, stream_qos, topic,
-};
+use super::{PublishError, RosError, RosOptions, latched_qos, publish, spin, stream_qos, topic};
 use crate::bag::{BagError, QosProfile as BagQos, Recorder};
 use crate::config::RigConfig;
 use crate::daq::{Block, Daq, DaqError};
@@ -16,6 +14,9 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
+
+/// Blocks the model may run ahead of the publishing loop.
+const PRODUCER_LEAD_BLOCKS: usize = 8;
 
 #[derive(Debug, Clone)]
 pub struct SimOptions {
@@ -182,7 +183,8 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
         use_sim_time: opts.ros.use_sim_time || sim_time,
         ..opts.ros.clone()
     };
-    let mut n = node(&ctx, &ros)?;
+    let (param_tx, param_rx) = mpsc::channel::<super::params::LiveSet>();
+    let mut n = super::node_with(&ctx, &ros, |o| super::params::declare(o, cfg, param_tx))?;
     let sq = stream_qos(&opts.ros);
     let accel_names: Vec<String> = cfg
         .sensors()
@@ -244,9 +246,6 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
         )),
         None => None,
     };
-    let mut changes = std::collections::VecDeque::from(
-        crate::timeline::events(cfg).map_err(crate::daq::DaqError::from)?,
-    );
     let anchor = now_ns();
     let state = rig_state(cfg, anchor);
     publish(&p_state, state.clone(), "state", false, stop)?;
@@ -257,7 +256,9 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
     // producer: the rig runs ahead, bounded by the channel
     // (each block with the wall and CPU seconds its thread spent making it, so a late block
     // can be told from a slow model or a busy machine)
-    let (tx, rx) = mpsc::sync_channel::<Result<Produced, DaqError>>(16);
+    // the lead: enough blocks to ride out a busy machine, few enough that a live parameter
+    // change (taken at the next block the model has not reached) lands within a second
+    let (tx, rx) = mpsc::sync_channel::<Result<Produced, DaqError>>(PRODUCER_LEAD_BLOCKS);
     let producer_stop = std::sync::Arc::new(AtomicBool::new(false));
     let ps = producer_stop.clone();
     let producer = std::thread::Builder::new()
@@ -265,6 +266,13 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
         .spawn(move || {
             let mut k = 0u64;
             while !ps.load(Ordering::Relaxed) && total_blocks.is_none_or(|t| k < t) {
+                // live parameter changes, at the next block the model has not reached (they
+                // were checked when set; a refusal here is the timeline's, and is reported)
+                while let Ok(set) = param_rx.try_recv() {
+                    if let Err(e) = daq.schedule_live(set) {
+                        eprintln!("rigsim sim: WARNING: a parameter change was dropped: {e}");
+                    }
+                }
                 let (wall, cpu) = (Instant::now(), super::thread_cpu_s());
                 let made = daq.next_block().map(|block| Produced {
                     block,
@@ -362,11 +370,7 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
             }
             publish(&p_tacho, m.tacho, stream::TACHO, max_mode, stop)?;
             // a change is announced after the block that holds its sample
-            let end = b.first_sample_index + cfg.daq.block_size as u64;
-            while let Some(c) = changes.front() {
-                if c.sample_index >= end {
-                    break;
-                }
+            for c in &b.changes {
                 let st = stream::change_state(c, anchor);
                 if let (Some(bg), Some((cs, _, _))) = (&mut bag, &channels) {
                     bg.write(*cs, st.header.stamp.to_nanos() as u64, &st)?;
@@ -383,7 +387,6 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
                 );
                 super::log(&n, ros2_client::ros2::LogLevel::Info, &line);
                 publish(&p_state, st, "state", false, stop)?;
-                changes.pop_front();
             }
             stats.blocks += 1;
         }

@@ -1,0 +1,139 @@
+//! The rig's changeable keys as ROS 2 parameters of the simulator node, with the config's
+//! names (`ros2 param set /rig/rigsim_sim fault.kind inner-extended`). A set is checked
+//! exactly as a timeline event is ([`RigConfig::with_changes`]): a value that breaks a rule
+//! is refused with `successful: false` and the rule as the reason, and nothing changes. An
+//! accepted one goes to the model's thread, which schedules it at the next block the model
+//! has not reached ([`crate::daq::Daq::schedule_live`]).
+
+use crate::config::{CHANGEABLE_KEYS, RigConfig};
+use ros2_client::{NodeOptions, ParameterValue};
+use std::sync::mpsc::Sender;
+use std::sync::{Arc, Mutex};
+
+/// A set accepted by the node: (key, TOML value).
+pub type LiveSet = Vec<(String, toml::Value)>;
+
+/// The value of a dotted key in a configuration, as a parameter.
+fn current(cfg: &RigConfig, key: &str) -> Option<ParameterValue> {
+    let mut v = toml::Value::try_from(cfg).ok()?;
+    for part in key.split('.') {
+        v = v.get(part)?.clone();
+    }
+    match v {
+        toml::Value::Float(x) => Some(ParameterValue::Double(x)),
+        toml::Value::Integer(i) => Some(ParameterValue::Integer(i)),
+        toml::Value::String(s) => Some(ParameterValue::String(s)),
+        toml::Value::Boolean(b) => Some(ParameterValue::Boolean(b)),
+        _ => None,
+    }
+}
+
+fn to_toml(value: &ParameterValue) -> Result<toml::Value, String> {
+    match value {
+        ParameterValue::Double(x) => Ok(toml::Value::Float(*x)),
+        ParameterValue::Integer(i) => Ok(toml::Value::Integer(*i)),
+        ParameterValue::String(s) => Ok(toml::Value::String(s.clone())),
+        ParameterValue::Boolean(b) => Ok(toml::Value::Boolean(*b)),
+        other => Err(format!(
+            "{:?} values are not used by the rig (numbers and strings are)",
+            other.to_parameter_type()
+        )),
+    }
+}
+
+/// The configuration in force after `key = value`, or the rule it breaks.
+fn check(
+    shared: &Mutex<RigConfig>,
+    key: &str,
+    value: &ParameterValue,
+) -> Result<RigConfig, String> {
+    let v = to_toml(value).map_err(|e| format!("{key}: {e}"))?;
+    let cfg = shared
+        .lock()
+        .map_err(|_| "the rig's parameter state is unavailable".to_string())?;
+    cfg.with_changes(&[(key.to_string(), v)], "parameter")
+        .map_err(|e| e.to_string())
+}
+
+/// `options` with every changeable key declared at its value in `cfg`, a validator that
+/// applies the config's rules and a set action that sends each accepted change to `tx`.
+pub fn declare(options: NodeOptions, cfg: &RigConfig, tx: Sender<LiveSet>) -> NodeOptions {
+    let shared = Arc::new(Mutex::new(cfg.clone()));
+    let mut options = options;
+    for key in CHANGEABLE_KEYS {
+        if let Some(v) = current(cfg, key) {
+            options = options.declare_parameter(key, v);
+        }
+    }
+    let for_check = shared.clone();
+    let tx = Mutex::new(tx);
+    options
+        .parameter_validator(Box::new(move |key, value| {
+            check(&for_check, key, value).map(|_| ())
+        }))
+        .parameter_set_action(Box::new(move |key, value| {
+            let next = check(&shared, key, value)?;
+            let mut now = shared
+                .lock()
+                .map_err(|_| "the rig's parameter state is unavailable".to_string())?;
+            // declaring the parameters runs this with the values already in force
+            if current(&now, key).as_ref() == Some(value) {
+                return Ok(());
+            }
+            *now = next;
+            let v = to_toml(value)?;
+            tx.lock()
+                .map_err(|_| "the rig's parameter state is unavailable".to_string())?
+                .send(vec![(key.to_string(), v)])
+                .map_err(|_| "the rig has stopped".to_string())
+        }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn values_and_rules_are_the_configs() {
+        let cfg = RigConfig::default();
+        assert_eq!(
+            current(&cfg, "fault.kind"),
+            Some(ParameterValue::String("none".into()))
+        );
+        assert_eq!(
+            current(&cfg, "rig.shaft_speed_hz"),
+            Some(ParameterValue::Double(10.0))
+        );
+        assert_eq!(
+            current(&cfg, "fault.bearing"),
+            Some(ParameterValue::Integer(1))
+        );
+        let shared = Mutex::new(cfg);
+        let ok = check(
+            &shared,
+            "fault.kind",
+            &ParameterValue::String("inner-extended".into()),
+        );
+        assert!(ok.is_ok_and(|c| c.fault.kind.as_str() == "inner-extended"));
+        let e = check(
+            &shared,
+            "fault.kind",
+            &ParameterValue::String("melted".into()),
+        )
+        .err()
+        .unwrap_or_default();
+        assert!(e.contains("fault.kind") || e.contains("melted"), "{e}");
+        let e = check(&shared, "rig.shaft_speed_hz", &ParameterValue::Double(90.0))
+            .err()
+            .unwrap_or_default();
+        assert!(e.contains("between 1 and 60"), "{e}");
+        let e = check(&shared, "fault.bearing", &ParameterValue::Integer(9))
+            .err()
+            .unwrap_or_default();
+        assert!(e.contains("fault.bearing"), "{e}");
+        let e = check(&shared, "fault.kind", &ParameterValue::BooleanArray(vec![]))
+            .err()
+            .unwrap_or_default();
+        assert!(e.contains("not used"), "{e}");
+    }
+}
