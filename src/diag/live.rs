@@ -191,6 +191,11 @@ pub struct LiveDiagnosis<S> {
     frame_id: String,
     last_stamp: Time,
     no_speed_reported: bool,
+    /// tacho pulses from the oldest window still to come on, for the angle-domain path
+    pulses: std::collections::VecDeque<f64>,
+    pulses_per_rev: u32,
+    /// one resampler, prepared once
+    order: crate::dsp::order::OrderResampler,
 }
 
 impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
@@ -208,6 +213,9 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
             frame_id: String::new(),
             last_stamp: Time::default(),
             no_speed_reported: false,
+            pulses: Default::default(),
+            pulses_per_rev: 1,
+            order: crate::dsp::order::OrderResampler::new(),
             opts,
         }
     }
@@ -236,6 +244,21 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
     }
 
     pub fn on_tacho(&mut self, t: &TachoBlock) {
+        if t.pulses_per_rev != self.pulses_per_rev {
+            self.pulses.clear();
+            self.pulses_per_rev = t.pulses_per_rev.max(1);
+        }
+        let last = self.pulses.back().copied().unwrap_or(f64::NEG_INFINITY);
+        self.pulses.extend(
+            t.pulse_sample_positions
+                .iter()
+                .copied()
+                .filter(|p| p.is_finite() && *p > last),
+        );
+        // bounded whatever the stream does: an hour of pulses at 60 Hz
+        while self.pulses.len() > 216_000 {
+            self.pulses.pop_front();
+        }
         self.speed.push_tacho(
             t.sample_rate_hz,
             t.pulses_per_rev,
@@ -251,6 +274,7 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
             .push(source, a.first_sample_index, a.sample_rate_hz, &a.samples);
         if matches!(c, Some(Continuity::Restart { .. })) {
             self.speed.restart();
+            self.pulses.clear();
         }
         if accepted && !matches!(c, Some(Continuity::Duplicate { .. })) {
             self.frame_id = a.header.frame_id.clone();
@@ -354,9 +378,41 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
         if let Some(p) = super::quality::assess(&w.samples, w.first_sample_index, fs) {
             return Ok(self.invalid(&w, p));
         }
+        // the speed over this window, from its own pulses; where it varies, the window is
+        // analysed at uniform shaft angle (as `diagnose` does)
+        let window_len = w.samples.len();
+        let first = w.first_sample_index as f64;
+        let end = first + window_len as f64;
+        while self.pulses.front().is_some_and(|&p| p < first) {
+            self.pulses.pop_front();
+        }
+        let pulses: Vec<f64> = self
+            .pulses
+            .iter()
+            .take_while(|&&p| p < end)
+            .map(|p| p - first)
+            .collect();
+        let ppr = self.pulses_per_rev;
+        let report = super::speed::SpeedReport::measure(&pulses, fs, ppr);
+        let angle = report.is_some_and(|r| r.path == super::speed::SpeedPath::AngleDomain);
+        let (samples, rate, shaft) = match report {
+            Some(r) if angle => {
+                let n_rev = crate::dsp::order::samples_per_rev_for(&pulses, ppr);
+                match self.order.resample(&w.samples, &pulses, ppr, n_rev) {
+                    Ok(a) => {
+                        let mean = a.mean_speed_hz(fs);
+                        (a.samples, n_rev as f64 * mean, mean)
+                    }
+                    Err(_) => (w.samples, fs, r.mean_hz),
+                }
+            }
+            Some(r) => (w.samples, fs, r.mean_hz),
+            None => (w.samples, fs, shaft),
+        };
+        let angle = angle && rate != fs;
         let sig = Signal {
-            samples: w.samples,
-            sample_rate_hz: fs,
+            samples,
+            sample_rate_hz: rate,
             shaft_speed_hz: shaft,
             geometry: self.geometry,
         };
@@ -413,13 +469,14 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
         };
         let r = &a.separation.residual;
         let hop = w.hop.min(r.len());
-        let residual = AccelBlock {
+        // the residual block is a stretch of the time stream: on the angle path there is none
+        let residual = (!angle).then(|| AccelBlock {
             header: header.clone(),
             first_sample_index: w.first_sample_index + (r.len() - hop) as u64,
             sample_rate_hz: fs,
             unit: crate::stream::ACCEL_UNIT.into(),
             samples: r[r.len() - hop..].iter().map(|&v| v as f32).collect(),
-        };
+        });
         let sl = &a.residual_shaft;
         let levels = |s: &[nalgebra::Complex<f64>]| -> Vec<f32> {
             s.iter().map(|c| power_db(c.norm()) as f32).collect()
@@ -444,7 +501,7 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
                 })
                 .unwrap_or_default(),
         };
-        let window_samples = sig.samples.len() as u64;
+        let window_samples = window_len as u64;
         let ind = &a.indicators;
         let kv = |key: &str, value: String| KeyValue {
             key: key.into(),
@@ -459,7 +516,12 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
             kv("ses_ratio_bpfi", format!("{:.2}", ind.ses_ratio_bpfi)),
             kv("ses_ratio_bpfo", format!("{:.2}", ind.ses_ratio_bpfo)),
             kv("coherence_ratio", format!("{:.2}", ind.coherence_ratio)),
-            kv("window_s", format!("{:.2}", window_samples as f64 / fs)),
+            kv("window_s", format!("{:.2}", window_len as f64 / fs)),
+            kv("shaft_speed_hz", format!("{shaft:.3}")),
+            kv(
+                "speed_path",
+                if angle { "angle-domain" } else { "stationary" }.into(),
+            ),
         ];
         if let Some(c) = &cmp {
             for (k, v) in [
@@ -484,7 +546,7 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
         );
         Ok(Outputs {
             events,
-            residual: Some(residual),
+            residual,
             slice: Some(slice),
             alarm,
             diagnostics,
@@ -503,6 +565,11 @@ mod tests {
         let mut cfg = RigConfig::default();
         cfg.fault.kind = kind;
         cfg.seed = 901;
+        blocks_of(&cfg, seconds)
+    }
+
+    fn blocks_of(cfg: &RigConfig, seconds: f64) -> (RigState, Vec<AccelBlock>, Vec<TachoBlock>) {
+        let cfg = cfg.clone();
         let mut daq = Daq::new(&cfg).unwrap_or_else(|e| panic!("{e}"));
         let n = (seconds * cfg.daq.sample_rate_hz / cfg.daq.block_size as f64) as usize;
         let (mut a, mut t) = (Vec::new(), Vec::new());
@@ -563,6 +630,52 @@ mod tests {
             assert!(d.poll().is_none(), "nothing is analysed without a speed");
         }
         assert_eq!(said, vec![DiagEvent::NoSpeed { received_s: 2.0 }]);
+    }
+
+    /// Through a run-up the live windows are analysed at uniform shaft angle: the inner
+    /// spall is found, /diagnostics names the path and the measured speed, and no residual
+    /// block (a stretch of the time stream) is published for an angle-domain window.
+    #[test]
+    fn a_run_up_is_diagnosed_in_the_angle_domain_live() {
+        for (kind, want) in [
+            (FaultKind::InnerLocalized, "inner-localized"),
+            (FaultKind::None, "good"),
+        ] {
+            run_up_live(kind, want);
+        }
+    }
+
+    fn run_up_live(kind: FaultKind, want: &str) {
+        let mut cfg = RigConfig::default();
+        cfg.fault.kind = kind;
+        cfg.seed = 902;
+        cfg.rig.speed_profile_hz = vec![[0.0, 8.0], [6.0, 14.0]];
+        let (state, accel, tacho) = blocks_of(&cfg, 6.0);
+        let mut d = live(3.0, 1.0);
+        d.on_state(&state);
+        let mut outs = Vec::new();
+        for (a, t) in accel.iter().zip(&tacho) {
+            d.on_tacho(t);
+            d.on_accel(1, a);
+            while let Some(o) = d.poll() {
+                outs.push(o.unwrap_or_else(|e| panic!("{e}")));
+            }
+        }
+        assert!(outs.len() >= 3, "{} windows", outs.len());
+        for o in &outs {
+            let v = &o.diagnostics.status[0].values;
+            let get = |k: &str| {
+                v.iter()
+                    .find(|kv| kv.key == k)
+                    .map(|kv| kv.value.clone())
+                    .unwrap_or_default()
+            };
+            assert_eq!(get("speed_path"), "angle-domain");
+            let hz: f64 = get("shaft_speed_hz").parse().unwrap_or(0.0);
+            assert!((8.0..14.0).contains(&hz), "{hz}");
+            assert!(o.residual.is_none());
+            assert_eq!(o.alarm.verdict, want, "{}", o.alarm.message);
+        }
     }
 
     #[test]
