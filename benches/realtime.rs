@@ -1,5 +1,6 @@
 //! Real-time factor of the full model at 48 kHz (simulated seconds per wall-clock second,
-//! one core), for the good, localized and extended cases.
+//! one core), for the good, localized and extended cases at 10 Hz, and for the extended
+//! case at both ends of a 6 -> 18 Hz run-up and through it.
 //!
 //! Run: `cargo bench --bench realtime`
 
@@ -13,14 +14,29 @@ fn main() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(5.0);
     println!("real-time factor, {seconds} s simulated per case, 48 kHz output, one core");
-    for kind in [
+    let ext = FaultKind::InnerExtended;
+    let cases: Vec<(String, FaultKind, Vec<[f64; 2]>)> = [
         FaultKind::None,
         FaultKind::InnerLocalized,
         FaultKind::OuterLocalized,
-        FaultKind::InnerExtended,
-    ] {
+        ext,
+    ]
+    .into_iter()
+    .map(|k| (k.as_str().to_string(), k, vec![]))
+    .chain([
+        ("extended 6 Hz".to_string(), ext, vec![[0.0, 6.0]]),
+        ("extended 18 Hz".to_string(), ext, vec![[0.0, 18.0]]),
+        (
+            "ext. run-up".to_string(),
+            ext,
+            vec![[0.0, 6.0], [seconds, 18.0]],
+        ),
+    ])
+    .collect();
+    for (name, kind, profile) in cases {
         let mut cfg = RigConfig::default();
         cfg.fault.kind = kind;
+        cfg.rig.speed_profile_hz = profile;
         // three repeats: the best shows what the code can do, the median how steady the
         // machine was
         let mut factors = Vec::new();
@@ -33,7 +49,7 @@ fn main() {
             let mut daq = match Daq::new(&cfg) {
                 Ok(d) => d,
                 Err(e) => {
-                    eprintln!("{}: {e}", kind.as_str());
+                    eprintln!("{name}: {e}");
                     std::process::exit(1);
                 }
             };
@@ -58,7 +74,7 @@ fn main() {
         factors.sort_by(|a, b| a.total_cmp(b));
         println!(
             "{:>16}: best {:5.1}x, median {:5.1}x real time  ({simulated:.1} s per repeat; setup incl. warm-up {setup:.3} s; base steps per sample {}, {:.1} % of them refined)",
-            kind.as_str(),
+            name,
             factors[2],
             factors[1],
             cfg.daq.substeps,

@@ -166,3 +166,62 @@ fn load_steps_run_and_impossible_drives_are_refused() {
         assert!(r.is_err(), "{bad} was accepted");
     }
 }
+
+/// The same config and timeline twice: byte-identical bags. Each event is announced by a
+/// RigState after the first, holding from the event's sample (the first at or after at_s:
+/// 1.25 s at 48 kHz is sample 60 000; 2.000013 s rounds up to 96 001), with its cause and the
+/// configuration in force (the speed ramp as a profile).
+#[test]
+fn a_timeline_gives_the_same_bag_twice_and_each_event_its_sample() {
+    let dir = temp_dir("timeline");
+    let args = [
+        "--seconds",
+        "3",
+        "--start-time-ns",
+        "0",
+        "--set",
+        "event=[{at_s = 1.25, set = {\"fault.kind\" = \"outer-localized\"}}, \
+         {at_s = 2.000013, set = {\"rig.shaft_speed_hz\" = 11.0}}]",
+    ];
+    let a = simulate(&dir.path().join("a.mcap"), &args);
+    let b = simulate(&dir.path().join("b.mcap"), &args);
+    let (ba, bb) = (
+        std::fs::read(&a).unwrap_or_default(),
+        std::fs::read(&b).unwrap_or_default(),
+    );
+    assert!(!ba.is_empty());
+    assert!(ba == bb, "the same timeline gave different bags");
+    let rec = rigsim::bag::read_recording(&a).unwrap_or_else(|e| panic!("{e}"));
+    let first = rec.state.unwrap_or_else(|| panic!("no state"));
+    assert_eq!(
+        (first.cause.as_str(), first.valid_from_sample_index),
+        ("start", 0)
+    );
+    let ch: Vec<(String, u64, String)> = rec
+        .changes
+        .iter()
+        .map(|s| {
+            (
+                s.cause.clone(),
+                s.valid_from_sample_index,
+                s.fault_kind.clone(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        ch,
+        vec![
+            ("event 0".to_string(), 60_000, "outer-localized".to_string()),
+            ("event 1".to_string(), 96_001, "outer-localized".to_string()),
+        ]
+    );
+    let st = &rec.changes[1];
+    // from 10 Hz at the event's sample, at 2 Hz/s to 11 Hz
+    let t0 = 96_001.0 / 48_000.0;
+    assert_eq!(st.speed_profile_t_s.len(), 3, "{:?}", st.speed_profile_t_s);
+    assert!((st.speed_profile_t_s[1] - t0).abs() < 1e-12);
+    assert!((st.speed_profile_t_s[2] - (t0 + 0.5)).abs() < 1e-9);
+    assert_eq!(st.speed_profile_hz, vec![10.0, 10.0, 11.0]);
+    // the state is stamped at its sample
+    assert_eq!(st.header.stamp.to_nanos(), (t0 * 1e9).round() as i64);
+}

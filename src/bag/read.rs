@@ -16,7 +16,11 @@ pub struct Recording {
     /// blocks of further AccelBlock topics (more sensors), by topic
     pub other_accel: Vec<(String, Vec<AccelBlock>)>,
     pub tacho: Vec<TachoBlock>,
+    /// the run's first state (its configuration and labels at the start)
     pub state: Option<RigState>,
+    /// the states that followed it: each change of the running rig (timeline events, live
+    /// parameters), with the sample it holds from (at most [`MAX_CHANGES`])
+    pub changes: Vec<RigState>,
     /// Set when the file ended early or was damaged: what stopped the reading.
     pub truncated: Option<String>,
     /// Set when reading stopped at [`ReadLimits::max_accel_s`] seconds of accel.
@@ -24,6 +28,9 @@ pub struct Recording {
     /// Topics seen, with their schema names and message counts.
     pub topics: Vec<(String, String, u64)>,
 }
+
+/// States kept after the first (a change every block for an hour and a half).
+pub const MAX_CHANGES: usize = 50_000;
 
 /// How much of a bag to read.
 #[derive(Debug, Clone, Copy, Default)]
@@ -94,8 +101,13 @@ pub fn read_recording_with(path: &Path, limits: ReadLimits) -> Result<Recording,
             }
         } else if schema == TachoBlock::TYPE_NAME {
             rec.tacho.push(decode!(TachoBlock));
-        } else if schema == RigState::TYPE_NAME && rec.state.is_none() {
-            rec.state = Some(decode!(RigState));
+        } else if schema == RigState::TYPE_NAME {
+            let st = decode!(RigState);
+            if rec.state.is_none() {
+                rec.state = Some(st);
+            } else if rec.changes.len() < MAX_CHANGES {
+                rec.changes.push(st);
+            }
         }
         true
     })?;

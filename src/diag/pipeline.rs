@@ -45,6 +45,8 @@ pub struct Summary {
     pub first_sample_index: u64,
     /// the shaft speed the tacho measured and the path taken (stationary or angle-domain)
     pub speed: super::speed::SpeedReport,
+    /// the bearing's fault frequencies as shaft orders (what the angle domain sees)
+    pub bearing_orders: crate::rig::BearingOrders,
     pub bearing_frequencies: BearingFrequencies,
     /// None when the data could not be analysed (verdict `invalid-data`)
     pub indicators: Option<Indicators>,
@@ -163,6 +165,7 @@ fn invalid(
         analysed_samples: 0,
         first_sample_index: asm.first_sample_index,
         speed: asm.speed,
+        bearing_orders: asm.signal.geometry.orders(),
         bearing_frequencies: BearingFrequencies {
             shaft_hz: asm.signal.shaft_speed_hz,
             ftf_hz: o.ftf,
@@ -297,6 +300,7 @@ pub fn diagnose(
                 ses_df_hz: a.ses_df_hz,
                 band: &a.envelope_band,
                 orders: &a.orders,
+                in_orders: asm.speed.path == super::speed::SpeedPath::AngleDomain,
             },
             shaft,
         ),
@@ -318,6 +322,7 @@ pub fn diagnose(
         analysed_samples: asm.signal.samples.len(),
         first_sample_index: asm.first_sample_index,
         speed: asm.speed,
+        bearing_orders: asm.signal.geometry.orders(),
         bearing_frequencies: BearingFrequencies {
             shaft_hz: shaft,
             ftf_hz: o.ftf,

@@ -198,6 +198,8 @@ pub struct Envelope<'a> {
     pub band: &'a Band,
     /// the bearing frequencies, Hz
     pub orders: &'a BearingOrders,
+    /// the signal was resampled to shaft angle: the axis is in shaft orders
+    pub in_orders: bool,
 }
 
 pub fn plot_envelope(path: &Path, a: Envelope, shaft_hz: f64) -> DrawResult {
@@ -205,6 +207,12 @@ pub fn plot_envelope(path: &Path, a: Envelope, shaft_hz: f64) -> DrawResult {
     root.fill(&WHITE)?;
     let fmax = 4.0 * a.orders.bpfi.max(shaft_hz * 8.0);
     let n = ((fmax / a.ses_df_hz) as usize).min(a.ses.len());
+    // in the angle domain a frequency at the mean speed is an order times that speed
+    let (sx, x_desc) = if a.in_orders && shaft_hz > 0.0 {
+        (1.0 / shaft_hz, "shaft order (resampled to shaft angle)")
+    } else {
+        (1.0, "frequency (Hz)")
+    };
     let top = a.ses[1..n].iter().cloned().fold(1e-30, f64::max);
     let mut c = ChartBuilder::on(&root)
         .caption(
@@ -217,9 +225,9 @@ pub fn plot_envelope(path: &Path, a: Envelope, shaft_hz: f64) -> DrawResult {
         .margin(10)
         .x_label_area_size(35)
         .y_label_area_size(70)
-        .build_cartesian_2d(0.0..fmax, 0.0..top * 1.1)?;
+        .build_cartesian_2d(0.0..fmax * sx, 0.0..top * 1.1)?;
     c.configure_mesh()
-        .x_desc("frequency (Hz)")
+        .x_desc(x_desc)
         .y_desc("amplitude")
         .draw()?;
     let o = a.orders;
@@ -233,19 +241,19 @@ pub fn plot_envelope(path: &Path, a: Envelope, shaft_hz: f64) -> DrawResult {
         let mut h = 1.0;
         while h * f < fmax {
             c.draw_series(LineSeries::new(
-                [(h * f, 0.0), (h * f, top * 1.1)],
+                [(h * f * sx, 0.0), (h * f * sx, top * 1.1)],
                 col.mix(0.4),
             ))?;
             h += 1.0;
         }
         c.draw_series([Text::new(
             name.to_string(),
-            (f, top * 1.05),
+            (f * sx, top * 1.05),
             ("sans-serif", 14).into_font().color(&col),
         )])?;
     }
     c.draw_series(LineSeries::new(
-        (1..n).map(|k| (k as f64 * a.ses_df_hz, a.ses[k])),
+        (1..n).map(|k| (k as f64 * a.ses_df_hz * sx, a.ses[k])),
         &BLUE,
     ))?;
     root.present()?;

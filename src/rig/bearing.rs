@@ -13,7 +13,7 @@ pub struct BearingGeometry {
 }
 
 /// Characteristic frequencies of a bearing, as multiples of the shaft speed ("orders").
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct BearingOrders {
     /// Fundamental train (cage) frequency.
     pub ftf: f64,
