@@ -85,6 +85,57 @@ fn values_outside_their_rules_are_refused_by_name_without_a_panic() {
             &["sim", "--split-seconds", "1", "--seconds", "1"],
             &["--split-seconds", "--record"],
         ),
+        // the drive and the timeline
+        (
+            &[
+                "simulate",
+                "--set",
+                "rig.speed_profile_hz=[[0, 6], [0.001, 60]]",
+                "--out",
+                "/nonexistent/x",
+            ],
+            &["rig.speed_profile_hz", "drive.max_motor_torque_nm"],
+        ),
+        (
+            &[
+                "simulate",
+                "--set",
+                "rig.speed_profile_hz=[[0, 6], [1, \"fast\"]]",
+                "--out",
+                "/nonexistent/x",
+            ],
+            &["rig.speed_profile_hz"],
+        ),
+        (
+            &[
+                "simulate",
+                "--set",
+                "rig.speed_profile_hz=[[0, 1e308], [1, 6]]",
+                "--out",
+                "/nonexistent/x",
+            ],
+            &["1-60 Hz"],
+        ),
+        (
+            &[
+                "simulate",
+                "--set",
+                "event=[{at_s = 1e400, set = {\"fault.kind\" = \"none\"}}]",
+                "--out",
+                "/nonexistent/x",
+            ],
+            &["event"],
+        ),
+        (
+            &[
+                "simulate",
+                "--set",
+                "event=[{at_s = 1, set = {\"daq.sample_rate_hz\" = 1000.0}}]",
+                "--out",
+                "/nonexistent/x",
+            ],
+            &["daq.sample_rate_hz", "cannot change"],
+        ),
         (
             &[
                 "simulate",

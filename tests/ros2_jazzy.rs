@@ -327,6 +327,17 @@ fn a_jazzy_client_sets_the_fault_of_the_running_rig() {
         alarm_s > 0.0 && alarm_s < 15.0,
         "alarm after {alarm_s} s: {v}"
     );
+    // the change is on /parameter_events, from the simulator node
+    assert!(
+        v["parameter_events"]
+            .as_array()
+            .is_some_and(|e| e.iter().any(|x| x["name"] == "fault.kind"
+                && x["string"] == "outer-localized"
+                && x["node"]
+                    .as_str()
+                    .is_some_and(|n| n.ends_with("rigsim_sim")))),
+        "{v}"
+    );
     // nothing else changed: the speed set point was refused
     assert!(
         states

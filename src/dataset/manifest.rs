@@ -10,7 +10,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// The label and bookkeeping columns after the swept values.
-const LABELS: [&str; 20] = [
+const LABELS: [&str; 21] = [
     "fault_kind",
     "fault_component",
     "fault_bearing",
@@ -27,6 +27,7 @@ const LABELS: [&str; 20] = [
     "seconds",
     "seed",
     "sensors",
+    "changes",
     "config_sha256",
     "format",
     "file_bytes",
@@ -75,12 +76,33 @@ pub fn row(item: &Item, format: &str, w: &Written) -> Vec<String> {
         item.seconds.to_string(),
         g.seed.to_string(),
         sensors.join(" "),
+        changes(&item.cfg),
         item.config_sha256.clone(),
         format.to_string(),
         w.bytes.to_string(),
         w.sha256.clone(),
     ]);
     r
+}
+
+/// The item's timeline as one cell: `sample:key=value` per change, changes separated by
+/// `; ` (the labels above hold from sample 0 to the first change); empty without events.
+fn changes(cfg: &crate::config::RigConfig) -> String {
+    crate::timeline::events(cfg)
+        .map(|ch| {
+            ch.iter()
+                .map(|c| {
+                    let set: Vec<String> = c
+                        .set
+                        .iter()
+                        .map(|(k, v)| format!("{k}={}", cell(v)))
+                        .collect();
+                    format!("{}:{}", c.sample_index, set.join(" "))
+                })
+                .collect::<Vec<_>>()
+                .join("; ")
+        })
+        .unwrap_or_default()
 }
 
 /// A row's id, file, size and hash (the columns resume and merge check).
@@ -249,4 +271,28 @@ fn record(cells: &[String]) -> Vec<u8> {
     // writing to memory cannot fail
     let _ = w.write_record(cells);
     w.into_inner().unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_changes_column_names_each_events_sample_and_keys() {
+        let cfg = crate::config::RigConfig::from_layers(
+            None,
+            &[
+                "event=[{at_s = 0.5, set = {\"fault.kind\" = \"outer-localized\"}}, \
+               {at_s = 1.0, set = {rig = {load_torque_nm = 150.0}}}]"
+                    .into(),
+            ],
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(
+            changes(&cfg),
+            "24000:fault.kind=outer-localized; 48000:rig.load_torque_nm=150.0"
+        );
+        assert_eq!(changes(&crate::config::RigConfig::default()), "");
+        assert_eq!(header(&[]).len(), 2 + LABELS.len());
+    }
 }

@@ -280,7 +280,13 @@ pub fn diagnose(
             plot_scf_map(
                 &out.join("scf_map.png"),
                 &map,
-                "spectral correlation of the residual (Fast SC), |S(alpha, f)| / S(0, f), 20 dB grey scale",
+                if asm.speed.path == super::speed::SpeedPath::AngleDomain {
+                    // resampled to angle: alpha / mean speed is the cyclic order
+                    "order-frequency spectral correlation of the residual (resampled to shaft angle; \
+                     Hz = order x mean speed), |S(alpha, f)| / S(0, f), 20 dB grey scale"
+                } else {
+                    "spectral correlation of the residual (Fast SC), |S(alpha, f)| / S(0, f), 20 dB grey scale"
+                },
             ),
             &mut warnings,
         ),

@@ -10,7 +10,7 @@ import sys
 import time
 
 import rclpy
-from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.msg import Parameter, ParameterEvent, ParameterType, ParameterValue
 from rcl_interfaces.srv import ListParameters, SetParameters
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -47,7 +47,11 @@ def main():
         history=HistoryPolicy.KEEP_LAST,
     )
     stream = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
-    out = {"names": [], "sets": [], "states": [], "alarms": [], "set_at": None}
+    out = {"names": [], "sets": [], "states": [], "alarms": [], "set_at": None, "parameter_events": []}
+
+    def on_event(m):
+        for p in m.changed_parameters:
+            out["parameter_events"].append({"node": m.node, "name": p.name, "string": p.value.string_value})
 
     def on_state(m):
         out["states"].append({
@@ -63,6 +67,7 @@ def main():
 
     node.create_subscription(RigState, f"{ns}/state", on_state, latched)
     node.create_subscription(BearingAlarm, f"{ns}/alarm", on_alarm, stream)
+    node.create_subscription(ParameterEvent, "/parameter_events", on_event, stream)
     lst = call(node, node.create_client(ListParameters, f"{sim_node}/list_parameters"), ListParameters.Request())
     if lst is not None:
         out["names"] = sorted(lst.result.names)
