@@ -539,10 +539,15 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
                 values.push(kv(k, format!("{v:.2}")));
             }
         }
-        let (alarm, diagnostics) = self.alarm_messages(
+        let (mut alarm, diagnostics) = self.alarm_messages(
             &alarm_state,
             (w.first_sample_index, window_samples as usize),
             values,
+        );
+        alarm.message = format!(
+            "{}; shaft {shaft:.2} Hz from the tacho, {} path",
+            alarm.message,
+            if angle { "angle-domain" } else { "stationary" }
         );
         Ok(Outputs {
             events,
@@ -675,6 +680,11 @@ mod tests {
             assert!((8.0..14.0).contains(&hz), "{hz}");
             assert!(o.residual.is_none());
             assert_eq!(o.alarm.verdict, want, "{}", o.alarm.message);
+            assert!(
+                o.alarm.message.ends_with("angle-domain path"),
+                "{}",
+                o.alarm.message
+            );
         }
     }
 
