@@ -874,8 +874,13 @@ impl RigConfig {
         let mut last = 0.0;
         for (i, e) in self.event.iter().enumerate() {
             let field = format!("event[{i}].at_s");
-            if !(e.at_s.is_finite() && e.at_s >= 0.0) {
-                return Err(invalid(&field, e.at_s, "must be a finite time >= 0 s"));
+            // 1e9 s (32 years) keeps every sample index exact in the stream's counters
+            if !(e.at_s.is_finite() && (0.0..=1e9).contains(&e.at_s)) {
+                return Err(invalid(
+                    &field,
+                    e.at_s,
+                    "must be a time between 0 and 1e9 s",
+                ));
             }
             if e.at_s < last {
                 return Err(invalid(

@@ -211,7 +211,7 @@ impl Daq {
     fn advance(&mut self) {
         // a change holds from its sample on: the model takes it at that sample's time
         while let Some(c) = self.changes.get(self.applied) {
-            if (c.sample_index as i64).saturating_mul(self.substeps as i64) > self.internal {
+            if c.sample_index as i128 * self.substeps as i128 > self.internal as i128 {
                 break;
             }
             self.rig.apply_changes(&c.config);

@@ -130,6 +130,16 @@ fn values_outside_their_rules_are_refused_by_name_without_a_panic() {
             &[
                 "simulate",
                 "--set",
+                "event=[{at_s = 1e300, set = {\"fault.kind\" = \"inner-localized\"}}]",
+                "--out",
+                "/nonexistent/x",
+            ],
+            &["event[0].at_s", "1e9"],
+        ),
+        (
+            &[
+                "simulate",
+                "--set",
                 "event=[{at_s = 1, set = {\"daq.sample_rate_hz\" = 1000.0}}]",
                 "--out",
                 "/nonexistent/x",
