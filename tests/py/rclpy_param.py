@@ -68,10 +68,11 @@ def main():
     node.create_subscription(RigState, f"{ns}/state", on_state, latched)
     node.create_subscription(BearingAlarm, f"{ns}/alarm", on_alarm, stream)
     node.create_subscription(ParameterEvent, "/parameter_events", on_event, stream)
-    lst = call(node, node.create_client(ListParameters, f"{sim_node}/list_parameters"), ListParameters.Request())
+    lister = node.create_client(ListParameters, f"{sim_node}/list_parameters")
+    setter = node.create_client(SetParameters, f"{sim_node}/set_parameters")
+    lst = call(node, lister, ListParameters.Request())
     if lst is not None:
         out["names"] = sorted(lst.result.names)
-    setter = node.create_client(SetParameters, f"{sim_node}/set_parameters")
     # wait for the stream (and the diagnosis) to run before the change
     t0 = time.time()
     while time.time() - t0 < 3.0:

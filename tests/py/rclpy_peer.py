@@ -84,6 +84,14 @@ def main():
     node.create_subscription(BearingAlarm, f"{ns}/alarm", on_alarm, stream)
     node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, stream)
     node.create_subscription(Log, "/rosout", on_rosout, QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    # the parameter clients exist from the start, so that their reply paths are matched long
+    # before the requests (the simulator runs only a few seconds)
+    clients = None
+    if sim_node:
+        clients = (
+            node.create_client(ListParameters, f"{sim_node}/list_parameters"),
+            node.create_client(GetParameters, f"{sim_node}/get_parameters"),
+        )
     ready = os.environ.get("PEER_READY_FILE")
     if ready:
         for _ in range(10):
@@ -98,8 +106,8 @@ def main():
         # while the simulator surely still runs
         if state_sub is None and out["accel"]["count"] >= 10:
             state_sub = node.create_subscription(RigState, f"{ns}/state", on_state, latched)
-            if sim_node:
-                out["parameters"] = parameters(node, sim_node)
+            if clients:
+                out["parameters"] = parameters(node, clients)
         # the graph once half the stream is in, so that late nodes are found too
         if out["accel"]["count"] >= max(10, want // 2) and not graph:
             graph["nodes"] = sorted(f"{n_ns.rstrip('/')}/{n}" for n, n_ns in node.get_node_names_and_namespaces())
@@ -141,14 +149,15 @@ def call(node, client, request):
     return None
 
 
-def parameters(node, sim_node):
-    lst = call(node, node.create_client(ListParameters, f"{sim_node}/list_parameters"), ListParameters.Request())
+def parameters(node, clients):
+    list_client, get_client = clients
+    lst = call(node, list_client, ListParameters.Request())
     if lst is None:
         return {"error": "list_parameters: no reply"}
     names = list(lst.result.names)
     req = GetParameters.Request()
     req.names = names
-    got = call(node, node.create_client(GetParameters, f"{sim_node}/get_parameters"), req)
+    got = call(node, get_client, req)
     if got is None:
         return {"names": names, "error": "get_parameters: no reply"}
     values = {}
