@@ -66,24 +66,18 @@ pub fn change(
     let t_s = sample_index as f64 / before.daq.sample_rate_hz;
     let mut cfg = before.with_changes(&set, &cause.to_string())?;
     let sets = |k: &str| set.iter().any(|(key, _)| key == k);
-    let points = |p: crate::profile::Profile| -> Vec<[f64; 2]> {
-        p.knots().iter().map(|&(t, v)| [t, v]).collect()
+    // the profile up to the change, then a ramp to the new set point, as config points
+    let ramp = |p: crate::profile::Profile, target: f64, rate: f64| -> Vec<[f64; 2]> {
+        let r = p.ramp_from(t_s, target, rate);
+        r.knots().iter().map(|&(t, v)| [t, v]).collect()
     };
     if sets("rig.shaft_speed_hz") {
-        let ramp = before.speed_profile_hz()?.ramp_from(
-            t_s,
-            cfg.rig.shaft_speed_hz,
-            before.drive.speed_ramp_hz_per_s,
-        );
-        cfg.rig.speed_profile_hz = points(ramp);
+        let (target, rate) = (cfg.rig.shaft_speed_hz, before.drive.speed_ramp_hz_per_s);
+        cfg.rig.speed_profile_hz = ramp(before.speed_profile_hz()?, target, rate);
     }
     if sets("rig.load_torque_nm") {
-        let ramp = before.load_profile_nm()?.ramp_from(
-            t_s,
-            cfg.rig.load_torque_nm,
-            before.drive.load_ramp_nm_per_s,
-        );
-        cfg.rig.load_profile_nm = points(ramp);
+        let (target, rate) = (cfg.rig.load_torque_nm, before.drive.load_ramp_nm_per_s);
+        cfg.rig.load_profile_nm = ramp(before.load_profile_nm()?, target, rate);
     }
     if set.iter().any(|(k, _)| k.starts_with("fault.")) {
         cfg.fault.onset_s = cfg.fault.onset_s.max(t_s);

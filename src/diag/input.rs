@@ -237,41 +237,29 @@ pub fn assemble(
         .collect();
     pulses.sort_by(f64::total_cmp);
     pulses.dedup();
-    let Some(speed) = super::speed::SpeedReport::measure(&pulses, fs, ppr) else {
+    let resampler = crate::dsp::order::OrderResampler::new();
+    let Ok(p) = super::speed::prepare(samples, &pulses, fs, ppr, &resampler) else {
         return Err(InputError::NoSpeed { what: what.into() });
     };
-    let (samples, sample_rate_hz) = match speed.path {
-        super::speed::SpeedPath::Stationary => (samples, fs),
-        super::speed::SpeedPath::AngleDomain => {
-            let n_rev = crate::dsp::order::samples_per_rev_for(&pulses, ppr);
-            match crate::dsp::order::OrderResampler::new().resample(&samples, &pulses, ppr, n_rev) {
-                Ok(a) => {
-                    let mean = a.mean_speed_hz(fs);
-                    (a.samples, n_rev as f64 * mean)
-                }
-                Err(e) => {
-                    warnings.push(format!(
-                        "{what}: the speed varies ({:.2}-{:.2} Hz) but the signal could not be \
-                         resampled to shaft angle ({e}); analysed in time at the mean speed",
-                        speed.min_hz, speed.max_hz
-                    ));
-                    (samples, fs)
-                }
-            }
-        }
-    };
+    if let Some(why) = &p.fallback {
+        warnings.push(format!(
+            "{what}: the speed varies ({:.2}-{:.2} Hz) but the signal could not be resampled \
+             to shaft angle ({why}); analysed in time at the mean speed",
+            p.report.min_hz, p.report.max_hz
+        ));
+    }
     Ok(Assembled {
         signal: Signal {
-            samples,
-            sample_rate_hz,
-            shaft_speed_hz: speed.mean_hz,
+            samples: p.samples,
+            sample_rate_hz: p.sample_rate_hz,
+            shaft_speed_hz: p.shaft_speed_hz,
             geometry,
         },
         first_sample_index: first_index,
         warnings,
         truth: rec.state.as_ref().map(|s| s.fault_kind.clone()),
         problem,
-        speed,
+        speed: p.report,
     })
 }
 

@@ -392,24 +392,18 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
             .take_while(|&&p| p < end)
             .map(|p| p - first)
             .collect();
-        let ppr = self.pulses_per_rev;
-        let report = super::speed::SpeedReport::measure(&pulses, fs, ppr);
-        let angle = report.is_some_and(|r| r.path == super::speed::SpeedPath::AngleDomain);
-        let (samples, rate, shaft) = match report {
-            Some(r) if angle => {
-                let n_rev = crate::dsp::order::samples_per_rev_for(&pulses, ppr);
-                match self.order.resample(&w.samples, &pulses, ppr, n_rev) {
-                    Ok(a) => {
-                        let mean = a.mean_speed_hz(fs);
-                        (a.samples, n_rev as f64 * mean, mean)
-                    }
-                    Err(_) => (w.samples, fs, r.mean_hz),
-                }
-            }
-            Some(r) => (w.samples, fs, r.mean_hz),
-            None => (w.samples, fs, shaft),
+        let prepared =
+            super::speed::prepare(w.samples, &pulses, fs, self.pulses_per_rev, &self.order);
+        let (samples, rate, shaft, angle) = match prepared {
+            Ok(p) => (
+                p.samples,
+                p.sample_rate_hz,
+                p.shaft_speed_hz,
+                p.report.path == super::speed::SpeedPath::AngleDomain,
+            ),
+            // too few pulses in the window: the stream's recent speed, in time
+            Err(samples) => (samples, fs, shaft, false),
         };
-        let angle = angle && rate != fs;
         let sig = Signal {
             samples,
             sample_rate_hz: rate,
@@ -587,6 +581,19 @@ mod tests {
         (crate::stream::rig_state(&cfg, 0), a, t)
     }
 
+    /// Every block to `d` (tacho first), with every window's outputs.
+    fn feed(d: &mut LiveDiagnosis<u8>, accel: &[AccelBlock], tacho: &[TachoBlock]) -> Vec<Outputs> {
+        let mut outs = Vec::new();
+        for (a, t) in accel.iter().zip(tacho) {
+            d.on_tacho(t);
+            d.on_accel(1, a);
+            while let Some(o) = d.poll() {
+                outs.push(o.unwrap_or_else(|e| panic!("{e}")));
+            }
+        }
+        outs
+    }
+
     fn live(window_s: f64, hop_s: f64) -> LiveDiagnosis<u8> {
         let mut o = LiveOptions::new(window_s, hop_s).unwrap_or_else(|e| panic!("{e}"));
         o.hysteresis = 1;
@@ -658,14 +665,7 @@ mod tests {
         let (state, accel, tacho) = blocks_of(&cfg, 6.0);
         let mut d = live(3.0, 1.0);
         d.on_state(&state);
-        let mut outs = Vec::new();
-        for (a, t) in accel.iter().zip(&tacho) {
-            d.on_tacho(t);
-            d.on_accel(1, a);
-            while let Some(o) = d.poll() {
-                outs.push(o.unwrap_or_else(|e| panic!("{e}")));
-            }
-        }
+        let outs = feed(&mut d, &accel, &tacho);
         assert!(outs.len() >= 3, "{} windows", outs.len());
         for o in &outs {
             let v = &o.diagnostics.status[0].values;
@@ -693,14 +693,7 @@ mod tests {
         let (state, accel, tacho) = blocks(FaultKind::InnerLocalized, 5.0);
         let mut d = live(3.0, 1.0);
         d.on_state(&state);
-        let mut outs = Vec::new();
-        for (a, t) in accel.iter().zip(&tacho) {
-            d.on_tacho(t);
-            d.on_accel(1, a);
-            while let Some(o) = d.poll() {
-                outs.push(o.unwrap_or_else(|e| panic!("{e}")));
-            }
-        }
+        let outs = feed(&mut d, &accel, &tacho);
         // windows end at 3, 4 and 5 s
         assert_eq!(outs.len(), 3);
         let first = &outs[0];

@@ -111,6 +111,64 @@ impl SpeedReport {
     }
 }
 
+/// A stretch made ready for the analysis: in time at a steady speed, at uniform shaft
+/// angle where the speed varies. One function for `diagnose` and the live windows.
+#[derive(Debug, Clone)]
+pub struct Prepared {
+    pub samples: Vec<f64>,
+    /// the recording's rate, or samples per revolution x mean speed on the angle path
+    pub sample_rate_hz: f64,
+    pub shaft_speed_hz: f64,
+    /// what the pulses measured; its path is the one taken
+    pub report: SpeedReport,
+    /// why a varying speed was analysed in time after all (too few whole revolutions)
+    pub fallback: Option<String>,
+}
+
+/// `samples` (from sample 0 of the stretch) with the tacho `pulses` inside it (sorted, in
+/// samples from the stretch's start). With fewer than three pulses there is no speed: the
+/// samples come back unchanged as the error.
+pub fn prepare(
+    samples: Vec<f64>,
+    pulses: &[f64],
+    sample_rate_hz: f64,
+    pulses_per_rev: u32,
+    resampler: &crate::dsp::order::OrderResampler,
+) -> Result<Prepared, Vec<f64>> {
+    let Some(mut report) = SpeedReport::measure(pulses, sample_rate_hz, pulses_per_rev) else {
+        return Err(samples);
+    };
+    let stationary = |samples, report: SpeedReport, fallback| Prepared {
+        samples,
+        sample_rate_hz,
+        shaft_speed_hz: report.mean_hz,
+        report,
+        fallback,
+    };
+    if report.path == SpeedPath::Stationary {
+        return Ok(stationary(samples, report, None));
+    }
+    let n_rev = crate::dsp::order::samples_per_rev_for(pulses, pulses_per_rev);
+    Ok(
+        match resampler.resample(&samples, pulses, pulses_per_rev, n_rev) {
+            Ok(a) => {
+                let mean = a.mean_speed_hz(sample_rate_hz);
+                Prepared {
+                    samples: a.samples,
+                    sample_rate_hz: n_rev as f64 * mean,
+                    shaft_speed_hz: mean,
+                    report,
+                    fallback: None,
+                }
+            }
+            Err(e) => {
+                report.path = SpeedPath::Stationary;
+                stationary(samples, report, Some(e.to_string()))
+            }
+        },
+    )
+}
+
 /// The speed of a live stream, from its most recent tacho pulses.
 #[derive(Debug, Clone, Default)]
 pub struct SpeedEstimator {

@@ -368,7 +368,10 @@ impl Rig {
         std::mem::swap(&mut self.u_prev, &mut self.u);
         self.model
             .channel_forces(t, &self.y, &self.balls, &mut self.u);
-        self.model.drive_forces(t, &mut self.u);
+        // a steady drive's channels stay zero and are not accumulated: not evaluated either
+        if self.active_channels == self.u.len() {
+            self.model.drive_forces(t, &mut self.u);
+        }
         for (u, ue) in self.u.iter_mut().zip(&self.u_eq) {
             *u -= ue;
         }
