@@ -53,6 +53,12 @@ pub enum FaultKind {
     OuterLocalized,
     /// a rough cavity over part of the inner race
     InnerExtended,
+    /// a crack at the root of one tooth (`fault.gear`, `fault.tooth`): the tooth pair's
+    /// stiffness drops while that tooth is in mesh
+    ToothCrack,
+    /// a spall on one tooth's flank: contact is lost over part of the face width while the
+    /// spalled stretch of the profile is in mesh
+    ToothSpall,
 }
 
 impl FaultKind {
@@ -63,10 +69,36 @@ impl FaultKind {
             FaultKind::InnerLocalized => "inner-localized",
             FaultKind::OuterLocalized => "outer-localized",
             FaultKind::InnerExtended => "inner-extended",
+            FaultKind::ToothCrack => "tooth-crack",
+            FaultKind::ToothSpall => "tooth-spall",
         }
     }
     pub fn is_fault(self) -> bool {
         self != FaultKind::None
+    }
+    /// A fault of a gear tooth (on `fault.gear`), not of a bearing.
+    pub fn is_gear(self) -> bool {
+        matches!(self, FaultKind::ToothCrack | FaultKind::ToothSpall)
+    }
+}
+
+/// Which of the two gears carries a tooth fault.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum GearSide {
+    /// on the input shaft
+    #[default]
+    Pinion,
+    /// on the output shaft
+    Gear,
+}
+
+impl GearSide {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            GearSide::Pinion => "pinion",
+            GearSide::Gear => "gear",
+        }
     }
 }
 
@@ -112,6 +144,10 @@ fn is_zero(x: &f64) -> bool {
     *x == 0.0
 }
 
+/// A tooth crack's tip stays at least this fraction of the root half-thickness short of
+/// the tooth's centre line (the range of the cracked-tooth model, `rig::tooth`).
+pub const CRACK_TIP_MARGIN: f64 = 0.05;
+
 /// The speeds the model is valid for, Hz (see docs/model.md, "Varying speed").
 pub const SPEED_RANGE_HZ: (f64, f64) = (1.0, 60.0);
 
@@ -154,6 +190,54 @@ pub struct GearSection {
     pub gear_mass_kg: f64,
     pub pinion_inertia_kg_m2: f64,
     pub gear_inertia_kg_m2: f64,
+    /// face width: the tooth faults' stiffness model needs it (assumption, see docs/model.md)
+    #[serde(
+        default = "default_face_width",
+        skip_serializing_if = "is_default_face_width"
+    )]
+    pub face_width_m: f64,
+    /// Young's modulus of the gear steel
+    #[serde(
+        default = "default_modulus",
+        skip_serializing_if = "is_default_modulus"
+    )]
+    pub elastic_modulus_pa: f64,
+    #[serde(
+        default = "default_poisson",
+        skip_serializing_if = "is_default_poisson"
+    )]
+    pub poisson_ratio: f64,
+}
+
+impl GearSection {
+    pub fn teeth(&self, side: GearSide) -> u32 {
+        match side {
+            GearSide::Pinion => self.pinion_teeth,
+            GearSide::Gear => self.gear_teeth,
+        }
+    }
+
+    /// Base circle radius of a gear, m.
+    pub fn base_radius_m(&self, side: GearSide) -> f64 {
+        0.5 * self.module_m * self.teeth(side) as f64 * self.pressure_angle_deg.to_radians().cos()
+    }
+
+    /// Half the angle a tooth spans on the base circle, rad: a quarter pitch plus the
+    /// involute function of the pressure angle (standard tooth, no profile shift).
+    pub fn base_half_angle_rad(&self, side: GearSide) -> f64 {
+        let a = self.pressure_angle_deg.to_radians();
+        std::f64::consts::PI / (2.0 * self.teeth(side) as f64) + a.tan() - a
+    }
+
+    /// Tooth thickness at the base circle (chord), m.
+    pub fn base_thickness_m(&self, side: GearSide) -> f64 {
+        2.0 * self.base_radius_m(side) * self.base_half_angle_rad(side).sin()
+    }
+
+    /// Base pitch (tooth spacing along the line of action), m.
+    pub fn base_pitch_m(&self) -> f64 {
+        std::f64::consts::PI * self.module_m * self.pressure_angle_deg.to_radians().cos()
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -192,6 +276,51 @@ fn default_speed_ramp() -> f64 {
 fn default_load_ramp() -> f64 {
     500.0
 }
+
+// Fields added for the gear tooth faults: defaults as in the embedded file, and left out of
+// the serialized config while they hold them, so a configuration without gear faults
+// serializes (and records) exactly as before.
+macro_rules! defaulted {
+    ($get:ident, $is:ident, $t:ty, $v:expr) => {
+        fn $get() -> $t {
+            $v
+        }
+        #[allow(clippy::trivially_copy_pass_by_ref)]
+        fn $is(x: &$t) -> bool {
+            *x == $v
+        }
+    };
+}
+defaulted!(default_face_width, is_default_face_width, f64, 20.0e-3);
+defaulted!(default_modulus, is_default_modulus, f64, 2.07e11);
+defaulted!(default_poisson, is_default_poisson, f64, 0.3);
+defaulted!(
+    default_gear_side,
+    is_default_gear_side,
+    GearSide,
+    GearSide::Pinion
+);
+defaulted!(default_tooth, is_default_tooth, u32, 0);
+defaulted!(default_crack_depth, is_default_crack_depth, f64, 2.0e-3);
+defaulted!(default_crack_angle, is_default_crack_angle, f64, 45.0);
+defaulted!(
+    default_tooth_spall_width,
+    is_default_tooth_spall_width,
+    f64,
+    2.0e-3
+);
+defaulted!(
+    default_tooth_spall_length,
+    is_default_tooth_spall_length,
+    f64,
+    10.0e-3
+);
+defaulted!(
+    default_tooth_spall_position,
+    is_default_tooth_spall_position,
+    f64,
+    0.5
+);
 
 impl DriveSection {
     /// Moment of inertia of the whole train seen at the input shaft, kg m^2: the output
@@ -236,6 +365,45 @@ pub struct FaultSection {
     pub bucket_depth_m: f64,
     pub bucket_edge_fraction: f64,
     pub roughness_rms_m: f64,
+    /// tooth faults: the gear that carries the faulty tooth
+    #[serde(
+        default = "default_gear_side",
+        skip_serializing_if = "is_default_gear_side"
+    )]
+    pub gear: GearSide,
+    /// tooth faults: which tooth, counted from the one in mesh at angle 0 of its shaft
+    #[serde(default = "default_tooth", skip_serializing_if = "is_default_tooth")]
+    pub tooth: u32,
+    /// tooth-crack: depth from the root surface along the crack path
+    #[serde(
+        default = "default_crack_depth",
+        skip_serializing_if = "is_default_crack_depth"
+    )]
+    pub crack_depth_m: f64,
+    /// tooth-crack: angle of the crack path to the tooth's centre line
+    #[serde(
+        default = "default_crack_angle",
+        skip_serializing_if = "is_default_crack_angle"
+    )]
+    pub crack_angle_deg: f64,
+    /// tooth-spall: extent along the tooth's profile (its flank surface)
+    #[serde(
+        default = "default_tooth_spall_width",
+        skip_serializing_if = "is_default_tooth_spall_width"
+    )]
+    pub tooth_spall_width_m: f64,
+    /// tooth-spall: extent across the face width
+    #[serde(
+        default = "default_tooth_spall_length",
+        skip_serializing_if = "is_default_tooth_spall_length"
+    )]
+    pub tooth_spall_length_m: f64,
+    /// tooth-spall: centre as a fraction of the path of contact (0 its start, 1 its end)
+    #[serde(
+        default = "default_tooth_spall_position",
+        skip_serializing_if = "is_default_tooth_spall_position"
+    )]
+    pub tooth_spall_position: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -263,6 +431,10 @@ pub struct RigConfig {
     pub drive: DriveSection,
     pub casing: Vec<CasingMode>,
     pub fault: FaultSection,
+    /// Faults beyond the first (`[fault]`): `[[faults]]` tables with the same fields, each
+    /// laid over the defaults of `[fault]`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub faults: Vec<FaultSection>,
     pub daq: DaqSection,
     /// Accelerometers beyond the first (which sits on `daq.sensor_bearing`), in channel order.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -358,6 +530,7 @@ impl RigConfig {
             check_partial(origin, &nested)?;
             merge(&mut value, nested);
         }
+        fill_fault_list(&mut value);
         let cfg: RigConfig = value
             .try_into()
             .map_err(|e: toml::de::Error| parse_err("(merged)", e))?;
@@ -459,6 +632,9 @@ impl RigConfig {
         }
         v.range("gear.ste_pinion_runout_m", g.ste_pinion_runout_m, 0.0, 1e-3);
         v.range("gear.ste_gear_runout_m", g.ste_gear_runout_m, 0.0, 1e-3);
+        v.range("gear.face_width_m", g.face_width_m, 1e-3, 1.0);
+        v.range("gear.elastic_modulus_pa", g.elastic_modulus_pa, 1e9, 1e12);
+        v.range("gear.poisson_ratio", g.poisson_ratio, 0.0, 0.49);
         for (f, x) in [
             ("gear.pinion_mass_kg", g.pinion_mass_kg),
             ("gear.gear_mass_kg", g.gear_mass_kg),
@@ -525,52 +701,10 @@ impl RigConfig {
             );
             v.positive(&format!("casing[{i}].modal_mass_kg"), c.modal_mass_kg);
         }
-        let f = &self.fault;
-        let nb = match self.rig.preset {
-            Preset::Gearbox => 4,
-            Preset::BearingBench => 1,
-        };
-        if f.bearing >= nb {
-            v.fail(
-                "fault.bearing",
-                f.bearing,
-                &format!("must be 0..={} for preset {:?}", nb - 1, self.rig.preset),
-            );
-        }
-        v.non_negative("fault.onset_s", f.onset_s);
-        v.non_negative("fault.growth_per_s", f.growth_per_s);
-        v.positive("fault.spall_depth_m", f.spall_depth_m);
-        v.range("fault.edge_fraction", f.edge_fraction, 1e-3, 0.5);
-        v.range("fault.exit_edge_fraction", f.exit_edge_fraction, 1e-3, 0.5);
-        v.range(
-            "fault.bucket_edge_fraction",
-            f.bucket_edge_fraction,
-            1e-3,
-            0.5,
-        );
-        v.range("fault.position_deg", f.position_deg, -360.0, 360.0);
-        v.range("fault.bucket_depth_m", f.bucket_depth_m, 0.0, 1e-3);
-        v.range("fault.roughness_rms_m", f.roughness_rms_m, 0.0, 1e-3);
-        if !(f.extent_deg > 0.0 && f.extent_deg <= 360.0) {
-            v.fail(
-                "fault.extent_deg",
-                f.extent_deg,
-                "must be in (0, 360]: the fault cannot be wider than the race",
-            );
-        }
-        // A spall wider than the race circumference (of the race it sits on) is impossible.
-        let race_d = match f.kind {
-            FaultKind::OuterLocalized => b.pitch_diameter_m + b.ball_diameter_m,
-            _ => b.pitch_diameter_m - b.ball_diameter_m,
-        };
-        if !(f.spall_width_m > 0.0 && f.spall_width_m < race_d) {
-            v.fail(
-                "fault.spall_width_m",
-                f.spall_width_m,
-                &format!(
-                    "must be in (0, {race_d:.4e}) m: a localized spall cannot be wider than the race"
-                ),
-            );
+        let nb = self.bearing_count();
+        self.validate_fault(&mut v, "fault", &self.fault);
+        for (i, f) in self.faults.iter().enumerate() {
+            self.validate_fault(&mut v, &format!("faults[{i}]"), f);
         }
         let q = &self.daq;
         v.positive("daq.sample_rate_hz", q.sample_rate_hz);
@@ -923,6 +1057,128 @@ impl RigConfig {
             .collect()
     }
 
+    /// Bearings of the preset: four on the gearbox, one on the bench.
+    pub fn bearing_count(&self) -> usize {
+        match self.rig.preset {
+            Preset::Gearbox => 4,
+            Preset::BearingBench => 1,
+        }
+    }
+
+    /// The rules of one fault section; `at` names it in errors (`fault`, `faults[1]`).
+    fn validate_fault(&self, v: &mut Validator, at: &str, f: &FaultSection) {
+        let b = &self.bearing;
+        let field = |name: &str| format!("{at}.{name}");
+        let nb = self.bearing_count();
+        if f.bearing >= nb {
+            v.fail(
+                &field("bearing"),
+                f.bearing,
+                &format!("must be 0..={} for preset {:?}", nb - 1, self.rig.preset),
+            );
+        }
+        v.non_negative(&field("onset_s"), f.onset_s);
+        v.non_negative(&field("growth_per_s"), f.growth_per_s);
+        v.positive(&field("spall_depth_m"), f.spall_depth_m);
+        v.range(&field("edge_fraction"), f.edge_fraction, 1e-3, 0.5);
+        v.range(
+            &field("exit_edge_fraction"),
+            f.exit_edge_fraction,
+            1e-3,
+            0.5,
+        );
+        v.range(
+            &field("bucket_edge_fraction"),
+            f.bucket_edge_fraction,
+            1e-3,
+            0.5,
+        );
+        v.range(&field("position_deg"), f.position_deg, -360.0, 360.0);
+        v.range(&field("bucket_depth_m"), f.bucket_depth_m, 0.0, 1e-3);
+        v.range(&field("roughness_rms_m"), f.roughness_rms_m, 0.0, 1e-3);
+        if !(f.extent_deg > 0.0 && f.extent_deg <= 360.0) {
+            v.fail(
+                &field("extent_deg"),
+                f.extent_deg,
+                "must be in (0, 360]: the fault cannot be wider than the race",
+            );
+        }
+        // A spall wider than the race circumference (of the race it sits on) is impossible.
+        let race_d = match f.kind {
+            FaultKind::OuterLocalized => b.pitch_diameter_m + b.ball_diameter_m,
+            _ => b.pitch_diameter_m - b.ball_diameter_m,
+        };
+        if !(f.spall_width_m > 0.0 && f.spall_width_m < race_d) {
+            v.fail(
+                &field("spall_width_m"),
+                f.spall_width_m,
+                &format!(
+                    "must be in (0, {race_d:.4e}) m: a localized spall cannot be wider than the race"
+                ),
+            );
+        }
+        let g = &self.gear;
+        if f.kind.is_gear() && self.rig.preset != Preset::Gearbox {
+            v.fail(
+                &field("kind"),
+                f.kind.as_str(),
+                "a tooth fault needs the gears: rig.preset = \"gearbox\"",
+            );
+        }
+        let teeth = g.teeth(f.gear);
+        if f.tooth >= teeth {
+            v.fail(
+                &field("tooth"),
+                f.tooth,
+                &format!(
+                    "must be 0..={} (the {} has {teeth} teeth)",
+                    teeth - 1,
+                    f.gear.as_str()
+                ),
+            );
+        }
+        v.range(&field("crack_angle_deg"), f.crack_angle_deg, 1.0, 90.0);
+        // the model's range: the crack tip stays short of the tooth's centre line
+        let half = 0.5 * g.base_thickness_m(f.gear);
+        let cut = f.crack_depth_m * f.crack_angle_deg.to_radians().sin();
+        if !(f.crack_depth_m > 0.0 && cut.is_finite() && cut <= (1.0 - CRACK_TIP_MARGIN) * half) {
+            v.fail(
+                &field("crack_depth_m"),
+                f.crack_depth_m,
+                &format!(
+                    "must be > 0 with crack_depth_m x sin(crack_angle_deg) <= {} x half the tooth's \
+                     root thickness ({half:.3e} m): the crack's tip must stay short of the tooth's \
+                     centre line",
+                    1.0 - CRACK_TIP_MARGIN
+                ),
+            );
+        }
+        let path = g.contact_ratio * g.base_pitch_m();
+        if !(f.tooth_spall_width_m > 0.0 && f.tooth_spall_width_m <= path) {
+            v.fail(
+                &field("tooth_spall_width_m"),
+                f.tooth_spall_width_m,
+                &format!("must be in (0, {path:.3e}] m: at most the tooth's active profile"),
+            );
+        }
+        if !(f.tooth_spall_length_m > 0.0 && f.tooth_spall_length_m <= g.face_width_m) {
+            v.fail(
+                &field("tooth_spall_length_m"),
+                f.tooth_spall_length_m,
+                &format!(
+                    "must be in (0, {}] m: at most the face width",
+                    g.face_width_m
+                ),
+            );
+        }
+        v.range(
+            &field("tooth_spall_position"),
+            f.tooth_spall_position,
+            0.0,
+            1.0,
+        );
+    }
+
     /// The highest resonance the model is built to carry (sprung mass, casing modes).
     pub fn highest_resonance_hz(&self) -> f64 {
         self.casing
@@ -1056,10 +1312,31 @@ fn nest(key: &str, value: toml::Value) -> toml::Value {
 
 /// Deserializes a partial document against the schema with every field optional, so that a
 /// typo or a wrong type in a user layer is reported with its own location.
+/// Lays every `[[faults]]` table over the embedded `[fault]` defaults, so a further fault
+/// names only what differs from a default fault.
+fn fill_fault_list(value: &mut toml::Value) {
+    let Ok(defaults) = toml::from_str::<toml::Value>(DEFAULT_TOML) else {
+        return;
+    };
+    let Some(base) = defaults.get("fault") else {
+        return;
+    };
+    if let Some(toml::Value::Array(list)) = value.get_mut("faults") {
+        for f in list.iter_mut() {
+            if f.is_table() {
+                let mut full = base.clone();
+                merge(&mut full, f.clone());
+                *f = full;
+            }
+        }
+    }
+}
+
 fn check_partial(origin: &str, v: &toml::Value) -> Result<(), ConfigError> {
     let mut full: toml::Value =
         toml::from_str(DEFAULT_TOML).map_err(|e| parse_err("<embedded defaults>", e))?;
     merge(&mut full, v.clone());
+    fill_fault_list(&mut full);
     full.try_into::<RigConfig>()
         .map(|_| ())
         .map_err(|e| parse_err(origin, e))
@@ -1135,6 +1412,58 @@ mod tests {
         .unwrap();
         assert_eq!(c.bearing.clearance_m, 5e-6);
         assert_eq!(c.fault.kind, FaultKind::InnerExtended);
+    }
+
+    #[test]
+    fn further_faults_lie_over_the_fault_defaults_and_are_checked_by_their_index() {
+        let text = "[fault]\nkind = \"tooth-crack\"\ncrack_depth_m = 1e-3\n\n[[faults]]\nkind = \"outer-localized\"\n";
+        let c = RigConfig::from_layers(Some(("f.toml", text)), &[]).unwrap_or_default();
+        assert_eq!(c.fault.kind, FaultKind::ToothCrack);
+        assert_eq!(c.faults.len(), 1);
+        // the further fault takes the defaults, not the first fault's values
+        assert_eq!(c.faults[0].kind, FaultKind::OuterLocalized);
+        assert_eq!(
+            c.faults[0].crack_depth_m,
+            RigConfig::default().fault.crack_depth_m
+        );
+        assert_eq!(c.faults[0].bearing, 1);
+        // a config without gear faults serializes without the new keys (bags unchanged)
+        let d = RigConfig::default().to_toml();
+        assert!(
+            !d.contains("crack_depth_m") && !d.contains("face_width_m") && !d.contains("faults")
+        );
+        // and one with them round-trips
+        let back: RigConfig = toml::from_str(&c.to_toml()).unwrap_or_default();
+        assert_eq!(back, c);
+        for (bad, field) in [
+            (
+                "[[faults]]\nkind = \"tooth-crack\"\ntooth = 32\n",
+                "faults[0].tooth",
+            ),
+            (
+                "[[faults]]\nkind = \"inner-localized\"\nbearing = 7\n",
+                "faults[0].bearing",
+            ),
+            (
+                "[fault]\nkind = \"tooth-crack\"\ncrack_depth_m = 5e-3\n",
+                "fault.crack_depth_m",
+            ),
+            (
+                "[fault]\nkind = \"tooth-spall\"\ntooth_spall_length_m = 0.05\n",
+                "fault.tooth_spall_length_m",
+            ),
+            (
+                "[rig]\npreset = \"bearing-bench\"\n[fault]\nkind = \"tooth-spall\"\nbearing = 0\n",
+                "fault.kind",
+            ),
+            ("[[faults]]\nkind = \"tooth-crack\"\ngear = \"wheel\"\n", ""),
+        ] {
+            match RigConfig::from_layers(Some(("f.toml", bad)), &[]) {
+                Err(ConfigError::Invalid { field: f, .. }) => assert_eq!(f, field, "{bad}"),
+                Err(e) => assert!(field.is_empty(), "{bad}: {e}"),
+                Ok(_) => panic!("accepted {bad}"),
+            }
+        }
     }
 
     #[test]

@@ -391,7 +391,7 @@ fn same_seed_same_bits_other_seed_other_signal() {
     // the roughness itself differs
     let m5 = Model::from_config(&cfg);
     let m6 = Model::from_config(&config(FaultKind::InnerExtended, 6));
-    let rough = |m: &Model| match &m.fault.as_ref().unwrap().1.shape {
+    let rough = |m: &Model| match &m.faults[0].1.shape {
         rigsim::rig::fault::FaultShape::Extended(e) => e.roughness_m.clone(),
         _ => unreachable!(),
     };

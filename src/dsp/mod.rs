@@ -7,6 +7,7 @@ pub mod db;
 pub mod drs;
 pub mod envelope;
 pub mod filter;
+pub mod gear_metrics;
 pub mod kurtogram;
 pub mod noise;
 pub mod order;

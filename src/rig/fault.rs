@@ -224,6 +224,16 @@ impl FaultSize {
     pub fn of(f: &FaultSection, geom: &BearingGeometry) -> FaultSize {
         match f.kind {
             FaultKind::None => FaultSize::default(),
+            // the tooth faults' sizes (crack depth, spall width along the profile)
+            FaultKind::ToothCrack => FaultSize {
+                size_m: f.crack_depth_m,
+                ..FaultSize::default()
+            },
+            FaultKind::ToothSpall => FaultSize {
+                size_m: f.tooth_spall_width_m,
+                depth_m: 0.0,
+                roughness_rms_m: 0.0,
+            },
             FaultKind::InnerLocalized | FaultKind::OuterLocalized => FaultSize {
                 size_m: f.spall_width_m,
                 depth_m: f
@@ -245,7 +255,8 @@ impl BearingFault {
     /// the roughness of an extended fault).
     pub fn from_config(f: &FaultSection, geom: &BearingGeometry, seed: u64) -> Option<Self> {
         let shape = match f.kind {
-            FaultKind::None => return None,
+            // no fault, or one of a gear tooth (rig::tooth)
+            FaultKind::None | FaultKind::ToothCrack | FaultKind::ToothSpall => return None,
             FaultKind::InnerLocalized | FaultKind::OuterLocalized => {
                 FaultShape::Localized(LocalizedSpall {
                     race: if f.kind == FaultKind::InnerLocalized {

@@ -90,22 +90,17 @@ impl MeshStiffness {
     /// Knots of the table; 64 per mesh period resolve the smoothed pair changes.
     pub const TABLE_POINTS: usize = 64;
 
-    /// Builds the table for a spur pair: two pairs in contact for the fraction
-    /// (contact_ratio - 1) of the mesh period, one pair otherwise, with smooth changes over
-    /// 6 % of the period (tip relief and tooth compliance round the switch in FE tables).
+    /// Builds the table for a spur pair: the single-pair stiffness, and the double-pair one
+    /// where [`double_contact`] says two pairs are in contact.
     pub fn from_contact_ratio(
         contact_ratio: f64,
         single_n_per_m: f64,
         double_n_per_m: f64,
     ) -> Self {
         let n = Self::TABLE_POINTS;
-        let double_frac = (contact_ratio - 1.0).clamp(0.0, 1.0);
-        let ramp = 0.06;
         let y = (0..n)
             .map(|i| {
-                let u = i as f64 / n as f64;
-                // distance into the double-contact zone centred at u = double_frac / 2
-                let w = smooth_box(u, double_frac, ramp);
+                let w = double_contact(i as f64 / n as f64, contact_ratio);
                 single_n_per_m + (double_n_per_m - single_n_per_m) * w
             })
             .collect();
@@ -133,6 +128,22 @@ impl MeshStiffness {
         k.iter().sum::<f64>() / k.len() as f64
     }
 }
+
+/// How much of the mesh is in double contact at mesh phase `u` (0: one tooth pair, 1: two;
+/// a tooth enters at whole `u`): two pairs for the fraction (contact_ratio - 1) of the mesh
+/// period from u = 0, with smooth changes over 6 % of the period (tip relief and tooth
+/// compliance round the switch in FE tables).
+#[inline]
+pub fn double_contact(u: f64, contact_ratio: f64) -> f64 {
+    smooth_box(
+        u,
+        (contact_ratio - 1.0).clamp(0.0, 1.0),
+        DOUBLE_CONTACT_RAMP,
+    )
+}
+
+/// Width of the pair changes in [`double_contact`], in mesh periods.
+pub const DOUBLE_CONTACT_RAMP: f64 = 0.06;
 
 /// 1 on [0, width), 0 elsewhere on the unit circle, with raised-cosine edges of width `ramp`.
 fn smooth_box(u: f64, width: f64, ramp: f64) -> f64 {

@@ -7,7 +7,8 @@ use super::bearing::{BearingGeometry, hertz_force, hertz_stiffness};
 use super::fault::BearingFault;
 use super::gear::{MeshStiffness, TransmissionError};
 use super::kinematics::Kinematics;
-use crate::config::{Preset, RigConfig, SensorLocation};
+use super::tooth::ToothFault;
+use crate::config::{GearSide, Preset, RigConfig, SensorLocation};
 use crate::profile::Profile;
 use nalgebra::DMatrix;
 use std::f64::consts::PI;
@@ -137,7 +138,10 @@ pub struct Model {
     pub static_force: Vec<f64>,
     /// the nominal rotation: every angle that turns with time comes from it
     pub kinematics: Kinematics,
-    pub fault: Option<(usize, BearingFault)>,
+    /// the bearing faults, each with its bearing (`[fault]` and `[[faults]]`)
+    pub faults: Vec<(usize, BearingFault)>,
+    /// the gear tooth faults
+    pub tooth_faults: Vec<ToothFault>,
     /// the accelerometers, in the order of the output channels
     pub sensors: Vec<SensorPoint>,
     /// links the static load does not go through: unstressed at the equilibrium, they act
@@ -194,6 +198,22 @@ impl Builder {
     fn ground(&mut self, name: &str, a: usize, k: f64, c: f64) {
         self.link(name, vec![(a, 1.0)], k, c);
     }
+}
+
+/// The bearing faults (with their bearings) and the tooth faults of `[fault]` and
+/// `[[faults]]`.
+fn faults_of(
+    cfg: &RigConfig,
+    geometry: &BearingGeometry,
+) -> (Vec<(usize, BearingFault)>, Vec<ToothFault>) {
+    let all = || std::iter::once(&cfg.fault).chain(&cfg.faults);
+    let bearing = all()
+        .filter_map(|f| BearingFault::from_config(f, geometry, cfg.seed).map(|b| (f.bearing, b)))
+        .collect();
+    let tooth = all()
+        .filter_map(|f| ToothFault::from_config(f, &cfg.gear))
+        .collect();
+    (bearing, tooth)
 }
 
 /// Adds the five DOF of a bearing/pedestal block and its internal links; returns the contact.
@@ -454,7 +474,7 @@ impl Model {
             static_force[i] += f;
         }
         let geometry = BearingGeometry::from_config(&cfg.bearing);
-        let fault = BearingFault::from_config(&cfg.fault, &geometry, cfg.seed);
+        let (faults, tooth_faults) = faults_of(cfg, &geometry);
         let sensors = cfg
             .sensors()
             .into_iter()
@@ -473,7 +493,8 @@ impl Model {
             mesh,
             static_force,
             kinematics: Kinematics::from_config(cfg),
-            fault: fault.map(|f| (cfg.fault.bearing, f)),
+            faults,
+            tooth_faults,
             sensors,
             unloaded_links,
             tacho_dof,
@@ -492,8 +513,7 @@ impl Model {
     /// profile. The slip reference and the static load stay, so the motion is continuous.
     pub fn apply_changes(&mut self, cfg: &RigConfig) {
         let geometry = BearingGeometry::from_config(&cfg.bearing);
-        self.fault = BearingFault::from_config(&cfg.fault, &geometry, cfg.seed)
-            .map(|f| (cfg.fault.bearing, f));
+        (self.faults, self.tooth_faults) = faults_of(cfg, &geometry);
         self.kinematics = self.kinematics.rebuilt(&Kinematics::from_config(cfg));
         if let Ok(load) = cfg.load_profile_nm() {
             self.load_nm = load;
@@ -597,7 +617,7 @@ impl Model {
             let g = &b.geometry;
             let z = g.balls as usize;
             let slips = self.sensors.iter().any(|s| s.bearing == Some(bi))
-                || self.fault.as_ref().is_some_and(|(fb, _)| *fb == bi);
+                || self.faults.iter().any(|(fb, _)| *fb == bi);
             if !slips {
                 if let Some((from, geo)) = shared
                     && geo == *g
@@ -694,18 +714,28 @@ impl Model {
             let (dx, dy) = (y[o], y[o + 1]);
             let z = b.geometry.balls as usize;
             let (mut fx, mut fy) = (0.0, 0.0);
-            let fault = match &self.fault {
-                Some((fb, fault)) if *fb == bi => Some((fault, fault.at(&b.geometry, t, shaft))),
-                _ => None,
-            };
+            // a bearing carries at most a few faults; the deepest at a ball's angle counts
+            let fault = self
+                .faults
+                .iter()
+                .find(|(fb, _)| *fb == bi)
+                .map(|(_, fault)| (fault, fault.at(&b.geometry, t, shaft)));
+            let second = self
+                .faults
+                .iter()
+                .filter(|(fb, _)| *fb == bi)
+                .nth(1)
+                .map(|(_, fault)| (fault, fault.at(&b.geometry, t, shaft)));
             let (cs, sn) = (&balls.cos[idx..idx + z], &balls.sin[idx..idx + z]);
             let kb = b.hertz_n_per_m1_5;
             match &fault {
                 Some((fault, now)) => {
                     for j in 0..z {
-                        let delta = dx * cs[j] + dy * sn[j]
-                            - b.clearance_m
-                            - fault.depth(now, balls.phi[idx + j]);
+                        let mut depth = fault.depth(now, balls.phi[idx + j]);
+                        if let Some((f2, n2)) = &second {
+                            depth = depth.max(f2.depth(n2, balls.phi[idx + j]));
+                        }
+                        let delta = dx * cs[j] + dy * sn[j] - b.clearance_m - depth;
                         let fj = hertz_force(kb, delta);
                         fx += fj * cs[j];
                         fy += fj * sn[j];
@@ -732,9 +762,15 @@ impl Model {
             let th1 = nominal + y[o + 2];
             let th2 = nominal * m.speed_ratio + y[o + 3];
             let delta = geo - m.ste.at(th1, th2);
-            let k_now = m
-                .stiffness
-                .at_phase(m.pinion_teeth as f64 * th1 / (2.0 * PI));
+            let u_mesh = m.pinion_teeth as f64 * th1 / (2.0 * PI);
+            let mut k_now = m.stiffness.at_phase(u_mesh);
+            for tf in &self.tooth_faults {
+                let u_own = match tf.side {
+                    GearSide::Pinion => u_mesh,
+                    GearSide::Gear => tf.teeth as f64 * th2 / (2.0 * PI),
+                };
+                k_now *= tf.stiffness_factor(t, u_own, u_mesh);
+            }
             // actual force minus the linear part already in K and C
             let actual = if delta > 0.0 {
                 k_now * delta + m.damping_n_s_per_m * rate
