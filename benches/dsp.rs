@@ -58,6 +58,7 @@ fn main() {
         sample_rate_hz: fs,
         shaft_speed_hz: cfg.rig.shaft_speed_hz,
         geometry: rigsim::rig::BearingGeometry::from_config(&cfg.bearing),
+        gears: rigsim::diag::GearTeeth::of(&cfg),
     };
     let th = rigsim::diag::Thresholds::default();
     let mut prepared = rigsim::diag::Analyzer::new(th);

@@ -107,6 +107,9 @@ impl GearSide {
 pub enum SensorLocation {
     /// on a bearing housing (the sprung resonance mass of its pedestal)
     Bearing(usize),
+    /// on the gearbox casing, above the input shaft's pedestals (the casing modes' motion
+    /// there: each mode's first shape entry)
+    Casing,
 }
 
 /// One accelerometer of the run: its name, place and the frame id of its messages.
@@ -460,7 +463,8 @@ pub struct EventSection {
 pub struct SensorSection {
     /// lower-case letters, digits and '_'; the topic is `<ns>/accel/<name>`
     pub name: String,
-    /// `bearing0` .. `bearing3`: the housing (sprung mass) of that bearing
+    /// `bearing0` .. `bearing3`: the housing (sprung mass) of that bearing; `casing`: the
+    /// gearbox casing above the input shaft
     pub location: String,
     pub frame_id: String,
 }
@@ -782,14 +786,20 @@ impl RigConfig {
                 );
             }
             names.push(s.name.clone());
-            match bearing_location(&s.location) {
-                Some(b) if b < nb => {}
+            match sensor_location(&s.location) {
+                Some(SensorLocation::Bearing(b)) if b < nb => {}
+                Some(SensorLocation::Casing) if self.rig.preset == Preset::Gearbox => {}
                 _ => v.fail(
                     &field("location"),
                     format!("\"{}\"", s.location),
                     &format!(
-                        "must be bearing0..=bearing{} for preset {:?}",
+                        "must be bearing0..=bearing{}{} for preset {:?}",
                         nb - 1,
+                        if self.rig.preset == Preset::Gearbox {
+                            " or casing"
+                        } else {
+                            ""
+                        },
                         self.rig.preset
                     ),
                 ),
@@ -1050,7 +1060,7 @@ impl RigConfig {
             .chain(self.sensor.iter().filter_map(|s| {
                 Some(SensorSpec {
                     name: s.name.clone(),
-                    location: SensorLocation::Bearing(bearing_location(&s.location)?),
+                    location: sensor_location(&s.location)?,
                     frame_id: s.frame_id.clone(),
                 })
             }))
@@ -1255,9 +1265,16 @@ pub fn flatten_keys(
     out
 }
 
-/// The bearing index of a location name `bearing<N>`.
-fn bearing_location(location: &str) -> Option<usize> {
-    location.strip_prefix("bearing")?.parse().ok()
+/// The location a name gives: `bearing<N>` or `casing`.
+fn sensor_location(location: &str) -> Option<SensorLocation> {
+    if location == "casing" {
+        return Some(SensorLocation::Casing);
+    }
+    location
+        .strip_prefix("bearing")?
+        .parse()
+        .ok()
+        .map(SensorLocation::Bearing)
 }
 
 /// A config file larger than this is refused (the full default is 6 kB).
@@ -1485,7 +1502,7 @@ mod tests {
                 "sensor[0].name",
             ),
             (
-                "name = \"s\"\nlocation = \"casing\"\nframe_id = \"x\"",
+                "name = \"s\"\nlocation = \"roof\"\nframe_id = \"x\"",
                 "sensor[0].location",
             ),
             (

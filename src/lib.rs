@@ -24,6 +24,7 @@
 //!     sample_rate_hz: cfg.daq.sample_rate_hz,
 //!     shaft_speed_hz: cfg.rig.shaft_speed_hz,
 //!     geometry: rigsim::rig::BearingGeometry::from_config(&cfg.bearing),
+//!     gears: diag::GearTeeth::of(&cfg),
 //! };
 //! let mut analyzer = diag::Analyzer::new(diag::Thresholds::default());
 //! let a = analyzer.analyse(&signal).expect("10 s is enough");

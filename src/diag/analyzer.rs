@@ -1,9 +1,13 @@
 //! The procedure on one stretch of signal, prepared once per sample rate and reused for
 //! every window (its FFT plans are kept between runs).
 
-use super::{Analysis, Comparison, Indicators, Signal, Thresholds, Verdict};
+use super::{
+    Analysis, Comparison, Component, GearIndicators, GearTeeth, Indicators, LocalFinding, Signal,
+    Thresholds, Verdict,
+};
 use crate::dsp::drs::{DrsParams, drs};
 use crate::dsp::envelope::{bandpass_fft, squared_envelope_spectrum};
+use crate::dsp::gear_metrics::gear_indicators;
 use crate::dsp::kurtogram::{Band, kurtogram};
 use crate::dsp::scf::{Slice, db_difference, slice};
 use crate::dsp::stats::kurtosis;
@@ -147,6 +151,25 @@ fn analyse(plans: &mut Plans, sig: &Signal, th: &Thresholds) -> Result<Analysis,
     let bsf2 = ses_ratio(&ses, df, 2.0 * orders.bsf, tol);
     let sh = ses_ratio(&ses, df, shaft, 0.005);
     let lk = local_kurtosis(res, (0.01 * fs) as usize);
+    // the gears: synchronous averages over each shaft's revolutions of what DRS assigns to
+    // the gears (the periodic part: a tooth fault is phase-locked, so it is there and not
+    // in the residual, while the bearings' random impacts that an average of the raw
+    // signal would still hold are mostly gone)
+    let gsrc = &sep.periodic[v..];
+    let period = fs / shaft;
+    let (pinion, gear) = match sig.gears {
+        Some(g) => {
+            let p = gear_indicators(plans, gsrc, period, g.pinion).ok();
+            let w = if g.shafts_differ() {
+                let ratio = g.gear as f64 / g.pinion as f64;
+                gear_indicators(plans, gsrc, period * ratio, g.gear).ok()
+            } else {
+                None
+            };
+            (p, w)
+        }
+        None => (None, None),
+    };
     let ind = Indicators {
         residual_local_kurtosis: lk,
         residual_kurtosis: kurtosis(res),
@@ -160,11 +183,48 @@ fn analyse(plans: &mut Plans, sig: &Signal, th: &Thresholds) -> Result<Analysis,
         coherence_ratio: if floor > 0.0 { coh / floor } else { 0.0 },
         envelope_band_hz: [band.f_low_hz, band.f_high_hz],
         envelope_band_kurtosis: band.kurtosis,
+        pinion,
+        gear,
     };
-    let (verdict, reason) = decide(&ind, th);
+    let (bearing, bearing_reason) = decide(&ind, th);
+    let mut findings = Vec::new();
+    if bearing.is_fault() {
+        findings.push(LocalFinding {
+            fault: bearing,
+            component: Component::Bearing,
+            reason: bearing_reason.clone(),
+        });
+    }
+    let inner_race = matches!(bearing, Verdict::InnerLocalized | Verdict::InnerExtended);
+    findings.extend(decide_gear(&ind, sig.gears, inner_race, th));
+    let (verdict, reason) = match findings.iter().max_by_key(|f| f.fault.severity()) {
+        Some(top) => {
+            let others: Vec<String> = findings
+                .iter()
+                .filter(|f| *f != top)
+                .map(|f| format!("also {}: {}", f.fault, f.reason))
+                .collect();
+            let mut reason = top.reason.clone();
+            for o in others {
+                reason += "; ";
+                reason += &o;
+            }
+            (top.fault, reason)
+        }
+        None => {
+            let gear = ind.pinion.map_or(String::new(), |p| {
+                format!(
+                    ", gear FM4 {:.1} (repeatability {:.2})",
+                    p.fm4, p.repeatability
+                )
+            });
+            (Verdict::Good, bearing_reason + &gear)
+        }
+    };
     Ok(Analysis {
         verdict,
         reason,
+        findings,
         indicators: ind,
         orders,
         separation: sep,
@@ -218,6 +278,52 @@ pub fn decide(i: &Indicators, th: &Thresholds) -> (Verdict, String) {
             i.ses_ratio_bpfi, i.ses_ratio_bpfo, i.coherence_ratio, i.residual_local_kurtosis
         ),
     )
+}
+
+/// The gear decision: a shaft's synchronous average with a once-per-revolution event (FM4
+/// above its threshold) that repeats in the even and the odd revolutions is a tooth fault
+/// on that shaft's gear; beside an inner-race finding (`inner_race`) the event must stand
+/// higher. With both shafts at one speed the averages are one, and the tooth's gear cannot
+/// be told.
+pub fn decide_gear(
+    i: &Indicators,
+    gears: Option<GearTeeth>,
+    inner_race: bool,
+    th: &Thresholds,
+) -> Option<LocalFinding> {
+    let gears = gears?;
+    let fm4 = if inner_race {
+        th.gear_fm4_beside_inner_race
+    } else {
+        th.gear_fm4
+    };
+    let found = |g: &Option<GearIndicators>| {
+        g.filter(|g| g.fm4 >= fm4 && g.repeatability >= th.gear_repeatability)
+    };
+    let (component, g) = match (found(&i.pinion), found(&i.gear)) {
+        (Some(p), Some(w)) if w.fm4 > p.fm4 => (Component::Gear, w),
+        (Some(p), _) if gears.shafts_differ() => (Component::Pinion, p),
+        (Some(p), _) => (Component::PinionOrGear, p),
+        (None, Some(w)) => (Component::Gear, w),
+        (None, None) => return None,
+    };
+    Some(LocalFinding {
+        fault: Verdict::GearTooth,
+        component,
+        reason: format!(
+            "a once-per-revolution event in the {} shaft's synchronous average (FM4 {:.1}, NA4 {:.1}, SER {:.2}, repeatability {:.2}) at {:.0} deg",
+            if component == Component::Gear {
+                "output"
+            } else {
+                "input"
+            },
+            g.fm4,
+            g.na4,
+            g.ser,
+            g.repeatability,
+            g.event_angle_deg
+        ),
+    })
 }
 
 /// dB differences of the four slices against a baseline analysis.

@@ -1,8 +1,8 @@
 //! From a recording (decoded bag) to an analysable [`Signal`]: continuity, rates, the shaft
 //! speed and the bearing geometry, with every problem named.
 
-use super::Signal;
 use super::quality::{Problem, assess};
+use super::{GearTeeth, Signal};
 use crate::bag::Recording;
 use crate::config::RigConfig;
 use crate::rig::BearingGeometry;
@@ -80,13 +80,24 @@ fn longest_finite(x: &[f64]) -> (usize, usize) {
     best
 }
 
-/// Builds the signal from the longest gap-free run of accel blocks.
+/// Builds the signal of the first sensor from the longest gap-free run of its blocks.
 pub fn assemble(
     rec: &Recording,
     what: &str,
     min_samples_at: impl Fn(f64) -> usize,
 ) -> Result<Assembled, InputError> {
-    if rec.accel.is_empty() {
+    assemble_blocks(rec, &rec.accel, what, min_samples_at)
+}
+
+/// Builds the signal of one sensor's `accel` blocks (the recording's tacho and state give
+/// the speed and the rig) from their longest gap-free run.
+pub fn assemble_blocks(
+    rec: &Recording,
+    accel: &[crate::msgs::AccelBlock],
+    what: &str,
+    min_samples_at: impl Fn(f64) -> usize,
+) -> Result<Assembled, InputError> {
+    if accel.is_empty() {
         return Err(InputError::NoAccel {
             what: what.into(),
             topics: rec
@@ -103,7 +114,7 @@ pub fn assemble(
             "{what} ends early or is damaged ({t}); analysed what could be read"
         ));
     }
-    let mut blocks: Vec<&crate::msgs::AccelBlock> = rec.accel.iter().collect();
+    let mut blocks: Vec<&crate::msgs::AccelBlock> = accel.iter().collect();
     let in_order = blocks
         .windows(2)
         .all(|w| w[0].first_sample_index <= w[1].first_sample_index);
@@ -219,7 +230,7 @@ pub fn assemble(
         Some(c) => BearingGeometry::from_config(&c.bearing),
         None => {
             warnings.push(format!(
-                "{what}: no rig state; assuming the Koyo 1205 geometry"
+                "{what}: no rig state; assuming the Koyo 1205 geometry and 32:32 gears"
             ));
             BearingGeometry::koyo_1205()
         }
@@ -254,6 +265,10 @@ pub fn assemble(
             sample_rate_hz: p.sample_rate_hz,
             shaft_speed_hz: p.shaft_speed_hz,
             geometry,
+            gears: match &cfg {
+                Some(c) => GearTeeth::of(c),
+                None => Some(GearTeeth::UNSW),
+            },
         },
         first_sample_index: first_index,
         warnings,

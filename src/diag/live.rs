@@ -187,6 +187,7 @@ pub struct LiveDiagnosis<S> {
     /// a baseline not yet checked against the stream's operating point
     baseline_checked: bool,
     geometry: BearingGeometry,
+    gears: Option<crate::diag::GearTeeth>,
     bearing: u8,
     frame_id: String,
     last_stamp: Time,
@@ -209,6 +210,7 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
             baseline,
             baseline_checked: false,
             geometry: BearingGeometry::koyo_1205(),
+            gears: Some(crate::diag::GearTeeth::UNSW),
             bearing: 1,
             frame_id: String::new(),
             last_stamp: Time::default(),
@@ -239,6 +241,7 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
         self.bearing = st.fault_bearing;
         if let Ok(c) = toml::from_str::<RigConfig>(&st.config_toml) {
             self.geometry = BearingGeometry::from_config(&c.bearing);
+            self.gears = crate::diag::GearTeeth::of(&c);
             self.bearing = c.daq.sensor_bearing as u8;
         }
     }
@@ -409,6 +412,7 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
             sample_rate_hz: rate,
             shaft_speed_hz: shaft,
             geometry: self.geometry,
+            gears: self.gears,
         };
         let mut events = Vec::new();
         if !self.baseline_checked {
@@ -767,6 +771,7 @@ mod tests {
             sample_rate_hz: 48_000.0,
             shaft_speed_hz: 12.0,
             geometry: BearingGeometry::koyo_1205(),
+            gears: Some(crate::diag::GearTeeth::UNSW),
         };
         let analysis = an.analyse(&signal).unwrap_or_else(|e| panic!("{e}"));
         let base = Baseline {

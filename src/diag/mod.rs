@@ -5,11 +5,13 @@
 //! The parts, each pure and tested on its own: [`input`] (a bag's blocks into a signal),
 //! [`assembler`] (a live stream's blocks into windows), [`speed`] (the shaft speed, one
 //! algorithm for both), [`Analyzer`] (the procedure, prepared once and run every window),
-//! [`Monitor`] (verdicts into an alarm with hysteresis); [`pipeline`] runs the offline
+//! [`Monitor`] (verdicts into an alarm with hysteresis), [`findings`] (the channels compared:
+//! which component is failing); [`pipeline`] runs the offline
 //! `diagnose` on a bag and writes its report. A new indicator goes into [`Indicators`] and
 //! [`analyzer`]; a new verdict into [`Verdict`] and [`decide`].
 
 use crate::dsp::drs::Separation;
+pub use crate::dsp::gear_metrics::GearIndicators;
 use crate::dsp::kurtogram::Band;
 use crate::dsp::scf::Slice;
 use crate::rig::{BearingGeometry, BearingOrders};
@@ -17,6 +19,7 @@ use serde::Serialize;
 
 pub mod analyzer;
 pub mod assembler;
+pub mod findings;
 pub mod input;
 pub mod live;
 pub mod monitor;
@@ -25,7 +28,7 @@ pub mod quality;
 pub mod speed;
 mod verdict;
 
-pub use analyzer::{Analyzer, compare, decide, min_samples, slice_nfft};
+pub use analyzer::{Analyzer, compare, decide, decide_gear, min_samples, slice_nfft};
 pub use monitor::{AlarmState, Hysteresis, Monitor};
 pub use verdict::{FaultClass, Verdict};
 
@@ -36,6 +39,38 @@ pub struct Signal {
     pub sample_rate_hz: f64,
     pub shaft_speed_hz: f64,
     pub geometry: BearingGeometry,
+    /// the gears' teeth (the tacho's shaft carries the pinion); None without gears (the
+    /// bearing bench): no gear indicators
+    pub gears: Option<GearTeeth>,
+}
+
+/// Tooth counts of the pinion (on the tacho's shaft) and the gear.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct GearTeeth {
+    pub pinion: u32,
+    pub gear: u32,
+}
+
+impl GearTeeth {
+    /// The UNSW rig's 32:32 spur pair: assumed for a recording without a rig state.
+    pub const UNSW: GearTeeth = GearTeeth {
+        pinion: 32,
+        gear: 32,
+    };
+
+    /// The gears of a configuration (None on the bearing bench).
+    pub fn of(cfg: &crate::config::RigConfig) -> Option<GearTeeth> {
+        (cfg.rig.preset == crate::config::Preset::Gearbox).then_some(GearTeeth {
+            pinion: cfg.gear.pinion_teeth,
+            gear: cfg.gear.gear_teeth,
+        })
+    }
+
+    /// True when the two shafts turn at different speeds, so that a tooth fault's shaft
+    /// can be told from the synchronous averages.
+    pub fn shafts_differ(&self) -> bool {
+        self.pinion != self.gear
+    }
 }
 
 /// Thresholds of the verdict (defaults set on simulated runs whose seeds the tests do not use).
@@ -48,6 +83,19 @@ pub struct Thresholds {
     /// Mean cyclic coherence of the residual at alpha = shaft speed over its value at
     /// non-harmonic alphas, for an extended fault.
     pub coherence_ratio: f64,
+    /// FM4 of a shaft's synchronous average above which a tooth has a local fault (an
+    /// inner-race spall's trace in the average reached 8.5 on the tuning runs, a 1 mm
+    /// crack 9.6, the default 2 mm one 16)...
+    pub gear_fm4: f64,
+    /// ... or, beside an inner-race finding on the channel, this: the inner race turns
+    /// with the shaft, so its fault leaves a shaft-synchronous trace that a tooth's event
+    /// must clearly exceed (about twice the largest trace seen)
+    pub gear_fm4_beside_inner_race: f64,
+    /// ... when the event repeats: the correlation of the even and the odd revolutions'
+    /// difference signals. A tooth's event repeats (0.7-1.0 on the tuning runs from a 1 mm
+    /// crack up); what is left of an inner-race spall's impacts, whose strength the shaft's
+    /// angle modulates, reached 0.4 there
+    pub gear_repeatability: f64,
 }
 
 impl Default for Thresholds {
@@ -56,6 +104,9 @@ impl Default for Thresholds {
             ses_ratio: 8.0,
             impulsive_kurtosis: 4.0,
             coherence_ratio: 2.5,
+            gear_fm4: 9.0,
+            gear_fm4_beside_inner_race: 15.0,
+            gear_repeatability: 0.6,
         }
     }
 }
@@ -76,6 +127,11 @@ pub struct Indicators {
     pub coherence_ratio: f64,
     pub envelope_band_hz: [f64; 2],
     pub envelope_band_kurtosis: f64,
+    /// the gear indicators of the input shaft's synchronous average: the pinion's (and the
+    /// gear's too when both shafts turn at one speed); None without gears
+    pub pinion: Option<GearIndicators>,
+    /// those of the output shaft's average, the gear's; None when it is the input shaft's
+    pub gear: Option<GearIndicators>,
 }
 
 /// dB comparison with a baseline, averaged over bands (the numbers behind figure 11).
@@ -91,11 +147,46 @@ pub struct Comparison {
     pub residual_shaft_above_5khz_db: f64,
 }
 
+/// What a finding is about, as far as one channel can tell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Component {
+    /// a bearing: which one, only a comparison of the channels can say
+    Bearing,
+    Pinion,
+    Gear,
+    /// a tooth of one of the two gears of a pair whose shafts turn at one speed: the
+    /// synchronous averages of both are the same, so vibration cannot tell which
+    PinionOrGear,
+}
+
+impl Component {
+    /// The name in `summary.json` (`bearing` until a channel's bearing names it).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Component::Bearing => "bearing",
+            Component::Pinion => "pinion",
+            Component::Gear => "gear",
+            Component::PinionOrGear => "pinion-or-gear",
+        }
+    }
+}
+
+/// One fault one channel's analysis found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LocalFinding {
+    pub fault: Verdict,
+    pub component: Component,
+    pub reason: String,
+}
+
 /// Everything the analysis produced (curves for the figures, numbers for the summary).
 #[derive(Debug, Clone)]
 pub struct Analysis {
+    /// the most severe finding's verdict (good without findings)
     pub verdict: Verdict,
     pub reason: String,
+    /// every fault found: a bearing's and a gear tooth's may be found together
+    pub findings: Vec<LocalFinding>,
     pub indicators: Indicators,
     pub orders: BearingOrders,
     pub separation: Separation,

@@ -105,6 +105,12 @@ impl Monitor {
         let current = self.hysteresis.current();
         let (i, th) = (&a.indicators, &self.thresholds);
         let (indicator, threshold) = match current.class() {
+            super::FaultClass::Localized if current == Verdict::GearTooth => (
+                i.pinion
+                    .map_or(0.0, |p| p.fm4)
+                    .max(i.gear.map_or(0.0, |g| g.fm4)),
+                th.gear_fm4,
+            ),
             super::FaultClass::Localized => (i.ses_ratio_bpfi.max(i.ses_ratio_bpfo), th.ses_ratio),
             super::FaultClass::Extended => (i.coherence_ratio, th.coherence_ratio),
             // not reached: invalid data is never analysed

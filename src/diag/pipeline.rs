@@ -2,9 +2,13 @@
 //! `summary.json` (top-level `verdict`), `summary.txt` and the figures written to a folder.
 
 use super::Analysis;
+use super::findings::{ChannelAnalysis, Finding, localize};
 use super::input::{self, InputError};
 use super::{Analyzer, Comparison, Indicators, Thresholds, Verdict, compare, min_samples};
+use crate::bag::Recording;
 use crate::bag::read::{ReadLimits, read_recording_with};
+use crate::config::{RigConfig, SensorLocation};
+use crate::msgs::AccelBlock;
 use crate::report::{
     DrawResult, Envelope, Slices, plot_envelope, plot_kurtogram, plot_scf_map, plot_separation,
     plot_slices,
@@ -30,11 +34,32 @@ pub struct BearingFrequencies {
     pub bsf_hz: f64,
 }
 
+/// One accelerometer's diagnosis.
 #[derive(Debug, Serialize)]
-pub struct Summary {
+pub struct SensorSummary {
+    pub name: String,
+    pub topic: String,
+    /// `bearing0` .. `bearing3` or `casing`; None when the recording does not say
+    pub location: Option<String>,
     pub verdict: Verdict,
     pub reason: String,
+    /// None when its data could not be analysed
+    pub indicators: Option<Indicators>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct Summary {
+    /// the most severe finding's (good without findings; invalid-data when the data of
+    /// every analysed sensor could not be analysed)
+    pub verdict: Verdict,
+    pub reason: String,
+    /// every component found faulty, most severe first; empty for a good rig
+    pub findings: Vec<Finding>,
     pub bag: String,
+    /// the sensor of the figures, the indicators and the baseline comparison below
+    pub sensor: String,
+    /// every analysed sensor
+    pub sensors: Vec<SensorSummary>,
     pub baseline: Option<String>,
     /// the fault the recording says it holds (simulated runs), for checking
     pub recorded_fault: Option<String>,
@@ -62,6 +87,17 @@ impl Summary {
             "verdict: {}\n  {}\nbag: {}\n",
             self.verdict, self.reason, self.bag
         );
+        for f in &self.findings {
+            s += &format!(
+                "finding: {} {} (sensor {})\n",
+                f.component, f.fault, f.sensor
+            );
+        }
+        if self.sensors.len() > 1 {
+            for c in &self.sensors {
+                s += &format!("sensor {}: {} - {}\n", c.name, c.verdict, c.reason);
+            }
+        }
         if let Some(b) = &self.baseline {
             s += &format!("baseline: {b}\n");
         }
@@ -136,6 +172,12 @@ pub enum DiagnoseError {
     },
     #[error("cannot write the report into {dir}: {source}")]
     Write { dir: String, source: std::io::Error },
+    #[error("{what} has no sensor named {sensor:?}; its sensors: {sensors}")]
+    NoSensor {
+        what: String,
+        sensor: String,
+        sensors: String,
+    },
 }
 
 /// `diagnose` reads at most this much accel of a bag: its memory is bounded whatever the
@@ -145,54 +187,80 @@ const LIMITS: ReadLimits = ReadLimits {
     max_accel_s: Some(MAX_DIAGNOSE_S),
 };
 
-/// The summary of data that cannot be diagnosed: verdict `invalid-data`, no figures.
-fn invalid(
-    bag: &Path,
-    baseline: Option<&Path>,
-    out: &Path,
-    asm: &input::Assembled,
-    problem: &super::quality::Problem,
-    warnings: Vec<String>,
-) -> Result<Summary, DiagnoseError> {
-    let o = asm.signal.geometry.orders().at(asm.signal.shaft_speed_hz);
-    let summary = Summary {
-        verdict: Verdict::InvalidData,
-        reason: format!("the data cannot be diagnosed: {problem}"),
-        bag: bag.display().to_string(),
-        baseline: baseline.map(|p| p.display().to_string()),
-        recorded_fault: asm.truth.clone(),
-        sample_rate_hz: asm.signal.sample_rate_hz,
-        analysed_samples: 0,
-        first_sample_index: asm.first_sample_index,
-        speed: asm.speed,
-        bearing_orders: asm.signal.geometry.orders(),
-        bearing_frequencies: BearingFrequencies {
-            shaft_hz: asm.signal.shaft_speed_hz,
-            ftf_hz: o.ftf,
-            bpfo_hz: o.bpfo,
-            bpfi_hz: o.bpfi,
-            bsf_hz: o.bsf,
-        },
-        indicators: None,
-        thresholds: Thresholds::default(),
-        comparison_with_baseline: None,
-        warnings,
-        figures: Vec::new(),
-    };
-    write_summary(out, &summary).map_err(|source| DiagnoseError::Write {
-        dir: out.display().to_string(),
-        source,
-    })?;
-    Ok(summary)
+/// A sensor's topic and its name and place from the recorded configuration.
+struct Channel<'a> {
+    name: String,
+    topic: String,
+    location: Option<SensorLocation>,
+    blocks: &'a [AccelBlock],
+}
+
+/// The recording's accelerometers, the first sensor's (`<ns>/accel`) first.
+fn channels(rec: &Recording) -> Vec<Channel<'_>> {
+    let specs = rec
+        .state
+        .as_ref()
+        .and_then(|s| toml::from_str::<RigConfig>(&s.config_toml).ok())
+        .map(|c| c.sensors())
+        .unwrap_or_default();
+    let topic = rec.accel_topic.clone().unwrap_or_else(|| "accel".into());
+    let first = specs.first();
+    let mut out = vec![Channel {
+        name: first.map_or_else(
+            || topic.rsplit('/').next().unwrap_or("accel").to_string(),
+            |s| s.name.clone(),
+        ),
+        topic,
+        location: first.map(|s| s.location),
+        blocks: &rec.accel,
+    }];
+    for (topic, blocks) in &rec.other_accel {
+        let name = topic.rsplit('/').next().unwrap_or(topic).to_string();
+        let spec = specs.iter().skip(1).find(|s| s.name == name);
+        out.push(Channel {
+            name,
+            topic: topic.clone(),
+            location: spec.map(|s| s.location),
+            blocks,
+        });
+    }
+    out
+}
+
+fn location_name(l: Option<SensorLocation>) -> Option<String> {
+    l.map(|l| match l {
+        SensorLocation::Bearing(b) => format!("bearing{b}"),
+        SensorLocation::Casing => "casing".to_string(),
+    })
+}
+
+/// What `diagnose` analyses.
+#[derive(Debug, Clone, Default)]
+pub struct DiagnoseOptions {
+    /// only this sensor (its name, e.g. `bearing1`); None: every sensor of the recording
+    pub sensor: Option<String>,
 }
 
 /// The offline procedure on a bag (and optional baseline bag): writes summary.json,
 /// summary.txt and the figures into `out`, and returns the summary. `progress` is told
-/// each stage.
+/// each stage. Every sensor is analysed.
 pub fn diagnose(
     bag: &Path,
     baseline: Option<&Path>,
     out: &Path,
+    progress: impl FnMut(&str),
+) -> Result<Summary, DiagnoseError> {
+    diagnose_with(bag, baseline, out, &DiagnoseOptions::default(), progress)
+}
+
+/// [`diagnose`] with options: every sensor, or one. The first analysed sensor is the one
+/// of the figures and of the comparison with the baseline (whose first sensor it is
+/// compared with); the findings compare them all.
+pub fn diagnose_with(
+    bag: &Path,
+    baseline: Option<&Path>,
+    out: &Path,
+    opts: &DiagnoseOptions,
     mut progress: impl FnMut(&str),
 ) -> Result<Summary, DiagnoseError> {
     let th = Thresholds::default();
@@ -200,11 +268,47 @@ pub fn diagnose(
     progress("reading the bag");
     let rec = read_recording_with(bag, LIMITS)?;
     let what = bag.display().to_string();
-    let asm = input::assemble(&rec, &what, min_samples)?;
-    let mut warnings = asm.warnings.clone();
-    if let Some(p) = &asm.problem {
-        return invalid(bag, baseline, out, &asm, p, warnings);
+    let mut chans = channels(&rec);
+    if let Some(want) = &opts.sensor {
+        let names: Vec<String> = chans.iter().map(|c| c.name.clone()).collect();
+        chans.retain(|c| &c.name == want);
+        if chans.is_empty() {
+            return Err(DiagnoseError::NoSensor {
+                what,
+                sensor: want.clone(),
+                sensors: names.join(", "),
+            });
+        }
     }
+    // the first sensor decides whether the bag can be read at all (its errors are the
+    // bag's); a further sensor that cannot be assembled is reported, not fatal
+    let mut assembled = Vec::with_capacity(chans.len());
+    let mut warnings = Vec::new();
+    for (k, c) in chans.iter().enumerate() {
+        let label = if chans.len() > 1 || k > 0 {
+            format!("{what} ({})", c.name)
+        } else {
+            what.clone()
+        };
+        match input::assemble_blocks(&rec, c.blocks, &label, min_samples) {
+            Ok(a) => {
+                warnings.extend(a.warnings.iter().cloned());
+                assembled.push(Some(a));
+            }
+            Err(e) if k == 0 => return Err(e.into()),
+            Err(e) => {
+                warnings.push(format!("sensor {} not analysed: {e}", c.name));
+                assembled.push(None);
+            }
+        }
+    }
+    let Some(Some(asm)) = assembled.first() else {
+        return Err(DiagnoseError::NoSensor {
+            what,
+            sensor: opts.sensor.clone().unwrap_or_default(),
+            sensors: String::new(),
+        });
+    };
     let base = match baseline {
         Some(p) => {
             progress("reading the baseline");
@@ -223,32 +327,158 @@ pub fn diagnose(
         }
         None => None,
     };
-    progress("separating (DRS), spectral correlation, kurtogram, envelope");
-    let a = analyzer
-        .analyse(&asm.signal)
-        .map_err(|source| DiagnoseError::Dsp {
-            what: what.clone(),
-            source,
-        })?;
-    let b = match &base {
-        Some(b) => Some(
-            analyzer
-                .analyse(&b.signal)
-                .map_err(|source| DiagnoseError::Dsp {
-                    what: "the baseline".into(),
-                    source,
-                })?,
-        ),
-        None => None,
+    progress("separating (DRS), spectral correlation, kurtogram, envelope, gear averages");
+    let mut analyses: Vec<Option<Analysis>> = Vec::with_capacity(chans.len());
+    let mut problems: Vec<Option<String>> = Vec::with_capacity(chans.len());
+    for (c, a) in chans.iter().zip(&assembled) {
+        match a {
+            Some(a) if a.problem.is_none() => {
+                let label = format!("{what} ({})", c.name);
+                analyses.push(Some(analyzer.analyse(&a.signal).map_err(|source| {
+                    DiagnoseError::Dsp {
+                        what: label,
+                        source,
+                    }
+                })?));
+                problems.push(None);
+            }
+            Some(a) => {
+                analyses.push(None);
+                problems.push(a.problem.as_ref().map(|p| p.to_string()));
+            }
+            None => {
+                analyses.push(None);
+                problems.push(Some("its stream could not be assembled".into()));
+            }
+        }
+    }
+    let b = match (&base, analyses[0].is_some()) {
+        (Some(b), true) => {
+            Some(
+                analyzer
+                    .analyse(&b.signal)
+                    .map_err(|source| DiagnoseError::Dsp {
+                        what: "the baseline".into(),
+                        source,
+                    })?,
+            )
+        }
+        _ => None,
     };
-    let fs = asm.signal.sample_rate_hz;
-    let shaft = asm.signal.shaft_speed_hz;
-    let comparison = b.as_ref().map(|b| compare(&a, b, fs));
+    let compared: Vec<ChannelAnalysis<'_>> = chans
+        .iter()
+        .zip(&analyses)
+        .filter_map(|(c, a)| {
+            a.as_ref().map(|analysis| ChannelAnalysis {
+                sensor: &c.name,
+                bearing: match c.location {
+                    Some(SensorLocation::Bearing(b)) => Some(b),
+                    _ => None,
+                },
+                analysis,
+            })
+        })
+        .collect();
+    let findings = localize(&compared);
+    let sensors: Vec<SensorSummary> = chans
+        .iter()
+        .zip(&analyses)
+        .zip(&problems)
+        .map(|((c, a), p)| SensorSummary {
+            name: c.name.clone(),
+            topic: c.topic.clone(),
+            location: location_name(c.location),
+            verdict: a.as_ref().map_or(Verdict::InvalidData, |a| a.verdict),
+            reason: match (a, p) {
+                (Some(a), _) => a.reason.clone(),
+                (None, p) => format!(
+                    "the data cannot be diagnosed: {}",
+                    p.clone().unwrap_or_default()
+                ),
+            },
+            indicators: a.as_ref().map(|a| a.indicators.clone()),
+        })
+        .collect();
+    let (verdict, reason) = match findings.first() {
+        Some(f) => {
+            let mut r = format!(
+                "{} on {} (sensor {}): {}",
+                f.fault, f.component, f.sensor, f.reason
+            );
+            for g in &findings[1..] {
+                r += &format!(
+                    "; also {} on {} (sensor {})",
+                    g.fault, g.component, g.sensor
+                );
+            }
+            (f.fault, r)
+        }
+        None if compared.is_empty() => (Verdict::InvalidData, sensors[0].reason.clone()),
+        None => (Verdict::Good, sensors[0].reason.clone()),
+    };
+    let o_first = asm.signal.geometry.orders().at(asm.signal.shaft_speed_hz);
+    let mut summary = Summary {
+        verdict,
+        reason,
+        findings,
+        bag: what.clone(),
+        sensor: chans[0].name.clone(),
+        sensors,
+        baseline: baseline.map(|p| p.display().to_string()),
+        recorded_fault: asm.truth.clone(),
+        sample_rate_hz: asm.signal.sample_rate_hz,
+        analysed_samples: if analyses[0].is_some() {
+            asm.signal.samples.len()
+        } else {
+            0
+        },
+        first_sample_index: asm.first_sample_index,
+        speed: asm.speed,
+        bearing_orders: asm.signal.geometry.orders(),
+        bearing_frequencies: BearingFrequencies {
+            shaft_hz: asm.signal.shaft_speed_hz,
+            ftf_hz: o_first.ftf,
+            bpfo_hz: o_first.bpfo,
+            bpfi_hz: o_first.bpfi,
+            bsf_hz: o_first.bsf,
+        },
+        indicators: analyses[0].as_ref().map(|a| a.indicators.clone()),
+        thresholds: th,
+        comparison_with_baseline: None,
+        warnings,
+        figures: Vec::new(),
+    };
     std::fs::create_dir_all(out).map_err(|source| DiagnoseError::Write {
         dir: out.display().to_string(),
         source,
     })?;
-    progress("figures");
+    if let Some(a) = &analyses[0] {
+        summary.comparison_with_baseline =
+            b.as_ref().map(|b| compare(a, b, asm.signal.sample_rate_hz));
+        progress("figures");
+        let mut warnings = std::mem::take(&mut summary.warnings);
+        summary.figures = figures(&mut analyzer, out, asm, a, b.as_ref(), &mut warnings);
+        summary.warnings = warnings;
+    }
+    write_summary(out, &summary).map_err(|source| DiagnoseError::Write {
+        dir: out.display().to_string(),
+        source,
+    })?;
+    Ok(summary)
+}
+
+/// Draws the figures of the first sensor's analysis; returns the names drawn (a figure
+/// that cannot be drawn is a warning).
+fn figures(
+    analyzer: &mut Analyzer,
+    out: &Path,
+    asm: &input::Assembled,
+    a: &Analysis,
+    b: Option<&Analysis>,
+    warnings: &mut Vec<String>,
+) -> Vec<String> {
+    let fs = asm.signal.sample_rate_hz;
+    let shaft = asm.signal.shaft_speed_hz;
     let mut figures = Vec::new();
     let mut fig = |name: &str, r: DrawResult, warnings: &mut Vec<String>| match r {
         Ok(()) => figures.push(name.to_string()),
@@ -263,7 +493,7 @@ pub fn diagnose(
             fs,
             shaft,
         ),
-        &mut warnings,
+        warnings,
     );
     let v = a.separation.valid_from;
     let res = &a.separation.residual[v..];
@@ -288,14 +518,14 @@ pub fn diagnose(
                     "spectral correlation of the residual (Fast SC), |S(alpha, f)| / S(0, f), 20 dB grey scale"
                 },
             ),
-            &mut warnings,
+            warnings,
         ),
         Err(e) => warnings.push(format!("figure scf_map.png not drawn: {e}")),
     }
     fig(
         "slices.png",
-        plot_slices(&out.join("slices.png"), slices(&a), b.as_ref().map(slices)),
-        &mut warnings,
+        plot_slices(&out.join("slices.png"), slices(a), b.map(slices)),
+        warnings,
     );
     fig(
         "envelope.png",
@@ -310,41 +540,12 @@ pub fn diagnose(
             },
             shaft,
         ),
-        &mut warnings,
+        warnings,
     );
     fig(
         "kurtogram.png",
         plot_kurtogram(&out.join("kurtogram.png"), &a.kurtogram, fs),
-        &mut warnings,
-    );
-    let o = &a.orders;
-    let summary = Summary {
-        verdict: a.verdict,
-        reason: a.reason.clone(),
-        bag: what,
-        baseline: baseline.map(|p| p.display().to_string()),
-        recorded_fault: asm.truth.clone(),
-        sample_rate_hz: fs,
-        analysed_samples: asm.signal.samples.len(),
-        first_sample_index: asm.first_sample_index,
-        speed: asm.speed,
-        bearing_orders: asm.signal.geometry.orders(),
-        bearing_frequencies: BearingFrequencies {
-            shaft_hz: shaft,
-            ftf_hz: o.ftf,
-            bpfo_hz: o.bpfo,
-            bpfi_hz: o.bpfi,
-            bsf_hz: o.bsf,
-        },
-        indicators: Some(a.indicators.clone()),
-        thresholds: th,
-        comparison_with_baseline: comparison,
         warnings,
-        figures,
-    };
-    write_summary(out, &summary).map_err(|source| DiagnoseError::Write {
-        dir: out.display().to_string(),
-        source,
-    })?;
-    Ok(summary)
+    );
+    figures
 }

@@ -13,6 +13,9 @@ pub enum Verdict {
     InnerLocalized,
     OuterLocalized,
     InnerExtended,
+    /// a local fault of a gear tooth (a crack or a spall): a once-per-revolution event in
+    /// the gear's synchronous average
+    GearTooth,
     /// the data could not be diagnosed (non-finite, stuck or clipped); never "good"
     InvalidData,
 }
@@ -29,11 +32,12 @@ pub enum FaultClass {
 }
 
 impl Verdict {
-    pub const ALL: [Verdict; 5] = [
+    pub const ALL: [Verdict; 6] = [
         Verdict::Good,
         Verdict::InnerLocalized,
         Verdict::OuterLocalized,
         Verdict::InnerExtended,
+        Verdict::GearTooth,
         Verdict::InvalidData,
     ];
 
@@ -43,15 +47,18 @@ impl Verdict {
             Verdict::InnerLocalized => "inner-localized",
             Verdict::OuterLocalized => "outer-localized",
             Verdict::InnerExtended => "inner-extended",
+            Verdict::GearTooth => "gear-tooth",
             Verdict::InvalidData => "invalid-data",
         }
     }
 
     /// The verdict of a name (`summary.json`, an alarm, a recorded fault kind; `none` is a
-    /// good bearing).
+    /// good rig, both tooth faults are `gear-tooth`).
     pub fn from_name(name: &str) -> Option<Verdict> {
-        if name == "none" {
-            return Some(Verdict::Good);
+        match name {
+            "none" => return Some(Verdict::Good),
+            "tooth-crack" | "tooth-spall" => return Some(Verdict::GearTooth),
+            _ => {}
         }
         Verdict::ALL.into_iter().find(|v| v.as_str() == name)
     }
@@ -59,15 +66,35 @@ impl Verdict {
     pub fn class(self) -> FaultClass {
         match self {
             Verdict::Good => FaultClass::None,
-            Verdict::InnerLocalized | Verdict::OuterLocalized => FaultClass::Localized,
+            Verdict::InnerLocalized | Verdict::OuterLocalized | Verdict::GearTooth => {
+                FaultClass::Localized
+            }
             Verdict::InnerExtended => FaultClass::Extended,
             Verdict::InvalidData => FaultClass::Unknown,
         }
     }
 
-    /// A bearing fault (not good, not invalid data).
+    /// A fault (not good, not invalid data).
     pub fn is_fault(self) -> bool {
         !matches!(self, Verdict::Good | Verdict::InvalidData)
+    }
+
+    /// A fault of a bearing.
+    pub fn is_bearing(self) -> bool {
+        self.is_fault() && self != Verdict::GearTooth
+    }
+
+    /// Rank for the top-level verdict of several findings: a cracked or spalled tooth can
+    /// break off, a localized bearing spall spreads, an extended fault is already spread;
+    /// any fault outranks data that could not be analysed, which outranks good.
+    pub fn severity(self) -> u8 {
+        match self {
+            Verdict::Good => 0,
+            Verdict::InvalidData => 1,
+            Verdict::InnerExtended => 2,
+            Verdict::InnerLocalized | Verdict::OuterLocalized => 3,
+            Verdict::GearTooth => 4,
+        }
     }
 
     /// The level of an alarm (and of /diagnostics) carrying this verdict.
@@ -110,5 +137,9 @@ mod tests {
             assert_eq!(Verdict::from_name(v.as_str()), Some(v));
         }
         assert_eq!(Verdict::from_name("gear-crack"), None);
+        assert_eq!(Verdict::from_name("tooth-crack"), Some(Verdict::GearTooth));
+        assert_eq!(Verdict::from_name("tooth-spall"), Some(Verdict::GearTooth));
+        assert!(Verdict::GearTooth.severity() > Verdict::InnerLocalized.severity());
+        assert!(!Verdict::GearTooth.is_bearing() && Verdict::InnerExtended.is_bearing());
     }
 }

@@ -3,12 +3,13 @@
 //! average (unlike noise and the bearings' slipping impacts) and shows as a short event
 //! once per revolution on top of the regular meshing.
 //!
-//! * The **difference signal** is the average without the regular meshing: without the
-//!   mesh harmonics, their first-order sidebands and the first shaft orders. **FM4** is its
+//! * The **difference signal** is the average in the gear band (the first five mesh
+//!   harmonics) without the regular meshing: without the mesh harmonics, their first-order
+//!   sidebands and the first shaft orders. **FM4** is its
 //!   kurtosis (Stewart 1977; reviewed by Lebold, McClintic et al. 2000): 3 for a healthy
 //!   gear's Gaussian-like remainder, higher with a local event.
 //! * The **residual signal** keeps the sidebands (only the mesh harmonics and the first
-//!   shaft orders go). **NA4** (Zakrajsek, Townsend & Decker 1993) is the kurtosis of the
+//!   shaft orders go from the gear band). **NA4** (Zakrajsek, Townsend & Decker 1993) is the kurtosis of the
 //!   last part of the record's residual over the mean variance of every part's: it grows
 //!   as a fault grows instead of resetting as the fault spreads.
 //! * **SER**, the sideband energy ratio (Hanna, Hatch, Kalb, Weiss & Luo 2011), is the sum of
@@ -25,6 +26,11 @@ use rustfft::num_complex::Complex;
 /// Shaft orders taken out of the residual and the difference signal (runout and
 /// misalignment are not tooth faults).
 const SHAFT_ORDERS: usize = 3;
+/// The gear band: orders up to this many mesh harmonics, where the meshing's own vibration
+/// lives. Above it a rolling-element bearing's impacts ring the housing's resonance; their
+/// strength follows the shaft's angle (the load zone), so that part of the average holds
+/// their leftovers, not the gear's.
+const MESH_HARMONICS: usize = 5;
 /// Parts of the record for NA4's mean variance.
 const NA4_PARTS: usize = 4;
 /// Sidebands each side of a mesh harmonic in SER.
@@ -38,6 +44,13 @@ pub struct GearIndicators {
     pub ser: f64,
     /// where in the revolution the difference signal peaks, degrees from the average's start
     pub event_angle_deg: f64,
+    /// the difference signal's largest excursion over the meshing's amplitude (the mesh
+    /// harmonics' rms x sqrt 2): how deep the event modulates the meshing
+    pub mesh_modulation: f64,
+    /// correlation of the difference signals of the even and the odd revolutions: near 1
+    /// for a phase-locked event (a tooth), near 0 for what only happens to gather in the
+    /// average (a bearing's slipping impacts, whose strength the shaft's angle modulates)
+    pub repeatability: f64,
     pub revolutions: usize,
 }
 
@@ -49,6 +62,29 @@ fn average(x: &[f64], period_samples: f64, points: usize) -> Result<Vec<f64>, Ds
         .take_while(|p| *p < (x.len() - 1) as f64)
         .collect();
     Ok(tsa(x, &pulses, points)?.average)
+}
+
+/// The synchronous average of every other revolution from revolution `first` (0 or 1),
+/// linearly interpolated at `points` per revolution.
+fn average_every_other(x: &[f64], period_samples: f64, points: usize, first: usize) -> Vec<f64> {
+    let mut avg = vec![0.0; points];
+    let mut count = 0usize;
+    let mut r = first;
+    while (r as f64 + 1.0) * period_samples < (x.len() - 1) as f64 {
+        let start = r as f64 * period_samples;
+        for (j, a) in avg.iter_mut().enumerate() {
+            let t = start + period_samples * j as f64 / points as f64;
+            let k = t as usize;
+            let f = t - k as f64;
+            *a += x[k] * (1.0 - f) + x[k + 1] * f;
+        }
+        count += 1;
+        r += 2;
+    }
+    if count > 0 {
+        avg.iter_mut().for_each(|a| *a /= count as f64);
+    }
+    avg
 }
 
 /// The average with the bins of `keep` false zeroed (orders are bins: one revolution).
@@ -73,6 +109,29 @@ fn amplitudes(plans: &mut Plans, avg: &[f64]) -> Vec<f64> {
     buf[..n / 2].iter().map(|c| c.norm()).collect()
 }
 
+/// Pearson correlation of two equally long signals (0 when either is constant).
+fn correlation(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    if n == 0 {
+        return 0.0;
+    }
+    let (ma, mb) = (
+        a[..n].iter().sum::<f64>() / n as f64,
+        b[..n].iter().sum::<f64>() / n as f64,
+    );
+    let (mut ab, mut aa, mut bb) = (0.0, 0.0, 0.0);
+    for (x, y) in a[..n].iter().zip(&b[..n]) {
+        ab += (x - ma) * (y - mb);
+        aa += (x - ma) * (x - ma);
+        bb += (y - mb) * (y - mb);
+    }
+    if aa > 0.0 && bb > 0.0 {
+        ab / (aa * bb).sqrt()
+    } else {
+        0.0
+    }
+}
+
 fn is_mesh(order: usize, teeth: usize) -> bool {
     order > 0 && order.is_multiple_of(teeth)
 }
@@ -82,9 +141,12 @@ fn is_sideband(order: usize, teeth: usize) -> bool {
     order > 1 && (r == 1 || r == teeth - 1)
 }
 
-/// Residual: without DC, the first shaft orders and the mesh harmonics.
+/// Residual: the gear band without DC, the first shaft orders and the mesh harmonics.
 fn residual(plans: &mut Plans, avg: &[f64], teeth: usize) -> Vec<f64> {
-    filtered(plans, avg, |o| o > SHAFT_ORDERS && !is_mesh(o, teeth))
+    let top = MESH_HARMONICS * teeth;
+    filtered(plans, avg, |o| {
+        o > SHAFT_ORDERS && o <= top && !is_mesh(o, teeth)
+    })
 }
 
 /// The indicators of the shaft turning once every `period_samples` samples of `x` and
@@ -114,10 +176,27 @@ pub fn gear_indicators(
         });
     }
     let avg = average(x, period_samples, points)?;
-    let diff = filtered(plans, &avg, |o| {
-        o > SHAFT_ORDERS && !is_mesh(o, teeth) && !is_sideband(o, teeth)
-    });
+    let top = MESH_HARMONICS * teeth;
+    let difference = |plans: &mut Plans, a: &[f64]| {
+        filtered(plans, a, |o| {
+            o > SHAFT_ORDERS && o <= top && !is_mesh(o, teeth) && !is_sideband(o, teeth)
+        })
+    };
+    let diff = difference(plans, &avg);
+    // even against odd revolutions: interleaved, so that a changing speed (the angle
+    // domain of a run-up, where the resonances' orders move) leaves both alike
+    let even = difference(plans, &average_every_other(x, period_samples, points, 0));
+    let odd = difference(plans, &average_every_other(x, period_samples, points, 1));
+    let repeatability = correlation(&even, &odd);
     let fm4 = kurtosis(&diff);
+    let meshing = filtered(plans, &avg, |o| is_mesh(o, teeth) && o <= top);
+    let mesh_amp = crate::dsp::stats::rms(&meshing) * std::f64::consts::SQRT_2;
+    let excursion = diff.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let mesh_modulation = if mesh_amp > 0.0 {
+        excursion / mesh_amp
+    } else {
+        0.0
+    };
     let peak = diff
         .iter()
         .enumerate()
@@ -167,6 +246,8 @@ pub fn gear_indicators(
         na4,
         ser,
         event_angle_deg: 360.0 * peak as f64 / points as f64,
+        repeatability,
+        mesh_modulation,
         revolutions,
     })
 }
@@ -219,6 +300,12 @@ mod tests {
         // pure tones: the sidebands hold only the averaged noise, 0.5 / sqrt(200) per bin
         // against a carrier of amplitude 1
         assert!(g.ser < 0.3, "SER {}", g.ser);
+        // the even and odd revolutions' averaged noise: uncorrelated, within a few 1 / sqrt(480)
+        assert!(
+            g.repeatability.abs() < 0.2,
+            "repeatability {}",
+            g.repeatability
+        );
         assert_eq!(g.revolutions, 199);
     }
 
@@ -245,6 +332,10 @@ mod tests {
             last.fm4 > 6.0 && last.na4 > 6.0 && last.ser > 2.5 * healthy.ser,
             "{last:?} healthy {healthy:?}"
         );
+        // the same event in even and odd revolutions: the correlation is the event's share
+        // of a half's difference signal, power ~0.0028 against a half's noise 0.5^2 / 100
+        // (x 0.55 for the bins kept), i.e. ~0.67
+        assert!((0.5..0.85).contains(&last.repeatability), "{last:?}");
         // the event at 0.3 of the revolution: 108 degrees (within a tooth, 11 degrees)
         assert!((last.event_angle_deg - 108.0).abs() < 11.25, "{last:?}");
     }

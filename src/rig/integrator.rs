@@ -191,8 +191,9 @@ impl Rig {
                 a[(n + i, n + j)] = -c[(i, j)] / m[i];
             }
         }
-        let sensor_dofs: Vec<usize> = model.sensors.iter().map(|s| s.dof).collect();
-        let modal = Modal::new(&a, dt, &m, &layout, &sensor_dofs, model.tacho_dof)?;
+        let sensor_terms: Vec<Vec<(usize, f64)>> =
+            model.sensors.iter().map(|s| s.terms.clone()).collect();
+        let modal = Modal::new(&a, dt, &m, &layout, &sensor_terms, model.tacho_dof)?;
         let modes = modal.levels[0].decay.re.len();
         let load_scale = load_scales(&model, &u_eq, &y_eq);
         let channels = layout.inputs.len();
@@ -204,7 +205,7 @@ impl Rig {
             ticks: 0,
             modal,
             kern: Kernels::detect(),
-            sensor_out: vec![0.0; sensor_dofs.len()],
+            sensor_out: vec![0.0; sensor_terms.len()],
             tacho_out: 0.0,
             z: CVec::zeros(modes),
             w0: CVec::zeros(modes),
@@ -438,7 +439,7 @@ impl Modal {
         h: f64,
         masses: &[f64],
         layout: &ForceLayout,
-        sensor_dofs: &[usize],
+        sensor_terms: &[Vec<(usize, f64)>],
         tacho_dof: Option<usize>,
     ) -> Result<Modal, RigError> {
         let s = a.nrows();
@@ -537,26 +538,42 @@ impl Modal {
                 row(&shifted)
             })
             .collect();
-        let sensors = sensor_dofs
+        // a single DOF at weight 1 computes exactly what it did as a bare DOF
+        let sensors = sensor_terms
             .iter()
-            .map(|&dof| {
+            .map(|terms| {
                 padded(&|k| {
                     let (col, w) = kept[k];
-                    u[(n + dof, col)] * lambda[col] * w
+                    match terms.as_slice() {
+                        [(dof, c)] if *c == 1.0 => u[(n + dof, col)] * lambda[col] * w,
+                        _ => terms
+                            .iter()
+                            .map(|&(dof, c)| u[(n + dof, col)] * (c * lambda[col] * w))
+                            .sum(),
+                    }
                 })
             })
             .collect();
-        let sensor_direct = sensor_dofs
+        let sensor_direct = sensor_terms
             .iter()
-            .map(|&dof| {
+            .map(|terms| {
                 layout
                     .inputs
                     .iter()
                     .enumerate()
                     .filter_map(|(ch, b)| {
-                        b.iter()
-                            .find(|&&(i, _)| i == dof)
-                            .map(|&(_, bi)| (ch, bi / masses[dof]))
+                        let v: f64 = terms
+                            .iter()
+                            .filter_map(|&(dof, c)| {
+                                b.iter()
+                                    .find(|&&(i, _)| i == dof)
+                                    .map(|&(_, bi)| c * bi / masses[dof])
+                            })
+                            .sum();
+                        let touches = terms
+                            .iter()
+                            .any(|&(dof, _)| b.iter().any(|&(i, _)| i == dof));
+                        touches.then_some((ch, v))
                     })
                     .collect()
             })
@@ -751,7 +768,7 @@ mod tests {
             }],
             inputs: vec![vec![(0, 1.0)]],
         };
-        let md = Modal::new(&a, h, &[m], &layout, &[0], None).unwrap();
+        let md = Modal::new(&a, h, &[m], &layout, &[vec![(0, 1.0)]], None).unwrap();
         let kern = Kernels::detect();
         let mm = md.levels[0].decay.len();
         let (mut z, mut wq) = (CVec::zeros(mm), CVec::zeros(mm));

@@ -118,11 +118,12 @@ impl ForceLayout {
     }
 }
 
-/// An accelerometer of the model: the DOF whose acceleration it measures.
+/// An accelerometer of the model: the combination of DOF whose acceleration it measures
+/// (one DOF on a bearing housing; the casing modes' shapes at a point of the casing).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SensorPoint {
     pub name: String,
-    pub dof: usize,
+    pub terms: Vec<(usize, f64)>,
     /// the bearing whose housing carries it, if any
     pub bearing: Option<usize>,
 }
@@ -261,6 +262,7 @@ impl Model {
         let mut extra_forces: Vec<(usize, f64)> = Vec::new();
         let mut unloaded_links = Vec::new();
         let mut drive = None;
+        let mut casing: Vec<usize> = Vec::new();
         // a validated config has valid profiles; the constants stand in otherwise
         let load_nm = cfg
             .load_profile_nm()
@@ -375,6 +377,7 @@ impl Model {
                     DofKind::CasingMode,
                     cfg.casing[1].modal_mass_kg,
                 );
+                casing = vec![c1, c2];
                 for (ci, m) in [c1, c2].into_iter().zip(&cfg.casing) {
                     let w = 2.0 * PI * m.frequency_hz;
                     b.ground(
@@ -481,8 +484,17 @@ impl Model {
             .map(|s| match s.location {
                 SensorLocation::Bearing(i) => SensorPoint {
                     name: s.name,
-                    dof: bearings[i].yb,
+                    terms: vec![(bearings[i].yb, 1.0)],
                     bearing: Some(i),
+                },
+                SensorLocation::Casing => SensorPoint {
+                    name: s.name,
+                    terms: casing
+                        .iter()
+                        .zip(&cfg.casing)
+                        .map(|(&dof, m)| (dof, m.shape[0]))
+                        .collect(),
+                    bearing: None,
                 },
             })
             .collect();

@@ -1,0 +1,144 @@
+//! Which component is failing: every channel's findings compared, pure.
+//!
+//! A bearing fault reaches every accelerometer of the rig, most strongly the one on its own
+//! housing. Its indicators are self-normalized (an envelope line over the envelope's own
+//! median, a coherence over its own floor, a kurtosis), so a channel's path gain cancels
+//! and the channels compare directly: the faulty bearing is the one whose housing's
+//! channel shows the fault the strongest. A gear tooth's event is compared by FM4 likewise.
+//! With one channel, a bearing fault is named after the bearing that channel sits on.
+
+use super::{Analysis, Component, Indicators, LocalFinding, Verdict};
+use crate::dsp::gear_metrics::GearIndicators;
+use serde::Serialize;
+
+/// One channel's analysis with where its sensor sits.
+#[derive(Debug, Clone, Copy)]
+pub struct ChannelAnalysis<'a> {
+    pub sensor: &'a str,
+    /// the bearing whose housing carries the sensor (None: the casing, or unknown)
+    pub bearing: Option<usize>,
+    pub analysis: &'a Analysis,
+}
+
+/// The evidence of a finding: the bearing indicators of its channel, or the gear's.
+#[derive(Debug, Clone, Serialize)]
+#[serde(untagged)]
+pub enum Evidence {
+    Bearing {
+        residual_local_kurtosis: f64,
+        ses_ratio_bpfi: f64,
+        ses_ratio_bpfo: f64,
+        coherence_ratio: f64,
+        /// what the channels were compared by: the fault's envelope line over the median
+        /// (localized) or the shaft-speed coherence over its floor (extended)
+        strength: f64,
+    },
+    Gear(GearIndicators),
+}
+
+/// A component found faulty, as `summary.json` lists it.
+#[derive(Debug, Clone, Serialize)]
+pub struct Finding {
+    /// `bearing0` .. `bearing3` (`bearing` when no channel sits on a bearing), `pinion`,
+    /// `gear`, or `pinion-or-gear` for a pair whose shafts turn at one speed
+    pub component: String,
+    pub fault: Verdict,
+    /// the channel that shows it the strongest
+    pub sensor: String,
+    pub reason: String,
+    pub indicators: Evidence,
+}
+
+/// How strongly a channel shows a bearing fault of kind `v`.
+fn bearing_strength(v: Verdict, i: &Indicators) -> f64 {
+    match v {
+        Verdict::InnerLocalized => i.ses_ratio_bpfi,
+        Verdict::OuterLocalized => i.ses_ratio_bpfo,
+        _ => i.coherence_ratio,
+    }
+}
+
+fn gear_strength(i: &Indicators) -> f64 {
+    let fm4 = |g: &Option<GearIndicators>| g.map_or(0.0, |g| g.fm4);
+    fm4(&i.pinion).max(fm4(&i.gear))
+}
+
+/// The findings of a recording: one per fault kind found on any channel, on the component
+/// of the channel that shows it the strongest. Ordered most severe first.
+pub fn localize(channels: &[ChannelAnalysis<'_>]) -> Vec<Finding> {
+    let mut kinds: Vec<(Verdict, Component)> = Vec::new();
+    for c in channels {
+        for f in &c.analysis.findings {
+            if !kinds.iter().any(|(v, _)| *v == f.fault) {
+                kinds.push((f.fault, f.component));
+            }
+        }
+    }
+    let mut out = Vec::new();
+    for (kind, _) in kinds {
+        let strength = |c: &ChannelAnalysis<'_>| {
+            let i = &c.analysis.indicators;
+            if kind.is_bearing() {
+                bearing_strength(kind, i)
+            } else {
+                gear_strength(i)
+            }
+        };
+        let with: Vec<(&ChannelAnalysis<'_>, &LocalFinding)> = channels
+            .iter()
+            .filter_map(|c| {
+                c.analysis
+                    .findings
+                    .iter()
+                    .find(|f| f.fault == kind)
+                    .map(|f| (c, f))
+            })
+            .collect();
+        // the strongest channel; for a bearing, among the channels on bearings when any
+        // of them shows the fault (the casing's channel names no bearing)
+        let on_bearing: Vec<_> = with.iter().filter(|(c, _)| c.bearing.is_some()).collect();
+        let pool: Vec<_> = if kind.is_bearing() && !on_bearing.is_empty() {
+            on_bearing.into_iter().copied().collect()
+        } else {
+            with.clone()
+        };
+        let Some((c, f)) = pool
+            .into_iter()
+            .max_by(|a, b| strength(a.0).total_cmp(&strength(b.0)))
+        else {
+            continue;
+        };
+        let i = &c.analysis.indicators;
+        let (component, indicators) = if kind.is_bearing() {
+            (
+                c.bearing
+                    .map_or("bearing".to_string(), |b| format!("bearing{b}")),
+                Evidence::Bearing {
+                    residual_local_kurtosis: i.residual_local_kurtosis,
+                    ses_ratio_bpfi: i.ses_ratio_bpfi,
+                    ses_ratio_bpfo: i.ses_ratio_bpfo,
+                    coherence_ratio: i.coherence_ratio,
+                    strength: strength(c),
+                },
+            )
+        } else {
+            let g = match f.component {
+                Component::Gear => i.gear.or(i.pinion),
+                _ => i.pinion,
+            };
+            match g {
+                Some(g) => (f.component.as_str().to_string(), Evidence::Gear(g)),
+                None => continue,
+            }
+        };
+        out.push(Finding {
+            component,
+            fault: kind,
+            sensor: c.sensor.to_string(),
+            reason: f.reason.clone(),
+            indicators,
+        });
+    }
+    out.sort_by_key(|f| std::cmp::Reverse(f.fault.severity()));
+    out
+}
