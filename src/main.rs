@@ -39,8 +39,9 @@ enum Command {
         rate: Rate,
     },
     /// Diagnose a bag offline: DRS separation, spectral correlation at alpha = 0 and
-    /// alpha = shaft speed, envelope and kurtogram; writes summary.json (with "verdict"),
-    /// summary.txt and figures.
+    /// alpha = shaft speed, envelope and kurtogram, the gears' synchronous averages, every
+    /// sensor compared; writes summary.json (with "verdict" and "findings"), summary.txt
+    /// and figures.
     Diagnose {
         /// the bag to diagnose
         bag: PathBuf,
@@ -50,6 +51,10 @@ enum Command {
         /// output folder
         #[arg(long, value_name = "DIR", default_value = "diagnosis")]
         out: PathBuf,
+        /// Analyse only this sensor (its name: `bearing1`, or a `[[sensor]]` name; default:
+        /// every sensor of the bag, compared to say which component is failing)
+        #[arg(long, value_name = "NAME")]
+        sensor: Option<String>,
     },
     /// The simulator node: publishes accel, tacho and state (real-time paced) and records
     /// them to MCAP.
@@ -568,12 +573,22 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Diagnose { bag, baseline, out } => {
+        Command::Diagnose {
+            bag,
+            baseline,
+            out,
+            sensor,
+        } => {
             let bar = ProgressBar::new_spinner();
             bar.enable_steady_tick(std::time::Duration::from_millis(120));
-            let s = rigsim::diag::pipeline::diagnose(&bag, baseline.as_deref(), &out, |stage| {
-                bar.set_message(stage.to_string());
-            });
+            let opts = rigsim::diag::pipeline::DiagnoseOptions { sensor };
+            let s = rigsim::diag::pipeline::diagnose_with(
+                &bag,
+                baseline.as_deref(),
+                &out,
+                &opts,
+                |stage| bar.set_message(stage.to_string()),
+            );
             bar.finish_and_clear();
             let s = s?;
             print!("{}", s.text());

@@ -7,7 +7,7 @@ use super::{
 };
 use crate::dsp::drs::{DrsParams, drs};
 use crate::dsp::envelope::{bandpass_fft, squared_envelope_spectrum};
-use crate::dsp::gear_metrics::gear_indicators;
+use crate::dsp::gear_metrics::{ForeignLines, gear_indicators};
 use crate::dsp::kurtogram::{Band, kurtogram};
 use crate::dsp::scf::{Slice, db_difference, slice};
 use crate::dsp::stats::kurtosis;
@@ -151,25 +151,6 @@ fn analyse(plans: &mut Plans, sig: &Signal, th: &Thresholds) -> Result<Analysis,
     let bsf2 = ses_ratio(&ses, df, 2.0 * orders.bsf, tol);
     let sh = ses_ratio(&ses, df, shaft, 0.005);
     let lk = local_kurtosis(res, (0.01 * fs) as usize);
-    // the gears: synchronous averages over each shaft's revolutions of what DRS assigns to
-    // the gears (the periodic part: a tooth fault is phase-locked, so it is there and not
-    // in the residual, while the bearings' random impacts that an average of the raw
-    // signal would still hold are mostly gone)
-    let gsrc = &sep.periodic[v..];
-    let period = fs / shaft;
-    let (pinion, gear) = match sig.gears {
-        Some(g) => {
-            let p = gear_indicators(plans, gsrc, period, g.pinion).ok();
-            let w = if g.shafts_differ() {
-                let ratio = g.gear as f64 / g.pinion as f64;
-                gear_indicators(plans, gsrc, period * ratio, g.gear).ok()
-            } else {
-                None
-            };
-            (p, w)
-        }
-        None => (None, None),
-    };
     let ind = Indicators {
         residual_local_kurtosis: lk,
         residual_kurtosis: kurtosis(res),
@@ -183,10 +164,12 @@ fn analyse(plans: &mut Plans, sig: &Signal, th: &Thresholds) -> Result<Analysis,
         coherence_ratio: if floor > 0.0 { coh / floor } else { 0.0 },
         envelope_band_hz: [band.f_low_hz, band.f_high_hz],
         envelope_band_kurtosis: band.kurtosis,
-        pinion,
-        gear,
+        pinion: None,
+        gear: None,
     };
     let (bearing, bearing_reason) = decide(&ind, th);
+    let mut ind = ind;
+    (ind.pinion, ind.gear) = gear_averages(plans, sig, &sep, bearing)?;
     let mut findings = Vec::new();
     if bearing.is_fault() {
         findings.push(LocalFinding {
@@ -237,6 +220,52 @@ fn analyse(plans: &mut Plans, sig: &Signal, th: &Thresholds) -> Result<Analysis,
         kurtogram: kg,
         envelope_band: band,
     })
+}
+
+/// The gear indicators of each shaft's synchronous average (None without gears; the
+/// output shaft's only when it turns at another speed). They are taken over what DRS
+/// assigns to the gears (the periodic part: a tooth fault is phase-locked, so it is there
+/// and not in the residual, while most of the bearings' random impacts that an average of
+/// the raw signal would still hold are gone), without the bearings' lines (those that fall
+/// on shaft orders, and every harmonic of the bearing fault `bearing` found).
+fn gear_averages(
+    plans: &mut Plans,
+    sig: &Signal,
+    sep: &crate::dsp::drs::Separation,
+    bearing: Verdict,
+) -> Result<(Option<GearIndicators>, Option<GearIndicators>), DspError> {
+    let Some(g) = sig.gears else {
+        return Ok((None, None));
+    };
+    let x = &sep.periodic[sep.valid_from..];
+    let period = sig.sample_rate_hz / sig.shaft_speed_hz;
+    let o = sig.geometry.orders();
+    // the cage's 0.4 orders would cover every order, and no cage fault is modelled
+    let lines = [o.bpfo, o.bpfi, 2.0 * o.bsf];
+    let found = match bearing {
+        Verdict::InnerLocalized | Verdict::InnerExtended => Some(o.bpfi),
+        Verdict::OuterLocalized => Some(o.bpfo),
+        _ => None,
+    };
+    // the input shaft's bearings turn with the pinion, the output shaft's with the gear
+    let ratio = g.gear as f64 / g.pinion as f64;
+    let revolutions = (x.len() as f64 / period).max(1.0);
+    let foreign = |scale: f64, revs: f64| {
+        let mut lines_of: Vec<(f64, f64)> = Vec::new();
+        for s in [scale, scale / ratio] {
+            lines_of.extend(lines.iter().map(|l| (l * s, 2.0 / revs)));
+            lines_of.extend(found.map(|l| (l * s, 0.5)));
+        }
+        ForeignLines { lines: lines_of }
+    };
+    let p = gear_indicators(plans, x, period, g.pinion, &foreign(1.0, revolutions)).ok();
+    let w = if g.shafts_differ() {
+        let f = foreign(ratio, revolutions / ratio);
+        gear_indicators(plans, x, period * ratio, g.gear, &f).ok()
+    } else {
+        None
+    };
+    Ok((p, w))
 }
 
 /// The decision: a localized fault is impulsive and shows its ball-pass frequency in the

@@ -1,10 +1,10 @@
 //! Which component is failing: every channel's findings compared, pure.
 //!
 //! A bearing fault reaches every accelerometer of the rig, most strongly the one on its own
-//! housing. Its indicators are self-normalized (an envelope line over the envelope's own
-//! median, a coherence over its own floor, a kurtosis), so a channel's path gain cancels
-//! and the channels compare directly: the faulty bearing is the one whose housing's
-//! channel shows the fault the strongest. A gear tooth's event is compared by FM4 likewise.
+//! housing. The indicators compared are self-normalized (a kurtosis, a coherence over its
+//! own floor), so a channel's path gain cancels and the channels compare directly: the
+//! faulty bearing is the one whose housing's channel shows the fault the strongest (see
+//! [`bearing_strength`]). A gear tooth's event is compared by FM4 likewise.
 //! With one channel, a bearing fault is named after the bearing that channel sits on.
 
 use super::{Analysis, Component, Indicators, LocalFinding, Verdict};
@@ -29,8 +29,8 @@ pub enum Evidence {
         ses_ratio_bpfi: f64,
         ses_ratio_bpfo: f64,
         coherence_ratio: f64,
-        /// what the channels were compared by: the fault's envelope line over the median
-        /// (localized) or the shaft-speed coherence over its floor (extended)
+        /// what the channels were compared by: the residual's 10 ms kurtosis (localized)
+        /// or the shaft-speed coherence over its floor (extended)
         strength: f64,
     },
     Gear(GearIndicators),
@@ -49,11 +49,15 @@ pub struct Finding {
     pub indicators: Evidence,
 }
 
-/// How strongly a channel shows a bearing fault of kind `v`.
+/// How strongly a channel shows a bearing fault of kind `v`. A spall's impacts are sharp
+/// at its own housing and reach the others through the shafts and the mesh, which smooth
+/// them: the residual's impulsiveness (10 ms kurtosis) falls with the distance, while the
+/// envelope's fault line, over the envelope's own median, is alike on every channel. An
+/// extended fault is not impulsive: its shaft-rate cyclostationarity (over its floor)
+/// measures it.
 fn bearing_strength(v: Verdict, i: &Indicators) -> f64 {
     match v {
-        Verdict::InnerLocalized => i.ses_ratio_bpfi,
-        Verdict::OuterLocalized => i.ses_ratio_bpfo,
+        Verdict::InnerLocalized | Verdict::OuterLocalized => i.residual_local_kurtosis,
         _ => i.coherence_ratio,
     }
 }
@@ -63,19 +67,34 @@ fn gear_strength(i: &Indicators) -> f64 {
     fm4(&i.pinion).max(fm4(&i.gear))
 }
 
-/// The findings of a recording: one per fault kind found on any channel, on the component
-/// of the channel that shows it the strongest. Ordered most severe first.
+/// Which findings are one fault seen by several channels: a bearing's race (a remote
+/// channel may see an inner-race spall's impacts only as the shaft-rate cyclostationarity
+/// of an extended fault, so both inner-race kinds are one group), or the gears.
+fn group(v: Verdict) -> u8 {
+    match v {
+        Verdict::InnerLocalized | Verdict::InnerExtended => 0,
+        Verdict::OuterLocalized => 1,
+        _ => 2,
+    }
+}
+
+/// The findings of a recording: one per fault found on any channel (per bearing race, and
+/// the gears), of the kind the channels show at their most severe, on the component of
+/// the channel that shows that kind the strongest. Ordered most severe first. Two faults
+/// of one race on two bearings at once are reported as one.
 pub fn localize(channels: &[ChannelAnalysis<'_>]) -> Vec<Finding> {
-    let mut kinds: Vec<(Verdict, Component)> = Vec::new();
+    let mut kinds: Vec<Verdict> = Vec::new();
     for c in channels {
         for f in &c.analysis.findings {
-            if !kinds.iter().any(|(v, _)| *v == f.fault) {
-                kinds.push((f.fault, f.component));
+            match kinds.iter_mut().find(|v| group(**v) == group(f.fault)) {
+                Some(v) if f.fault.severity() > v.severity() => *v = f.fault,
+                Some(_) => {}
+                None => kinds.push(f.fault),
             }
         }
     }
     let mut out = Vec::new();
-    for (kind, _) in kinds {
+    for kind in kinds {
         let strength = |c: &ChannelAnalysis<'_>| {
             let i = &c.analysis.indicators;
             if kind.is_bearing() {

@@ -5,7 +5,7 @@
 //!
 //! * The **difference signal** is the average in the gear band (the first five mesh
 //!   harmonics) without the regular meshing: without the mesh harmonics, their first-order
-//!   sidebands and the first shaft orders. **FM4** is its
+//!   sidebands and the first shaft orders, and without the bearings' lines. **FM4** is its
 //!   kurtosis (Stewart 1977; reviewed by Lebold, McClintic et al. 2000): 3 for a healthy
 //!   gear's Gaussian-like remainder, higher with a local event.
 //! * The **residual signal** keeps the sidebands (only the mesh harmonics and the first
@@ -19,7 +19,6 @@
 //!   the sidebands.
 
 use super::stats::kurtosis;
-use super::tsa::tsa;
 use super::{DspError, Plans};
 use rustfft::num_complex::Complex;
 
@@ -44,9 +43,6 @@ pub struct GearIndicators {
     pub ser: f64,
     /// where in the revolution the difference signal peaks, degrees from the average's start
     pub event_angle_deg: f64,
-    /// the difference signal's largest excursion over the meshing's amplitude (the mesh
-    /// harmonics' rms x sqrt 2): how deep the event modulates the meshing
-    pub mesh_modulation: f64,
     /// correlation of the difference signals of the even and the odd revolutions: near 1
     /// for a phase-locked event (a tooth), near 0 for what only happens to gather in the
     /// average (a bearing's slipping impacts, whose strength the shaft's angle modulates)
@@ -54,37 +50,45 @@ pub struct GearIndicators {
     pub revolutions: usize,
 }
 
-/// The synchronous average of `x` over revolutions of `period_samples` (fractional), at
-/// `points` per revolution, from whole revolutions starting at sample 0.
-fn average(x: &[f64], period_samples: f64, points: usize) -> Result<Vec<f64>, DspError> {
-    let pulses: Vec<f64> = (0..)
-        .map(|k| k as f64 * period_samples)
-        .take_while(|p| *p < (x.len() - 1) as f64)
+/// The synchronous average of `x` over the whole revolutions of `period_samples`
+/// (fractional) from sample 0 that `pick` selects, linearly interpolated at `points` per
+/// revolution. The revolutions are weighted by a Hann taper: a plain average lets a strong
+/// line that is no shaft order (a bearing's BPFO at 4.88 orders) leak into the orders
+/// around it by ~1 / (N pi offset), a tapered one by far less.
+fn average_of(
+    x: &[f64],
+    period_samples: f64,
+    points: usize,
+    pick: impl Fn(usize) -> bool,
+) -> Vec<f64> {
+    let whole = ((x.len() as f64 - 1.0) / period_samples).floor() as usize;
+    let picked: Vec<usize> = (0..whole)
+        .filter(|&r| pick(r) && (r as f64 + 1.0) * period_samples < (x.len() - 1) as f64)
         .collect();
-    Ok(tsa(x, &pulses, points)?.average)
-}
-
-/// The synchronous average of every other revolution from revolution `first` (0 or 1),
-/// linearly interpolated at `points` per revolution.
-fn average_every_other(x: &[f64], period_samples: f64, points: usize, first: usize) -> Vec<f64> {
+    let m = picked.len();
     let mut avg = vec![0.0; points];
-    let mut count = 0usize;
-    let mut r = first;
-    while (r as f64 + 1.0) * period_samples < (x.len() - 1) as f64 {
+    let mut total = 0.0;
+    for (k, &r) in picked.iter().enumerate() {
+        let w = (std::f64::consts::PI * (k as f64 + 0.5) / m as f64)
+            .sin()
+            .powi(2);
         let start = r as f64 * period_samples;
         for (j, a) in avg.iter_mut().enumerate() {
             let t = start + period_samples * j as f64 / points as f64;
-            let k = t as usize;
-            let f = t - k as f64;
-            *a += x[k] * (1.0 - f) + x[k + 1] * f;
+            let i = t as usize;
+            let f = t - i as f64;
+            *a += w * (x[i] * (1.0 - f) + x[i + 1] * f);
         }
-        count += 1;
-        r += 2;
+        total += w;
     }
-    if count > 0 {
-        avg.iter_mut().for_each(|a| *a /= count as f64);
+    if total > 0.0 {
+        avg.iter_mut().for_each(|a| *a /= total);
     }
     avg
+}
+
+fn average(x: &[f64], period_samples: f64, points: usize) -> Result<Vec<f64>, DspError> {
+    Ok(average_of(x, period_samples, points, |_| true))
 }
 
 /// The average with the bins of `keep` false zeroed (orders are bins: one revolution).
@@ -141,6 +145,50 @@ fn is_sideband(order: usize, teeth: usize) -> bool {
     order > 1 && (r == 1 || r == teeth - 1)
 }
 
+/// The difference signal of one revolution's average `avg` of a gear of `teeth` teeth:
+/// the gear band without the first shaft orders, the mesh harmonics, their first-order
+/// sidebands and the orders `foreign` says are another component's.
+pub fn difference_signal(
+    plans: &mut Plans,
+    avg: &[f64],
+    teeth: usize,
+    foreign: &ForeignLines,
+) -> Vec<f64> {
+    let top = MESH_HARMONICS * teeth;
+    filtered(plans, avg, |o| {
+        o > SHAFT_ORDERS
+            && o <= top
+            && !is_mesh(o, teeth)
+            && !is_sideband(o, teeth)
+            && !foreign.covers(o)
+    })
+}
+
+/// Lines of other components (a bearing's fault frequencies, in orders of the averaged
+/// shaft) that the difference signal leaves out: each line's harmonics cover the orders
+/// within its tolerance. A harmonic that falls on a shaft order (the outer race's 25th
+/// BPFO harmonic of a Koyo 1205 is order 122.0) stays in any average: give every bearing
+/// line with the average's main lobe (2 / revolutions). A bearing fault that is present
+/// rings the housing with strong harmonics that leak into the orders next to them: give
+/// its line with 0.5 (the nearest order of each harmonic).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ForeignLines {
+    /// (line in orders, tolerance in orders)
+    pub lines: Vec<(f64, f64)>,
+}
+
+impl ForeignLines {
+    fn covers(&self, order: usize) -> bool {
+        let o = order as f64;
+        self.lines.iter().any(|&(f, tol)| {
+            f > 0.0 && {
+                let h = (o / f).round().max(1.0);
+                (h * f - o).abs() < tol
+            }
+        })
+    }
+}
+
 /// Residual: the gear band without DC, the first shaft orders and the mesh harmonics.
 fn residual(plans: &mut Plans, avg: &[f64], teeth: usize) -> Vec<f64> {
     let top = MESH_HARMONICS * teeth;
@@ -150,12 +198,14 @@ fn residual(plans: &mut Plans, avg: &[f64], teeth: usize) -> Vec<f64> {
 }
 
 /// The indicators of the shaft turning once every `period_samples` samples of `x` and
-/// carrying a gear of `teeth` teeth.
+/// carrying a gear of `teeth` teeth; `foreign` are the other components' lines to leave
+/// out (see [`ForeignLines`]).
 pub fn gear_indicators(
     plans: &mut Plans,
     x: &[f64],
     period_samples: f64,
     teeth: u32,
+    foreign: &ForeignLines,
 ) -> Result<GearIndicators, DspError> {
     let teeth = teeth as usize;
     if !(period_samples.is_finite() && period_samples >= 8.0) || teeth < 2 {
@@ -176,27 +226,20 @@ pub fn gear_indicators(
         });
     }
     let avg = average(x, period_samples, points)?;
-    let top = MESH_HARMONICS * teeth;
-    let difference = |plans: &mut Plans, a: &[f64]| {
-        filtered(plans, a, |o| {
-            o > SHAFT_ORDERS && o <= top && !is_mesh(o, teeth) && !is_sideband(o, teeth)
-        })
-    };
+    let difference = |plans: &mut Plans, a: &[f64]| difference_signal(plans, a, teeth, foreign);
     let diff = difference(plans, &avg);
     // even against odd revolutions: interleaved, so that a changing speed (the angle
     // domain of a run-up, where the resonances' orders move) leaves both alike
-    let even = difference(plans, &average_every_other(x, period_samples, points, 0));
-    let odd = difference(plans, &average_every_other(x, period_samples, points, 1));
+    let even = difference(
+        plans,
+        &average_of(x, period_samples, points, |r| r % 2 == 0),
+    );
+    let odd = difference(
+        plans,
+        &average_of(x, period_samples, points, |r| r % 2 == 1),
+    );
     let repeatability = correlation(&even, &odd);
     let fm4 = kurtosis(&diff);
-    let meshing = filtered(plans, &avg, |o| is_mesh(o, teeth) && o <= top);
-    let mesh_amp = crate::dsp::stats::rms(&meshing) * std::f64::consts::SQRT_2;
-    let excursion = diff.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    let mesh_modulation = if mesh_amp > 0.0 {
-        excursion / mesh_amp
-    } else {
-        0.0
-    };
     let peak = diff
         .iter()
         .enumerate()
@@ -247,7 +290,6 @@ pub fn gear_indicators(
         ser,
         event_angle_deg: 360.0 * peak as f64 / points as f64,
         repeatability,
-        mesh_modulation,
         revolutions,
     })
 }
@@ -292,7 +334,7 @@ mod tests {
     fn a_healthy_gear_has_gaussian_indicators_and_no_sidebands() {
         let mut plans = Plans::new();
         let (x, p) = gear_signal(0.0, 200, 1);
-        let g = gear_indicators(&mut plans, &x, p, 32).unwrap();
+        let g = gear_indicators(&mut plans, &x, p, 32, &ForeignLines::default()).unwrap();
         // averaging 200 revolutions leaves Gaussian noise in the difference signal:
         // kurtosis 3 within the estimator's spread for 480 points (sd ~ sqrt(24/480) = 0.22)
         assert!((g.fm4 - 3.0).abs() < 0.7, "FM4 {}", g.fm4);
@@ -313,11 +355,11 @@ mod tests {
     fn a_local_tooth_event_raises_every_indicator_and_is_located() {
         let mut plans = Plans::new();
         let (x0, p) = gear_signal(0.0, 200, 2);
-        let healthy = gear_indicators(&mut plans, &x0, p, 32).unwrap();
+        let healthy = gear_indicators(&mut plans, &x0, p, 32, &ForeignLines::default()).unwrap();
         let mut last = healthy;
         for event in [0.2, 0.4, 0.8] {
             let (x, p) = gear_signal(event, 200, 2);
-            let g = gear_indicators(&mut plans, &x, p, 32).unwrap();
+            let g = gear_indicators(&mut plans, &x, p, 32, &ForeignLines::default()).unwrap();
             // NA4 looks at a quarter of the record, where a weak event is still below the
             // noise: only FM4 and SER must rise at every step
             assert!(
@@ -341,14 +383,26 @@ mod tests {
     }
 
     #[test]
+    fn a_foreign_line_on_a_shaft_order_is_left_out() {
+        // the Koyo 1205's BPFO is 4.88 orders: its 25th harmonic is order 122.0 exactly,
+        // its 10th 48.8 (0.2 off: the average rejects it by itself)
+        let f = ForeignLines {
+            lines: vec![(4.88, 2.0 / 50.0)],
+        };
+        assert!(f.covers(122));
+        assert!(!f.covers(49) && !f.covers(121) && !f.covers(123));
+        assert!(f.covers(5) == ((5.0f64 - 4.88).abs() < 0.04));
+    }
+
+    #[test]
     fn too_few_revolutions_or_a_bad_period_are_errors() {
         let mut plans = Plans::new();
         let (x, p) = gear_signal(0.0, 5, 3);
         assert!(matches!(
-            gear_indicators(&mut plans, &x, p, 32),
+            gear_indicators(&mut plans, &x, p, 32, &ForeignLines::default()),
             Err(DspError::TooShort { .. })
         ));
-        assert!(gear_indicators(&mut plans, &x, f64::NAN, 32).is_err());
-        assert!(gear_indicators(&mut plans, &x, 4.0, 32).is_err());
+        assert!(gear_indicators(&mut plans, &x, f64::NAN, 32, &ForeignLines::default()).is_err());
+        assert!(gear_indicators(&mut plans, &x, 4.0, 32, &ForeignLines::default()).is_err());
     }
 }
