@@ -12,6 +12,7 @@
 //! assert_eq!(stream::accel_topics(&cfg, "/rig"), ["/rig/accel"]);
 //! ```
 
+use crate::config::FaultKind;
 use crate::config::RigConfig;
 use crate::daq::Block;
 use crate::msgs::{AccelBlock, Header, RigState, TachoBlock, Time};
@@ -84,7 +85,7 @@ pub fn stamp_ns(anchor_ns: u64, index: u64, sample_rate_hz: f64) -> u64 {
 pub struct GroundTruth {
     /// `none` or a [`crate::config::FaultKind`] name
     pub fault_kind: &'static str,
-    /// the failing component: `none` or `bearing0` .. `bearing3`
+    /// the first fault's component: `none`, `bearing0` .. `bearing3`, `pinion` or `gear`
     pub fault_component: String,
     pub fault_bearing: u8,
     pub fault_onset_s: f64,
@@ -108,10 +109,10 @@ pub fn ground_truth(cfg: &RigConfig) -> GroundTruth {
     let faulty = f.kind.is_fault();
     GroundTruth {
         fault_kind: f.kind.as_str(),
-        fault_component: if faulty {
-            format!("bearing{}", f.bearing)
-        } else {
-            "none".into()
+        fault_component: match f.kind {
+            FaultKind::None => "none".into(),
+            k if k.is_gear() => f.gear.as_str().into(),
+            _ => format!("bearing{}", f.bearing),
         },
         fault_bearing: f.bearing as u8,
         fault_onset_s: f.onset_s,
@@ -258,6 +259,9 @@ mod tests {
         cfg.fault.kind = crate::config::FaultKind::None;
         assert_eq!(ground_truth(&cfg).fault_onset_sample_index, None);
         assert_eq!(ground_truth(&cfg).fault_component, "none");
+        cfg.fault.kind = crate::config::FaultKind::ToothCrack;
+        cfg.fault.gear = crate::config::GearSide::Gear;
+        assert_eq!(ground_truth(&cfg).fault_component, "gear");
     }
 
     #[test]
