@@ -648,6 +648,30 @@ mod tests {
         assert_eq!(said, vec![DiagEvent::NoSpeed { received_s: 2.0 }]);
     }
 
+    /// A cracked tooth raises a gear-tooth alarm in the live windows (3 s, 30 revolutions
+    /// each), with FM4 as its indicator; a seed the thresholds were not set on.
+    #[test]
+    fn a_cracked_tooth_alarms_live() {
+        let mut cfg = RigConfig::default();
+        cfg.fault.kind = FaultKind::ToothCrack;
+        cfg.seed = 7210;
+        let (state, accel, tacho) = blocks_of(&cfg, 5.0);
+        let mut d = live(3.0, 1.0);
+        d.on_state(&state);
+        let outs = feed(&mut d, &accel, &tacho);
+        assert!(outs.len() >= 2, "{} windows", outs.len());
+        for o in &outs {
+            assert_eq!(o.alarm.verdict, "gear-tooth", "{}", o.alarm.message);
+            assert_eq!(o.alarm.fault_class, "localized");
+            // the alarm's indicator is FM4 against its threshold, in dB
+            assert!(
+                o.alarm.indicator_db > o.alarm.threshold_db,
+                "{}",
+                o.alarm.message
+            );
+        }
+    }
+
     /// Through a run-up the live windows are analysed at uniform shaft angle: the inner
     /// spall is found, /diagnostics names the path and the measured speed, and no residual
     /// block (a stretch of the time stream) is published for an angle-domain window.
