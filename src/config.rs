@@ -112,6 +112,19 @@ pub enum SensorLocation {
     Casing,
 }
 
+/// What a sensor's name may be (it names a topic).
+pub const SENSOR_NAME_RULE: &str = "must start with a lower-case letter and hold only a-z, 0-9 and '_' (it names a topic), at most 64 characters";
+
+/// Whether `name` follows [`SENSOR_NAME_RULE`].
+pub fn is_sensor_name(name: &str) -> bool {
+    !name.is_empty()
+        && name.len() <= 64
+        && name.starts_with(|c: char| c.is_ascii_lowercase())
+        && name
+            .chars()
+            .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
+}
+
 /// One accelerometer of the run: its name, place and the frame id of its messages.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SensorSpec {
@@ -762,18 +775,8 @@ impl RigConfig {
         let mut names = vec![format!("bearing{}", q.sensor_bearing)];
         for (i, s) in self.sensor.iter().enumerate() {
             let field = |f: &str| format!("sensor[{i}].{f}");
-            let ok_name = !s.name.is_empty()
-                && s.name.len() <= 64
-                && s.name.starts_with(|c: char| c.is_ascii_lowercase())
-                && s.name
-                    .chars()
-                    .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_');
-            if !ok_name {
-                v.fail(
-                    &field("name"),
-                    format!("\"{}\"", s.name),
-                    "must start with a lower-case letter and hold only a-z, 0-9 and '_' (it names a topic)",
-                );
+            if !is_sensor_name(&s.name) {
+                v.fail(&field("name"), format!("\"{}\"", s.name), SENSOR_NAME_RULE);
             }
             if names.contains(&s.name) {
                 v.fail(

@@ -105,6 +105,15 @@ pub fn seed(s: &str) -> Result<u64, String> {
         .ok_or_else(|| format!("`{s}`: an integer from 0 to {}", i64::MAX))
 }
 
+/// `--sensor`: a sensor's name.
+pub fn sensor_name(s: &str) -> Result<String, String> {
+    if crate::config::is_sensor_name(s) {
+        Ok(s.to_string())
+    } else {
+        Err(format!("`{s}`: {}", crate::config::SENSOR_NAME_RULE))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

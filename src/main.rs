@@ -53,7 +53,7 @@ enum Command {
         out: PathBuf,
         /// Analyse only this sensor (its name: `bearing1`, or a `[[sensor]]` name; default:
         /// every sensor of the bag, compared to say which component is failing)
-        #[arg(long, value_name = "NAME")]
+        #[arg(long, value_name = "NAME", value_parser = flags::sensor_name)]
         sensor: Option<String>,
     },
     /// The simulator node: publishes accel, tacho and state (real-time paced) and records
@@ -238,6 +238,10 @@ struct DiagArgs {
     /// Overwrite an existing recording.
     #[arg(long)]
     force: bool,
+    /// Analyse only this sensor (its name: `bearing1`, or a `[[sensor]]` name; default:
+    /// every sensor the rig's state lists, compared to say which component is failing).
+    #[arg(long, value_name = "NAME", value_parser = flags::sensor_name)]
+    sensor: Option<String>,
 }
 
 #[derive(Args)]
@@ -421,7 +425,7 @@ fn run(cli: Cli) -> Result<()> {
                         t_s,
                         reason,
                         level,
-                    } = e
+                    } = &e.event
                     {
                         println!("ALARM level {level} {verdict} at t = {t_s:.1} s: {reason}");
                     }
@@ -548,6 +552,7 @@ fn run(cli: Cli) -> Result<()> {
                 ros: a.ros.options("rigsim_diag")?,
                 record: a.record.clone(),
                 force: a.force,
+                sensor: a.sensor.clone(),
             };
             let received = rigsim::ros::diag::run(&opts, &stop, |e| {
                 if let Ok(line) = serde_json::to_string(e) {
@@ -558,7 +563,7 @@ fn run(cli: Cli) -> Result<()> {
                     t_s,
                     reason,
                     ..
-                } = e
+                } = &e.event
                 {
                     eprintln!("rigsim diag: ALARM {verdict} at t = {t_s:.1} s: {reason}");
                 }

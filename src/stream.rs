@@ -58,10 +58,17 @@ const ACCEL: &str = "accel";
 /// Relative topic of sensor `channel`: the first sensor publishes on `accel` (what every
 /// existing user and bag knows), each further one on `accel/<sensor name>`.
 pub fn accel_topic(channel: usize, sensor_name: &str) -> String {
+    channel_topic(ACCEL, channel, sensor_name)
+}
+
+/// Relative topic of what is published per sensor (`accel`, and the diagnostic node's
+/// `residual` and `sc_slice`): `base` for the first sensor, `base/<sensor name>` for each
+/// further one.
+pub fn channel_topic(base: &str, channel: usize, sensor_name: &str) -> String {
     if channel == 0 {
-        ACCEL.to_string()
+        base.to_string()
     } else {
-        format!("{ACCEL}/{sensor_name}")
+        format!("{base}/{sensor_name}")
     }
 }
 

@@ -332,3 +332,107 @@ fn replay_publishes_every_sensors_topic() {
     assert_eq!(v["contiguous"], true, "{v}");
     assert_eq!(v["frames"], serde_json::json!(["b0"]));
 }
+
+/// Four accelerometers live: `sim` publishes one stream per housing at real time, a Cyclone
+/// DDS peer receives every block of all four, and `diag` analyses each sensor (its events
+/// and its /diagnostics status under the sensor's name) and names the faulty bearing in its
+/// alarm (an inner-race spall on bearing 2; a seed the thresholds were not set on).
+#[test]
+fn four_sensors_stream_live_and_diag_reports_each() {
+    let cfg = tmp("four-live.toml");
+    let mut toml = String::from("seed = 7213\n[fault]\nkind = \"inner-localized\"\nbearing = 2\n");
+    for b in [0, 2, 3] {
+        toml += &format!(
+            "\n[[sensor]]\nname = \"bearing{b}\"\nlocation = \"bearing{b}\"\nframe_id = \"bearing{b}_accel\"\n"
+        );
+    }
+    std::fs::write(&cfg, toml).unwrap();
+    let (peer, events, rec) = (
+        tmp("four-live.json"),
+        tmp("four-live.jsonl"),
+        tmp("four-live-diag.mcap"),
+    );
+    let topics = "/rig/accel,/rig/accel/bearing0,/rig/accel/bearing2,/rig/accel/bearing3";
+    let script = format!(
+        "{py} {sub} {topics} 16 > {p} & P=$!; \
+         {b} diag --window 3 --hysteresis 1 --idle-timeout 4 --record {r} --force > {e} & D=$!; \
+         {b} sim --config {c} --seconds 8 --wait-for-subscriber 10 >/dev/null; wait $P; wait $D",
+        py = python().display(),
+        sub = root().join("tests/py/cyclone_sub.py").display(),
+        p = peer.display(),
+        b = bin(),
+        r = rec.display(),
+        e = events.display(),
+        c = cfg.display(),
+    );
+    let (ok, _, err) = in_netns(&script);
+    assert!(ok, "{err}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&peer).unwrap()).unwrap();
+    for (topic, frame) in [
+        ("/rig/accel", "bearing1_accel"),
+        ("/rig/accel/bearing0", "bearing0_accel"),
+        ("/rig/accel/bearing2", "bearing2_accel"),
+        ("/rig/accel/bearing3", "bearing3_accel"),
+    ] {
+        let t = &v[topic];
+        assert_eq!(t["count"], 80, "{topic}: {t}");
+        assert_eq!(t["first_indices"][0], 0, "{topic}: {t}");
+        assert_eq!(t["contiguous"], true, "{topic}: {t}");
+        assert_eq!(t["frames"], serde_json::json!([frame]), "{topic}: {t}");
+    }
+    let ev: Vec<serde_json::Value> = std::fs::read_to_string(&events)
+        .unwrap_or_default()
+        .lines()
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .collect();
+    // every sensor analysed, under its name
+    for s in ["bearing0", "bearing1", "bearing2", "bearing3"] {
+        assert!(
+            ev.iter()
+                .any(|e| e["event"] == "analysis" && e["sensor"] == s),
+            "{s}: {ev:?}"
+        );
+    }
+    // the alarm names the faulty bearing
+    let alarm = ev
+        .iter()
+        .find(|e| e["event"] == "alarm")
+        .unwrap_or_else(|| panic!("no alarm: {ev:?}"));
+    assert_eq!(alarm["verdict"], "inner-localized", "{alarm}");
+    assert_eq!(alarm["component"], "bearing2", "{alarm}");
+    // the recording: each sensor's residual on its own topic, and /diagnostics with one
+    // status per sensor
+    let buf = std::fs::read(&rec).unwrap();
+    let mut residual_topics = std::collections::BTreeSet::new();
+    let mut statuses = Vec::new();
+    for m in mcap::MessageStream::new(&buf).unwrap() {
+        let m = m.unwrap();
+        if m.channel.topic.starts_with("/rig/residual") {
+            residual_topics.insert(m.channel.topic.clone());
+        }
+        if m.channel.topic == "/diagnostics" {
+            let d: rigsim::msgs::DiagnosticArray = rigsim::msgs::from_cdr(&m.data).unwrap();
+            statuses.push(d.status.iter().map(|s| s.name.clone()).collect::<Vec<_>>());
+        }
+    }
+    assert_eq!(
+        residual_topics.into_iter().collect::<Vec<_>>(),
+        [
+            "/rig/residual",
+            "/rig/residual/bearing0",
+            "/rig/residual/bearing2",
+            "/rig/residual/bearing3"
+        ]
+    );
+    let last = statuses.last().unwrap_or_else(|| panic!("no /diagnostics"));
+    assert_eq!(
+        last,
+        &[
+            "rigsim_diag: bearing1",
+            "rigsim_diag: bearing0",
+            "rigsim_diag: bearing2",
+            "rigsim_diag: bearing3"
+        ]
+    );
+}

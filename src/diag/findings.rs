@@ -7,17 +7,19 @@
 //! [`bearing_strength`]). A gear tooth's event is compared by FM4 likewise.
 //! With one channel, a bearing fault is named after the bearing that channel sits on.
 
-use super::{Analysis, Component, Indicators, LocalFinding, Verdict};
+use super::{Component, Indicators, LocalFinding, Verdict};
 use crate::dsp::gear_metrics::GearIndicators;
 use serde::Serialize;
 
-/// One channel's analysis with where its sensor sits.
+/// One channel's findings and indicators (of its [`Analysis`](super::Analysis)) with where
+/// its sensor sits.
 #[derive(Debug, Clone, Copy)]
 pub struct ChannelAnalysis<'a> {
     pub sensor: &'a str,
     /// the bearing whose housing carries the sensor (None: the casing, or unknown)
     pub bearing: Option<usize>,
-    pub analysis: &'a Analysis,
+    pub findings: &'a [LocalFinding],
+    pub indicators: &'a Indicators,
 }
 
 /// The evidence of a finding: the bearing indicators of its channel, or the gear's.
@@ -85,7 +87,7 @@ fn group(v: Verdict) -> u8 {
 pub fn localize(channels: &[ChannelAnalysis<'_>]) -> Vec<Finding> {
     let mut kinds: Vec<Verdict> = Vec::new();
     for c in channels {
-        for f in &c.analysis.findings {
+        for f in c.findings {
             match kinds.iter_mut().find(|v| group(**v) == group(f.fault)) {
                 Some(v) if f.fault.severity() > v.severity() => *v = f.fault,
                 Some(_) => {}
@@ -96,7 +98,7 @@ pub fn localize(channels: &[ChannelAnalysis<'_>]) -> Vec<Finding> {
     let mut out = Vec::new();
     for kind in kinds {
         let strength = |c: &ChannelAnalysis<'_>| {
-            let i = &c.analysis.indicators;
+            let i = c.indicators;
             if kind.is_bearing() {
                 bearing_strength(kind, i)
             } else {
@@ -105,13 +107,7 @@ pub fn localize(channels: &[ChannelAnalysis<'_>]) -> Vec<Finding> {
         };
         let with: Vec<(&ChannelAnalysis<'_>, &LocalFinding)> = channels
             .iter()
-            .filter_map(|c| {
-                c.analysis
-                    .findings
-                    .iter()
-                    .find(|f| f.fault == kind)
-                    .map(|f| (c, f))
-            })
+            .filter_map(|c| c.findings.iter().find(|f| f.fault == kind).map(|f| (c, f)))
             .collect();
         // the strongest channel; for a bearing, among the channels on bearings when any
         // of them shows the fault (the casing's channel names no bearing)
@@ -127,7 +123,7 @@ pub fn localize(channels: &[ChannelAnalysis<'_>]) -> Vec<Finding> {
         else {
             continue;
         };
-        let i = &c.analysis.indicators;
+        let i = c.indicators;
         let (component, indicators) = if kind.is_bearing() {
             (
                 c.bearing

@@ -66,6 +66,11 @@ pub enum DiagEvent {
     IgnoredPublisher {
         first_sample_index: u64,
     },
+    /// sensors of the rig that are not analysed, and why (said once)
+    SensorsIgnored {
+        sensors: Vec<String>,
+        reason: String,
+    },
 }
 
 impl From<Continuity> for DiagEvent {
@@ -105,9 +110,20 @@ impl LiveOptions {
     }
 }
 
+/// What the analysis of a window found, for comparing channels.
+#[derive(Debug, Clone)]
+pub struct Analysed {
+    pub verdict: Verdict,
+    pub reason: String,
+    pub findings: Vec<super::LocalFinding>,
+    pub indicators: super::Indicators,
+}
+
 /// The messages of one analysed window.
 #[derive(Debug, Clone)]
 pub struct Outputs {
+    /// None for a window that could not be analysed
+    pub analysed: Option<Analysed>,
     pub events: Vec<DiagEvent>,
     /// the newest hop of the residual (None for a window that could not be analysed)
     pub residual: Option<AccelBlock>,
@@ -189,6 +205,8 @@ pub struct LiveDiagnosis<S> {
     geometry: BearingGeometry,
     gears: Option<crate::diag::GearTeeth>,
     bearing: u8,
+    /// the sensor's name and its bearing (None: the casing), when the caller set them
+    sensor: Option<(String, Option<usize>)>,
     frame_id: String,
     last_stamp: Time,
     no_speed_reported: bool,
@@ -212,6 +230,7 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
             geometry: BearingGeometry::koyo_1205(),
             gears: Some(crate::diag::GearTeeth::UNSW),
             bearing: 1,
+            sensor: None,
             frame_id: String::new(),
             last_stamp: Time::default(),
             no_speed_reported: false,
@@ -238,12 +257,30 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
     /// The simulator's state: the bearing geometry and the sensor's bearing (never the
     /// speed: that comes from the tacho).
     pub fn on_state(&mut self, st: &RigState) {
-        self.bearing = st.fault_bearing;
         if let Ok(c) = toml::from_str::<RigConfig>(&st.config_toml) {
-            self.geometry = BearingGeometry::from_config(&c.bearing);
-            self.gears = crate::diag::GearTeeth::of(&c);
-            self.bearing = c.daq.sensor_bearing as u8;
+            self.on_config(&c);
+        } else {
+            self.bearing = st.fault_bearing;
         }
+    }
+
+    /// The rig's configuration (from its state).
+    pub fn on_config(&mut self, c: &RigConfig) {
+        self.geometry = BearingGeometry::from_config(&c.bearing);
+        self.gears = crate::diag::GearTeeth::of(c);
+        self.bearing = c.daq.sensor_bearing as u8;
+        if let Some((_, Some(b))) = &self.sensor {
+            self.bearing = *b as u8;
+        }
+    }
+
+    /// Names the stream's sensor and the bearing it sits on (None: the casing): its
+    /// /diagnostics status is then `rigsim_diag: <name>` with hardware id `<ns>/<name>`.
+    pub fn set_sensor(&mut self, name: &str, bearing: Option<usize>) {
+        if let Some(b) = bearing {
+            self.bearing = b as u8;
+        }
+        self.sensor = Some((name.to_string(), bearing));
     }
 
     pub fn on_tacho(&mut self, t: &TachoBlock) {
@@ -334,9 +371,15 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
             header,
             status: vec![DiagnosticStatus {
                 level,
-                name: format!("rigsim_diag: bearing {bearing}"),
+                name: match &self.sensor {
+                    Some((s, _)) => format!("rigsim_diag: {s}"),
+                    None => format!("rigsim_diag: bearing {bearing}"),
+                },
                 message: format!("{}: {}", st.verdict, st.message),
-                hardware_id: format!("{}/bearing{bearing}", self.opts.hardware_prefix),
+                hardware_id: match &self.sensor {
+                    Some((s, _)) => format!("{}/{s}", self.opts.hardware_prefix),
+                    None => format!("{}/bearing{bearing}", self.opts.hardware_prefix),
+                },
                 values,
             }],
         };
@@ -366,6 +409,7 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
         let (alarm, diagnostics) =
             self.alarm_messages(&st, (w.first_sample_index, w.samples.len()), values);
         Outputs {
+            analysed: None,
             events,
             residual: None,
             slice: None,
@@ -548,6 +592,12 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
             if angle { "angle-domain" } else { "stationary" }
         );
         Ok(Outputs {
+            analysed: Some(Analysed {
+                verdict: a.verdict,
+                reason: a.reason.clone(),
+                findings: a.findings.clone(),
+                indicators: a.indicators.clone(),
+            }),
             events,
             residual,
             slice: Some(slice),

@@ -22,6 +22,7 @@ pub mod assembler;
 pub mod findings;
 pub mod input;
 pub mod live;
+pub mod live_rig;
 pub mod monitor;
 pub mod pipeline;
 pub mod quality;

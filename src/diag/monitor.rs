@@ -2,7 +2,7 @@
 //! windows before the alarm changes (hysteresis); the alarm carries the indicator behind
 //! its own level, in dB against its threshold.
 
-use super::{Analysis, Thresholds, Verdict};
+use super::{Analysis, Indicators, Thresholds, Verdict};
 use crate::dsp::db::power_db;
 
 /// Verdict with hysteresis: a new verdict must repeat `n` times before it is adopted.
@@ -101,9 +101,15 @@ impl Monitor {
 
     /// Takes one window's analysis.
     pub fn feed(&mut self, a: &Analysis) -> AlarmState {
-        let changed = self.hysteresis.feed(a.verdict);
+        self.feed_verdict(a.verdict, &a.indicators, &a.reason)
+    }
+
+    /// Takes one window's verdict with the indicators and the reason behind it (those of
+    /// the channel that shows it, when several channels are compared).
+    pub fn feed_verdict(&mut self, verdict: Verdict, i: &Indicators, reason: &str) -> AlarmState {
+        let changed = self.hysteresis.feed(verdict);
         let current = self.hysteresis.current();
-        let (i, th) = (&a.indicators, &self.thresholds);
+        let th = &self.thresholds;
         let (indicator, threshold) = match current.class() {
             super::FaultClass::Localized if current == Verdict::GearTooth => (
                 i.pinion
@@ -122,10 +128,10 @@ impl Monitor {
                 th.coherence_ratio,
             ),
         };
-        let message = if a.verdict == current {
-            a.reason.clone()
+        let message = if verdict == current {
+            reason.to_string()
         } else {
-            format!("{current}; pending {}: {}", a.verdict, a.reason)
+            format!("{current}; pending {verdict}: {reason}")
         };
         AlarmState {
             verdict: current,

@@ -375,7 +375,8 @@ pub fn diagnose_with(
                     Some(SensorLocation::Bearing(b)) => Some(b),
                     _ => None,
                 },
-                analysis,
+                findings: &analysis.findings,
+                indicators: &analysis.indicators,
             })
         })
         .collect();

@@ -4,7 +4,8 @@
 //! second) and /diagnostics. It waits on the subscriptions (no polling sleep).
 
 use super::{RosError, RosOptions, latched_qos, node, spin, stream_qos, topic};
-use crate::diag::live::{Baseline, BaselineError, LiveDiagnosis, LiveOptions, Outputs};
+use crate::diag::live::{Baseline, BaselineError, LiveOptions};
+use crate::diag::live_rig::{LiveRig, SensorStream};
 use crate::diag::{Analyzer, Thresholds, assembler::WindowError};
 use crate::msgs::{AccelBlock, BearingAlarm, DiagnosticArray, RigState, SpectralSlice, TachoBlock};
 use crate::stop::Stop;
@@ -12,6 +13,7 @@ use crate::stream;
 use std::time::{Duration, Instant};
 
 pub use crate::diag::live::DiagEvent;
+pub use crate::diag::live_rig::RigEvent;
 
 #[derive(Debug, Clone)]
 pub struct DiagOptions {
@@ -34,6 +36,8 @@ pub struct DiagOptions {
     pub record: Option<std::path::PathBuf>,
     /// overwrite an existing recording
     pub force: bool,
+    /// analyse only this sensor (by name); None: every sensor of the rig
+    pub sensor: Option<String>,
 }
 
 impl Default for DiagOptions {
@@ -49,6 +53,7 @@ impl Default for DiagOptions {
             ros: RosOptions::new("rigsim_diag"),
             record: None,
             force: false,
+            sensor: None,
         }
     }
 }
@@ -69,11 +74,14 @@ pub enum DiagError {
     Record(#[from] crate::bag::BagError),
 }
 
-/// The bag of what the node publishes, one channel per output topic.
+/// The bag of what the node publishes, one channel per output topic (the sensors'
+/// residual and slice topics are added as the sensors appear).
 struct OutputBag {
     bag: crate::bag::BagWriter,
-    residual: u16,
-    slice: u16,
+    namespace: String,
+    depth: u32,
+    /// (sensor's channel, residual channel, slice channel)
+    per_sensor: Vec<(usize, u16, u16)>,
     alarm: u16,
     diagnostics: u16,
 }
@@ -83,22 +91,44 @@ impl OutputBag {
         use crate::bag::{BagWriter, QosProfile};
         let mut bag = BagWriter::create(path, force)?;
         let ns = &opts.namespace;
-        let depth = opts.depth as u32;
         Ok(OutputBag {
-            residual: bag.add_topic::<AccelBlock>(
-                &stream::topic(ns, "residual"),
-                QosProfile::stream(depth),
-            )?,
-            slice: bag.add_topic::<SpectralSlice>(
-                &stream::topic(ns, "sc_slice"),
-                QosProfile::stream(depth),
-            )?,
             alarm: bag
                 .add_topic::<BearingAlarm>(&stream::topic(ns, "alarm"), QosProfile::latched())?,
-            diagnostics: bag
-                .add_topic::<DiagnosticArray>("/diagnostics", QosProfile::stream(depth))?,
+            diagnostics: bag.add_topic::<DiagnosticArray>(
+                "/diagnostics",
+                QosProfile::stream(opts.depth as u32),
+            )?,
             bag,
+            namespace: ns.clone(),
+            depth: opts.depth as u32,
+            per_sensor: Vec::new(),
         })
+    }
+
+    fn add_sensor(&mut self, s: &SensorStream) -> Result<(), DiagError> {
+        use crate::bag::QosProfile;
+        let t = |base: &str| {
+            stream::topic(
+                &self.namespace,
+                &stream::channel_topic(base, s.channel, &s.name),
+            )
+        };
+        let (tr, ts) = (t("residual"), t("sc_slice"));
+        let r = self
+            .bag
+            .add_topic::<AccelBlock>(&tr, QosProfile::stream(self.depth))?;
+        let sl = self
+            .bag
+            .add_topic::<SpectralSlice>(&ts, QosProfile::stream(self.depth))?;
+        self.per_sensor.push((s.channel, r, sl));
+        Ok(())
+    }
+
+    fn of(&self, channel: usize) -> Option<(u16, u16)> {
+        self.per_sensor
+            .iter()
+            .find(|p| p.0 == channel)
+            .map(|p| (p.1, p.2))
     }
 
     /// Records a message at its header's stamp (the data's time, as the simulator's bags do).
@@ -111,6 +141,15 @@ impl OutputBag {
         let t = stamp.to_nanos().max(0) as u64;
         Ok(self.bag.write(channel, t, t, m)?)
     }
+}
+
+/// One analysed sensor's subscription and publishers.
+struct SensorPorts {
+    channel: usize,
+    accel: ros2_client::Subscription<AccelBlock>,
+    residual: ros2_client::Publisher<AccelBlock>,
+    slice: ros2_client::Publisher<SpectralSlice>,
+    topics: (String, String),
 }
 
 fn published<T: std::fmt::Debug>(
@@ -127,9 +166,9 @@ fn published<T: std::fmt::Debug>(
 
 /// What of the events goes to /rosout, and at which level (analyses are too frequent; the
 /// alarm and /diagnostics carry them).
-fn rosout_line(e: &DiagEvent) -> Option<(ros2_client::ros2::LogLevel, String)> {
+fn rosout_line(e: &RigEvent) -> Option<(ros2_client::ros2::LogLevel, String)> {
     use ros2_client::ros2::LogLevel::{Info, Warn};
-    Some(match e {
+    Some(match &e.event {
         DiagEvent::Alarm {
             verdict,
             level,
@@ -137,23 +176,28 @@ fn rosout_line(e: &DiagEvent) -> Option<(ros2_client::ros2::LogLevel, String)> {
             reason,
         } => (
             if *level == 0 { Info } else { Warn },
-            format!("alarm {verdict} (level {level}) at t = {t_s:.1} s: {reason}"),
+            match &e.component {
+                Some(c) => {
+                    format!("alarm {verdict} on {c} (level {level}) at t = {t_s:.1} s: {reason}")
+                }
+                None => format!("alarm {verdict} (level {level}) at t = {t_s:.1} s: {reason}"),
+            },
         ),
         DiagEvent::Analysis { .. } => return None,
         DiagEvent::Baseline { source } => (Info, format!("baseline: {source}")),
-        other => (
+        _ => (
             Warn,
-            serde_json::to_string(other).unwrap_or_else(|_| format!("{other:?}")),
+            serde_json::to_string(e).unwrap_or_else(|_| format!("{e:?}")),
         ),
     })
 }
 
 /// Runs until `stop`, `seconds` of signal, or the idle timeout; calls `events` for each event.
-/// Returns the number of samples received.
+/// Returns the number of samples received (of the first analysed sensor).
 pub fn run(
     opts: &DiagOptions,
     stop: &Stop,
-    mut events: impl FnMut(&DiagEvent),
+    mut events: impl FnMut(&RigEvent),
 ) -> Result<u64, DiagError> {
     // everything that can be checked without DDS first
     let mut live_opts = LiveOptions::new(opts.window_s, opts.hop_s)?;
@@ -163,14 +207,18 @@ pub fn run(
     let baseline = match &opts.baseline_bag {
         Some(p) => {
             let b = Baseline::from_bag(p, &mut Analyzer::new(Thresholds::default()))?;
-            events(&DiagEvent::Baseline {
-                source: b.source.clone(),
+            events(&RigEvent {
+                sensor: None,
+                component: None,
+                event: DiagEvent::Baseline {
+                    source: b.source.clone(),
+                },
             });
             Some(b)
         }
         None => None,
     };
-    let mut core = LiveDiagnosis::<ros2_client::gid::Gid>::new(live_opts, baseline);
+    let mut core = LiveRig::<ros2_client::gid::Gid>::new(live_opts, baseline, opts.sensor.clone());
     // the recording exists (or its path fails) before the node does
     let mut recorder = match &opts.record {
         Some(p) => Some(OutputBag::create(p, opts.force, &opts.ros)?),
@@ -181,92 +229,81 @@ pub fn run(
     let mut n = node(&ctx, &opts.ros)?;
     let sq = stream_qos(&opts.ros);
     let dds = |e: ros2_client::CreateError| RosError::Dds(format!("{e:?}"));
-    let t_accel = topic::<AccelBlock>(&mut n, &stream::accel_topic(0, ""), &sq)?;
     let t_tacho = topic::<TachoBlock>(&mut n, stream::TACHO, &sq)?;
     let t_state = topic::<RigState>(&mut n, stream::STATE, &latched_qos())?;
-    let mut s_accel = n
-        .create_subscription::<AccelBlock>(&t_accel, None)
-        .map_err(dds)?;
     let mut s_tacho = n
         .create_subscription::<TachoBlock>(&t_tacho, None)
         .map_err(dds)?;
     let mut s_state = n
         .create_subscription::<RigState>(&t_state, None)
         .map_err(dds)?;
-    let t_res = topic::<AccelBlock>(&mut n, "residual", &sq)?;
-    let t_slice = topic::<SpectralSlice>(&mut n, "sc_slice", &sq)?;
     let t_alarm = topic::<BearingAlarm>(&mut n, "alarm", &latched_qos())?;
     let t_diag = topic::<DiagnosticArray>(&mut n, "/diagnostics", &sq)?;
-    let p_res = n
-        .create_publisher::<AccelBlock>(&t_res, None)
-        .map_err(dds)?;
-    let p_slice = n
-        .create_publisher::<SpectralSlice>(&t_slice, None)
-        .map_err(dds)?;
     let p_alarm = n
         .create_publisher::<BearingAlarm>(&t_alarm, None)
         .map_err(dds)?;
     let p_diag = n
         .create_publisher::<DiagnosticArray>(&t_diag, None)
         .map_err(dds)?;
-    spin(&mut n)?;
-    // every event to the caller, and the ones worth a line to /rosout
-    let node = &n;
-    let mut events = |e: &DiagEvent| {
-        if let Some((level, line)) = rosout_line(e) {
-            super::log(node, level, &line);
-        }
-        events(e);
-    };
 
-    // wake on any of the three readers, or every 100 ms to check stop and idleness
+    // wake on any reader, or every 100 ms to check stop and idleness
     let mut poll = mio::Poll::new().map_err(DiagError::Wait)?;
     let mut wake = mio::Events::with_capacity(8);
-    for (k, s) in [
-        &mut s_accel as &mut dyn mio::event::Source,
-        &mut s_tacho,
-        &mut s_state,
-    ]
-    .into_iter()
-    .enumerate()
+    for (k, s) in [&mut s_tacho as &mut dyn mio::event::Source, &mut s_state]
+        .into_iter()
+        .enumerate()
     {
         poll.registry()
             .register(s, mio::Token(k), mio::Interest::READABLE)
             .map_err(DiagError::Wait)?;
     }
+    // the sensors' ports: the first sensor's now (unless one sensor is asked for), the
+    // others as the rig's state names them
+    let mut ports: Vec<SensorPorts> = Vec::new();
+    let registry = poll.registry().try_clone().map_err(DiagError::Wait)?;
+    let open = |n: &mut ros2_client::Node,
+                ports: &mut Vec<SensorPorts>,
+                recorder: &mut Option<OutputBag>,
+                s: &SensorStream|
+     -> Result<(), DiagError> {
+        let t = |base: &str| stream::channel_topic(base, s.channel, &s.name);
+        let (tr, ts) = (t("residual"), t("sc_slice"));
+        let t_accel = topic::<AccelBlock>(n, &s.accel_topic, &sq)?;
+        let t_res = topic::<AccelBlock>(n, &tr, &sq)?;
+        let t_slice = topic::<SpectralSlice>(n, &ts, &sq)?;
+        let mut accel = n
+            .create_subscription::<AccelBlock>(&t_accel, None)
+            .map_err(dds)?;
+        registry
+            .register(
+                &mut accel,
+                mio::Token(2 + ports.len()),
+                mio::Interest::READABLE,
+            )
+            .map_err(DiagError::Wait)?;
+        ports.push(SensorPorts {
+            channel: s.channel,
+            accel,
+            residual: n
+                .create_publisher::<AccelBlock>(&t_res, None)
+                .map_err(dds)?,
+            slice: n
+                .create_publisher::<SpectralSlice>(&t_slice, None)
+                .map_err(dds)?,
+            topics: (tr, ts),
+        });
+        if let Some(rec) = recorder.as_mut() {
+            rec.add_sensor(s)?;
+        }
+        Ok(())
+    };
+    for s in core.streams() {
+        open(&mut n, &mut ports, &mut recorder, &s)?;
+    }
+    spin(&mut n)?;
 
     let mut last_alarm: Option<Instant> = None;
     let mut last_data: Option<Instant> = None;
-    let mut publish =
-        |o: Outputs, core_events: &mut dyn FnMut(&DiagEvent)| -> Result<(), DiagError> {
-            for e in &o.events {
-                core_events(e);
-            }
-            if let Some(r) = o.residual {
-                if let Some(rec) = recorder.as_mut() {
-                    rec.write(rec.residual, r.header.stamp, &r)?;
-                }
-                published(p_res.publish(r), "residual")?;
-            }
-            if let Some(s) = o.slice {
-                if let Some(rec) = recorder.as_mut() {
-                    rec.write(rec.slice, s.header.stamp, &s)?;
-                }
-                published(p_slice.publish(s), "sc_slice")?;
-            }
-            if o.alarm_changed || last_alarm.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
-                if let Some(rec) = recorder.as_mut() {
-                    rec.write(rec.alarm, o.alarm.header.stamp, &o.alarm)?;
-                    rec.write(rec.diagnostics, o.diagnostics.header.stamp, &o.diagnostics)?;
-                    // a chunk a second: a crash loses at most about that
-                    rec.bag.flush()?;
-                }
-                published(p_alarm.publish(o.alarm), "alarm")?;
-                published(p_diag.publish(o.diagnostics), "/diagnostics")?;
-                last_alarm = Some(Instant::now());
-            }
-            Ok(())
-        };
     let result: Result<(), DiagError> = (|| {
         loop {
             if stop.is_requested()
@@ -280,28 +317,75 @@ pub fn run(
                 Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
                 Err(e) => return Err(DiagError::Wait(e)),
             }
+            let mut said: Vec<RigEvent> = Vec::new();
             // readiness is edge-triggered: drain every reader, whichever woke us
             while let Ok(Some((st, _))) = s_state.take() {
-                core.on_state(&st);
+                let (new, ev) = core.on_state(&st);
+                said.extend(ev);
+                for s in &new {
+                    open(&mut n, &mut ports, &mut recorder, s)?;
+                }
             }
             while let Ok(Some((t, _))) = s_tacho.take() {
                 core.on_tacho(&t);
             }
-            while let Ok(Some((a, info))) = s_accel.take() {
-                last_data = Some(Instant::now());
-                if let Some(e) = core.on_accel(info.publisher_gid(), &a) {
-                    events(&e);
-                }
-                if let Some(e) = core.waiting_for_speed() {
-                    events(&e);
+            for p in &mut ports {
+                while let Ok(Some((a, info))) = p.accel.take() {
+                    last_data = Some(Instant::now());
+                    said.extend(core.on_accel(p.channel, info.publisher_gid(), &a));
+                    said.extend(core.waiting_for_speed());
                 }
             }
-            // one analysis per wake-up: a node that fell behind analyses the newest window and
-            // skips the hops in between rather than falling further behind
-            match core.poll() {
-                Some(Ok(o)) => publish(o, &mut events)?,
-                Some(Err(e)) => eprintln!("rigsim diag: analysis skipped: {e}"),
-                None => {}
+            for e in &said {
+                if let Some((level, line)) = rosout_line(e) {
+                    super::log(&n, level, &line);
+                }
+                events(e);
+            }
+            // one analysis round per wake-up: a node that fell behind analyses the newest
+            // windows and skips the hops in between rather than falling further behind
+            let Some(o) = core.poll() else { continue };
+            for (sensor, e) in &o.skipped {
+                eprintln!("rigsim diag: analysis of sensor {sensor} skipped: {e}");
+            }
+            for e in &o.events {
+                if let Some((level, line)) = rosout_line(e) {
+                    super::log(&n, level, &line);
+                }
+                events(e);
+            }
+            for (channel, r) in o.residuals {
+                let Some(p) = ports.iter().find(|p| p.channel == channel) else {
+                    continue;
+                };
+                if let Some(rec) = recorder.as_mut()
+                    && let Some((c, _)) = rec.of(channel)
+                {
+                    rec.write(c, r.header.stamp, &r)?;
+                }
+                published(p.residual.publish(r), &p.topics.0)?;
+            }
+            for (channel, sl) in o.slices {
+                let Some(p) = ports.iter().find(|p| p.channel == channel) else {
+                    continue;
+                };
+                if let Some(rec) = recorder.as_mut()
+                    && let Some((_, c)) = rec.of(channel)
+                {
+                    rec.write(c, sl.header.stamp, &sl)?;
+                }
+                published(p.slice.publish(sl), &p.topics.1)?;
+            }
+            if o.alarm_changed || last_alarm.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
+                if let Some(rec) = recorder.as_mut() {
+                    rec.write(rec.alarm, o.alarm.header.stamp, &o.alarm)?;
+                    rec.write(rec.diagnostics, o.diagnostics.header.stamp, &o.diagnostics)?;
+                    // a chunk a second: a crash loses at most about that
+                    rec.bag.flush()?;
+                }
+                published(p_alarm.publish(o.alarm), "alarm")?;
+                published(p_diag.publish(o.diagnostics), "/diagnostics")?;
+                last_alarm = Some(Instant::now());
             }
         }
         Ok(())
