@@ -11,6 +11,11 @@ use crate::dsp::DspError;
 use crate::msgs::{AccelBlock, BearingAlarm, DiagnosticArray, DiagnosticStatus, RigState};
 use crate::msgs::{SpectralSlice, TachoBlock};
 
+/// Rounds of analyses the rig's alarm waits for a sensor's first window (a sensor whose
+/// subscription was matched later, or whose stream never comes) before it compares the
+/// channels it has.
+pub const WAIT_ROUNDS: u32 = 3;
+
 /// More sensors than this in a rig's state are not analysed (said once): each costs an
 /// analysis per hop.
 pub const MAX_SENSORS: usize = 16;
@@ -59,10 +64,11 @@ pub struct RigOutputs {
     /// (sensor's channel, block): the newest hop of each analysed sensor's residual
     pub residuals: Vec<(usize, AccelBlock)>,
     pub slices: Vec<(usize, SpectralSlice)>,
-    /// the rig's alarm: the most severe finding over every channel, with hysteresis
-    pub alarm: BearingAlarm,
-    /// one status per analysed sensor, in channel order
-    pub diagnostics: DiagnosticArray,
+    /// the rig's alarm: the most severe finding over every channel, with hysteresis, and
+    /// /diagnostics with one status per analysed sensor, in channel order. None while a
+    /// sensor has not had its first window analysed yet (its stream started later), for
+    /// at most [`WAIT_ROUNDS`] rounds: the channels are compared once all are in.
+    pub alarm: Option<(BearingAlarm, DiagnosticArray)>,
     pub alarm_changed: bool,
     /// the components found faulty, most severe first
     pub findings: Vec<Finding>,
@@ -82,6 +88,8 @@ pub struct LiveRig<S> {
     config: Option<RigConfig>,
     state_seen: bool,
     said_missing: bool,
+    /// rounds the alarm has waited for a sensor's first window
+    waited: u32,
 }
 
 fn bearing_of(location: &SensorLocation) -> Option<usize> {
@@ -106,6 +114,7 @@ impl<S: Clone + Eq + std::hash::Hash> LiveRig<S> {
             config: None,
             state_seen: false,
             said_missing: false,
+            waited: 0,
         };
         if rig.only.is_none() {
             rig.add(0, "bearing1", Some(1));
@@ -313,13 +322,22 @@ impl<S: Clone + Eq + std::hash::Hash> LiveRig<S> {
         if !any {
             return None;
         }
-        let (alarm, diagnostics, alarm_changed, findings) = self.rig_alarm(&mut events)?;
+        let waiting = self.channels.iter().any(|c| c.latest.is_none());
+        let compared = if waiting && self.waited < WAIT_ROUNDS {
+            self.waited += 1;
+            None
+        } else {
+            self.rig_alarm(&mut events)
+        };
+        let (alarm, alarm_changed, findings) = match compared {
+            Some((a, d, changed, f)) => (Some((a, d)), changed, f),
+            None => (None, false, Vec::new()),
+        };
         Some(RigOutputs {
             events,
             residuals,
             slices,
             alarm,
-            diagnostics,
             alarm_changed,
             findings,
             skipped,
@@ -505,12 +523,8 @@ mod tests {
         let outs = feed(&mut r, &rec);
         assert_eq!(outs.len(), 3, "windows end at 3, 4 and 5 s");
         for o in &outs {
-            let names: Vec<&str> = o
-                .diagnostics
-                .status
-                .iter()
-                .map(|s| s.name.as_str())
-                .collect();
+            let (alarm, diagnostics) = o.alarm.as_ref().unwrap_or_else(|| panic!("compared"));
+            let names: Vec<&str> = diagnostics.status.iter().map(|s| s.name.as_str()).collect();
             assert_eq!(
                 names,
                 [
@@ -520,20 +534,20 @@ mod tests {
                     "rigsim_diag: bearing3"
                 ]
             );
-            assert_eq!(o.diagnostics.status[2].hardware_id, "/rig/bearing2");
+            assert_eq!(diagnostics.status[2].hardware_id, "/rig/bearing2");
             // every channel sees the fault (it reaches every housing) ...
             assert!(
-                o.diagnostics.status.iter().all(|s| s.level > 0),
+                diagnostics.status.iter().all(|s| s.level > 0),
                 "{:?}",
-                o.diagnostics.status
+                diagnostics.status
             );
             // ... and the rig's alarm names the housing that shows it the strongest
-            assert_eq!(o.alarm.verdict, "inner-localized", "{}", o.alarm.message);
-            assert_eq!(o.alarm.bearing, 2, "{}", o.alarm.message);
+            assert_eq!(alarm.verdict, "inner-localized", "{}", alarm.message);
+            assert_eq!(alarm.bearing, 2, "{}", alarm.message);
             assert!(
-                o.alarm.message.contains("on bearing2 (sensor bearing2)"),
+                alarm.message.contains("on bearing2 (sensor bearing2)"),
                 "{}",
-                o.alarm.message
+                alarm.message
             );
             assert_eq!(o.residuals.len(), 4);
             assert_eq!(o.findings.len(), 1, "{:?}", o.findings);
@@ -562,6 +576,36 @@ mod tests {
         }
     }
 
+    /// The further sensors' streams start 1 s late (their subscriptions are matched after
+    /// the state came): the rig's alarm waits for their first windows instead of naming the
+    /// bearing of the only channel analysed so far.
+    #[test]
+    fn the_alarm_waits_for_every_sensors_first_window() {
+        let rec = four_housings(FaultKind::InnerLocalized, 2, 7214, 5.0);
+        let mut r = rig(None);
+        r.on_state(&rec.state);
+        let mut outs = Vec::new();
+        for (k, (t, accel)) in rec.blocks.iter().enumerate() {
+            r.on_tacho(t);
+            for (c, a) in accel.iter().enumerate() {
+                if c == 0 || k >= 10 {
+                    r.on_accel(c, 1, a);
+                }
+            }
+            outs.extend(r.poll());
+        }
+        // windows of the first sensor end at 3, 4 and 5 s, the others' at 4 and 5 s
+        assert_eq!(outs.len(), 3);
+        assert!(outs[0].alarm.is_none() && !outs[0].alarm_changed);
+        assert_eq!(outs[0].residuals.len(), 1, "the first sensor's outputs still go out");
+        for o in &outs[1..] {
+            let (alarm, diagnostics) = o.alarm.as_ref().unwrap_or_else(|| panic!("compared"));
+            assert_eq!(diagnostics.status.len(), 4);
+            assert_eq!(alarm.bearing, 2, "{}", alarm.message);
+        }
+        assert!(outs[1].alarm_changed);
+    }
+
     #[test]
     fn one_sensor_is_analysed_when_asked_and_a_missing_one_is_said() {
         let rec = four_housings(FaultKind::None, 1, 7212, 4.0);
@@ -576,9 +620,10 @@ mod tests {
         let outs = feed(&mut r, &rec);
         assert_eq!(outs.len(), 2);
         for o in &outs {
-            assert_eq!(o.diagnostics.status.len(), 1);
-            assert_eq!(o.diagnostics.status[0].name, "rigsim_diag: bearing3");
-            assert_eq!(o.alarm.verdict, "good", "{}", o.alarm.message);
+            let (alarm, diagnostics) = o.alarm.as_ref().unwrap_or_else(|| panic!("compared"));
+            assert_eq!(diagnostics.status.len(), 1);
+            assert_eq!(diagnostics.status[0].name, "rigsim_diag: bearing3");
+            assert_eq!(alarm.verdict, "good", "{}", alarm.message);
         }
         let mut missing = rig(Some("casing"));
         let (new, said) = missing.on_state(&rec.state);

@@ -376,15 +376,18 @@ pub fn run(
                 }
                 published(p.slice.publish(sl), &p.topics.1)?;
             }
+            let Some((alarm, diagnostics)) = o.alarm else {
+                continue;
+            };
             if o.alarm_changed || last_alarm.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
                 if let Some(rec) = recorder.as_mut() {
-                    rec.write(rec.alarm, o.alarm.header.stamp, &o.alarm)?;
-                    rec.write(rec.diagnostics, o.diagnostics.header.stamp, &o.diagnostics)?;
+                    rec.write(rec.alarm, alarm.header.stamp, &alarm)?;
+                    rec.write(rec.diagnostics, diagnostics.header.stamp, &diagnostics)?;
                     // a chunk a second: a crash loses at most about that
                     rec.bag.flush()?;
                 }
-                published(p_alarm.publish(o.alarm), "alarm")?;
-                published(p_diag.publish(o.diagnostics), "/diagnostics")?;
+                published(p_alarm.publish(alarm), "alarm")?;
+                published(p_diag.publish(diagnostics), "/diagnostics")?;
                 last_alarm = Some(Instant::now());
             }
         }
