@@ -3,11 +3,11 @@
 std_msgs/Header header
 float64 shaft_speed_hz          # speed set point at valid_from_sample_index
 float64 load_torque_nm          # load set point at valid_from_sample_index
-string fault_kind               # none | inner-localized | outer-localized | inner-extended
-uint8 fault_bearing             # 0..3, numbered as in the config's fault section
-float64 fault_onset_s           # simulated time of onset (the bearing is good before)
-float64 fault_size_m            # spall width, or the extended fault's arc length at onset
-float64 fault_depth_m           # spall depth limit, or the extended fault's cavity depth
+string fault_kind               # none, inner-localized, outer-localized, inner-extended, tooth-crack or tooth-spall
+uint8 fault_bearing             # 0..3, numbered as in the config's fault section (a tooth fault's gear is in config_toml)
+float64 fault_onset_s           # simulated time of onset (the rig is good before)
+float64 fault_size_m            # spall width, extended fault's arc length, crack depth or tooth spall's width, at onset
+float64 fault_depth_m           # spall depth limit, or the extended fault's cavity depth (0 for a tooth fault)
 float64 fault_roughness_rms_m   # extended fault only
 float64 fault_growth_per_s      # relative growth of the size per second after onset
 uint64 seed
