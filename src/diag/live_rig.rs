@@ -597,7 +597,11 @@ mod tests {
         // windows of the first sensor end at 3, 4 and 5 s, the others' at 4 and 5 s
         assert_eq!(outs.len(), 3);
         assert!(outs[0].alarm.is_none() && !outs[0].alarm_changed);
-        assert_eq!(outs[0].residuals.len(), 1, "the first sensor's outputs still go out");
+        assert_eq!(
+            outs[0].residuals.len(),
+            1,
+            "the first sensor's outputs still go out"
+        );
         for o in &outs[1..] {
             let (alarm, diagnostics) = o.alarm.as_ref().unwrap_or_else(|| panic!("compared"));
             assert_eq!(diagnostics.status.len(), 4);
