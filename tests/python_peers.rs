@@ -83,6 +83,17 @@ fn both_python_readers_decode_bags_from_their_embedded_schemas() {
             );
             assert_eq!(v[reader]["/rig/state"]["count"], 1, "{reader}: {v}");
         }
+        // the record rosbag2's MCAP storage writes, read back by an independent reader,
+        // also from the bag whose writer was interrupted
+        assert_eq!(
+            v["mcap_metadata"],
+            serde_json::json!([{
+                "file": b.file_name().and_then(|f| f.to_str()).unwrap_or_default(),
+                "name": "rosbag2",
+                "metadata": {"ROS_DISTRO": "jazzy"}
+            }]),
+            "{v}"
+        );
     }
 }
 

@@ -268,7 +268,7 @@ impl FolderWriter {
                 f.count
             );
         }
-        y += "  custom_data: ~\n  ros_distro: jazzy\n";
+        y += &format!("  custom_data: ~\n  ros_distro: {}\n", super::ROS_DISTRO);
         y
     }
 }

@@ -16,6 +16,11 @@ pub use read::{Recording, read_recording};
 pub use sink::Recorder;
 pub use write::{BagWriter, QosProfile};
 
+/// The ROS 2 distribution the bags are written for (the `rosbag2` metadata record of each
+/// MCAP file and a folder's metadata.yaml), whose message conventions and type hashes
+/// (RIHS01) they follow.
+pub const ROS_DISTRO: &str = "jazzy";
+
 /// Everything that can go wrong with a bag, naming the file.
 #[derive(Debug, thiserror::Error)]
 pub enum BagError {

@@ -1,6 +1,7 @@
 //! Writing MCAP with the rosbag2 conventions: profile `ros2`, one `ros2msg` schema per type
-//! (full text, dependencies appended), `cdr` channels carrying `offered_qos_profiles`,
-//! zstd chunks, statistics and summary.
+//! (full text, dependencies appended), `cdr` channels carrying `offered_qos_profiles` and
+//! `topic_type_hash`, a `rosbag2` metadata record with `ROS_DISTRO`, zstd chunks,
+//! statistics and summary.
 
 use super::BagError;
 use crate::msgs::{RosMessage, to_cdr};
@@ -37,7 +38,7 @@ impl QosProfile {
     }
 
     /// `offered_qos_profiles` in the integer form that rosbag2 of Humble and later reads
-    /// (metadata version <= 8 semantics; no `serialized_metadata` record is written).
+    /// (metadata version <= 8 semantics).
     pub fn to_rosbag2_yaml(&self) -> String {
         let inf = "{sec: 9223372036, nsec: 854775807}";
         format!(
@@ -74,12 +75,23 @@ impl BagWriter {
             path: p.clone(),
             source,
         })?;
-        let writer = mcap::WriteOptions::new()
+        let mut writer = mcap::WriteOptions::new()
             .profile("ros2")
             .library(concat!("rigsim ", env!("CARGO_PKG_VERSION")))
             .compression(Some(mcap::Compression::Zstd))
             .chunk_size(Some(1024 * 1024))
             .create(BufWriter::new(file))
+            .map_err(|source| BagError::Mcap {
+                path: p.clone(),
+                source,
+            })?;
+        // what rosbag2's MCAP storage writes into each file (its reader takes the bag's
+        // ros_distro from it); first, so that a file whose writer died carries it too
+        writer
+            .write_metadata(&mcap::records::Metadata {
+                name: "rosbag2".into(),
+                metadata: BTreeMap::from([("ROS_DISTRO".to_string(), super::ROS_DISTRO.into())]),
+            })
             .map_err(|source| BagError::Mcap { path: p, source })?;
         Ok(BagWriter {
             writer: Some(writer),

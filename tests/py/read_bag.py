@@ -1,6 +1,6 @@
 """Decodes a bag (an MCAP file or a rosbag2 folder of them) completely with two independent
 readers, from its embedded schemas only: rosbags (empty typestore) and mcap +
-mcap-ros2-support. Prints one JSON object."""
+mcap-ros2-support; lists each MCAP file's metadata records. Prints one JSON object."""
 import json
 import sys
 from pathlib import Path
@@ -28,7 +28,13 @@ def main():
         files = [bag / Path(p).name for p in info["relative_file_paths"]]
     else:
         files = [bag]
+    out["mcap_metadata"] = []
     for path in files:
+        with open(path, "rb") as f:
+            out["mcap_metadata"].extend(
+                {"file": Path(path).name, "name": m.name, "metadata": dict(m.metadata)}
+                for m in make_reader(f).iter_metadata()
+            )
         with open(path, "rb") as f:
             rd = make_reader(f, validate_crcs=True, decoder_factories=[DecoderFactory()])
             for schema, channel, _message, msg in rd.iter_decoded_messages():
