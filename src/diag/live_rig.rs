@@ -344,20 +344,27 @@ impl<S: Clone + Eq + std::hash::Hash> LiveRig<S> {
         })
     }
 
-    /// The channels' newest windows compared into the rig's alarm and /diagnostics.
+    /// The channels' newest windows compared into the rig's alarm and /diagnostics. A
+    /// sensor whose newest window is more than [`WAIT_ROUNDS`] hops older than the newest
+    /// of any (its stream stopped) is left out of the comparison, and its status says STALE.
     fn rig_alarm(
         &mut self,
         events: &mut Vec<RigEvent>,
     ) -> Option<(BearingAlarm, DiagnosticArray, bool, Vec<Finding>)> {
+        let newest = self
+            .channels
+            .iter()
+            .filter_map(|c| c.latest.as_ref())
+            .max_by(|a, b| a.t_end_s.total_cmp(&b.t_end_s))?;
+        let newest_t = newest.t_end_s;
+        let newest = newest.alarm.clone();
+        let late = WAIT_ROUNDS as f64 * self.opts.window.hop_s() + 1e-6;
+        let is_stale = |l: &Latest| newest_t - l.t_end_s > late;
         let with: Vec<&Channel<S>> = self
             .channels
             .iter()
-            .filter(|c| c.latest.is_some())
+            .filter(|c| c.latest.as_ref().is_some_and(|l| !is_stale(l)))
             .collect();
-        let newest = with
-            .iter()
-            .filter_map(|c| c.latest.as_ref())
-            .max_by_key(|l| l.alarm.window_first_sample_index)?;
         let compared: Vec<ChannelAnalysis<'_>> = with
             .iter()
             .filter_map(|c| {
@@ -406,7 +413,7 @@ impl<S: Clone + Eq + std::hash::Hash> LiveRig<S> {
                 (self.monitor.feed_verdict(Verdict::Good, &i, &reason), None)
             }
         };
-        let mut alarm = newest.alarm.clone();
+        let mut alarm = newest;
         alarm.level = st.verdict.alarm_level();
         alarm.verdict = st.verdict.as_str().into();
         alarm.fault_class = st.verdict.class().as_str().into();
@@ -426,16 +433,28 @@ impl<S: Clone + Eq + std::hash::Hash> LiveRig<S> {
                 event: DiagEvent::Alarm {
                     verdict: st.verdict,
                     level: alarm.level,
-                    t_s: newest.t_end_s,
+                    t_s: newest_t,
                     reason: st.message.clone(),
                 },
             });
         }
         let diagnostics = DiagnosticArray {
             header: alarm.header.clone(),
-            status: with
+            status: self
+                .channels
                 .iter()
-                .filter_map(|c| c.latest.as_ref().map(|l| l.status.clone()))
+                .filter_map(|c| {
+                    let l = c.latest.as_ref()?;
+                    let mut st = l.status.clone();
+                    if is_stale(l) {
+                        st.level = DiagnosticStatus::STALE;
+                        st.message = format!(
+                            "stale: no window since t = {:.1} s (newest {newest_t:.1} s); last: {}",
+                            l.t_end_s, st.message
+                        );
+                    }
+                    Some(st)
+                })
                 .collect(),
         };
         Some((alarm, diagnostics, st.changed, findings))
@@ -608,6 +627,43 @@ mod tests {
             assert_eq!(alarm.bearing, 2, "{}", alarm.message);
         }
         assert!(outs[1].alarm_changed);
+    }
+
+    /// A sensor whose stream stops after 3 s: its last window leaves the comparison once it
+    /// is more than three hops old, and its status says STALE instead of its old verdict.
+    #[test]
+    fn a_sensor_that_stops_goes_stale() {
+        let rec = four_housings(FaultKind::None, 1, 7215, 8.0);
+        let mut r = rig(None);
+        r.on_state(&rec.state);
+        let mut outs = Vec::new();
+        for (k, (t, accel)) in rec.blocks.iter().enumerate() {
+            r.on_tacho(t);
+            for (c, a) in accel.iter().enumerate() {
+                if c != 3 || k < 30 {
+                    r.on_accel(c, 1, a);
+                }
+            }
+            outs.extend(r.poll());
+        }
+        // windows end at 3..8 s; bearing3's last one at 3 s is stale from 7 s on
+        let levels: Vec<u8> = outs
+            .iter()
+            .map(|o| o.alarm.as_ref().map_or(99, |(_, d)| d.status[3].level))
+            .collect();
+        assert_eq!(levels.len(), 6, "{levels:?}");
+        assert!(levels[..4].iter().all(|&l| l == 0), "{levels:?}");
+        assert!(
+            levels[4..].iter().all(|&l| l == DiagnosticStatus::STALE),
+            "{levels:?}"
+        );
+        let (alarm, d) = outs[5].alarm.as_ref().unwrap_or_else(|| panic!("compared"));
+        assert!(
+            d.status[3].message.starts_with("stale"),
+            "{}",
+            d.status[3].message
+        );
+        assert_eq!(alarm.verdict, "good", "{}", alarm.message);
     }
 
     #[test]

@@ -148,6 +148,14 @@ pub struct DiagnosticStatus {
     pub values: Vec<KeyValue>,
 }
 
+impl DiagnosticStatus {
+    pub const OK: u8 = 0;
+    pub const WARN: u8 = 1;
+    pub const ERROR: u8 = 2;
+    /// the component's information is out of date
+    pub const STALE: u8 = 3;
+}
+
 /// diagnostic_msgs/DiagnosticArray
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 pub struct DiagnosticArray {
