@@ -727,17 +727,16 @@ impl Model {
             let z = b.geometry.balls as usize;
             let (mut fx, mut fy) = (0.0, 0.0);
             // a bearing carries at most a few faults; the deepest at a ball's angle counts
-            let fault = self
-                .faults
-                .iter()
-                .find(|(fb, _)| *fb == bi)
-                .map(|(_, fault)| (fault, fault.at(&b.geometry, t, shaft)));
-            let second = self
+            let mut on_this = self
                 .faults
                 .iter()
                 .filter(|(fb, _)| *fb == bi)
-                .nth(1)
                 .map(|(_, fault)| (fault, fault.at(&b.geometry, t, shaft)));
+            let fault = on_this.next();
+            let second = on_this.next();
+            // a third and further faults on one bearing are rare: kept apart, so the common
+            // cases allocate nothing
+            let more: Vec<_> = on_this.collect();
             let (cs, sn) = (&balls.cos[idx..idx + z], &balls.sin[idx..idx + z]);
             let kb = b.hertz_n_per_m1_5;
             match &fault {
@@ -746,6 +745,9 @@ impl Model {
                         let mut depth = fault.depth(now, balls.phi[idx + j]);
                         if let Some((f2, n2)) = &second {
                             depth = depth.max(f2.depth(n2, balls.phi[idx + j]));
+                        }
+                        for (f, n) in &more {
+                            depth = depth.max(f.depth(n, balls.phi[idx + j]));
                         }
                         let delta = dx * cs[j] + dy * sn[j] - b.clearance_m - depth;
                         let fj = hertz_force(kb, delta);
@@ -900,6 +902,53 @@ mod tests {
         assert_eq!(count(DofKind::Torsion), 8);
         assert_eq!(count(DofKind::CasingMode), 2);
         assert_eq!(count(DofKind::X) + count(DofKind::Y), 24);
+    }
+
+    /// Three spalls on one bearing: a ball over the third one sees its depth (every fault
+    /// on a bearing counts, not only the first two).
+    #[test]
+    fn every_fault_on_a_bearing_counts() {
+        use crate::config::FaultKind;
+        let spall = |deg: f64| {
+            let mut f = RigConfig::default().fault;
+            f.kind = FaultKind::OuterLocalized;
+            f.bearing = 1;
+            f.position_deg = deg;
+            f
+        };
+        let with = |positions: &[f64]| {
+            let mut cfg = RigConfig::default();
+            cfg.fault = spall(positions[0]);
+            cfg.faults = positions[1..].iter().map(|&d| spall(d)).collect();
+            Model::from_config(&cfg)
+        };
+        let force_at = |m: &Model, ball_deg: f64| {
+            let mut balls = m.new_ball_angles();
+            let slip = vec![0.0; balls.phi.len()];
+            m.ball_angles(0.5, &slip, &mut balls);
+            // every ball of bearing 1 at one angle, the shaft pressed towards it
+            let z = m.bearings[1].geometry.balls as usize;
+            let a = ball_deg.to_radians();
+            for j in z..2 * z {
+                (balls.phi[j], balls.cos[j], balls.sin[j]) = (a, a.cos(), a.sin());
+            }
+            let layout = m.force_layout();
+            let mut y = vec![0.0; layout.observations.len()];
+            let o = ForceLayout::bearing(1);
+            (y[o], y[o + 1]) = (50e-6 * a.cos(), 50e-6 * a.sin());
+            let mut u = vec![0.0; layout.inputs.len()];
+            m.channel_forces(0.5, &y, &balls, &mut u);
+            u[o].hypot(u[o + 1])
+        };
+        // a ball 0.5 deg into the spall at 200 deg (the spall spans about 2 deg)
+        let three = force_at(&with(&[20.0, 110.0, 200.0]), 200.5);
+        let only_third = force_at(&with(&[200.0]), 200.5);
+        let first_two = force_at(&with(&[20.0, 110.0]), 200.5);
+        assert_eq!(three, only_third);
+        assert!(
+            three < first_two,
+            "{three} vs {first_two}: the ball drops into the spall"
+        );
     }
 
     #[test]
