@@ -123,7 +123,8 @@ fn ramp_profile(u: f64, lo: f64, hi: f64) -> f64 {
     } else if u > 1.0 - hi {
         (1.0 - u) / hi
     } else {
-        1.0
+        // the flat middle: what the cosine gives at w = 1, exactly, without computing it
+        return 1.0;
     };
     // smooth in value and slope: half a cosine from 0 to 1
     0.5 * (1.0 - (PI * w).cos())
