@@ -917,10 +917,11 @@ mod tests {
             f
         };
         let with = |positions: &[f64]| {
-            let mut cfg = RigConfig::default();
-            cfg.fault = spall(positions[0]);
-            cfg.faults = positions[1..].iter().map(|&d| spall(d)).collect();
-            Model::from_config(&cfg)
+            Model::from_config(&RigConfig {
+                fault: spall(positions[0]),
+                faults: positions[1..].iter().map(|&d| spall(d)).collect(),
+                ..Default::default()
+            })
         };
         let force_at = |m: &Model, ball_deg: f64| {
             let mut balls = m.new_ball_angles();
