@@ -164,12 +164,30 @@ fn a_jazzy_node_sees_the_simulator_and_the_diagnosis_as_ros_2_nodes() {
         .find(|e| e["node"] == "/rig/rigsim_sim")
         .expect("the state writer");
     assert_eq!(state["durability"], "TRANSIENT_LOCAL");
-    // Jazzy's own endpoint for the type announces the hash rigsim computes
+    // Jazzy's own endpoint for the type announces the hash rigsim computes, and rigsim's
+    // endpoints announce it too (not INVALID): writers and readers of both nodes
     let mine = ends("/rig/accel")
         .into_iter()
         .find(|e| e["node"] == "/jazzy_peer")
         .expect("the peer's reader");
     assert_eq!(mine["hash"], AccelBlock::type_hash().unwrap().as_str());
+    for (t, hash) in [
+        ("/rig/accel", AccelBlock::type_hash()),
+        ("/rig/tacho", TachoBlock::type_hash()),
+        ("/rig/state", RigState::type_hash()),
+        ("/rig/alarm", BearingAlarm::type_hash()),
+        ("/rig/sc_slice", SpectralSlice::type_hash()),
+    ] {
+        let hash = hash.unwrap();
+        let ours: Vec<_> = ends(t)
+            .into_iter()
+            .filter(|e| e["node"] == "/rig/rigsim_sim" || e["node"] == "/rig/rigsim_diag")
+            .collect();
+        assert!(!ours.is_empty(), "{t}: {g}");
+        for e in ours {
+            assert_eq!(e["hash"], hash.as_str(), "{t}: {e}");
+        }
+    }
 }
 
 #[test]

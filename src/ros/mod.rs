@@ -153,7 +153,10 @@ pub fn topic<T: RosMessage>(
     };
     let n = Name::new(ns, base).map_err(|e| RosError::Name(format!("{name}: {e:?}")))?;
     let (pkg, ty) = package_and_name::<T>();
-    node.create_topic(&n, MessageTypeName::new(pkg, ty), qos)
+    let type_name = MessageTypeName::new(pkg, ty);
+    // the endpoints announce the type's hash, as a Jazzy node's do
+    let hash = T::type_hash().map_err(|e| RosError::Dds(format!("topic {name}: {e}")))?;
+    node.create_topic_with_type_hash(&n, type_name, qos, &hash)
         .map_err(|e| RosError::Dds(format!("topic {name}: {e:?}")))
 }
 

@@ -113,7 +113,7 @@ def main():
             graph["nodes"] = sorted(f"{n_ns.rstrip('/')}/{n}" for n, n_ns in node.get_node_names_and_namespaces())
             graph["topics"] = {t: types for t, types in node.get_topic_names_and_types()}
             graph["endpoints"] = {}
-            for t in [f"{ns}/accel", f"{ns}/tacho", f"{ns}/state", "/clock"]:
+            for t in [f"{ns}/accel", f"{ns}/tacho", f"{ns}/state", f"{ns}/alarm", f"{ns}/sc_slice", "/clock"]:
                 graph["endpoints"][t] = [
                     {
                         "node": f"{i.node_namespace.rstrip('/')}/{i.node_name}",
