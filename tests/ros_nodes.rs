@@ -75,8 +75,23 @@ fn good_bearing_raises_no_alarm_and_faults_raise_the_right_one() {
         );
         let a = alarms(&ev);
         assert!(!a.is_empty(), "{kind}: no alarm; {err}");
-        let (v, t) = &a[0];
-        assert_eq!(v, kind, "{a:?}");
+        // the first alarm is an inner-race fault after the onset. Windows that straddle a
+        // spall's onset hold its impulses over a part only: the first one or two may show
+        // the race's shaft-rate cyclostationarity (inner-extended) before the impulsiveness
+        // (which window falls where depends on the diag's pace, so either is seen)
+        assert!(
+            a[0].0.starts_with("inner-") && a[0].1 > 8.0,
+            "{kind}: {a:?}"
+        );
+        assert!(
+            a.iter().all(|(v, _)| v.starts_with("inner-")),
+            "{kind}: {a:?}"
+        );
+        let (_, t) = a
+            .iter()
+            .find(|(v, _)| v == kind)
+            .unwrap_or_else(|| panic!("{kind} never alarmed: {a:?}"));
+        assert_eq!(a.last().map(|x| x.0.as_str()), Some(kind), "{a:?}");
         let delay = t - 8.0;
         eprintln!("{kind}: alarm {delay:.1} s after the onset");
         // a 5 s window must be mostly faulty and the verdict must repeat once: <= 9 s
