@@ -112,6 +112,16 @@ pub enum SensorLocation {
     Casing,
 }
 
+impl SensorLocation {
+    /// The bearing whose housing carries the sensor (None: the casing).
+    pub fn bearing(&self) -> Option<usize> {
+        match self {
+            SensorLocation::Bearing(b) => Some(*b),
+            SensorLocation::Casing => None,
+        }
+    }
+}
+
 /// What a sensor's name may be (it names a topic).
 pub const SENSOR_NAME_RULE: &str = "must start with a lower-case letter and hold only a-z, 0-9 and '_' (it names a topic), at most 64 characters";
 

@@ -567,6 +567,9 @@ fn run(cli: Cli) -> Result<()> {
                 {
                     eprintln!("rigsim diag: ALARM {verdict} at t = {t_s:.1} s: {reason}");
                 }
+                if let rigsim::ros::diag::DiagEvent::SensorsIgnored { reason, .. } = &e.event {
+                    eprintln!("rigsim diag: not analysed: {reason}");
+                }
             })?;
             eprintln!("rigsim diag: received {received} samples");
             if let Some(cpu) = rigsim::ros::process_cpu_s() {

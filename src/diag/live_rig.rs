@@ -6,7 +6,7 @@
 use super::findings::{ChannelAnalysis, Finding, localize};
 use super::live::{Baseline, DiagEvent, LiveDiagnosis, LiveOptions, Outputs};
 use super::{Indicators, Monitor, Thresholds, Verdict};
-use crate::config::{RigConfig, SensorLocation};
+use crate::config::RigConfig;
 use crate::dsp::DspError;
 use crate::msgs::{AccelBlock, BearingAlarm, DiagnosticArray, DiagnosticStatus, RigState};
 use crate::msgs::{SpectralSlice, TachoBlock};
@@ -57,13 +57,21 @@ struct Latest {
     alarm: BearingAlarm,
 }
 
+/// One sensor's outputs of a round: the newest hop of its residual (none on the angle-domain
+/// path) and its spectral slice (none for a window that could not be analysed).
+#[derive(Debug)]
+pub struct SensorOutputs {
+    pub channel: usize,
+    pub residual: Option<AccelBlock>,
+    pub slice: Option<SpectralSlice>,
+}
+
 /// What one round of analyses produced.
 #[derive(Debug)]
 pub struct RigOutputs {
     pub events: Vec<RigEvent>,
-    /// (sensor's channel, block): the newest hop of each analysed sensor's residual
-    pub residuals: Vec<(usize, AccelBlock)>,
-    pub slices: Vec<(usize, SpectralSlice)>,
+    /// what each sensor analysed in this round publishes on its own topics
+    pub sensors: Vec<SensorOutputs>,
     /// the rig's alarm: the most severe finding over every channel, with hysteresis, and
     /// /diagnostics with one status per analysed sensor, in channel order. None while a
     /// sensor has not had its first window analysed yet (its stream started later), for
@@ -88,15 +96,9 @@ pub struct LiveRig<S> {
     config: Option<RigConfig>,
     state_seen: bool,
     said_missing: bool,
+    said_over: bool,
     /// rounds the alarm has waited for a sensor's first window
     waited: u32,
-}
-
-fn bearing_of(location: &SensorLocation) -> Option<usize> {
-    match location {
-        SensorLocation::Bearing(b) => Some(*b),
-        _ => None,
-    }
 }
 
 impl<S: Clone + Eq + std::hash::Hash> LiveRig<S> {
@@ -114,6 +116,7 @@ impl<S: Clone + Eq + std::hash::Hash> LiveRig<S> {
             config: None,
             state_seen: false,
             said_missing: false,
+            said_over: false,
             waited: 0,
         };
         if rig.only.is_none() {
@@ -169,7 +172,7 @@ impl<S: Clone + Eq + std::hash::Hash> LiveRig<S> {
             && c.stream.name != s.name
         {
             c.stream.name = s.name.clone();
-            c.bearing = bearing_of(&s.location);
+            c.bearing = s.location.bearing();
             c.diag.set_sensor(&s.name, c.bearing);
         }
         for c in &mut self.channels {
@@ -211,14 +214,14 @@ impl<S: Clone + Eq + std::hash::Hash> LiveRig<S> {
                 over.push(s.name.clone());
                 continue;
             }
-            self.add(k, &s.name, bearing_of(&s.location));
+            self.add(k, &s.name, s.location.bearing());
             if let Some(c) = self.channels.last() {
                 new.push(c.stream.clone());
             }
         }
         self.channels.sort_by_key(|c| c.stream.channel);
-        if !over.is_empty() && !self.said_missing {
-            self.said_missing = true;
+        if !over.is_empty() && !self.said_over {
+            self.said_over = true;
             events.push(RigEvent {
                 sensor: None,
                 component: None,
@@ -275,7 +278,7 @@ impl<S: Clone + Eq + std::hash::Hash> LiveRig<S> {
     /// Analyses the next window of every sensor that has one; None when none had.
     pub fn poll(&mut self) -> Option<RigOutputs> {
         let mut events = Vec::new();
-        let (mut residuals, mut slices, mut skipped) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut sensors, mut skipped) = (Vec::new(), Vec::new());
         let mut any = false;
         for c in &mut self.channels {
             let Some(r) = c.diag.poll() else { continue };
@@ -309,8 +312,11 @@ impl<S: Clone + Eq + std::hash::Hash> LiveRig<S> {
                         event,
                     }),
             );
-            residuals.extend(o.residual.map(|r| (c.stream.channel, r)));
-            slices.extend(o.slice.map(|s| (c.stream.channel, s)));
+            sensors.push(SensorOutputs {
+                channel: c.stream.channel,
+                residual: o.residual,
+                slice: o.slice,
+            });
             let status = o.diagnostics.status.into_iter().next().unwrap_or_default();
             c.latest = Some(Latest {
                 t_end_s,
@@ -335,8 +341,7 @@ impl<S: Clone + Eq + std::hash::Hash> LiveRig<S> {
         };
         Some(RigOutputs {
             events,
-            residuals,
-            slices,
+            sensors,
             alarm,
             alarm_changed,
             findings,
@@ -515,11 +520,22 @@ mod tests {
 
     /// Feeds every block of every sensor the rig subscribed to; returns each round's outputs.
     fn feed(r: &mut LiveRig<u8>, rec: &Recorded) -> Vec<RigOutputs> {
+        feed_where(r, rec, |_, _| true)
+    }
+
+    /// [`feed`] of the blocks `arrives(block, channel)` lets through (the tacho always).
+    fn feed_where(
+        r: &mut LiveRig<u8>,
+        rec: &Recorded,
+        arrives: impl Fn(usize, usize) -> bool,
+    ) -> Vec<RigOutputs> {
         let mut outs = Vec::new();
-        for (t, accel) in &rec.blocks {
+        for (k, (t, accel)) in rec.blocks.iter().enumerate() {
             r.on_tacho(t);
-            for (k, a) in accel.iter().enumerate() {
-                r.on_accel(k, 1, a);
+            for (c, a) in accel.iter().enumerate() {
+                if arrives(k, c) {
+                    r.on_accel(c, 1, a);
+                }
             }
             outs.extend(r.poll());
         }
@@ -568,7 +584,8 @@ mod tests {
                 "{}",
                 alarm.message
             );
-            assert_eq!(o.residuals.len(), 4);
+            assert!(o.sensors.iter().all(|x| x.residual.is_some()));
+            assert_eq!(o.sensors.len(), 4);
             assert_eq!(o.findings.len(), 1, "{:?}", o.findings);
         }
         let alarms: Vec<&RigEvent> = outs
@@ -603,21 +620,16 @@ mod tests {
         let rec = four_housings(FaultKind::InnerLocalized, 2, 7214, 5.0);
         let mut r = rig(None);
         r.on_state(&rec.state);
-        let mut outs = Vec::new();
-        for (k, (t, accel)) in rec.blocks.iter().enumerate() {
-            r.on_tacho(t);
-            for (c, a) in accel.iter().enumerate() {
-                if c == 0 || k >= 10 {
-                    r.on_accel(c, 1, a);
-                }
-            }
-            outs.extend(r.poll());
-        }
+        let outs = feed_where(&mut r, &rec, |k, c| c == 0 || k >= 10);
         // windows of the first sensor end at 3, 4 and 5 s, the others' at 4 and 5 s
         assert_eq!(outs.len(), 3);
         assert!(outs[0].alarm.is_none() && !outs[0].alarm_changed);
         assert_eq!(
-            outs[0].residuals.len(),
+            outs[0]
+                .sensors
+                .iter()
+                .filter(|x| x.residual.is_some())
+                .count(),
             1,
             "the first sensor's outputs still go out"
         );
@@ -636,16 +648,7 @@ mod tests {
         let rec = four_housings(FaultKind::None, 1, 7215, 8.0);
         let mut r = rig(None);
         r.on_state(&rec.state);
-        let mut outs = Vec::new();
-        for (k, (t, accel)) in rec.blocks.iter().enumerate() {
-            r.on_tacho(t);
-            for (c, a) in accel.iter().enumerate() {
-                if c != 3 || k < 30 {
-                    r.on_accel(c, 1, a);
-                }
-            }
-            outs.extend(r.poll());
-        }
+        let outs = feed_where(&mut r, &rec, |k, c| c != 3 || k < 30);
         // windows end at 3..8 s; bearing3's last one at 3 s is stale from 7 s on
         let levels: Vec<u8> = outs
             .iter()

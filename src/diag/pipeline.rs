@@ -371,10 +371,7 @@ pub fn diagnose_with(
         .filter_map(|(c, a)| {
             a.as_ref().map(|analysis| ChannelAnalysis {
                 sensor: &c.name,
-                bearing: match c.location {
-                    Some(SensorLocation::Bearing(b)) => Some(b),
-                    _ => None,
-                },
+                bearing: c.location.and_then(|l| l.bearing()),
                 findings: &analysis.findings,
                 indicators: &analysis.indicators,
             })

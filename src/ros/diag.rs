@@ -354,27 +354,24 @@ pub fn run(
                 }
                 events(e);
             }
-            for (channel, r) in o.residuals {
-                let Some(p) = ports.iter().find(|p| p.channel == channel) else {
+            // each sensor's residual and slice: recorded, then published on its topics
+            for out in o.sensors {
+                let Some(p) = ports.iter().find(|p| p.channel == out.channel) else {
                     continue;
                 };
-                if let Some(rec) = recorder.as_mut()
-                    && let Some((c, _)) = rec.of(channel)
-                {
-                    rec.write(c, r.header.stamp, &r)?;
+                let channels = recorder.as_ref().and_then(|r| r.of(out.channel));
+                if let Some(r) = out.residual {
+                    if let (Some(rec), Some((c, _))) = (recorder.as_mut(), channels) {
+                        rec.write(c, r.header.stamp, &r)?;
+                    }
+                    published(p.residual.publish(r), &p.topics.0)?;
                 }
-                published(p.residual.publish(r), &p.topics.0)?;
-            }
-            for (channel, sl) in o.slices {
-                let Some(p) = ports.iter().find(|p| p.channel == channel) else {
-                    continue;
-                };
-                if let Some(rec) = recorder.as_mut()
-                    && let Some((_, c)) = rec.of(channel)
-                {
-                    rec.write(c, sl.header.stamp, &sl)?;
+                if let Some(sl) = out.slice {
+                    if let (Some(rec), Some((_, c))) = (recorder.as_mut(), channels) {
+                        rec.write(c, sl.header.stamp, &sl)?;
+                    }
+                    published(p.slice.publish(sl), &p.topics.1)?;
                 }
-                published(p.slice.publish(sl), &p.topics.1)?;
             }
             let Some((alarm, diagnostics)) = o.alarm else {
                 continue;
