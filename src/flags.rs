@@ -75,6 +75,14 @@ pub fn wait_seconds(s: &str) -> Result<f64, String> {
     }
 }
 
+/// How many subscribers to wait for: 1 to 64.
+pub fn subscriber_count(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(v) if (1..=64).contains(&v) => Ok(v),
+        _ => Err(format!("`{s}`: a whole number of subscribers from 1 to 64")),
+    }
+}
+
 /// A time offset into a stream or bag, seconds: finite, >= 0.
 pub fn offset_seconds(s: &str) -> Result<f64, String> {
     match s.parse::<f64>() {
@@ -131,6 +139,8 @@ mod tests {
         assert_eq!(seconds("1e-9"), Ok(1e-9));
         assert!(wait_seconds("1e300").is_err());
         assert!(offset_seconds("-1").is_err());
+        assert_eq!(subscriber_count("2"), Ok(2));
+        assert!(subscriber_count("0").is_err() && subscriber_count("65").is_err());
         assert_eq!(domain_id("232"), Ok(232));
         assert!(domain_id("300").is_err() && domain_id("-1").is_err());
         assert_eq!(seed("9223372036854775807"), Ok(i64::MAX as u64));

@@ -76,9 +76,8 @@ enum Command {
         /// Skip the first S seconds (must be before the end of the bag).
         #[arg(long, default_value_t = 0.0, value_parser = flags::offset_seconds)]
         start: f64,
-        /// Wait up to S seconds (at most 86400) for a first accel subscriber before starting.
-        #[arg(long, value_name = "S", value_parser = flags::wait_seconds)]
-        wait_for_subscriber: Option<f64>,
+        #[command(flatten)]
+        wait: WaitArgs,
     },
     /// Print or check configuration files.
     Config {
@@ -201,9 +200,29 @@ struct SimArgs {
     force: bool,
     #[command(flatten)]
     layout: FolderArgs,
-    /// Wait up to S seconds (at most 86400) for a first accel subscriber before starting.
+    #[command(flatten)]
+    wait: WaitArgs,
+}
+
+#[derive(Args)]
+struct WaitArgs {
+    /// Wait up to S seconds (at most 86400) for accel subscribers before starting.
     #[arg(long, value_name = "S", value_parser = flags::wait_seconds)]
     wait_for_subscriber: Option<f64>,
+    /// With --wait-for-subscriber: how many accel subscribers to wait for (1 to 64), e.g. a
+    /// diag node and a recorder that both want the first block.
+    #[arg(long, value_name = "N", default_value_t = 1, value_parser = flags::subscriber_count, requires = "wait_for_subscriber")]
+    subscribers: usize,
+}
+
+impl WaitArgs {
+    fn options(&self) -> Option<rigsim::ros::ReaderWait> {
+        self.wait_for_subscriber
+            .map(|wait_s| rigsim::ros::ReaderWait {
+                wait_s,
+                readers: self.subscribers,
+            })
+    }
 }
 
 #[derive(Args)]
@@ -447,7 +466,10 @@ fn run(cli: Cli) -> Result<()> {
                 record_folder: None,
                 force: false,
                 ros: rigsim::ros::RosOptions::new("rigsim_sim"),
-                wait_for_subscriber_s: Some(5.0),
+                wait_for_subscriber: Some(rigsim::ros::ReaderWait {
+                    wait_s: 5.0,
+                    readers: 1,
+                }),
             };
             eprintln!(
                 "rigsim demo: {seconds} s of the UNSW rig, extended inner-race fault from t = {onset:.1} s; publishing on /rig/*, recording {}",
@@ -486,7 +508,7 @@ fn run(cli: Cli) -> Result<()> {
                 record_folder: a.layout.split(),
                 force: a.force,
                 ros: a.ros.options("rigsim_sim")?,
-                wait_for_subscriber_s: a.wait_for_subscriber,
+                wait_for_subscriber: a.wait.options(),
             };
             let wall = std::time::Instant::now();
             let s = rigsim::ros::sim::run(&cfg, &opts, &stop)?;
@@ -524,7 +546,7 @@ fn run(cli: Cli) -> Result<()> {
             rate,
             looped,
             start,
-            wait_for_subscriber,
+            wait,
         } => {
             let stop = install_stop()?;
             let opts = rigsim::ros::replay::ReplayOptions {
@@ -532,7 +554,7 @@ fn run(cli: Cli) -> Result<()> {
                 looped,
                 start_s: start,
                 ros: ros.options("rigsim_replay")?,
-                wait_for_subscriber_s: wait_for_subscriber,
+                wait_for_subscriber: wait.options(),
             };
             let n = rigsim::ros::replay::run(&bag, &opts, &stop)?;
             eprintln!("rigsim replay: published {n} blocks from {}", bag.display());

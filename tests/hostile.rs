@@ -82,6 +82,11 @@ fn values_outside_their_rules_are_refused_by_name_without_a_panic() {
             &["1e300", "86400"],
         ),
         (
+            &["sim", "--wait-for-subscriber", "5", "--subscribers", "0"],
+            &["`0`", "1 to 64"],
+        ),
+        (&["sim", "--subscribers", "2"], &["--wait-for-subscriber"]),
+        (
             &["sim", "--split-seconds", "1", "--seconds", "1"],
             &["--split-seconds", "--record"],
         ),

@@ -367,7 +367,8 @@ fn four_sensors_stream_live_and_diag_reports_each() {
     let script = format!(
         "{py} {sub} {topics} 16 > {p} & P=$!; \
          {b} diag --window 3 --hysteresis 1 --idle-timeout 4 --record {r} --force > {e} & D=$!; \
-         {b} sim --config {c} --seconds 8 --wait-for-subscriber 10 >/dev/null; wait $P; wait $D",
+         {b} sim --config {c} --seconds 8 --wait-for-subscriber 10 --subscribers 2 >/dev/null; \
+         wait $P; wait $D",
         py = python().display(),
         sub = root().join("tests/py/cyclone_sub.py").display(),
         p = peer.display(),

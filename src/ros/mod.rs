@@ -182,14 +182,22 @@ pub struct PublishError {
     pub message: String,
 }
 
-/// Waits up to `wait_s` seconds (until `stop`) for a first accel reader (`accel_readers`
-/// counts them), then up to a second more for a tacho reader (a node that takes both
-/// creates them one after the other; one that takes only accel is not held up long), then
-/// a little longer so the readers' discovery settles before the first message.
+/// When a publishing node starts: after `wait_s` seconds at most (until `stop`) for
+/// `readers` accel readers (`accel_readers` counts them), then up to a second more for
+/// `others_ready` (the tacho reader and the other sensors' topics: a node that takes them
+/// creates its readers one after the other; one that takes only accel is not held up long),
+/// then a little longer so the readers' discovery settles before the first message.
+#[derive(Debug, Clone, Copy)]
+pub struct ReaderWait {
+    pub wait_s: f64,
+    /// accel readers to wait for (several peers each want the first block)
+    pub readers: usize,
+}
+
 pub fn wait_for_readers(
+    wait: ReaderWait,
     accel_readers: &dyn Fn() -> usize,
-    tacho_readers: &dyn Fn() -> usize,
-    wait_s: f64,
+    others_ready: &dyn Fn() -> bool,
     stop: &crate::stop::Stop,
 ) {
     let now = std::time::Instant::now;
@@ -198,14 +206,12 @@ pub fn wait_for_readers(
             .ok()
             .and_then(|d| now().checked_add(d))
     };
-    let until = deadline(wait_s);
-    while accel_readers() == 0
-        && until.is_none_or(|u| now() < u)
-        && !stop.sleep(Duration::from_millis(20))
-    {}
-    if accel_readers() > 0 {
+    let enough = || accel_readers() >= wait.readers.max(1);
+    let until = deadline(wait.wait_s);
+    while !enough() && until.is_none_or(|u| now() < u) && !stop.sleep(Duration::from_millis(20)) {}
+    if enough() {
         let until = deadline(1.0);
-        while tacho_readers() == 0
+        while !others_ready()
             && until.is_none_or(|u| now() < u)
             && !stop.sleep(Duration::from_millis(20))
         {}

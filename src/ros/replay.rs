@@ -18,8 +18,8 @@ pub struct ReplayOptions {
     /// skip the first seconds of the recording
     pub start_s: f64,
     pub ros: RosOptions,
-    /// wait up to this long for a first accel reader before the first block
-    pub wait_for_subscriber_s: Option<f64>,
+    /// wait for accel readers before the first block
+    pub wait_for_subscriber: Option<super::ReaderWait>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -103,9 +103,10 @@ pub fn run(bag: &Path, opts: &ReplayOptions, stop: &Stop) -> Result<u64, ReplayE
     let pt = n.create_publisher::<TachoBlock>(&tt, None).map_err(dds)?;
     let ps = n.create_publisher::<RigState>(&ts, None).map_err(dds)?;
     spin(&mut n)?;
-    if let Some(w) = opts.wait_for_subscriber_s {
+    if let Some(w) = opts.wait_for_subscriber {
         // a reader of any sensor's topic counts
         super::wait_for_readers(
+            w,
             &|| {
                 pa.get_subscription_count(&n)
                     + others
@@ -113,8 +114,13 @@ pub fn run(bag: &Path, opts: &ReplayOptions, stop: &Stop) -> Result<u64, ReplayE
                         .map(|(_, p, _)| p.get_subscription_count(&n))
                         .sum::<usize>()
             },
-            &|| pt.get_subscription_count(&n),
-            w,
+            &|| {
+                pt.get_subscription_count(&n) > 0
+                    && pa.get_subscription_count(&n) > 0
+                    && others
+                        .iter()
+                        .all(|(_, p, _)| p.get_subscription_count(&n) > 0)
+            },
             stop,
         );
     }

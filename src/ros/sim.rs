@@ -27,8 +27,8 @@ pub struct SimOptions {
     pub record_folder: Option<crate::bag::folder::Split>,
     pub force: bool,
     pub ros: RosOptions,
-    /// wait up to this long for a first accel subscriber before starting
-    pub wait_for_subscriber_s: Option<f64>,
+    /// wait for accel subscribers before starting
+    pub wait_for_subscriber: Option<super::ReaderWait>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -221,11 +221,16 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
         None
     };
     spin(&mut n)?;
-    if let Some(w) = opts.wait_for_subscriber_s {
+    if let Some(w) = opts.wait_for_subscriber {
         super::wait_for_readers(
-            &|| p_accel[0].get_subscription_count(&n),
-            &|| p_tacho.get_subscription_count(&n),
             w,
+            &|| p_accel[0].get_subscription_count(&n),
+            &|| {
+                p_tacho.get_subscription_count(&n) > 0
+                    && p_accel[1..]
+                        .iter()
+                        .all(|p| p.get_subscription_count(&n) > 0)
+            },
             stop,
         );
     }
