@@ -65,6 +65,27 @@ fn colcon_hashes_equal_rigsims() {
     }
 }
 
+/// The stock types of the endpoints every node has through its client library (rosout,
+/// parameter events, clock, the parameter services) hash as Jazzy's own build of them.
+#[test]
+fn the_nodes_own_endpoint_types_hash_as_jazzys() {
+    let ours = rigsim::msgs::stock::endpoint_type_hashes().unwrap_or_else(|e| panic!("{e}"));
+    assert!(ours.len() >= 9, "{ours:?}");
+    for (name, h) in &ours {
+        // pkg/msg/Type -> share/pkg/msg/Type.json (and srv alike), which lists the hash of
+        // the type and of every type in it (a service's request and response among them)
+        let file = name
+            .trim_end_matches("_Request")
+            .trim_end_matches("_Response");
+        let v = read_json(&ros_ready().join("share").join(format!("{file}.json")));
+        let theirs = v["type_hashes"]
+            .as_array()
+            .and_then(|l| l.iter().find(|e| e["type_name"] == name.as_str()))
+            .unwrap_or_else(|| panic!("{file}.json lists no {name}"));
+        assert_eq!(theirs["hash_string"], h.as_str(), "{name}");
+    }
+}
+
 #[test]
 fn a_jazzy_node_sees_the_simulator_and_the_diagnosis_as_ros_2_nodes() {
     let out = scratch("live.json");
@@ -186,6 +207,56 @@ fn a_jazzy_node_sees_the_simulator_and_the_diagnosis_as_ros_2_nodes() {
         assert!(!ours.is_empty(), "{t}: {g}");
         for e in ours {
             assert_eq!(e["hash"], hash.as_str(), "{t}: {e}");
+        }
+    }
+    // and no endpoint of theirs is INVALID: not the ones the client library makes for
+    // itself (rosout, parameter events, clock), nor the parameter services' topics, whose
+    // hash is the service's
+    let stock = rigsim::msgs::stock::endpoint_type_hashes().unwrap_or_else(|e| panic!("{e}"));
+    let is_ours = |e: &Value| {
+        e["node"]
+            .as_str()
+            .is_some_and(|n| n.starts_with("/rig/rigsim"))
+    };
+    let mut checked = 0;
+    for (t, list) in g["endpoints"].as_object().expect("endpoints") {
+        for e in list.as_array().unwrap().iter().filter(|e| is_ours(e)) {
+            assert!(
+                e["hash"].as_str().is_some_and(|h| h.starts_with("RIHS01_")),
+                "{t}: {e}"
+            );
+            if let Some(h) = stock.get(e["type"].as_str().unwrap_or_default()) {
+                assert_eq!(e["hash"], h.as_str(), "{t}: {e}");
+                checked += 1;
+            }
+        }
+    }
+    assert!(
+        checked >= 4,
+        "rosout and parameter events of both nodes: {g}"
+    );
+    let services = g["services"].as_object().expect("services");
+    assert!(
+        services.len() >= 12,
+        "six parameter services of each node: {g}"
+    );
+    for (svc, list) in services {
+        let list = list.as_array().unwrap();
+        let ours: Vec<_> = list.iter().filter(|e| is_ours(e)).collect();
+        // the request reader and the reply writer (a Jazzy client's endpoints may be there
+        // too); each announces its message's hash, as the Jazzy client's do
+        assert_eq!(ours.len(), 2, "{svc}: {list:?}");
+        for e in list {
+            // the DDS name, pkg::srv::dds_::Type_Request_ (or _Response_)
+            let service = e["type"]
+                .as_str()
+                .unwrap_or_default()
+                .replace("::dds_::", "/")
+                .replace("::", "/")
+                .trim_end_matches('_')
+                .to_string();
+            let want = stock.get(&service).unwrap_or_else(|| panic!("{svc}: {e}"));
+            assert_eq!(e["hash"], want.as_str(), "{svc}: {e}");
         }
     }
 }

@@ -5,6 +5,7 @@
 //! definitions are embedded from the package, so the schema in a bag is the package's text;
 //! a test decodes encoded messages with a decoder driven only by that text.
 
+pub mod stock;
 pub mod type_hash;
 
 use byteorder::LittleEndian;

@@ -5,6 +5,9 @@
 //! type id, array capacity, string bound and nested type name) and those of every type it
 //! references, sorted by name; constants, comments and default values are not part of it.
 //!
+//! A service (`pkg/srv/Type`, what Jazzy announces on both of its topics) is described by
+//! its request, its response and the event message rosidl makes from them.
+//!
 //! ```
 //! use rigsim::msgs::type_hash::type_hash;
 //! let h = type_hash("builtin_interfaces/msg/Time", "int32 sec\nuint32 nanosec\n", &[])
@@ -48,7 +51,8 @@ fn primitive(t: &str) -> Option<u8> {
         "float32" => 10,
         "float64" => 11,
         "float128" => 12,
-        "char" => 13,
+        // a `.msg` char is an IDL uint8 (rosidl_adapter's mapping), not FieldType CHAR
+        "char" => 3,
         "wchar" => 14,
         "bool" => 15,
         "byte" => 16,
@@ -193,27 +197,109 @@ pub fn type_hash(
     dependencies: &[(&str, &str)],
 ) -> Result<String, TypeHashError> {
     let type_name = full_name(type_name, "");
+    let top = parse_fields(&type_name, definition)?;
+    hash_of(&type_name, top, BTreeMap::new(), dependencies)
+}
+
+/// The hashes of a service: its own, and those of its request and response messages
+/// (`pkg/srv/Type_Request`, `_Response`: what a Jazzy node announces on the request and
+/// the reply topic).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ServiceHashes {
+    pub service: String,
+    pub request: String,
+    pub response: String,
+}
+
+/// The RIHS01 hashes of the service `service_name` (`pkg/srv/Type`) with its `.srv`
+/// `definition` (request, `---`, response); `dependencies` as for [`type_hash`], with
+/// `service_msgs/ServiceEventInfo` and what it uses among them.
+pub fn service_type_hash(
+    service_name: &str,
+    definition: &str,
+    dependencies: &[(&str, &str)],
+) -> Result<ServiceHashes, TypeHashError> {
+    let mut parts = definition.split('\n');
+    let request: Vec<&str> = parts.by_ref().take_while(|l| l.trim() != "---").collect();
+    let response: Vec<&str> = parts.collect();
+    let nested = |name: &str, type_id: u8, capacity: u64, nested: String| Field {
+        name: name.into(),
+        type_id,
+        capacity,
+        string_capacity: 0,
+        nested_type_name: nested,
+    };
+    let (rq, rs, ev) = (
+        format!("{service_name}_Request"),
+        format!("{service_name}_Response"),
+        format!("{service_name}_Event"),
+    );
+    let mut own = BTreeMap::new();
+    own.insert(rq.clone(), parse_fields(&rq, &request.join("\n"))?);
+    own.insert(rs.clone(), parse_fields(&rs, &response.join("\n"))?);
+    own.insert(
+        ev.clone(),
+        vec![
+            nested(
+                "info",
+                NESTED,
+                0,
+                "service_msgs/msg/ServiceEventInfo".into(),
+            ),
+            nested("request", BOUNDED_SEQUENCE + NESTED, 1, rq.clone()),
+            nested("response", BOUNDED_SEQUENCE + NESTED, 1, rs.clone()),
+        ],
+    );
+    let part = |name: &str| {
+        let fields = own.get(name).cloned().unwrap_or_default();
+        hash_of(name, fields, BTreeMap::new(), dependencies)
+    };
+    let (request, response) = (part(&rq)?, part(&rs)?);
+    let top = vec![
+        nested("request_message", NESTED, 0, rq),
+        nested("response_message", NESTED, 0, rs),
+        nested("event_message", NESTED, 0, ev),
+    ];
+    Ok(ServiceHashes {
+        service: hash_of(service_name, top, own, dependencies)?,
+        request,
+        response,
+    })
+}
+
+/// The hash of `type_name` with fields `top`: the types it references are looked up in
+/// `own` (already parsed), then in `dependencies`.
+fn hash_of(
+    type_name: &str,
+    top: Vec<Field>,
+    own: BTreeMap<String, Vec<Field>>,
+    dependencies: &[(&str, &str)],
+) -> Result<String, TypeHashError> {
     let known: BTreeMap<String, &str> = dependencies
         .iter()
         .map(|(n, d)| (full_name(n, ""), *d))
         .collect();
-    let top = parse_fields(&type_name, definition)?;
     // every referenced type, once, by name (the order the hash wants)
     let mut referenced: BTreeMap<String, Vec<Field>> = BTreeMap::new();
     let mut pending: Vec<(String, String)> = top
         .iter()
         .filter(|f| !f.nested_type_name.is_empty())
-        .map(|f| (type_name.clone(), f.nested_type_name.clone()))
+        .map(|f| (type_name.to_string(), f.nested_type_name.clone()))
         .collect();
     while let Some((user, name)) = pending.pop() {
         if referenced.contains_key(&name) || name == type_name {
             continue;
         }
-        let def = known.get(&name).ok_or_else(|| TypeHashError::Missing {
-            type_name: user.clone(),
-            nested: name.clone(),
-        })?;
-        let fields = parse_fields(&name, def)?;
+        let fields = match own.get(&name) {
+            Some(f) => f.clone(),
+            None => {
+                let def = known.get(&name).ok_or_else(|| TypeHashError::Missing {
+                    type_name: user.clone(),
+                    nested: name.clone(),
+                })?;
+                parse_fields(&name, def)?
+            }
+        };
         pending.extend(
             fields
                 .iter()
@@ -228,7 +314,7 @@ pub fn type_hash(
         .collect();
     let text = format!(
         "{{\"type_description\": {}, \"referenced_type_descriptions\": [{}]}}",
-        json_description(&type_name, &top),
+        json_description(type_name, &top),
         refs.join(", ")
     );
     let digest = Sha256::digest(text.as_bytes());

@@ -75,7 +75,8 @@ pub fn localhost_only() -> bool {
 }
 
 /// A DDS context honouring ROS_DOMAIN_ID and the localhost-only settings (which
-/// ros2-client does not read itself).
+/// ros2-client does not read itself), whose own endpoints (rosout, parameter events and
+/// services, the clock subscription) announce their type hashes.
 pub fn context(opts: &RosOptions) -> Result<Context, RosError> {
     let domain = domain_id(opts.domain_id)?;
     let mut b = ros2_client::dds::rustdds::DomainParticipantBuilder::new(domain);
@@ -83,7 +84,10 @@ pub fn context(opts: &RosOptions) -> Result<Context, RosError> {
         b = b.with_only_networks([Ipv4Addr::LOCALHOST]);
     }
     let dp = b.build().map_err(|e| RosError::Dds(format!("{e:?}")))?;
-    Context::from_domain_participant(dp).map_err(|e| RosError::Dds(format!("{e:?}")))
+    let hashes = crate::msgs::stock::endpoint_type_hashes()
+        .map_err(|e| RosError::Dds(format!("the stock types' hashes: {e}")))?;
+    Context::from_domain_participant_with_type_hashes(dp, hashes)
+        .map_err(|e| RosError::Dds(format!("{e:?}")))
 }
 
 pub fn node(ctx: &Context, opts: &RosOptions) -> Result<Node, RosError> {

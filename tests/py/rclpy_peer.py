@@ -113,8 +113,9 @@ def main():
             graph["nodes"] = sorted(f"{n_ns.rstrip('/')}/{n}" for n, n_ns in node.get_node_names_and_namespaces())
             graph["topics"] = {t: types for t, types in node.get_topic_names_and_types()}
             graph["endpoints"] = {}
-            for t in [f"{ns}/accel", f"{ns}/tacho", f"{ns}/state", f"{ns}/alarm", f"{ns}/sc_slice", "/clock"]:
-                graph["endpoints"][t] = [
+
+            def endpoints(t, no_mangle=False):
+                return [
                     {
                         "node": f"{i.node_namespace.rstrip('/')}/{i.node_name}",
                         "type": i.topic_type,
@@ -122,8 +123,21 @@ def main():
                         "reliability": i.qos_profile.reliability.name,
                         "durability": i.qos_profile.durability.name,
                     }
-                    for i in node.get_publishers_info_by_topic(t) + node.get_subscriptions_info_by_topic(t)
+                    for i in node.get_publishers_info_by_topic(t, no_mangle)
+                    + node.get_subscriptions_info_by_topic(t, no_mangle)
                 ]
+
+            # every topic, and the DDS topics of every service of the rigsim nodes
+            for t in graph["topics"]:
+                graph["endpoints"][t] = endpoints(t)
+            graph["services"] = {}
+            for n, n_ns in node.get_node_names_and_namespaces():
+                if not n.startswith("rigsim"):
+                    continue
+                for svc, _ in node.get_service_names_and_types_by_node(n, n_ns):
+                    graph["services"][svc] = endpoints(f"rq{svc}Request", True) + endpoints(
+                        f"rr{svc}Reply", True
+                    )
     # a little longer for the latched state, the last alarms and /rosout
     t1 = time.time()
     while time.time() - t1 < 1.5:
