@@ -212,6 +212,16 @@ pub struct GearSection {
     pub ste_mesh_m: Vec<f64>,
     pub ste_pinion_runout_m: f64,
     pub ste_gear_runout_m: f64,
+    /// once-per-revolution amplitude modulation of the meshing by the pinion's and by the
+    /// gear's eccentricity, as a fraction (recordings made before these keys had none)
+    #[serde(default)]
+    pub ste_pinion_modulation: f64,
+    #[serde(default)]
+    pub ste_gear_modulation: f64,
+    /// rms tooth-to-tooth variation of the meshing's amplitude, as a fraction, drawn per
+    /// tooth of both gears from the seed
+    #[serde(default)]
+    pub ste_tooth_variation: f64,
     pub pinion_mass_kg: f64,
     pub gear_mass_kg: f64,
     pub pinion_inertia_kg_m2: f64,
@@ -659,6 +669,14 @@ impl RigConfig {
         }
         v.range("gear.ste_pinion_runout_m", g.ste_pinion_runout_m, 0.0, 1e-3);
         v.range("gear.ste_gear_runout_m", g.ste_gear_runout_m, 0.0, 1e-3);
+        // together at most half the meshing: the envelope stays positive
+        for (k, x) in [
+            ("gear.ste_pinion_modulation", g.ste_pinion_modulation),
+            ("gear.ste_gear_modulation", g.ste_gear_modulation),
+            ("gear.ste_tooth_variation", g.ste_tooth_variation),
+        ] {
+            v.range(k, x, 0.0, 0.15);
+        }
         v.range("gear.face_width_m", g.face_width_m, 1e-3, 1.0);
         v.range("gear.elastic_modulus_pa", g.elastic_modulus_pa, 1e9, 1e12);
         v.range("gear.poisson_ratio", g.poisson_ratio, 0.0, 0.49);

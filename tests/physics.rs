@@ -486,10 +486,62 @@ fn a_second_accelerometer_is_a_config_change_and_hears_its_own_bearing_best() {
         .orders()
         .at(shaft)
         .bpfi;
-    let r = |x: &[f64]| ses_peak_ratio(&ses_of(x, fs), fs, x.len(), bpfi, 1.0);
+    // +-0.5 Hz: the line's peak (slip smears its skirt over ~1 %), not the 7th shaft order
+    // 1.2 Hz below it, which the meshing's tooth-to-tooth variation puts in every envelope
+    let r = |x: &[f64]| ses_peak_ratio(&ses_of(x, fs), fs, x.len(), bpfi, 0.5);
     let (far, near) = (r(&b[0].1), r(&b[1].1));
     assert!(
         near > far && near > 10.0,
         "BPFI at bearing 1 {far}, at bearing 2 {near}"
     );
+}
+
+/// The meshing is modulated at the shaft rate (each gear's eccentricity and the
+/// tooth-to-tooth variation): the mesh harmonics at the sensor carry first-order sidebands
+/// clearly above the floor, at the level of a healthy gear's, and without the modulation
+/// they are nearly absent.
+#[test]
+fn the_mesh_harmonics_carry_shaft_rate_sidebands() {
+    let fs = 48_000.0;
+    let secs = 4.0;
+    let sidebands_db = |cfg: &RigConfig| -> Vec<f64> {
+        let (_, clean) = signal(cfg, secs);
+        let n = clean.len();
+        // one Hann segment of the whole record: bins of 0.25 Hz
+        let psd = rigsim::dsp::spectrum::welch_psd(&mut Plans::new(), &clean, fs, n);
+        // the strongest of +-2 bins (the speed control lets the lines wander a little)
+        let line = |f: f64| {
+            let i = (f * n as f64 / fs).round() as usize;
+            psd[i - 2..=i + 2].iter().cloned().fold(0.0, f64::max)
+        };
+        let (mesh, shaft) = (320.0, cfg.rig.shaft_speed_hz);
+        // the 1st, 2nd, 4th and 5th harmonics: the 3rd is weak at this sensor
+        [1.0, 2.0, 4.0, 5.0]
+            .iter()
+            .map(|h| {
+                let c = line(h * mesh);
+                let sb = 0.5 * (line(h * mesh - shaft) + line(h * mesh + shaft));
+                10.0 * (sb / c).log10()
+            })
+            .collect()
+    };
+    let cfg = config(FaultKind::None, 7301);
+    let mut flat = cfg.clone();
+    flat.gear.ste_pinion_modulation = 0.0;
+    flat.gear.ste_gear_modulation = 0.0;
+    flat.gear.ste_tooth_variation = 0.0;
+    let (on, off) = (sidebands_db(&cfg), sidebands_db(&flat));
+    for (h, (a, b)) in on.iter().zip(&off).enumerate() {
+        // -40..-15 dB: visible beside every harmonic (a good gear's sidebands are low but
+        // there, SER well below 1: Hanna et al. 2011); without modulation they sit 25 dB
+        // lower (the model's mesh alone gave -52..-86 dB)
+        assert!(
+            (-40.0..-15.0).contains(a),
+            "harmonic {h}: {a:.1} dB ({on:?})"
+        );
+        assert!(
+            *b < a - 15.0,
+            "harmonic {h}: {b:.1} dB without modulation ({off:?})"
+        );
+    }
 }

@@ -165,19 +165,84 @@ fn smooth_box(u: f64, width: f64, ramp: f64) -> f64 {
 }
 
 /// Static transmission error along the line of action, as a function of the pinion and
-/// gear angles.
+/// gear angles: the meshing (harmonics of the tooth pitch) under a shaft-rate envelope,
+/// plus each gear's runout.
+///
+/// The envelope,
+/// `1 + m_p cos(theta_p + phi_p) + m_g cos(theta_g + phi_g) + t_p(theta_p) + t_g(theta_g)`,
+/// holds the eccentricity of each gear (a once-per-revolution change of the
+/// working centre distance, so of the tooth load and deflection) and the tooth-to-tooth
+/// variation, a periodic spline through one zero-mean random value per tooth (each tooth's
+/// profile and spacing deviations). Both give the shaft-order sidebands of the mesh
+/// harmonics that every measured gear signal has. The same envelope scales the mesh
+/// stiffness's variation about its mean (the parametric excitation of the higher
+/// harmonics): a tooth that deflects more under the eccentric load varies more.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TransmissionError {
     pub mesh_harmonics_m: Vec<f64>,
     pub pinion_runout_m: f64,
     pub gear_runout_m: f64,
     pub pinion_teeth: u32,
+    pub pinion_modulation: f64,
+    pub gear_modulation: f64,
+    /// per-tooth envelope deviations of the pinion and the gear (none: no variation)
+    pub pinion_tooth_deviation: Option<ToothDeviation>,
+    pub gear_tooth_deviation: Option<ToothDeviation>,
+}
+
+/// One value per tooth of a gear, as a periodic spline over the revolution (tooth i is at
+/// phase i / teeth, the tooth in mesh at angle 0 being tooth 0).
+#[derive(Debug, Clone)]
+pub struct ToothDeviation {
+    spline: PeriodicSpline,
+}
+
+impl PartialEq for ToothDeviation {
+    fn eq(&self, other: &Self) -> bool {
+        self.spline.knots() == other.spline.knots()
+    }
+}
+
+impl ToothDeviation {
+    /// `rms` times zero-mean standard normal values, one per tooth, from `rng`; none for
+    /// `rms` = 0 or fewer than 3 teeth.
+    pub fn random(teeth: u32, rms: f64, rng: &mut impl rand::Rng) -> Option<ToothDeviation> {
+        if rms <= 0.0 || teeth < 3 {
+            return None;
+        }
+        let normal = rand_distr::StandardNormal;
+        let mut v: Vec<f64> = (0..teeth)
+            .map(|_| rms * rng.sample::<f64, _>(normal))
+            .collect();
+        let mean = v.iter().sum::<f64>() / v.len() as f64;
+        v.iter_mut().for_each(|x| *x -= mean);
+        Some(ToothDeviation {
+            spline: PeriodicSpline::new(v),
+        })
+    }
+
+    /// The deviation at gear angle `theta`, rad.
+    #[inline]
+    pub fn at(&self, theta: f64) -> f64 {
+        self.spline.eval(theta / (2.0 * PI))
+    }
+
+    pub fn per_tooth(&self) -> &[f64] {
+        self.spline.knots()
+    }
 }
 
 impl TransmissionError {
     /// e(theta_pinion, theta_gear) in metres.
     #[inline]
     pub fn at(&self, theta_pinion: f64, theta_gear: f64) -> f64 {
+        let env = self.envelope(theta_pinion, theta_gear);
+        self.at_with_envelope(theta_pinion, theta_gear, env)
+    }
+
+    /// [`Self::at`] with the envelope already known (the mesh stiffness shares it).
+    #[inline]
+    pub fn at_with_envelope(&self, theta_pinion: f64, theta_gear: f64, envelope: f64) -> f64 {
         let z = self.pinion_teeth as f64;
         let mut e = 0.0;
         for (k, a) in self.mesh_harmonics_m.iter().enumerate() {
@@ -185,8 +250,29 @@ impl TransmissionError {
             let h = (k + 1) as f64;
             e += a * (h * z * theta_pinion + 0.7 * h).cos();
         }
-        e + self.pinion_runout_m * theta_pinion.cos()
+        e * envelope
+            + self.pinion_runout_m * theta_pinion.cos()
             + self.gear_runout_m * (theta_gear + 1.3).cos()
+    }
+
+    /// The meshing's shaft-rate envelope (1 without modulation).
+    #[inline]
+    pub fn envelope(&self, theta_pinion: f64, theta_gear: f64) -> f64 {
+        let mut m = 1.0;
+        // the eccentricities' phases: fixed and arbitrary, like the runouts'
+        if self.pinion_modulation != 0.0 {
+            m += self.pinion_modulation * (theta_pinion + 0.4).cos();
+        }
+        if self.gear_modulation != 0.0 {
+            m += self.gear_modulation * (theta_gear + 2.1).cos();
+        }
+        if let Some(d) = &self.pinion_tooth_deviation {
+            m += d.at(theta_pinion);
+        }
+        if let Some(d) = &self.gear_tooth_deviation {
+            m += d.at(theta_gear);
+        }
+        m
     }
 }
 
@@ -221,5 +307,76 @@ mod tests {
         let mean = m.mean_n_per_m();
         let expect = 2.6e8 + 1e8 * 0.668;
         assert!((mean - expect).abs() < 0.01 * expect, "mean {mean}");
+    }
+
+    /// Amplitude of shaft order `k` of `f` over one revolution (a DFT of 4096 samples).
+    fn order_amplitude(f: impl Fn(f64) -> f64, k: f64) -> f64 {
+        let n = 4096;
+        let (mut re, mut im) = (0.0, 0.0);
+        for i in 0..n {
+            let th = 2.0 * PI * i as f64 / n as f64;
+            re += f(th) * (k * th).cos();
+            im += f(th) * (k * th).sin();
+        }
+        2.0 * (re * re + im * im).sqrt() / n as f64
+    }
+
+    fn ste(pinion_modulation: f64, gear_modulation: f64) -> TransmissionError {
+        TransmissionError {
+            mesh_harmonics_m: vec![3e-6],
+            pinion_runout_m: 0.0,
+            gear_runout_m: 0.0,
+            pinion_teeth: 32,
+            pinion_modulation,
+            gear_modulation,
+            pinion_tooth_deviation: None,
+            gear_tooth_deviation: None,
+        }
+    }
+
+    #[test]
+    fn eccentricity_puts_sidebands_of_half_its_depth_beside_the_mesh_harmonic() {
+        // a cos(Z th)(1 + m cos(th + p)): orders Z -+ 1 carry a m / 2 each, exactly (the DFT
+        // of a trigonometric polynomial on a full period: rounding only)
+        let e = ste(0.1, 0.0);
+        let carrier = order_amplitude(|th| e.at(th, th), 32.0);
+        assert!((carrier - 3e-6).abs() < 1e-15, "{carrier}");
+        for k in [31.0, 33.0] {
+            let sb = order_amplitude(|th| e.at(th, th), k);
+            assert!((sb - 1.5e-7).abs() < 1e-15, "order {k}: {sb}");
+        }
+        // nothing further out: the envelope is once per revolution
+        assert!(order_amplitude(|th| e.at(th, th), 34.0) < 1e-15);
+        // without modulation, no sidebands at all
+        let flat = ste(0.0, 0.0);
+        assert!(order_amplitude(|th| flat.at(th, th), 33.0) < 1e-15);
+        // the gear's eccentricity turns with the gear: on a 1:2 pair (gear at half the
+        // pinion's speed) its sidebands are half-orders of the pinion
+        let g = ste(0.0, 0.1);
+        let sb = order_amplitude(|th| g.at(2.0 * th, th), 63.0);
+        assert!((sb - 1.5e-7).abs() < 1e-15, "{sb}");
+    }
+
+    #[test]
+    fn tooth_variation_is_one_zero_mean_value_per_tooth_of_the_asked_rms() {
+        use rand::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let d = ToothDeviation::random(400, 0.03, &mut rng).expect("some");
+        let v = d.per_tooth();
+        let mean = v.iter().sum::<f64>() / v.len() as f64;
+        let rms = (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
+        assert!(mean.abs() < 1e-15, "{mean}");
+        // 400 normal draws: the rms is within 4 standard errors (0.03 / sqrt(800) each)
+        assert!((rms - 0.03).abs() < 4.0 * 0.03 / 800f64.sqrt(), "{rms}");
+        // tooth i is in mesh at angle 2 pi i / teeth, and the spline passes through it
+        for i in [0usize, 17, 399] {
+            let th = 2.0 * PI * i as f64 / 400.0;
+            assert!((d.at(th) - v[i]).abs() < 1e-12);
+        }
+        assert!(ToothDeviation::random(32, 0.0, &mut rng).is_none());
+        // the meshing's envelope takes the deviation of the tooth in mesh
+        let mut e = ste(0.0, 0.0);
+        e.pinion_tooth_deviation = Some(d.clone());
+        assert!((e.envelope(2.0 * PI * 17.0 / 400.0, 0.0) - (1.0 + v[17])).abs() < 1e-12);
     }
 }

@@ -5,7 +5,7 @@
 
 use super::bearing::{BearingGeometry, hertz_force, hertz_stiffness};
 use super::fault::BearingFault;
-use super::gear::{MeshStiffness, TransmissionError};
+use super::gear::{MeshStiffness, ToothDeviation, TransmissionError};
 use super::kinematics::Kinematics;
 use super::tooth::ToothFault;
 use crate::config::{GearSide, Preset, RigConfig, SensorLocation};
@@ -215,6 +215,27 @@ fn faults_of(
         .filter_map(|f| ToothFault::from_config(f, &cfg.gear))
         .collect();
     (bearing, tooth)
+}
+
+/// The static transmission error the gear section describes; the teeth's variation from
+/// its own stream of `seed`, the pinion's teeth drawn first.
+fn transmission_error(gr: &crate::config::GearSection, seed: u64) -> TransmissionError {
+    use rand::SeedableRng;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(super::streams::STREAM_TEETH);
+    let var = gr.ste_tooth_variation;
+    let pinion_tooth_deviation = ToothDeviation::random(gr.pinion_teeth, var, &mut rng);
+    let gear_tooth_deviation = ToothDeviation::random(gr.gear_teeth, var, &mut rng);
+    TransmissionError {
+        mesh_harmonics_m: gr.ste_mesh_m.clone(),
+        pinion_runout_m: gr.ste_pinion_runout_m,
+        gear_runout_m: gr.ste_gear_runout_m,
+        pinion_teeth: gr.pinion_teeth,
+        pinion_modulation: gr.ste_pinion_modulation,
+        gear_modulation: gr.ste_gear_modulation,
+        pinion_tooth_deviation,
+        gear_tooth_deviation,
+    }
 }
 
 /// Adds the five DOF of a bearing/pedestal block and its internal links; returns the contact.
@@ -438,12 +459,7 @@ impl Model {
                     terms: vec![(pinion, rb1), (gear, -rb2), (yg1, 1.0), (yg2, -1.0)],
                     stiffness,
                     damping_n_s_per_m: damping,
-                    ste: TransmissionError {
-                        mesh_harmonics_m: gr.ste_mesh_m.clone(),
-                        pinion_runout_m: gr.ste_pinion_runout_m,
-                        gear_runout_m: gr.ste_gear_runout_m,
-                        pinion_teeth: gr.pinion_teeth,
-                    },
+                    ste: transmission_error(gr, cfg.seed),
                     pinion_dof: pinion,
                     gear_dof: gear,
                     pinion_teeth: gr.pinion_teeth,
@@ -775,9 +791,11 @@ impl Model {
             let nominal = shaft;
             let th1 = nominal + y[o + 2];
             let th2 = nominal * m.speed_ratio + y[o + 3];
-            let delta = geo - m.ste.at(th1, th2);
+            let env = m.ste.envelope(th1, th2);
+            let delta = geo - m.ste.at_with_envelope(th1, th2, env);
             let u_mesh = m.pinion_teeth as f64 * th1 / (2.0 * PI);
-            let mut k_now = m.stiffness.at_phase(u_mesh);
+            let k_mean = m.stiffness.mean_n_per_m();
+            let mut k_now = k_mean + (m.stiffness.at_phase(u_mesh) - k_mean) * env;
             for tf in &self.tooth_faults {
                 let u_own = match tf.side {
                     GearSide::Pinion => u_mesh,

@@ -7,3 +7,5 @@ pub const STREAM_ROUGHNESS: u64 = 1;
 pub const STREAM_SLIP: u64 = 2;
 /// The first sensor's noise (further sensors derive theirs from their names).
 pub const STREAM_NOISE: u64 = 3;
+/// The gears' tooth-to-tooth variation.
+pub const STREAM_TEETH: u64 = 4;
