@@ -1,0 +1,292 @@
+//! The model's figures 10 and 11 beside what the paper says of them, and the paper's
+//! statements measured: `cargo run --release --example paper_figures [-- SEED [SECONDS]]`
+//! writes docs/figures/paper_10_11.png and prints one table row per statement
+//! (docs/calibration.md keeps the record).
+//!
+//! Three rigs of the same seed are simulated in process (good bearings, a localized and an
+//! extended inner-race fault, from t = 0) and analysed as `diagnose` does; the slices are
+//! the residual's and the raw signal's at alpha = 0 and alpha = shaft speed.
+
+use plotters::prelude::*;
+use rigsim::config::{FaultKind, RigConfig};
+use rigsim::daq::Daq;
+use rigsim::diag::{Analysis, Analyzer, GearTeeth, Signal, Thresholds};
+use rigsim::dsp::Plans;
+use rigsim::dsp::scf::{Slice, db_difference, slice};
+use rigsim::rig::BearingGeometry;
+use std::path::Path;
+
+/// The bands the statements are about, Hz.
+const BANDS: [(f64, f64); 5] = [
+    (200.0, 500.0),
+    (500.0, 2000.0),
+    (2000.0, 5000.0),
+    (5000.0, 12000.0),
+    (12000.0, 20000.0),
+];
+
+fn run(kind: FaultKind, seed: u64, seconds: f64) -> Result<(Analysis, Signal), String> {
+    let mut cfg = RigConfig {
+        seed,
+        ..Default::default()
+    };
+    cfg.fault.kind = kind;
+    let mut daq = Daq::new(&cfg).map_err(|e| e.to_string())?;
+    let n = (seconds * cfg.daq.sample_rate_hz) as usize;
+    let mut x = Vec::with_capacity(n);
+    while x.len() < n {
+        let b = daq.next_block().map_err(|e| e.to_string())?;
+        x.extend(b.channels[0].samples.iter().map(|&v| v as f64));
+    }
+    let signal = Signal {
+        samples: x,
+        sample_rate_hz: cfg.daq.sample_rate_hz,
+        shaft_speed_hz: cfg.rig.shaft_speed_hz,
+        geometry: BearingGeometry::from_config(&cfg.bearing),
+        gears: GearTeeth::of(&cfg),
+    };
+    let a = Analyzer::new(Thresholds::default())
+        .analyse(&signal)
+        .map_err(|e| e.to_string())?;
+    Ok((a, signal))
+}
+
+fn median(v: &[f64]) -> f64 {
+    let mut s: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    s.sort_by(f64::total_cmp);
+    s.get(s.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
+fn band(v: &[f64], df: f64, (lo, hi): (f64, f64)) -> &[f64] {
+    let a = ((lo / df) as usize).max(1).min(v.len());
+    let b = ((hi / df) as usize).min(v.len()).max(a);
+    &v[a..b]
+}
+
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len().max(1) as f64
+}
+
+fn bands_of(v: &[f64], df: f64, f: impl Fn(&[f64]) -> f64) -> String {
+    BANDS
+        .iter()
+        .map(|&b| format!("{:.2}", f(band(v, df, b))))
+        .collect::<Vec<_>>()
+        .join(" / ")
+}
+
+/// Smoothed over `w` bins (a moving mean), for the location of the maximum and the
+/// continuity, which single bins would make noisy.
+fn smooth(v: &[f64], w: usize) -> Vec<f64> {
+    (0..v.len())
+        .map(|i| mean(&v[i.saturating_sub(w / 2)..(i + w / 2 + 1).min(v.len())]))
+        .collect()
+}
+
+fn main() {
+    if let Err(e) = real_main() {
+        eprintln!("paper_figures: {e}");
+        std::process::exit(1);
+    }
+}
+
+fn real_main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let seed: u64 = match args.first() {
+        Some(s) => s
+            .parse()
+            .map_err(|_| format!("seed `{s}`: a whole number"))?,
+        None => 6801,
+    };
+    let seconds: f64 = match args.get(1) {
+        Some(s) => match s.parse::<f64>() {
+            Ok(v) if (5.0..=60.0).contains(&v) => v,
+            _ => return Err(format!("seconds `{s}`: a number from 5 to 60").into()),
+        },
+        None => 10.0,
+    };
+    let (good, gs) = run(FaultKind::None, seed, seconds)?;
+    let (loc, _) = run(FaultKind::InnerLocalized, seed, seconds)?;
+    let (ext, es) = run(FaultKind::InnerExtended, seed, seconds)?;
+    let df = ext.residual_shaft.df_hz;
+    let shaft = es.shaft_speed_hz;
+
+    // figure 10: the extended fault's residual at alpha = shaft speed
+    let coh = &ext.residual_shaft.coherence;
+    let floor = &good.residual_shaft.coherence;
+    let sm = smooth(coh, 11);
+    let smf = smooth(floor, 11);
+    let from = (200.0 / df) as usize;
+    let (imax, _) =
+        sm.iter().enumerate().skip(from).fold(
+            (from, f64::MIN),
+            |b, (i, &v)| if v > b.1 { (i, v) } else { b },
+        );
+    let continuous_to = (from..sm.len())
+        .find(|&i| sm[i] < 2.0 * smf[i])
+        .map(|i| i as f64 * df)
+        .unwrap_or(f64::NAN);
+    let at15 =
+        mean(band(coh, df, (14_000.0, 16_000.0))) / mean(band(floor, df, (14_000.0, 16_000.0)));
+    let mut plans = Plans::new();
+    let nfft = rigsim::diag::slice_nfft(es.sample_rate_hz);
+    let res = &ext.separation.residual;
+    let mut peak_at = |alpha: f64| -> Result<f64, Box<dyn std::error::Error>> {
+        let s = slice(&mut plans, res, es.sample_rate_hz, alpha, nfft)?;
+        Ok(band(&s.coherence, s.df_hz, (200.0, 20_000.0))
+            .iter()
+            .fold(0.0, |m: f64, &v| m.max(v)))
+    };
+    let bpfi = es.geometry.orders().at(shaft).bpfi;
+    let peaks = [
+        peak_at(shaft)?,
+        peak_at(2.0 * shaft)?,
+        peak_at(3.0 * shaft)?,
+        peak_at(bpfi)?,
+    ];
+
+    // figure 11: dB against the good bearing
+    let raw0_loc = db_difference(&loc.raw_alpha0.s, &good.raw_alpha0.s);
+    let raw0_ext = db_difference(&ext.raw_alpha0.s, &good.raw_alpha0.s);
+    let resa_loc = db_difference(&loc.residual_shaft.s, &good.residual_shaft.s);
+    let resa_ext = db_difference(&ext.residual_shaft.s, &good.residual_shaft.s);
+
+    println!("seed {seed}, {seconds} s; bands {BANDS:?} Hz");
+    println!("| statement | measured |");
+    println!("|---|---|");
+    println!(
+        "| fig. 10: residual coherence at alpha = shaft speed, band means (extended) | {} (good: {}) |",
+        bands_of(coh, df, mean),
+        bands_of(floor, df, mean)
+    );
+    println!(
+        "| fig. 10: continuous (above twice the good bearing's) up to | {:.1} kHz |",
+        continuous_to / 1000.0
+    );
+    println!(
+        "| fig. 10: highest near 3 kHz; the maximum (500 Hz smoothing) at | {:.2} kHz |",
+        imax as f64 * df / 1000.0
+    );
+    println!("| fig. 10: also at 15 kHz: 14-16 kHz mean over the good bearing's | {at15:.1}x |");
+    println!(
+        "| fig. 10: 2x, 3x shaft and BPFI small; peak coherence at 1x / 2x / 3x / BPFI | {:.2} / {:.2} / {:.2} / {:.2} |",
+        peaks[0], peaks[1], peaks[2], peaks[3]
+    );
+    println!(
+        "| fig. 11a: raw alpha = 0, median dB against good, localized | {} |",
+        bands_of(&raw0_loc, df, median)
+    );
+    println!(
+        "| fig. 11a: raw alpha = 0, median dB against good, extended | {} |",
+        bands_of(&raw0_ext, df, median)
+    );
+    println!(
+        "| fig. 11b: residual alpha = shaft, median dB against good, localized | {} |",
+        bands_of(&resa_loc, df, median)
+    );
+    println!(
+        "| fig. 11b: residual alpha = shaft, median dB against good, extended | {} |",
+        bands_of(&resa_ext, df, median)
+    );
+
+    let out = Path::new("docs/figures/paper_10_11.png");
+    if let Some(dir) = out.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    draw(
+        out,
+        &ext.residual_shaft,
+        &good.residual_shaft,
+        [&raw0_loc, &raw0_ext],
+        [&resa_loc, &resa_ext],
+        df,
+    )?;
+    eprintln!(
+        "paper_figures: wrote {} ({} samples each)",
+        out.display(),
+        gs.samples.len()
+    );
+    Ok(())
+}
+
+type Lines<'a> = [&'a Vec<f64>; 2];
+
+fn draw(
+    path: &Path,
+    ext: &Slice,
+    good: &Slice,
+    raw0: Lines,
+    res_shaft: Lines,
+    df: f64,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let root = BitMapBackend::new(path, (1100, 1150)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let rows = root.split_evenly((3, 1));
+    let khz = |i: usize| i as f64 * df / 1000.0;
+    // figure 10
+    {
+        let mut c = ChartBuilder::on(&rows[0])
+            .caption(
+                "Fig. 10, extended fault: residual coherence at alpha = shaft speed. Paper: \
+                 continuous, highest near 3 kHz, also at 15 kHz",
+                ("sans-serif", 16),
+            )
+            .margin(8)
+            .x_label_area_size(30)
+            .y_label_area_size(50)
+            .build_cartesian_2d(0.0..24.0, 0.0..1.0)?;
+        c.configure_mesh()
+            .x_desc("kHz")
+            .y_desc("coherence")
+            .draw()?;
+        for (s, colour, name) in [(ext, &RED, "extended"), (good, &BLUE, "good")] {
+            c.draw_series(LineSeries::new(
+                s.coherence.iter().enumerate().map(|(i, &v)| (khz(i), v)),
+                colour,
+            ))?
+            .label(name)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour));
+        }
+        c.configure_series_labels().border_style(BLACK).draw()?;
+    }
+    // figure 11: a and b
+    for (area, lines, title) in [
+        (
+            &rows[1],
+            raw0,
+            "Fig. 11a: raw signal at alpha = 0, dB against the good bearing. Paper: localized \
+             clearly up, extended not; below 5 kHz neither clearly",
+        ),
+        (
+            &rows[2],
+            res_shaft,
+            "Fig. 11b: residual at alpha = shaft speed, dB against the good bearing",
+        ),
+    ] {
+        let mut c = ChartBuilder::on(area)
+            .caption(title, ("sans-serif", 16))
+            .margin(8)
+            .x_label_area_size(30)
+            .y_label_area_size(50)
+            .build_cartesian_2d(0.0..24.0, -10.0..40.0)?;
+        c.configure_mesh().x_desc("kHz").y_desc("dB").draw()?;
+        for (d, colour, name) in [
+            (lines[0], &RED, "localized"),
+            (lines[1], &GREEN, "extended"),
+        ] {
+            c.draw_series(LineSeries::new(
+                d.iter()
+                    .enumerate()
+                    .skip(1)
+                    .map(|(i, &v)| (khz(i), v.clamp(-10.0, 40.0))),
+                colour,
+            ))?
+            .label(name)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour));
+        }
+        c.draw_series(LineSeries::new([(5.0, -10.0), (5.0, 40.0)], BLACK.mix(0.4)))?;
+        c.configure_series_labels().border_style(BLACK).draw()?;
+    }
+    root.present()?;
+    Ok(())
+}
