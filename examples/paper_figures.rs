@@ -25,11 +25,14 @@ const BANDS: [(f64, f64); 5] = [
     (12000.0, 20000.0),
 ];
 
-fn run(kind: FaultKind, seed: u64, seconds: f64) -> Result<(Analysis, Signal), String> {
-    let mut cfg = RigConfig {
-        seed,
-        ..Default::default()
-    };
+fn run(
+    kind: FaultKind,
+    seed: u64,
+    seconds: f64,
+    settings: &[String],
+) -> Result<(Analysis, Signal), String> {
+    let mut cfg = RigConfig::from_layers(None, settings).map_err(|e| e.to_string())?;
+    cfg.seed = seed;
     cfg.fault.kind = kind;
     let mut daq = Daq::new(&cfg).map_err(|e| e.to_string())?;
     let n = (seconds * cfg.daq.sample_rate_hz) as usize;
@@ -105,9 +108,10 @@ fn real_main() -> Result<(), Box<dyn std::error::Error>> {
         },
         None => 10.0,
     };
-    let (good, gs) = run(FaultKind::None, seed, seconds)?;
-    let (loc, _) = run(FaultKind::InnerLocalized, seed, seconds)?;
-    let (ext, es) = run(FaultKind::InnerExtended, seed, seconds)?;
+    let settings = args.get(2..).unwrap_or_default();
+    let (good, gs) = run(FaultKind::None, seed, seconds, settings)?;
+    let (loc, _) = run(FaultKind::InnerLocalized, seed, seconds, settings)?;
+    let (ext, es) = run(FaultKind::InnerExtended, seed, seconds, settings)?;
     let df = ext.residual_shaft.df_hz;
     let shaft = es.shaft_speed_hz;
 
