@@ -5,7 +5,7 @@
 
 use super::DspError;
 use super::Plans;
-use super::spectrum::welch_csd3;
+use super::spectrum::welch_csd3_conjugate;
 use super::window::WindowKind;
 use super::window::hann;
 use rustfft::num_complex::Complex;
@@ -47,17 +47,16 @@ pub fn slice(
     // the phasor e^{-j w n} by recurrence, re-anchored exactly every 1024 samples
     let step = Complex::from_polar(1.0, -w);
     let mut u = Vec::with_capacity(x.len());
-    let mut v = Vec::with_capacity(x.len());
     let mut ph = Complex::new(1.0, 0.0);
     for (n, &xv) in x.iter().enumerate() {
         if n % 1024 == 0 {
             ph = Complex::from_polar(1.0, -w * n as f64);
         }
         u.push(ph * xv);
-        v.push(ph.conj() * xv);
         ph *= step;
     }
-    let (two_sided, pu, pv) = welch_csd3(plans, &u, &v, fs, nfft);
+    // v = x e^{+j pi alpha t} = conj(u): its spectra come from u's
+    let (two_sided, pu, pv) = welch_csd3_conjugate(plans, &u, fs, nfft);
     let half = nfft / 2;
     let coherence = (0..=half)
         .map(|k| {

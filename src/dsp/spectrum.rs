@@ -91,6 +91,54 @@ pub fn welch_csd3(
     (uv, uu, vv)
 }
 
+/// [`welch_csd3`] for v = conj(u), the two frequency-shifted copies of a real signal that
+/// a spectral correlation slice compares: the FFT of conj(u) is U's conjugate mirrored,
+/// V(k) = conj(U(-k)), so one FFT per segment gives all three spectra.
+pub fn welch_csd3_conjugate(
+    plans: &mut Plans,
+    u: &[Complex<f64>],
+    fs: f64,
+    nfft: usize,
+) -> (Vec<Complex<f64>>, Vec<f64>, Vec<f64>) {
+    let w = plans.window(WindowKind::Hann, nfft);
+    let norm: f64 = w.iter().map(|x| x * x).sum();
+    let fft = plans.complex.plan_fft_forward(nfft);
+    let mut uv = vec![Complex::new(0.0, 0.0); nfft];
+    let mut uu = vec![0.0; nfft];
+    let mut bu = vec![Complex::new(0.0, 0.0); nfft];
+    let mut scratch = vec![Complex::new(0.0, 0.0); fft.get_inplace_scratch_len()];
+    let hop = nfft / 2;
+    let mut segments = 0usize;
+    let mut start = 0;
+    while start + nfft <= u.len() {
+        let mu = u[start..start + nfft].iter().sum::<Complex<f64>>() / nfft as f64;
+        for i in 0..nfft {
+            bu[i] = (u[start + i] - mu) * w[i];
+        }
+        fft.process_with_scratch(&mut bu, &mut scratch);
+        // U(k) conj(V(k)) = U(k) U(-k)
+        uv[0] += bu[0] * bu[0];
+        for i in 1..nfft {
+            uv[i] += bu[i] * bu[nfft - i];
+        }
+        for i in 0..nfft {
+            uu[i] += bu[i].norm_sqr();
+        }
+        segments += 1;
+        start += hop;
+    }
+    let scale = if segments > 0 {
+        1.0 / (segments as f64 * fs * norm)
+    } else {
+        0.0
+    };
+    uv.iter_mut().for_each(|a| *a *= scale);
+    uu.iter_mut().for_each(|a| *a *= scale);
+    // |V(k)|^2 = |U(-k)|^2
+    let vv = (0..nfft).map(|k| uu[(nfft - k) % nfft]).collect();
+    (uv, uu, vv)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -124,5 +172,28 @@ mod tests {
             assert!((w[i] - w[63 - i]).abs() < 1e-12);
         }
         assert!((w[31] - 1.0).abs() < 0.01 && w[0] < 0.001);
+    }
+
+    #[test]
+    fn the_conjugate_pair_spectra_equal_the_general_ones() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let fs = 1000.0;
+        let u: Vec<Complex<f64>> = (0..20_000)
+            .map(|n| {
+                let x: f64 = StandardNormal.sample(&mut rng);
+                Complex::from_polar(x, -0.37 * n as f64)
+            })
+            .collect();
+        let v: Vec<Complex<f64>> = u.iter().map(|c| c.conj()).collect();
+        let p = &mut Plans::new();
+        let (a, b, c) = welch_csd3(p, &u, &v, fs, 256);
+        let (x, y, z) = welch_csd3_conjugate(p, &u, fs, 256);
+        // the same sums in another order: equal to rounding (1e-12 of the spectrum's scale)
+        let scale = b.iter().cloned().fold(0.0, f64::max);
+        for k in 0..256 {
+            assert!((a[k] - x[k]).norm() < 1e-12 * scale, "uv {k}");
+            assert!((b[k] - y[k]).abs() < 1e-12 * scale, "uu {k}");
+            assert!((c[k] - z[k]).abs() < 1e-12 * scale, "vv {k}");
+        }
     }
 }
