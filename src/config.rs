@@ -1121,13 +1121,9 @@ impl RigConfig {
         v.non_negative(&field("onset_s"), f.onset_s);
         v.non_negative(&field("growth_per_s"), f.growth_per_s);
         v.positive(&field("spall_depth_m"), f.spall_depth_m);
-        v.range(&field("edge_fraction"), f.edge_fraction, 1e-3, 0.5);
-        v.range(
-            &field("exit_edge_fraction"),
-            f.exit_edge_fraction,
-            1e-3,
-            0.5,
-        );
+        // 0: a true step at that edge (the ball drops in, or meets the far wall, at once)
+        v.range(&field("edge_fraction"), f.edge_fraction, 0.0, 0.5);
+        v.range(&field("exit_edge_fraction"), f.exit_edge_fraction, 0.0, 0.5);
         v.range(
             &field("bucket_edge_fraction"),
             f.bucket_edge_fraction,

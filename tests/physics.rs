@@ -545,3 +545,28 @@ fn the_mesh_harmonics_carry_shaft_rate_sidebands() {
         );
     }
 }
+
+/// A spall with square edges (edge fractions 0: the ball drops in and meets the far wall at
+/// once) is simulated like any other: finite, impulsive, its BPFI in the envelope.
+#[test]
+fn a_spall_with_square_edges_is_a_true_step_and_still_a_spall() {
+    let mut cfg = config(FaultKind::InnerLocalized, 7302);
+    cfg.fault.edge_fraction = 0.0;
+    cfg.fault.exit_edge_fraction = 0.0;
+    cfg.validate().unwrap_or_else(|e| panic!("{e}"));
+    let fs = 48_000.0;
+    let (x, clean) = signal(&cfg, 3.0);
+    assert!(clean.iter().all(|v| v.is_finite()));
+    // impulsive: mean kurtosis of 10 ms windows of the clean signal above 4 (Gaussian 3;
+    // measured 4.6 on this seed, as for the default smooth entry; each is a mean of 300
+    // windows, so it varies little)
+    let k = local_kurtosis(&clean, 480);
+    assert!(k > 4.0, "local kurtosis {k}");
+    let bpfi = BearingGeometry::from_config(&cfg.bearing)
+        .orders()
+        .at(cfg.rig.shaft_speed_hz)
+        .bpfi;
+    // the line's peak, +-0.5 Hz (see the two-sensor test), well above the median
+    let r = ses_peak_ratio(&ses_of(&x, fs), fs, x.len(), bpfi, 0.5);
+    assert!(r > 10.0, "BPFI {r}");
+}

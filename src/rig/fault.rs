@@ -351,6 +351,19 @@ mod tests {
     use super::*;
 
     #[test]
+    fn an_edge_fraction_of_zero_is_a_true_step() {
+        // full depth right inside the entry edge, and none right outside it
+        assert_eq!(ramp_profile(0.0, 0.0, 0.03), 1.0);
+        assert_eq!(ramp_profile(1e-12, 0.0, 0.03), 1.0);
+        assert_eq!(ramp_profile(-1e-12, 0.0, 0.03), 0.0);
+        // and at the exit edge likewise
+        assert_eq!(ramp_profile(1.0, 0.2, 0.0), 1.0);
+        assert_eq!(ramp_profile(1.0 + 1e-12, 0.2, 0.0), 0.0);
+        // a smooth edge starts at zero
+        assert!(ramp_profile(1e-6, 0.2, 0.0) < 1e-9);
+    }
+
+    #[test]
     fn ball_drop_is_geometric() {
         // 7.144 mm ball into a 0.8 mm slot: r - sqrt(r^2 - 0.4^2) = 22.4 um
         let h = ball_drop_depth_m(7.144e-3, 0.8e-3);
