@@ -176,22 +176,17 @@ fn real_main() -> Result<(), Box<dyn std::error::Error>> {
         "| fig. 10: 2x, 3x shaft and BPFI small; peak coherence at 1x / 2x / 3x / BPFI | {:.2} / {:.2} / {:.2} / {:.2} |",
         peaks[0], peaks[1], peaks[2], peaks[3]
     );
-    println!(
-        "| fig. 11a: raw alpha = 0, median dB against good, localized | {} |",
-        bands_of(&raw0_loc, df, median)
-    );
-    println!(
-        "| fig. 11a: raw alpha = 0, median dB against good, extended | {} |",
-        bands_of(&raw0_ext, df, median)
-    );
-    println!(
-        "| fig. 11b: residual alpha = shaft, median dB against good, localized | {} |",
-        bands_of(&resa_loc, df, median)
-    );
-    println!(
-        "| fig. 11b: residual alpha = shaft, median dB against good, extended | {} |",
-        bands_of(&resa_ext, df, median)
-    );
+    for (what, fault, d) in [
+        ("11a: raw alpha = 0", "localized", &raw0_loc),
+        ("11a: raw alpha = 0", "extended", &raw0_ext),
+        ("11b: residual alpha = shaft", "localized", &resa_loc),
+        ("11b: residual alpha = shaft", "extended", &resa_ext),
+    ] {
+        println!(
+            "| fig. {what}, median dB against good, {fault} | {} |",
+            bands_of(d, df, median)
+        );
+    }
 
     let out = Path::new("docs/figures/paper_10_11.png");
     if let Some(dir) = out.parent() {

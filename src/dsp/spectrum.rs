@@ -31,15 +31,21 @@ pub fn welch_psd(plans: &mut Plans, x: &[f64], fs: f64, nfft: usize) -> Vec<f64>
         segments += 1;
         start += hop;
     }
-    let scale = if segments > 0 {
-        1.0 / (segments as f64 * fs * norm)
-    } else {
-        0.0
-    };
+    let scale = density_scale(segments, fs, norm);
     for (k, a) in acc.iter_mut().enumerate() {
         *a *= scale * if k == 0 || k == half { 1.0 } else { 2.0 };
     }
     acc
+}
+
+/// Welch's scale from summed |FFT|^2 to a density: 1 / (segments fs sum(w^2)); 0 without
+/// segments.
+fn density_scale(segments: usize, fs: f64, window_energy: f64) -> f64 {
+    if segments > 0 {
+        1.0 / (segments as f64 * fs * window_energy)
+    } else {
+        0.0
+    }
 }
 
 /// The three Welch spectra S_uv, S_uu, S_vv in one pass (two FFTs per segment).
@@ -80,11 +86,7 @@ pub fn welch_csd3(
         segments += 1;
         start += hop;
     }
-    let scale = if segments > 0 {
-        1.0 / (segments as f64 * fs * norm)
-    } else {
-        0.0
-    };
+    let scale = density_scale(segments, fs, norm);
     uv.iter_mut().for_each(|a| *a *= scale);
     uu.iter_mut().for_each(|a| *a *= scale);
     vv.iter_mut().for_each(|a| *a *= scale);
@@ -127,11 +129,7 @@ pub fn welch_csd3_conjugate(
         segments += 1;
         start += hop;
     }
-    let scale = if segments > 0 {
-        1.0 / (segments as f64 * fs * norm)
-    } else {
-        0.0
-    };
+    let scale = density_scale(segments, fs, norm);
     uv.iter_mut().for_each(|a| *a *= scale);
     uu.iter_mut().for_each(|a| *a *= scale);
     // |V(k)|^2 = |U(-k)|^2

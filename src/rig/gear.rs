@@ -84,6 +84,7 @@ fn thomas(a: f64, diag: &[f64], c: f64, r: &[f64]) -> Vec<f64> {
 #[derive(Debug, Clone)]
 pub struct MeshStiffness {
     spline: PeriodicSpline,
+    mean_n_per_m: f64,
 }
 
 impl MeshStiffness {
@@ -104,15 +105,15 @@ impl MeshStiffness {
                 single_n_per_m + (double_n_per_m - single_n_per_m) * w
             })
             .collect();
-        MeshStiffness {
-            spline: PeriodicSpline::new(y),
-        }
+        Self::from_table(y)
     }
 
     /// Builds from an explicit table over one mesh period (equally spaced, periodic).
     pub fn from_table(table_n_per_m: Vec<f64>) -> Self {
+        let mean_n_per_m = table_n_per_m.iter().sum::<f64>() / table_n_per_m.len() as f64;
         MeshStiffness {
             spline: PeriodicSpline::new(table_n_per_m),
+            mean_n_per_m,
         }
     }
 
@@ -122,10 +123,10 @@ impl MeshStiffness {
     }
 
     /// Mean over one period (exact for the knots; the spline adds no mean of its own to
-    /// first order, and 64 knots make the difference negligible).
+    /// first order, and 64 knots make the difference negligible). Kept: the step reads it.
+    #[inline]
     pub fn mean_n_per_m(&self) -> f64 {
-        let k = self.spline.knots();
-        k.iter().sum::<f64>() / k.len() as f64
+        self.mean_n_per_m
     }
 }
 

@@ -809,7 +809,7 @@ impl Model {
             } else {
                 0.0
             };
-            u[o] = actual - (m.stiffness.mean_n_per_m() * geo + m.damping_n_s_per_m * rate);
+            u[o] = actual - (k_mean * geo + m.damping_n_s_per_m * rate);
         }
     }
 
