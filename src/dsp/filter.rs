@@ -1,7 +1,6 @@
 //! FIR design and streaming decimation: a linear-phase low-pass by the Kaiser window
 //! method and a zero-delay (centred) decimator by an integer factor.
 
-use std::collections::VecDeque;
 use std::f64::consts::PI;
 
 /// Zeroth-order modified Bessel function of the first kind (series; converges fast for the
@@ -60,50 +59,83 @@ pub fn kaiser_lowpass(fs_hz: f64, pass_hz: f64, stop_hz: f64, atten_db: f64) -> 
 /// output m is the filtered value at input index m * factor.
 #[derive(Debug, Clone)]
 pub struct Decimator {
-    taps: Vec<f64>,
+    /// the taps, last first: output = reversed taps . the window, oldest first
+    reversed: Vec<f64>,
     factor: usize,
-    buf: VecDeque<f64>,
-    /// input index of buf[0]
+    /// the last taps.len() inputs, stored twice over (at i and i + len), so that the window
+    /// is always one contiguous slice
+    buf: Vec<f64>,
+    /// where the next input goes, 0..len
+    pos: usize,
+    /// inputs held, up to len
+    filled: usize,
+    /// input index of the window's oldest input
     first: i64,
 }
 
 impl Decimator {
     pub fn new(taps: Vec<f64>, factor: usize, first_input_index: i64) -> Self {
+        let len = taps.len();
         Decimator {
-            buf: VecDeque::with_capacity(taps.len() + 1),
-            taps,
+            reversed: taps.into_iter().rev().collect(),
             factor,
+            buf: vec![0.0; 2 * len],
+            pos: 0,
+            filled: 0,
             first: first_input_index,
         }
     }
 
     /// Half the filter length: how far the output lags the input, in input samples.
     pub fn delay(&self) -> usize {
-        (self.taps.len() - 1) / 2
+        self.reversed.len().saturating_sub(1) / 2
     }
 
     /// Pushes one input; returns (output index, value) when one is complete.
     pub fn push(&mut self, x: f64) -> Option<(i64, f64)> {
-        self.buf.push_back(x);
-        if self.buf.len() > self.taps.len() {
-            self.buf.pop_front();
-            self.first += 1;
-        }
-        if self.buf.len() < self.taps.len() {
+        let len = self.reversed.len();
+        if len == 0 {
             return None;
+        }
+        self.buf[self.pos] = x;
+        self.buf[self.pos + len] = x;
+        self.pos = if self.pos + 1 == len { 0 } else { self.pos + 1 };
+        if self.filled < len {
+            self.filled += 1;
+            if self.filled < len {
+                return None;
+            }
+        } else {
+            self.first += 1;
         }
         let centre = self.first + self.delay() as i64;
         if centre.rem_euclid(self.factor as i64) != 0 {
             return None;
         }
-        let y = self
-            .taps
-            .iter()
-            .zip(self.buf.iter().rev())
-            .map(|(h, x)| h * x)
-            .sum();
-        Some((centre.div_euclid(self.factor as i64), y))
+        let window = &self.buf[self.pos..self.pos + len];
+        Some((
+            centre.div_euclid(self.factor as i64),
+            dot(&self.reversed, window),
+        ))
     }
+}
+
+/// a . b over four partial sums (independent chains, so the adds overlap).
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let (aq, bq) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = aq
+        .remainder()
+        .iter()
+        .zip(bq.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (a4, b4) in aq.zip(bq) {
+        for l in 0..4 {
+            acc[l] += a4[l] * b4[l];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 #[cfg(test)]
@@ -164,5 +196,33 @@ mod tests {
             "{compared} outputs compared, {expect} expected"
         );
         assert!(worst < 2e-3, "{worst}");
+    }
+
+    #[test]
+    fn decimator_output_is_the_centred_convolution() {
+        // output m = sum_k h[k] x[m f + delay - k] over inputs that exist, for an input that
+        // is no special function (a deterministic pseudo-random sequence); the sum's order
+        // differs, so rounding only: 1e-14 of the output's scale
+        let h = kaiser_lowpass(96_000.0, 20_000.0, 28_000.0, 80.0);
+        let (f, start) = (2usize, -37i64);
+        let x: Vec<f64> = (0..3000u64)
+            .map(|i| ((i.wrapping_mul(2_654_435_761) % 1000) as f64 / 500.0) - 1.0)
+            .collect();
+        let mut d = Decimator::new(h.clone(), f, start);
+        let delay = d.delay() as i64;
+        let mut outputs = 0;
+        for &xi in &x {
+            if let Some((m, y)) = d.push(xi) {
+                let centre = m * f as i64 + delay - start;
+                let want: f64 = h
+                    .iter()
+                    .enumerate()
+                    .map(|(k, hk)| hk * x[(centre - k as i64) as usize])
+                    .sum();
+                assert!((y - want).abs() < 1e-14, "output {m}: {y} vs {want}");
+                outputs += 1;
+            }
+        }
+        assert!(outputs > 1000, "{outputs} outputs");
     }
 }
