@@ -42,6 +42,7 @@ fn main() {
         let mut factors = Vec::new();
         let mut setup = 0.0;
         let mut refined = 0.0;
+        let mut paired = 0.0;
         let blocks = (seconds * cfg.daq.sample_rate_hz / cfg.daq.block_size as f64).ceil() as usize;
         let simulated = (blocks * cfg.daq.block_size) as f64 / cfg.daq.sample_rate_hz;
         for _ in 0..3 {
@@ -63,21 +64,24 @@ fn main() {
             std::hint::black_box(check);
             factors.push(simulated / t.elapsed().as_secs_f64());
             let levels = daq.rig().steps_at_level();
-            // base steps that were split, as a share of all base steps
-            let base: f64 = levels
+            // level 0 is a pair of steps, level 1 one step, deeper levels its halves: the
+            // shares of the steps taken as pairs and of those split
+            let steps: f64 = levels
                 .iter()
                 .enumerate()
-                .map(|(l, &c)| c as f64 / (1u64 << l) as f64)
+                .map(|(l, &c)| c as f64 * 2f64.powi(1 - l as i32))
                 .sum();
-            refined = 1.0 - levels[0] as f64 / base;
+            paired = 2.0 * levels[0] as f64 / steps;
+            refined = 1.0 - (2 * levels[0] + levels[1]) as f64 / steps;
         }
         factors.sort_by(|a, b| a.total_cmp(b));
         println!(
-            "{:>16}: best {:5.1}x, median {:5.1}x real time  ({simulated:.1} s per repeat; setup incl. warm-up {setup:.3} s; base steps per sample {}, {:.1} % of them refined)",
+            "{:>16}: best {:5.1}x, median {:5.1}x real time  ({simulated:.1} s per repeat; setup incl. warm-up {setup:.3} s; base steps per sample {}, {:.1} % of them taken in pairs, {:.1} % refined)",
             name,
             factors[2],
             factors[1],
             cfg.daq.substeps,
+            100.0 * paired,
             100.0 * refined
         );
     }

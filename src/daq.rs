@@ -7,7 +7,7 @@ use crate::config::RigConfig;
 use crate::dsp::filter::{Decimator, kaiser_lowpass};
 use crate::dsp::noise::PinkNoise;
 use crate::rig::streams::STREAM_NOISE;
-use crate::rig::{Model, Rig, RigError};
+use crate::rig::{Model, Outputs, Rig, RigError};
 use crate::timeline::{Cause, Change};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -113,11 +113,27 @@ pub struct Daq {
     applied: usize,
     /// the configuration in force after the last change the model took
     in_force: RigConfig,
+    /// the outputs of a pair of steps' first half, and of its end
+    mid: Outputs,
+    end: Vec<f64>,
+    /// whether two steps may be taken as one (see [`Rig::step_pair`])
+    step_pairs: bool,
 }
 
 impl Daq {
     /// Builds the model and the chain, runs the warm-up and calibrates the noise.
     pub fn new(cfg: &RigConfig) -> Result<Daq, DaqError> {
+        Self::build(cfg, true)
+    }
+
+    /// [`Daq::new`] with every internal step taken on its own, never two as one (see
+    /// [`Rig::step_pair`]): slower, and different from the default by less than the step's
+    /// own error, which is what the tests check.
+    pub fn without_step_pairs(cfg: &RigConfig) -> Result<Daq, DaqError> {
+        Self::build(cfg, false)
+    }
+
+    fn build(cfg: &RigConfig, step_pairs: bool) -> Result<Daq, DaqError> {
         check_config(cfg)?;
         let fs = cfg.daq.sample_rate_hz;
         let substeps = cfg.daq.substeps as usize;
@@ -167,6 +183,9 @@ impl Daq {
             changes,
             applied: 0,
             in_force: cfg.clone(),
+            mid: Outputs::default(),
+            end: Vec::new(),
+            step_pairs,
         };
         daq.last_pulse_count = daq.pulse_count();
         // warm-up: run until every output before sample 0 has left the decimators (the
@@ -204,25 +223,51 @@ impl Daq {
     }
 
     fn pulse_count(&self) -> i64 {
-        (self.rig.tacho_angle() * self.pulses_per_rev as f64 / (2.0 * PI)).floor() as i64
+        self.pulses_at(self.rig.tacho_angle())
     }
 
-    /// One internal step: integrate, detect tacho edges, feed the decimators.
+    fn pulses_at(&self, angle_rad: f64) -> i64 {
+        (angle_rad * self.pulses_per_rev as f64 / (2.0 * PI)).floor() as i64
+    }
+
+    /// Whether a change takes effect at the start of internal step `internal`.
+    fn change_due(&self, internal: i64) -> bool {
+        self.changes
+            .get(self.applied)
+            .is_some_and(|c| c.sample_index as i128 * self.substeps as i128 <= internal as i128)
+    }
+
+    /// One or two internal steps: integrate (two steps as one where no change falls between
+    /// them and the forces allow), detect tacho edges, feed the decimators.
     fn advance(&mut self) {
         // a change holds from its sample on: the model takes it at that sample's time
-        while let Some(c) = self.changes.get(self.applied) {
-            if c.sample_index as i128 * self.substeps as i128 > self.internal as i128 {
-                break;
-            }
+        while self.change_due(self.internal) {
+            let c = &self.changes[self.applied];
             self.rig.apply_changes(&c.config);
             self.in_force = c.config.clone();
             self.applied += 1;
         }
-        let a0 = self.rig.tacho_angle();
-        self.rig.step();
+        let mut a0 = self.rig.tacho_angle();
+        if !self.step_pairs || self.change_due(self.internal + 1) {
+            self.rig.step();
+        } else {
+            let mut mid = std::mem::take(&mut self.mid);
+            self.rig.step_pair(&mut mid);
+            self.take_step(a0, mid.tacho_angle_rad, &mid.accel);
+            a0 = mid.tacho_angle_rad;
+            self.mid = mid;
+        }
+        let mut end = std::mem::take(&mut self.end);
+        end.clear();
+        end.extend((0..self.channels.len()).map(|c| self.rig.sensor_accel(c)));
+        self.take_step(a0, self.rig.tacho_angle(), &end);
+        self.end = end;
+    }
+
+    /// The outputs of one internal step that went from tacho angle `a0` to `a1`.
+    fn take_step(&mut self, a0: f64, a1: f64, accel: &[f64]) {
         self.internal += 1;
-        let a1 = self.rig.tacho_angle();
-        let count = self.pulse_count();
+        let count = self.pulses_at(a1);
         let per = 2.0 * PI / self.pulses_per_rev as f64;
         for k in (self.last_pulse_count + 1)..=count {
             let target = k as f64 * per;
@@ -235,8 +280,7 @@ impl Daq {
             self.tacho.push_back(internal_pos / self.substeps as f64);
         }
         self.last_pulse_count = count;
-        for (c, ch) in self.channels.iter_mut().enumerate() {
-            let a = self.rig.sensor_accel(c);
+        for (ch, &a) in self.channels.iter_mut().zip(accel) {
             match &mut ch.decimator {
                 Some(d) => {
                     if let Some(out) = d.push(a) {

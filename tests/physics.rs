@@ -325,6 +325,57 @@ fn halving_the_step_changes_the_output_little() {
     }
 }
 
+#[test]
+fn two_steps_taken_as_one_change_the_output_less_than_the_step_error() {
+    // Where the forces allow, the rig takes two steps as one and reads the first's end from
+    // the exact flow in between. Against every step on its own, the noise-free output may
+    // differ by at most half the 1 % budget of halving the step; measured on tuning seeds
+    // 6902-6905: 0.04 % (good, localized faults, crack), 0.21-0.24 % (extended: its cavity
+    // in the load zone takes the contacts far from their linearization, where pairs are
+    // refused only beyond twice the static load). The tacho is the same instant either way.
+    for kind in [
+        FaultKind::None,
+        FaultKind::InnerLocalized,
+        FaultKind::OuterLocalized,
+        FaultKind::InnerExtended,
+        FaultKind::ToothCrack,
+    ] {
+        let cfg = config(kind, 7303);
+        let n = (0.3 * cfg.daq.sample_rate_hz) as usize;
+        let run = |mut d: rigsim::daq::Daq| {
+            let (mut x, mut p) = (Vec::new(), Vec::new());
+            while x.len() < n {
+                let b = d.next_block().unwrap_or_else(|e| panic!("{e}"));
+                x.extend(b.channels[0].clean.iter().map(|&v| v as f64));
+                p.extend(b.tacho_positions);
+            }
+            let levels = d.rig().steps_at_level().to_vec();
+            (x, p, levels)
+        };
+        let (paired, p1, levels) =
+            run(rigsim::daq::Daq::new(&cfg).unwrap_or_else(|e| panic!("{e}")));
+        let (single, p2, single_levels) =
+            run(rigsim::daq::Daq::without_step_pairs(&cfg).unwrap_or_else(|e| panic!("{e}")));
+        let e = rel_rms_change(&single, &paired);
+        assert!(
+            e < 0.005,
+            "{}: pairing changed the output by {e}",
+            kind.as_str()
+        );
+        // pairs were taken (most steps: a good rig pairs 90 % of them), and never without
+        assert!(
+            levels[0] as f64 * 2.0 > 0.5 * (levels[0] * 2 + levels[1]) as f64,
+            "{}: steps per level {levels:?}",
+            kind.as_str()
+        );
+        assert_eq!(single_levels[0], 0, "{}", kind.as_str());
+        assert_eq!(p1.len(), p2.len(), "{}", kind.as_str());
+        for (a, b) in p1.iter().zip(&p2) {
+            assert!((a - b).abs() < 1e-3, "{}: pulse {a} vs {b}", kind.as_str());
+        }
+    }
+}
+
 /// (clean accel, tacho pulse positions) of the first `n` samples at `substeps`.
 fn clean_and_tacho(substeps: u32, n: usize) -> (Vec<f64>, Vec<f64>) {
     let mut cfg = config(FaultKind::InnerLocalized, 41);

@@ -183,6 +183,16 @@ impl BearingFault {
         }
     }
 
+    /// Whether a ball at angle `phi` (pedestal frame) is on a localized spall or within
+    /// `margin_rad` of it, where its contact can change within a step faster than the
+    /// step's end shows (an extended fault's slow cavity never counts).
+    pub fn near_spall(&self, now: &FaultNow, phi: f64, margin_rad: f64) -> bool {
+        if !now.active || matches!(self.shape, FaultShape::Extended(_)) {
+            return false;
+        }
+        wrap_2pi(phi - now.start_rad + margin_rad) < now.extent_rad + 2.0 * margin_rad
+    }
+
     /// Depth C_d seen by a ball at pedestal-frame angle `phi` (>= 0, metres).
     #[inline]
     pub fn depth(&self, now: &FaultNow, phi: f64) -> f64 {

@@ -34,7 +34,7 @@ impl PeriodicSpline {
         let x = f * n as f64;
         let i = (x as usize).min(n - 1);
         let t = x - i as f64;
-        let j = (i + 1) % n;
+        let j = if i + 1 == n { 0 } else { i + 1 };
         let (y0, y1, m0, m1) = (self.y[i], self.y[j], self.m[i], self.m[j]);
         let a = 1.0 - t;
         a * y0 + t * y1 + ((a * a * a - a) * m0 + (t * t * t - t) * m1) / 6.0
@@ -233,47 +233,80 @@ impl ToothDeviation {
     }
 }
 
+/// Fixed, arbitrary phases: of the mesh harmonics (0.7 per order, so that they do not all
+/// peak together), the gear's runout, and the gears' eccentricities.
+const MESH_PHASE_PER_ORDER: f64 = 0.7;
+#[cfg(test)]
+const GEAR_RUNOUT_PHASE: f64 = 1.3;
+#[cfg(test)]
+const PINION_MODULATION_PHASE: f64 = 0.4;
+#[cfg(test)]
+const GEAR_MODULATION_PHASE: f64 = 2.1;
+
+/// (cos, sin) of those phases, written out because the library's sine is not `const` (a
+/// test checks them against the phases).
+const GEAR_RUNOUT_ROTATION: (f64, f64) = (0.26749882862458735, 0.963558185417193);
+const PINION_MODULATION_ROTATION: (f64, f64) = (0.9210609940028851, 0.3894183423086505);
+const GEAR_MODULATION_ROTATION: (f64, f64) = (-0.5048461045998576, 0.8632093666488737);
+
+/// (cos, sin) of an angle, wrapped to one turn first: the angles here grow without bound,
+/// and the library's cosine of a large argument is slow.
+#[inline]
+fn cos_sin(angle_rad: f64) -> (f64, f64) {
+    let (s, c) = super::fault::wrap_2pi(angle_rad).sin_cos();
+    (c, s)
+}
+
+/// cos(a + phase) from (cos a, sin a) and (cos phase, sin phase).
+#[inline]
+fn shifted((c, s): (f64, f64), (cp, sp): (f64, f64)) -> f64 {
+    c * cp - s * sp
+}
+
 impl TransmissionError {
     /// e(theta_pinion, theta_gear) in metres.
     #[inline]
     pub fn at(&self, theta_pinion: f64, theta_gear: f64) -> f64 {
-        let env = self.envelope(theta_pinion, theta_gear);
-        self.at_with_envelope(theta_pinion, theta_gear, env)
-    }
-
-    /// [`Self::at`] with the envelope already known (the mesh stiffness shares it).
-    #[inline]
-    pub fn at_with_envelope(&self, theta_pinion: f64, theta_gear: f64, envelope: f64) -> f64 {
-        let z = self.pinion_teeth as f64;
-        let mut e = 0.0;
-        for (k, a) in self.mesh_harmonics_m.iter().enumerate() {
-            // fixed, arbitrary phases so that harmonics do not all peak together
-            let h = (k + 1) as f64;
-            e += a * (h * z * theta_pinion + 0.7 * h).cos();
-        }
-        e * envelope
-            + self.pinion_runout_m * theta_pinion.cos()
-            + self.gear_runout_m * (theta_gear + 1.3).cos()
+        self.with_envelope(theta_pinion, theta_gear).0
     }
 
     /// The meshing's shaft-rate envelope (1 without modulation).
     #[inline]
     pub fn envelope(&self, theta_pinion: f64, theta_gear: f64) -> f64 {
-        let mut m = 1.0;
-        // the eccentricities' phases: fixed and arbitrary, like the runouts'
+        self.with_envelope(theta_pinion, theta_gear).1
+    }
+
+    /// (e in metres, the envelope) at once: the mesh stiffness shares the envelope. One sine
+    /// and cosine per angle; the mesh harmonics by the angle-addition recurrence.
+    #[inline]
+    pub fn with_envelope(&self, theta_pinion: f64, theta_gear: f64) -> (f64, f64) {
+        let pinion = cos_sin(theta_pinion);
+        let gear = cos_sin(theta_gear);
+        let mut envelope = 1.0;
         if self.pinion_modulation != 0.0 {
-            m += self.pinion_modulation * (theta_pinion + 0.4).cos();
+            envelope += self.pinion_modulation * shifted(pinion, PINION_MODULATION_ROTATION);
         }
         if self.gear_modulation != 0.0 {
-            m += self.gear_modulation * (theta_gear + 2.1).cos();
+            envelope += self.gear_modulation * shifted(gear, GEAR_MODULATION_ROTATION);
         }
         if let Some(d) = &self.pinion_tooth_deviation {
-            m += d.at(theta_pinion);
+            envelope += d.at(theta_pinion);
         }
         if let Some(d) = &self.gear_tooth_deviation {
-            m += d.at(theta_gear);
+            envelope += d.at(theta_gear);
         }
-        m
+        // harmonic h is cos(h (z theta + phase)): the h-th power of the first's rotation
+        let (c1, s1) = cos_sin(self.pinion_teeth as f64 * theta_pinion + MESH_PHASE_PER_ORDER);
+        let (mut ck, mut sk) = (c1, s1);
+        let mut e = 0.0;
+        for a in &self.mesh_harmonics_m {
+            e += a * ck;
+            (ck, sk) = (ck * c1 - sk * s1, sk * c1 + ck * s1);
+        }
+        let e = e * envelope
+            + self.pinion_runout_m * pinion.0
+            + self.gear_runout_m * shifted(gear, GEAR_RUNOUT_ROTATION);
+        (e, envelope)
     }
 }
 
@@ -332,6 +365,51 @@ mod tests {
             gear_modulation,
             pinion_tooth_deviation: None,
             gear_tooth_deviation: None,
+        }
+    }
+
+    #[test]
+    fn the_written_out_rotations_are_the_phases() {
+        for (phase, (c, s)) in [
+            (GEAR_RUNOUT_PHASE, GEAR_RUNOUT_ROTATION),
+            (PINION_MODULATION_PHASE, PINION_MODULATION_ROTATION),
+            (GEAR_MODULATION_PHASE, GEAR_MODULATION_ROTATION),
+        ] {
+            // to the last bit or one ulp (two libraries' rounding)
+            assert!((phase.cos() - c).abs() <= 2e-16, "{phase}");
+            assert!((phase.sin() - s).abs() <= 2e-16, "{phase}");
+        }
+    }
+
+    #[test]
+    fn the_recurrences_give_the_closed_form_at_any_angle() {
+        // the closed form, term by term with the library's cosine of the unwrapped angles;
+        // after 1000 turns the angles carry about 1e-13 rad of rounding, so the two agree
+        // to about 1e-13 of the amplitudes (3e-19 m here), far below 1e-16 m
+        let mut e = ste(0.06, 0.04);
+        e.mesh_harmonics_m = vec![3e-6, 1e-6, 0.3e-6];
+        e.pinion_runout_m = 1e-6;
+        e.gear_runout_m = 0.5e-6;
+        for i in 0..200 {
+            let th1 = 2.0 * PI * 1000.0 * i as f64 / 199.0 + 0.37;
+            let th2 = 0.9 * th1 - 1.1;
+            let env = 1.0 + 0.06 * (th1 + 0.4).cos() + 0.04 * (th2 + 2.1).cos();
+            let mesh: f64 = e
+                .mesh_harmonics_m
+                .iter()
+                .enumerate()
+                .map(|(k, a)| {
+                    let h = (k + 1) as f64;
+                    a * (h * 32.0 * th1 + 0.7 * h).cos()
+                })
+                .sum();
+            let want = mesh * env + 1e-6 * th1.cos() + 0.5e-6 * (th2 + 1.3).cos();
+            let (got, got_env) = e.with_envelope(th1, th2);
+            assert!((got - want).abs() < 1e-16, "at {th1}: {got} vs {want}");
+            assert!(
+                (got_env - env).abs() < 1e-12,
+                "at {th1}: {got_env} vs {env}"
+            );
         }
     }
 

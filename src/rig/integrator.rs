@@ -21,6 +21,14 @@
 //! 15 kHz resonance and the contact stiffness are inside the exact flow and do not limit h.
 //! A step costs products with small matrices (modes × (channels + observations)) instead of
 //! a dense 2n × 2n propagator.
+//!
+//! Where the forces are smooth, two output steps are taken as one of 2 dt
+//! ([`Rig::step_pair`]): the first step's end is the exact flow to the middle under the
+//! pair's linear forcing, so it costs no force evaluation. A pair is refused, and the two
+//! steps go one by one, when the pair's own refinement test fails, when a ball is about to
+//! meet a spall (an entry or an impact could fall wholly inside it), or when a bearing's
+//! contacts depart far from their linearization (the explicit forcing then carries much of
+//! the contact stiffness, whose error grows with the step squared).
 
 use super::kernels::{CVec, Kernels, MODE_CHUNK, ModeMajor, StepFactors};
 use super::model::{BallAngles, ForceLayout, Model};
@@ -31,8 +39,19 @@ use nalgebra::{Complex, DMatrix};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-/// Deepest refinement of a step: dt / 2^MAX_LEVEL.
-const MAX_LEVEL: usize = 3;
+/// Step levels: level 0 is a pair of steps (2 dt, taken by [`Rig::step_pair`] where the
+/// forces allow), level 1 the step dt, the deepest 2 dt / 2^MAX_LEVEL = dt / 8.
+const MAX_LEVEL: usize = 4;
+
+/// The level of one step of `dt`.
+const BASE_LEVEL: usize = 1;
+
+/// Two steps are not taken as one while a bearing's contact forces depart from their
+/// linearization by more than this many times its static load (an extended cavity in the
+/// load zone): set so that pairing changes the extended fault's output by about a quarter
+/// of what halving the step does (0.24 % against 0.41 % rms on a tuning seed), and leaves
+/// 70 % of its steps paired.
+const PAIR_DEPARTURE: f64 = 2.0;
 
 /// A step is split in two when the channel forces at its end differ from their linear
 /// extrapolation by more than this fraction of the static load (the predictor-corrector
@@ -69,6 +88,14 @@ struct Snapshot {
     ticks: u64,
 }
 
+/// What a step leaves to read: each sensor's acceleration, m/s^2, and the tacho shaft's
+/// total angle, rad.
+#[derive(Debug, Clone, Default)]
+pub struct Outputs {
+    pub accel: Vec<f64>,
+    pub tacho_angle_rad: f64,
+}
+
 /// The stepper: model, propagator and state.
 pub struct Rig {
     model: Model,
@@ -82,6 +109,9 @@ pub struct Rig {
     /// sensor accelerations (without direct terms) and tacho deviation after the last step
     sensor_out: Vec<f64>,
     tacho_out: f64,
+    /// modal state at the middle of an accepted pair of steps
+    z_mid: CVec,
+    w_scratch: CVec,
     /// modal coordinates of the deviation
     z: CVec,
     /// modal forcing now, one step ago, and the predicted one
@@ -193,7 +223,7 @@ impl Rig {
         }
         let sensor_terms: Vec<Vec<(usize, f64)>> =
             model.sensors.iter().map(|s| s.terms.clone()).collect();
-        let modal = Modal::new(&a, dt, &m, &layout, &sensor_terms, model.tacho_dof)?;
+        let modal = Modal::new(&a, 2.0 * dt, &m, &layout, &sensor_terms, model.tacho_dof)?;
         let modes = modal.levels[0].decay.re.len();
         let load_scale = load_scales(&model, &u_eq, &y_eq);
         let channels = layout.inputs.len();
@@ -208,6 +238,8 @@ impl Rig {
             sensor_out: vec![0.0; sensor_terms.len()],
             tacho_out: 0.0,
             z: CVec::zeros(modes),
+            z_mid: CVec::zeros(modes),
+            w_scratch: CVec::zeros(modes),
             w0: CVec::zeros(modes),
             w_prev: CVec::zeros(modes),
             w_pred: CVec::zeros(modes),
@@ -217,7 +249,7 @@ impl Rig {
             u_prev: vec![0.0; channels],
             load_scale,
             u_eq,
-            level_prev: 0,
+            level_prev: BASE_LEVEL,
             saved: None,
             steps_at_level: [0; MAX_LEVEL + 1],
             lin,
@@ -244,7 +276,7 @@ impl Rig {
         self.dt
     }
     pub fn time(&self) -> f64 {
-        self.t0 + self.ticks as f64 * (self.dt / (1u64 << MAX_LEVEL) as f64)
+        self.t0 + self.ticks as f64 * (2.0 * self.dt / (1u64 << MAX_LEVEL) as f64)
     }
     /// Displacements (from the unloaded geometry) at the current time; assembled on demand.
     pub fn displacements(&self) -> Vec<f64> {
@@ -270,22 +302,87 @@ impl Rig {
 
     /// Advances one step of `dt` (internally split where the forces change sharply).
     pub fn step(&mut self) {
-        self.advance(0);
-        let (md, z) = (&self.modal, &self.z);
-        let [a0, tacho] = self.kern.dot2(&md.sensors[0], &md.tacho, z);
-        self.sensor_out[0] = a0;
-        self.tacho_out = tacho;
-        // further sensors two at a time (each sum is independent of its partner)
-        let last = md.sensors.len() - 1;
-        for c in (1..=last).step_by(2) {
-            let d = (c + 1).min(last);
-            let [a, b] = self.kern.dot2(&md.sensors[c], &md.sensors[d], z);
-            self.sensor_out[c] = a;
-            self.sensor_out[d] = b;
-        }
+        self.advance(BASE_LEVEL);
+        self.read_outputs();
     }
 
-    /// How many steps were taken at dt, dt/2, dt/4, ... so far.
+    /// Advances two steps of `dt`, as one step of 2 dt where the forces are smooth enough
+    /// (the same refinement test as any step), and returns the outputs at the first step's
+    /// end in `mid`; the rig's own outputs are then those at the second's.
+    ///
+    /// The middle of an accepted pair is exact for the pair's forcing: the flow over the
+    /// first half with the forcing linear between the pair's ends, so it costs no force
+    /// evaluation.
+    pub fn step_pair(&mut self, mid: &mut Outputs) {
+        // one by one where a pair could miss what the step's end does not show: a ball
+        // about to meet a spall (its entry or impact can begin and end inside the pair), or
+        // contacts far from their linearization (the forcing then carries much of the
+        // contact stiffness, and its error grows with the step squared)
+        let bearing_channels = 2 * self.model.bearings.len();
+        let departure = self.u[..bearing_channels]
+            .iter()
+            .zip(&self.load_scale)
+            .map(|(u, scale)| u.abs() / scale)
+            .fold(0.0, f64::max);
+        let near = departure > PAIR_DEPARTURE
+            || self
+                .model
+                .near_spall(self.time(), &self.balls, 2.0 * self.dt);
+        let miss = if near {
+            f64::INFINITY
+        } else {
+            self.save();
+            self.trial(0)
+        };
+        if miss > REFINE_TOLERANCE {
+            if !near {
+                self.restore();
+            }
+            self.step();
+            mid.accel.clear();
+            mid.accel
+                .extend((0..self.sensors()).map(|c| self.sensor_accel(c)));
+            mid.tacho_angle_rad = self.tacho_angle();
+            self.step();
+            return;
+        }
+        self.steps_at_level[0] += 1;
+        self.read_outputs();
+        // z(dt) = e^{λ dt} z0 + dt (φ1 - φ2) w0 + dt φ2 (w0 + w1) / 2: the predictor's form
+        // with w_prev = w1 and r = -1/2
+        let Some(snap) = &self.saved else {
+            return;
+        };
+        self.z_mid.copy_from(&snap.z);
+        let md = &self.modal;
+        self.kern.predict(
+            &mut self.z_mid,
+            &self.w_prev,
+            &self.w0,
+            &mut self.w_scratch,
+            &md.levels[BASE_LEVEL],
+            -0.5,
+        );
+        mid.accel.resize(md.sensors.len(), 0.0);
+        let tacho = read_rows(self.kern, md, &self.z_mid, &mut mid.accel);
+        for (a, direct) in mid.accel.iter_mut().zip(&md.sensor_direct) {
+            for &(ch, b) in direct {
+                *a += b * 0.5 * (self.u[ch] + self.u_prev[ch]);
+            }
+        }
+        let t_mid = self.time() - self.dt;
+        let nominal = self.model.kinematics.shaft_angle_rad(t_mid);
+        mid.tacho_angle_rad = match self.model.tacho_dof {
+            Some(d) => nominal + self.q_eq[d] + tacho,
+            None => nominal,
+        };
+    }
+
+    fn read_outputs(&mut self) {
+        self.tacho_out = read_rows(self.kern, &self.modal, &self.z, &mut self.sensor_out);
+    }
+
+    /// How many steps were taken at 2 dt (pairs), dt, dt/2, ... so far.
     pub fn steps_at_level(&self) -> &[u64] {
         &self.steps_at_level
     }
@@ -431,6 +528,22 @@ impl Rig {
             None => nominal,
         }
     }
+}
+
+/// The sensors' rows (without their direct terms) into `sensors` and the tacho deviation
+/// (returned) at the modal state `z`.
+fn read_rows(kern: Kernels, md: &Modal, z: &CVec, sensors: &mut [f64]) -> f64 {
+    let [a0, tacho] = kern.dot2(&md.sensors[0], &md.tacho, z);
+    sensors[0] = a0;
+    // further sensors two at a time (each sum is independent of its partner)
+    let last = md.sensors.len() - 1;
+    for c in (1..=last).step_by(2) {
+        let d = (c + 1).min(last);
+        let [a, b] = kern.dot2(&md.sensors[c], &md.sensors[d], z);
+        sensors[c] = a;
+        sensors[d] = b;
+    }
+    tacho
 }
 
 impl Modal {

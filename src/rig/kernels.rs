@@ -158,6 +158,127 @@ impl Kernels {
     pub fn accumulate(self, inputs: &[CVec], u: &[f64], w: &mut CVec) {
         dispatch!(self, accumulate_body, accumulate_wide(inputs, u, w))
     }
+
+    /// Each ball's angle, rad, and its cosine and sine: the cage angle, the ball's place in
+    /// the cage (`off` = cos and sin of j times the spacing) and its slip `psi`, rad.
+    pub fn place_balls(
+        self,
+        cage: BallPlacement,
+        off: (&[f64], &[f64]),
+        psi: &[f64],
+        out: BallsOut,
+    ) {
+        dispatch!(
+            self,
+            place_balls_body,
+            place_balls_wide(cage, off, psi, out)
+        )
+    }
+
+    /// The Hertz contact forces of one bearing's balls summed, (f_x, f_y) in N: ball j at
+    /// (cos, sin)[j] with the race lowered by `depth_m[j]` under it, the shaft displaced by
+    /// (dx, dy) from the pedestal.
+    pub fn contacts(self, c: &Contacts, cos: &[f64], sin: &[f64], depth_m: &[f64]) -> [f64; 2] {
+        dispatch!(self, contacts_body, contacts_wide(c, cos, sin, depth_m))
+    }
+}
+
+/// The cage of one bearing at a step: its angle, rad, that angle's cosine and sine, and the
+/// balls' spacing in it, rad.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct BallPlacement {
+    pub cage_rad: f64,
+    pub cage_cos: f64,
+    pub cage_sin: f64,
+    pub spacing_rad: f64,
+}
+
+type BallsOut<'a> = (&'a mut [f64], &'a mut [f64], &'a mut [f64]);
+
+#[inline(always)]
+fn place_balls_body(
+    cage: BallPlacement,
+    (off_cos, off_sin): (&[f64], &[f64]),
+    psi: &[f64],
+    (cos, sin, phi): BallsOut,
+) {
+    let z = off_cos
+        .len()
+        .min(off_sin.len())
+        .min(psi.len())
+        .min(cos.len())
+        .min(sin.len())
+        .min(phi.len());
+    let (cc, sc) = (cage.cage_cos, cage.cage_sin);
+    for j in 0..z {
+        let (so, co, p) = (off_sin[j], off_cos[j], psi[j]);
+        // cos/sin of cage + offset + psi, with psi small (a slip jitter of a fraction of
+        // the ball spacing): series to 5th order, branch-free so that it vectorizes; the
+        // rare large psi is redone below
+        let p2 = p * p;
+        let (sp, cp) = (
+            p * (1.0 - p2 / 6.0 * (1.0 - p2 / 20.0)),
+            1.0 - p2 / 2.0 * (1.0 - p2 / 12.0),
+        );
+        let c1 = cc * co - sc * so;
+        let s1 = sc * co + cc * so;
+        cos[j] = c1 * cp - s1 * sp;
+        sin[j] = s1 * cp + c1 * sp;
+        phi[j] = cage.cage_rad + j as f64 * cage.spacing_rad + p;
+    }
+    for j in 0..z {
+        if psi[j].abs() >= 0.05 {
+            let (sp, cp) = psi[j].sin_cos();
+            let c1 = cc * off_cos[j] - sc * off_sin[j];
+            let s1 = sc * off_cos[j] + cc * off_sin[j];
+            cos[j] = c1 * cp - s1 * sp;
+            sin[j] = s1 * cp + c1 * sp;
+        }
+    }
+}
+
+/// What the contacts of one bearing share at a step.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Contacts {
+    pub dx_m: f64,
+    pub dy_m: f64,
+    pub clearance_m: f64,
+    /// k_b, N/m^1.5
+    pub hertz_n_per_m1_5: f64,
+}
+
+#[inline(always)]
+fn contacts_body(c: &Contacts, cos: &[f64], sin: &[f64], depth_m: &[f64]) -> [f64; 2] {
+    let z = cos.len().min(sin.len()).min(depth_m.len());
+    let (cos, sin, depth_m) = (&cos[..z], &sin[..z], &depth_m[..z]);
+    // branch-free partial sums over four lanes, so that it vectorizes
+    let force = |cos: f64, sin: f64, depth: f64| -> f64 {
+        let d = (c.dx_m * cos + c.dy_m * sin - c.clearance_m - depth).max(0.0);
+        c.hertz_n_per_m1_5 * d * d.sqrt()
+    };
+    let (mut fx, mut fy) = ([0.0f64; 4], [0.0f64; 4]);
+    let (cq, sq, dq) = (
+        cos.chunks_exact(4),
+        sin.chunks_exact(4),
+        depth_m.chunks_exact(4),
+    );
+    let (cr, sr, dr) = (cq.remainder(), sq.remainder(), dq.remainder());
+    for ((c4, s4), d4) in cq.zip(sq).zip(dq) {
+        for l in 0..4 {
+            let f = force(c4[l], s4[l], d4[l]);
+            fx[l] += f * c4[l];
+            fy[l] += f * s4[l];
+        }
+    }
+    for ((&cj, &sj), &dj) in cr.iter().zip(sr).zip(dr) {
+        let f = force(cj, sj, dj);
+        fx[0] += f * cj;
+        fy[0] += f * sj;
+    }
+    [
+        (fx[0] + fx[1]) + (fx[2] + fx[3]),
+        (fy[0] + fy[1]) + (fy[2] + fy[3]),
+    ]
 }
 
 #[inline(always)]
@@ -304,6 +425,18 @@ unsafe fn dot2_wide(a: &CVec, b: &CVec, z: &CVec) -> [f64; 2] {
 #[target_feature(enable = "avx2,fma")]
 unsafe fn accumulate_wide(inputs: &[CVec], u: &[f64], w: &mut CVec) {
     accumulate_body(inputs, u, w)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn place_balls_wide(cage: BallPlacement, off: (&[f64], &[f64]), psi: &[f64], out: BallsOut) {
+    place_balls_body(cage, off, psi, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn contacts_wide(c: &Contacts, cos: &[f64], sin: &[f64], depth_m: &[f64]) -> [f64; 2] {
+    contacts_body(c, cos, sin, depth_m)
 }
 
 #[cfg(test)]

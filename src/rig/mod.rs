@@ -20,6 +20,6 @@ pub mod tooth;
 pub use bearing::{BearingGeometry, BearingOrders};
 pub use fault::{BearingFault, ExtendedFault, LocalizedSpall};
 pub use gear::{MeshStiffness, TransmissionError};
-pub use integrator::{Rig, RigError};
+pub use integrator::{Outputs, Rig, RigError};
 pub use kinematics::Kinematics;
 pub use model::Model;

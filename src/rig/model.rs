@@ -3,9 +3,10 @@
 //! of DOF), Hertzian bearings and the gear mesh. M, C and K come out of this list, so the
 //! DOF partition can change without touching the integrator.
 
-use super::bearing::{BearingGeometry, hertz_force, hertz_stiffness};
+use super::bearing::{BearingGeometry, hertz_stiffness};
 use super::fault::BearingFault;
 use super::gear::{MeshStiffness, ToothDeviation, TransmissionError};
+use super::kernels::{BallPlacement, Contacts, Kernels};
 use super::kinematics::Kinematics;
 use super::tooth::ToothFault;
 use crate::config::{GearSide, Preset, RigConfig, SensorLocation};
@@ -157,6 +158,8 @@ pub struct Model {
     pub load_static_nm: f64,
     /// where the drive's varying torques act (gearbox only): see [`DriveInputs`]
     pub drive: Option<DriveInputs>,
+    /// the compiled version of the contact sums this CPU runs
+    kernels: Kernels,
 }
 
 /// The drive's time-varying torques, as two force channels after the mesh's. The torsional
@@ -533,6 +536,7 @@ impl Model {
             load_nm,
             load_static_nm,
             drive,
+            kernels: Kernels::detect(),
         }
     }
 
@@ -666,29 +670,53 @@ impl Model {
                 _ => cage.sin_cos(),
             };
             last = Some((cage_speed, cage, sc, cc));
-            let sp = g.ball_spacing_rad();
-            for j in 0..z {
-                let off = j as f64 * sp;
-                let (so, co) = (out.off_sin[idx], out.off_cos[idx]);
-                let psi = if slips { slip[idx] } else { 0.0 };
-                // cos/sin of cage + offset + psi, with psi small: series to 5th order
-                let (sp_, cp_) = if psi.abs() < 0.05 {
-                    let p2 = psi * psi;
-                    (
-                        psi * (1.0 - p2 / 6.0 * (1.0 - p2 / 20.0)),
-                        1.0 - p2 / 2.0 * (1.0 - p2 / 12.0),
-                    )
-                } else {
-                    psi.sin_cos()
-                };
-                let c1 = cc * co - sc * so;
-                let s1 = sc * co + cc * so;
-                out.cos[idx] = c1 * cp_ - s1 * sp_;
-                out.sin[idx] = s1 * cp_ + c1 * sp_;
-                out.phi[idx] = cage + off + psi;
-                idx += 1;
-            }
+            let r = idx..idx + z;
+            let psi = if slips {
+                &slip[r.clone()]
+            } else {
+                &[0.0; 64][..z]
+            };
+            self.kernels.place_balls(
+                BallPlacement {
+                    cage_rad: cage,
+                    cage_cos: cc,
+                    cage_sin: sc,
+                    spacing_rad: g.ball_spacing_rad(),
+                },
+                (&out.off_cos[r.clone()], &out.off_sin[r.clone()]),
+                psi,
+                (
+                    &mut out.cos[r.clone()],
+                    &mut out.sin[r.clone()],
+                    &mut out.phi[r],
+                ),
+            );
+            idx += z;
         }
+    }
+
+    /// Whether a ball is on, or within `span_s` of reaching, a localized spall at time
+    /// `t`: where an entry or an impact can fall wholly inside a long step (the ball's
+    /// travel against either race is below the shaft's, and twice that is the margin).
+    pub fn near_spall(&self, t: f64, balls: &BallAngles, span_s: f64) -> bool {
+        if self.faults.is_empty() {
+            return false;
+        }
+        let shaft = self.kinematics.shaft_angle_rad(t);
+        let margin_rad = 2.0 * 2.0 * PI * self.kinematics.shaft_speed_hz(t).abs() * span_s;
+        let mut start = 0;
+        self.bearings.iter().enumerate().any(|(bi, b)| {
+            let z = b.geometry.balls as usize;
+            let phi = &balls.phi[start..start + z];
+            start += z;
+            self.faults
+                .iter()
+                .filter(|(fb, _)| *fb == bi)
+                .any(|(_, f)| {
+                    let now = f.at(&b.geometry, t, shaft);
+                    phi.iter().any(|&p| f.near_spall(&now, p, margin_rad))
+                })
+        })
     }
 
     /// The few linear combinations of the state the nonlinear forces read, and the generalized
@@ -741,7 +769,6 @@ impl Model {
             let o = ForceLayout::bearing(bi);
             let (dx, dy) = (y[o], y[o + 1]);
             let z = b.geometry.balls as usize;
-            let (mut fx, mut fy) = (0.0, 0.0);
             // a bearing carries at most a few faults; the deepest at a ball's angle counts
             let mut on_this = self
                 .faults
@@ -754,33 +781,30 @@ impl Model {
             // cases allocate nothing
             let more: Vec<_> = on_this.collect();
             let (cs, sn) = (&balls.cos[idx..idx + z], &balls.sin[idx..idx + z]);
-            let kb = b.hertz_n_per_m1_5;
-            match &fault {
+            let contacts = Contacts {
+                dx_m: dx,
+                dy_m: dy,
+                clearance_m: b.clearance_m,
+                hertz_n_per_m1_5: b.hertz_n_per_m1_5,
+            };
+            let [fx, fy] = match &fault {
                 Some((fault, now)) => {
-                    for j in 0..z {
-                        let mut depth = fault.depth(now, balls.phi[idx + j]);
+                    // the race's depth under each ball (at most 64 balls, validated)
+                    let mut depth = [0.0f64; 64];
+                    for (j, d) in depth[..z].iter_mut().enumerate() {
+                        let phi = balls.phi[idx + j];
+                        *d = fault.depth(now, phi);
                         if let Some((f2, n2)) = &second {
-                            depth = depth.max(f2.depth(n2, balls.phi[idx + j]));
+                            *d = d.max(f2.depth(n2, phi));
                         }
                         for (f, n) in &more {
-                            depth = depth.max(f.depth(n, balls.phi[idx + j]));
+                            *d = d.max(f.depth(n, phi));
                         }
-                        let delta = dx * cs[j] + dy * sn[j] - b.clearance_m - depth;
-                        let fj = hertz_force(kb, delta);
-                        fx += fj * cs[j];
-                        fy += fj * sn[j];
                     }
+                    self.kernels.contacts(&contacts, cs, sn, &depth[..z])
                 }
-                None => {
-                    // branch-free, so the compiler can vectorize it
-                    for j in 0..z {
-                        let d = (dx * cs[j] + dy * sn[j] - b.clearance_m).max(0.0);
-                        let fj = kb * d * d.sqrt();
-                        fx += fj * cs[j];
-                        fy += fj * sn[j];
-                    }
-                }
-            }
+                None => self.kernels.contacts(&contacts, cs, sn, &[0.0; 64][..z]),
+            };
             idx += z;
             u[o] = fx;
             u[o + 1] = fy;
@@ -791,8 +815,8 @@ impl Model {
             let nominal = shaft;
             let th1 = nominal + y[o + 2];
             let th2 = nominal * m.speed_ratio + y[o + 3];
-            let env = m.ste.envelope(th1, th2);
-            let delta = geo - m.ste.at_with_envelope(th1, th2, env);
+            let (ste, env) = m.ste.with_envelope(th1, th2);
+            let delta = geo - ste;
             let u_mesh = m.pinion_teeth as f64 * th1 / (2.0 * PI);
             let k_mean = m.stiffness.mean_n_per_m();
             let mut k_now = k_mean + (m.stiffness.at_phase(u_mesh) - k_mean) * env;
