@@ -193,6 +193,12 @@ pub struct BearingSection {
     pub shaft_damping_n_s_per_m: f64,
     pub pedestal_stiffness_n_per_m: f64,
     pub pedestal_damping_n_s_per_m: f64,
+    /// gearbox only: the housing's seat in the casing (both directions; along y it joins
+    /// the casing modes). None (recordings from before the seat) is the pedestal support.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub housing_seat_stiffness_n_per_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub housing_seat_damping_n_s_per_m: Option<f64>,
     pub resonance_mass_kg: f64,
     pub resonance_frequency_hz: f64,
     pub resonance_damping_ratio: f64,
@@ -639,6 +645,12 @@ impl RigConfig {
             "bearing.pedestal_damping_n_s_per_m",
             b.pedestal_damping_n_s_per_m,
         );
+        if let Some(k) = b.housing_seat_stiffness_n_per_m {
+            v.range("bearing.housing_seat_stiffness_n_per_m", k, 1e5, 1e12);
+        }
+        if let Some(c) = b.housing_seat_damping_n_s_per_m {
+            v.range("bearing.housing_seat_damping_n_s_per_m", c, 0.0, 1e7);
+        }
         v.range(
             "bearing.resonance_damping_ratio",
             b.resonance_damping_ratio,
@@ -1456,6 +1468,36 @@ mod tests {
         .unwrap();
         assert_eq!(c.bearing.clearance_m, 5e-6);
         assert_eq!(c.fault.kind, FaultKind::InnerExtended);
+    }
+
+    #[test]
+    fn the_housing_seat_is_optional_and_checked() {
+        // unset by default (and in recordings from before it): the pedestal support
+        assert_eq!(
+            RigConfig::default().bearing.housing_seat_stiffness_n_per_m,
+            None
+        );
+        let c = RigConfig::from_layers(
+            None,
+            &["bearing.housing_seat_stiffness_n_per_m=1e10".into()],
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(c.bearing.housing_seat_stiffness_n_per_m, Some(1e10));
+        let back: RigConfig = toml::from_str(&c.to_toml()).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(c, back);
+        for bad in ["-1", "1e13", "nan"] {
+            let e = RigConfig::from_layers(
+                None,
+                &[format!("bearing.housing_seat_stiffness_n_per_m={bad}")],
+            )
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+            assert!(
+                e.contains("bearing.housing_seat_stiffness_n_per_m") && e.contains("between"),
+                "{bad}: {e}"
+            );
+        }
     }
 
     #[test]

@@ -277,3 +277,127 @@ fn the_casing_accelerometer_sees_the_casing_modes() {
         }
     }
 }
+
+/// |acceleration| per newton at sensor `sensor` of the linear model (mean mesh stiffness,
+/// the contacts linearized at the static equilibrium) for a unit force at the mesh
+/// (`mesh = true`) or at bearing 1's contact, at each of `f_hz`.
+fn frf(cfg: &RigConfig, sensor: usize, mesh: bool, f_hz: &[f64]) -> Vec<f64> {
+    use nalgebra::{Complex, DMatrix, DVector};
+    let m = rigsim::rig::Model::from_config(cfg);
+    let (k0, c) = m.linear_kc();
+    let mut balls = m.new_ball_angles();
+    m.ball_angles(0.0, &vec![0.0; m.balls_total()], &mut balls);
+    let q0 = rigsim::rig::statics::equilibrium(&m, 0.0, &balls).unwrap_or_else(|e| panic!("{e}"));
+    let k = k0 + m.nonlinear_tangent(0.0, &q0, &balls);
+    let mass = m.masses();
+    let n = m.n();
+    let terms = &m.sensors[sensor].terms;
+    let layout = m.force_layout();
+    let input = if mesh {
+        &layout.inputs[rigsim::rig::model::ForceLayout::mesh(4)]
+    } else {
+        &layout.inputs[rigsim::rig::model::ForceLayout::bearing(1) + 1]
+    };
+    f_hz.iter()
+        .map(|&f| {
+            let w = 2.0 * std::f64::consts::PI * f;
+            let a = DMatrix::from_fn(n, n, |i, j| {
+                Complex::new(
+                    k[(i, j)] - if i == j { w * w * mass[i] } else { 0.0 },
+                    w * c[(i, j)],
+                )
+            });
+            let mut b = DVector::from_element(n, Complex::new(0.0, 0.0));
+            for &(i, v) in input {
+                b[i] += Complex::new(v, 0.0);
+            }
+            let q = a
+                .lu()
+                .solve(&b)
+                .unwrap_or_else(|| panic!("singular at {f} Hz"));
+            terms
+                .iter()
+                .map(|&(i, s)| q[i] * s * (-w * w))
+                .sum::<Complex<f64>>()
+                .norm()
+        })
+        .collect()
+}
+
+/// The largest resonance peak (a local maximum, on a 25 Hz grid) inside `lo..hi`: its
+/// frequency and response; (lo, 0) if there is none.
+fn peak(cfg: &RigConfig, sensor: usize, mesh: bool, lo: f64, hi: f64) -> (f64, f64) {
+    let f: Vec<f64> = (0..)
+        .map(|i| lo + 25.0 * i as f64)
+        .take_while(|&f| f <= hi)
+        .collect();
+    let r = frf(cfg, sensor, mesh, &f);
+    (1..r.len().saturating_sub(1))
+        .filter(|&i| r[i] > r[i - 1] && r[i] >= r[i + 1])
+        .fold(
+            (lo, 0.0),
+            |(bf, bv), i| if r[i] > bv { (f[i], r[i]) } else { (bf, bv) },
+        )
+}
+
+/// The housings seated in the casing (the opt-in layout of the default config's comment).
+fn seated() -> RigConfig {
+    let mut cfg = RigConfig::default();
+    cfg.bearing.housing_seat_stiffness_n_per_m = Some(1.0e10);
+    cfg.bearing.housing_seat_damping_n_s_per_m = Some(1.0e4);
+    cfg.casing[0].frequency_hz = 5000.0;
+    cfg.casing[1].frequency_hz = 9000.0;
+    cfg
+}
+
+#[test]
+fn seated_housings_hear_the_casing_modes() {
+    // Seated in the casing on stiff seats, the housings put the casing in the path from the
+    // mesh and from a bearing to every housing's accelerometer, not only to the casing's.
+    // The rig's two casing resonances (bare casing 5.0 / 9.0 kHz, loaded by the housings,
+    // shafts and gears) are the largest peaks in 1.9-2.7 and 2.7-3.6 kHz; proof that they
+    // are the casing's: they follow it. With the casing 10 % stiffer in frequency, each
+    // peak rises by 2-12 % (the housings and shafts that ride on it stay as they are, so
+    // less than the casing's own 10 %), and the mesh's response at its 10th harmonic (3.2
+    // kHz, near the upper resonance) changes by more than 1 dB (measured 2.9 dB from the mesh to
+    // the housing). Unseated, the issue measured at most 0.07 dB on the mesh lines for a
+    // 25 % move of the casing: more than ten times less for a move 2.5 times larger.
+    let mut cfg = seated();
+    cfg.sensor.push(rigsim::config::SensorSection {
+        name: "casing".into(),
+        location: "casing".into(),
+        frame_id: "casing_accel".into(),
+    });
+    let mut stiffer = cfg.clone();
+    for m in &mut stiffer.casing {
+        m.frequency_hz *= 1.1;
+    }
+    for (sensor, what) in [(0, "bearing 1 housing"), (1, "casing")] {
+        for mesh in [true, false] {
+            let from = if mesh { "mesh" } else { "bearing 1" };
+            for (lo, hi) in [(1900.0, 2700.0), (2700.0, 3600.0)] {
+                let (f0, v0) = peak(&cfg, sensor, mesh, lo, hi);
+                let (f1, _) = peak(&stiffer, sensor, mesh, lo, hi * 1.12);
+                // a resonance inside the band, not its edge
+                assert!(
+                    f0 > lo && f0 < hi && v0 > 0.0,
+                    "{from} -> {what}: peak at {f0} Hz in {lo}-{hi}"
+                );
+                let rise = f1 / f0 - 1.0;
+                assert!(
+                    (0.02..0.12).contains(&rise),
+                    "{from} -> {what}: the {lo}-{hi} Hz peak moved from {f0} to {f1} Hz"
+                );
+            }
+            if !mesh {
+                continue;
+            }
+            let at = |c: &RigConfig| frf(c, sensor, mesh, &[3200.0])[0];
+            let change_db = 20.0 * (at(&stiffer) / at(&cfg)).log10();
+            assert!(
+                change_db.abs() > 1.0,
+                "{from} -> {what}: 3.2 kHz changed by {change_db:.2} dB"
+            );
+        }
+    }
+}

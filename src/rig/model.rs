@@ -427,12 +427,15 @@ impl Model {
                         p.shaft_stiffness_n_per_m,
                         p.shaft_damping_n_s_per_m,
                     );
-                    b.ground(
-                        &format!("b{i}.pedestal_x"),
-                        bc.xp,
-                        p.pedestal_stiffness_n_per_m,
-                        p.pedestal_damping_n_s_per_m,
+                    // the housing sits in the casing: on its seat (recordings from before
+                    // the seat stood it on the bench's pedestal support)
+                    let (seat_k, seat_c) = (
+                        p.housing_seat_stiffness_n_per_m
+                            .unwrap_or(p.pedestal_stiffness_n_per_m),
+                        p.housing_seat_damping_n_s_per_m
+                            .unwrap_or(p.pedestal_damping_n_s_per_m),
                     );
+                    b.ground(&format!("b{i}.pedestal_x"), bc.xp, seat_k, seat_c);
                     b.link(
                         &format!("b{i}.pedestal_y"),
                         vec![
@@ -440,8 +443,8 @@ impl Model {
                             (c1, -cfg.casing[0].shape[side]),
                             (c2, -cfg.casing[1].shape[side]),
                         ],
-                        p.pedestal_stiffness_n_per_m,
-                        p.pedestal_damping_n_s_per_m,
+                        seat_k,
+                        seat_c,
                     );
                 }
                 // mesh: delta = r_b1 theta_1 - r_b2 theta_2 + y_1 - y_2 - e
