@@ -1,5 +1,5 @@
 //! Real-time factor of the full model at 48 kHz (simulated seconds per wall-clock second,
-//! one core), for the good, localized and extended cases at 10 Hz, and for the extended
+//! one core), for every fault kind at 10 Hz, and for the extended
 //! case at both ends of a 6 -> 18 Hz run-up and through it.
 //!
 //! Run: `cargo bench --bench realtime`
@@ -20,6 +20,8 @@ fn main() {
         FaultKind::InnerLocalized,
         FaultKind::OuterLocalized,
         ext,
+        FaultKind::ToothCrack,
+        FaultKind::ToothSpall,
     ]
     .into_iter()
     .map(|k| (k.as_str().to_string(), k, vec![]))

@@ -1,13 +1,14 @@
 //! `rigsim diagnose`: the paper's procedure on a bag (and an optional baseline bag), with
 //! `summary.json` (top-level `verdict`), `summary.txt` and the figures written to a folder.
 
-use super::Analysis;
 use super::findings::{ChannelAnalysis, Finding, localize};
 use super::input::{self, InputError};
+use super::{Analysis, Signal};
 use super::{Analyzer, Comparison, Indicators, Thresholds, Verdict, compare, min_samples};
 use crate::bag::Recording;
 use crate::bag::read::{ReadLimits, read_recording_with};
 use crate::config::{RigConfig, SensorLocation};
+use crate::dsp::{DspError, Plans};
 use crate::msgs::AccelBlock;
 use crate::report::{
     DrawResult, Envelope, Slices, plot_envelope, plot_kurtogram, plot_scf_map, plot_separation,
@@ -264,7 +265,6 @@ pub fn diagnose_with(
     mut progress: impl FnMut(&str),
 ) -> Result<Summary, DiagnoseError> {
     let th = Thresholds::default();
-    let mut analyzer = Analyzer::new(th);
     progress("reading the bag");
     let rec = read_recording_with(bag, LIMITS)?;
     let what = bag.display().to_string();
@@ -328,42 +328,50 @@ pub fn diagnose_with(
         None => None,
     };
     progress("separating (DRS), spectral correlation, kurtogram, envelope, gear averages");
-    let mut analyses: Vec<Option<Analysis>> = Vec::with_capacity(chans.len());
+    // every analysable sensor, then the baseline (compared only if the first sensor is
+    // analysed), on as many threads as the machine has
+    let mut jobs: Vec<&Signal> = Vec::new();
     let mut problems: Vec<Option<String>> = Vec::with_capacity(chans.len());
-    for (c, a) in chans.iter().zip(&assembled) {
+    for a in &assembled {
         match a {
             Some(a) if a.problem.is_none() => {
-                let label = format!("{what} ({})", c.name);
-                analyses.push(Some(analyzer.analyse(&a.signal).map_err(|source| {
-                    DiagnoseError::Dsp {
-                        what: label,
-                        source,
-                    }
-                })?));
+                jobs.push(&a.signal);
                 problems.push(None);
             }
-            Some(a) => {
-                analyses.push(None);
-                problems.push(a.problem.as_ref().map(|p| p.to_string()));
-            }
-            None => {
-                analyses.push(None);
-                problems.push(Some("its stream could not be assembled".into()));
-            }
+            Some(a) => problems.push(a.problem.as_ref().map(|p| p.to_string())),
+            None => problems.push(Some("its stream could not be assembled".into())),
         }
     }
-    let b = match (&base, analyses[0].is_some()) {
-        (Some(b), true) => {
-            Some(
-                analyzer
-                    .analyse(&b.signal)
-                    .map_err(|source| DiagnoseError::Dsp {
-                        what: "the baseline".into(),
-                        source,
-                    })?,
-            )
+    let first_analysed = problems.first().is_some_and(|p| p.is_none());
+    let with_base = base.as_ref().filter(|_| first_analysed);
+    if let Some(b) = with_base {
+        jobs.push(&b.signal);
+    }
+    let mut results = analyse_all(th, &jobs).into_iter();
+    let mut analyses: Vec<Option<Analysis>> = Vec::with_capacity(chans.len());
+    for (c, p) in chans.iter().zip(&problems) {
+        if p.is_some() {
+            analyses.push(None);
+            continue;
         }
-        _ => None,
+        let label = format!("{what} ({})", c.name);
+        let r = results.next().unwrap_or_else(|| Err(lost(&label)));
+        analyses.push(Some(r.map_err(|source| DiagnoseError::Dsp {
+            what: label,
+            source,
+        })?));
+    }
+    let b = match with_base {
+        Some(_) => Some(
+            results
+                .next()
+                .unwrap_or_else(|| Err(lost("the baseline")))
+                .map_err(|source| DiagnoseError::Dsp {
+                    what: "the baseline".into(),
+                    source,
+                })?,
+        ),
+        None => None,
     };
     let compared: Vec<ChannelAnalysis<'_>> = chans
         .iter()
@@ -455,7 +463,7 @@ pub fn diagnose_with(
             b.as_ref().map(|b| compare(a, b, asm.signal.sample_rate_hz));
         progress("figures");
         let mut warnings = std::mem::take(&mut summary.warnings);
-        summary.figures = figures(&mut analyzer, out, asm, a, b.as_ref(), &mut warnings);
+        summary.figures = figures(out, asm, a, b.as_ref(), &mut warnings);
         summary.warnings = warnings;
     }
     write_summary(out, &summary).map_err(|source| DiagnoseError::Write {
@@ -465,10 +473,57 @@ pub fn diagnose_with(
     Ok(summary)
 }
 
+/// Analyses each signal, in order, on up to as many threads as the machine has (each with
+/// its own prepared plans; an analysis depends on its signal only, so the results are the
+/// same on one thread or several).
+fn analyse_all(th: Thresholds, signals: &[&Signal]) -> Vec<Result<Analysis, DspError>> {
+    let workers = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(signals.len());
+    if workers <= 1 {
+        let mut analyzer = Analyzer::new(th);
+        return signals.iter().map(|s| analyzer.analyse(s)).collect();
+    }
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let mut out: Vec<Option<Result<Analysis, DspError>>> =
+        (0..signals.len()).map(|_| None).collect();
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..workers)
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut analyzer = Analyzer::new(th);
+                    let mut done = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        let Some(s) = signals.get(i) else { break };
+                        done.push((i, analyzer.analyse(s)));
+                    }
+                    done
+                })
+            })
+            .collect();
+        for h in handles {
+            // a worker that panicked leaves its signals unanswered: `lost` below
+            if let Ok(done) = h.join() {
+                for (i, r) in done {
+                    out[i] = Some(r);
+                }
+            }
+        }
+    });
+    out.into_iter()
+        .map(|r| r.unwrap_or_else(|| Err(lost("a signal"))))
+        .collect()
+}
+
+/// The error of an analysis that did not come back from its thread.
+fn lost(what: &str) -> DspError {
+    DspError::Parameter(format!("the analysis of {what} stopped unexpectedly"))
+}
+
 /// Draws the figures of the first sensor's analysis; returns the names drawn (a figure
 /// that cannot be drawn is a warning).
 fn figures(
-    analyzer: &mut Analyzer,
     out: &Path,
     asm: &input::Assembled,
     a: &Analysis,
@@ -477,73 +532,67 @@ fn figures(
 ) -> Vec<String> {
     let fs = asm.signal.sample_rate_hz;
     let shaft = asm.signal.shaft_speed_hz;
-    let mut figures = Vec::new();
-    let mut fig = |name: &str, r: DrawResult, warnings: &mut Vec<String>| match r {
-        Ok(()) => figures.push(name.to_string()),
-        Err(e) => warnings.push(format!("figure {name} not drawn: {e}")),
-    };
-    fig(
-        "separation.png",
-        plot_separation(
+    let angle_domain = asm.speed.path == super::speed::SpeedPath::AngleDomain;
+    let v = a.separation.valid_from;
+    let res = &a.separation.residual[v..];
+    let map_len = res.len().min((10.0 * fs) as usize);
+    let alpha_max_hz = (a.orders.bpfi + 3.0 * shaft).max(8.0 * shaft);
+    // the spectral correlation map on a second thread while the other figures are drawn
+    let (map, drawn) = std::thread::scope(|scope| {
+        let map = scope.spawn(|| {
+            crate::dsp::scf::fast_sc(&mut Plans::new(), &res[..map_len], fs, 256, alpha_max_hz)
+        });
+        let separation = plot_separation(
             &out.join("separation.png"),
             &asm.signal.samples,
             &a.separation,
             fs,
             shaft,
-        ),
-        warnings,
-    );
-    let v = a.separation.valid_from;
-    let res = &a.separation.residual[v..];
-    let map_len = res.len().min((10.0 * fs) as usize);
-    match crate::dsp::scf::fast_sc(
-        analyzer.plans(),
-        &res[..map_len],
-        fs,
-        256,
-        (a.orders.bpfi + 3.0 * shaft).max(8.0 * shaft),
-    ) {
-        Ok(map) => fig(
-            "scf_map.png",
-            plot_scf_map(
-                &out.join("scf_map.png"),
-                &map,
-                if asm.speed.path == super::speed::SpeedPath::AngleDomain {
-                    // resampled to angle: alpha / mean speed is the cyclic order
-                    "order-frequency spectral correlation of the residual (resampled to shaft angle; \
-                     Hz = order x mean speed), |S(alpha, f)| / S(0, f), 20 dB grey scale"
-                } else {
-                    "spectral correlation of the residual (Fast SC), |S(alpha, f)| / S(0, f), 20 dB grey scale"
-                },
-            ),
-            warnings,
-        ),
-        Err(e) => warnings.push(format!("figure scf_map.png not drawn: {e}")),
-    }
-    fig(
-        "slices.png",
-        plot_slices(&out.join("slices.png"), slices(a), b.map(slices)),
-        warnings,
-    );
-    fig(
-        "envelope.png",
-        plot_envelope(
+        );
+        let slices_fig = plot_slices(&out.join("slices.png"), slices(a), b.map(slices));
+        let envelope = plot_envelope(
             &out.join("envelope.png"),
             Envelope {
                 ses: &a.ses,
                 ses_df_hz: a.ses_df_hz,
                 band: &a.envelope_band,
                 orders: &a.orders,
-                in_orders: asm.speed.path == super::speed::SpeedPath::AngleDomain,
+                in_orders: angle_domain,
             },
             shaft,
-        ),
-        warnings,
-    );
-    fig(
-        "kurtogram.png",
-        plot_kurtogram(&out.join("kurtogram.png"), &a.kurtogram, fs),
-        warnings,
-    );
+        );
+        let kurtogram = plot_kurtogram(&out.join("kurtogram.png"), &a.kurtogram, fs);
+        (map.join(), [separation, slices_fig, envelope, kurtogram])
+    });
+    let map_figure: Result<DrawResult, String> = match map {
+        Ok(Ok(map)) => Ok(plot_scf_map(
+            &out.join("scf_map.png"),
+            &map,
+            if angle_domain {
+                // resampled to angle: alpha / mean speed is the cyclic order
+                "order-frequency spectral correlation of the residual (resampled to shaft angle; \
+                 Hz = order x mean speed), |S(alpha, f)| / S(0, f), 20 dB grey scale"
+            } else {
+                "spectral correlation of the residual (Fast SC), |S(alpha, f)| / S(0, f), 20 dB grey scale"
+            },
+        )),
+        Ok(Err(e)) => Err(e.to_string()),
+        Err(_) => Err("its computation stopped unexpectedly".into()),
+    };
+    let [separation, slices_fig, envelope, kurtogram] = drawn;
+    let map_figure = map_figure.and_then(|r| r.map_err(|e| e.to_string()));
+    let mut figures = Vec::new();
+    for (name, r) in [
+        ("separation.png", separation.map_err(|e| e.to_string())),
+        ("scf_map.png", map_figure),
+        ("slices.png", slices_fig.map_err(|e| e.to_string())),
+        ("envelope.png", envelope.map_err(|e| e.to_string())),
+        ("kurtogram.png", kurtogram.map_err(|e| e.to_string())),
+    ] {
+        match r {
+            Ok(()) => figures.push(name.to_string()),
+            Err(e) => warnings.push(format!("figure {name} not drawn: {e}")),
+        }
+    }
     figures
 }
