@@ -329,7 +329,7 @@ pub fn diagnose_with(
     };
     progress("separating (DRS), spectral correlation, kurtogram, envelope, gear averages");
     // every analysable sensor, then the baseline (compared only if the first sensor is
-    // analysed), on as many threads as the machine has
+    // analysed), two at a time where the machine has the cores
     let mut jobs: Vec<&Signal> = Vec::new();
     let mut problems: Vec<Option<String>> = Vec::with_capacity(chans.len());
     for a in &assembled {
@@ -473,12 +473,16 @@ pub fn diagnose_with(
     Ok(summary)
 }
 
-/// Analyses each signal, in order, on up to as many threads as the machine has (each with
-/// its own prepared plans; an analysis depends on its signal only, so the results are the
-/// same on one thread or several).
+/// At most this many analyses run at once: each holds a few hundred MB for a 30 s bag.
+const PARALLEL_ANALYSES: usize = 2;
+
+/// Analyses each signal, in order, on up to [`PARALLEL_ANALYSES`] threads (each with its
+/// own prepared plans; an analysis depends on its signal only, so the results are the same
+/// on one thread or several).
 fn analyse_all(th: Thresholds, signals: &[&Signal]) -> Vec<Result<Analysis, DspError>> {
     let workers = std::thread::available_parallelism()
         .map_or(1, |n| n.get())
+        .min(PARALLEL_ANALYSES)
         .min(signals.len());
     if workers <= 1 {
         let mut analyzer = Analyzer::new(th);
