@@ -360,7 +360,7 @@ fn seated_housings_hear_the_casing_modes() {
     // peak rises by 2-12 % (the housings and shafts that ride on it stay as they are, so
     // less than the casing's own 10 %), and the mesh's response at its 10th harmonic (3.2
     // kHz, near the upper resonance) changes by more than 1 dB (measured 2.9 dB from the mesh to
-    // the housing). Unseated, the issue measured at most 0.07 dB on the mesh lines for a
+    // the housing). Unseated, a review measured at most 0.07 dB on the mesh lines for a
     // 25 % move of the casing: more than ten times less for a move 2.5 times larger.
     let mut cfg = seated();
     cfg.sensor.push(rigsim::config::SensorSection {

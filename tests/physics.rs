@@ -304,7 +304,7 @@ fn rel_rms_change(a: &[f64], b: &[f64]) -> f64 {
 
 #[test]
 fn halving_the_step_changes_the_output_little() {
-    // The target, 1 % rms of the noise-free 48 kHz output, for every fault kind, from
+    // The target: 1 % rms of the noise-free 48 kHz output, for every fault kind, from
     // the default step (2 per sample, refined at impacts) to half of it.
     // Measured (0.3 s, seed 41): good 0.04 %, inner spall 0.09 %, outer spall 0.06 %,
     // extended 0.4 %.

@@ -27,7 +27,7 @@ fn pulses(cfg: &RigConfig, seconds: f64) -> Vec<f64> {
 /// revolution) is at t_k = (-6 + sqrt(36 + 2.4 k)) / 1.2. On the bench the tacho reads the
 /// nominal rotation alone (no torsional DOF), so the pulses must sit at t_k: the only error
 /// is the linear interpolation of a quadratic angle inside one internal step, ~1e-9 sample;
-/// 1e-3 sample is the bound.
+/// 1e-3 sample is the required bound.
 #[test]
 fn tacho_pulses_sit_at_the_integrated_shaft_angle() {
     let mut cfg = with(&["rig.speed_profile_hz=[[0, 6], [10, 18]]"]);

@@ -134,22 +134,33 @@ impl ScMap {
     }
 }
 
-/// Short-time Fourier transform with a local time origin: frames at k hop, Hann window.
-fn stft(plans: &mut Plans, x: &[f64], nw: usize, hop: usize) -> Vec<Vec<Complex<f64>>> {
+/// Short-time Fourier transform with a local time origin (frames at k hop, Hann window),
+/// bin-major in single precision: row i holds bin i of every frame, so that the transforms
+/// along the frames read it contiguously and run twice as wide in SIMD (the map needs no
+/// more than f32 precision).
+fn stft_bins(plans: &mut Plans, x: &[f64], nw: usize, hop: usize) -> Vec<Vec<Complex<f32>>> {
     let w = plans.window(WindowKind::Hann, nw);
     let fft = plans.complex.plan_fft_forward(nw);
-    let mut frames = Vec::new();
-    let mut s = 0;
-    while s + nw <= x.len() {
-        let mut b: Vec<Complex<f64>> = (0..nw)
-            .map(|i| Complex::new(x[s + i] * w[i], 0.0))
-            .collect();
-        fft.process(&mut b);
-        b.truncate(nw / 2 + 1);
-        frames.push(b);
-        s += hop;
+    let frames = if x.len() >= nw {
+        (x.len() - nw) / hop + 1
+    } else {
+        0
+    };
+    let nf = nw / 2 + 1;
+    let mut rows = vec![Vec::with_capacity(frames); nf];
+    let mut b = vec![Complex::new(0.0, 0.0); nw];
+    let mut scratch = vec![Complex::new(0.0, 0.0); fft.get_inplace_scratch_len()];
+    for k in 0..frames {
+        let s = k * hop;
+        for ((bi, xi), wi) in b.iter_mut().zip(&x[s..s + nw]).zip(w.iter()) {
+            *bi = Complex::new(xi * wi, 0.0);
+        }
+        fft.process_with_scratch(&mut b, &mut scratch);
+        for (row, v) in rows.iter_mut().zip(&b) {
+            row.push(Complex::new(v.re as f32, v.im as f32));
+        }
     }
-    frames
+    rows
 }
 
 /// Fast spectral correlation: STFT (Hann `nw`, hop R = fs / (2 alpha_max) clamped to
@@ -175,8 +186,8 @@ pub fn fast_sc(
         )));
     }
     let hop = ((fs / (2.0 * alpha_max_hz)) as usize).clamp(1, nw / 4);
-    let frames = stft(plans, x, nw, hop);
-    let k = frames.len();
+    let tr = stft_bins(plans, x, nw, hop);
+    let k = tr.first().map_or(0, |r| r.len());
     if k < 16 {
         return Err(DspError::TooShort {
             method: "Fast SC",
@@ -192,11 +203,15 @@ pub fn fast_sc(
     let w = plans.window(WindowKind::Hann, nw);
     let w2: f64 = w.iter().map(|v| v * v).sum();
     let gain = |delta: f64| -> f64 {
+        // sum of w^2 e^{i 2 pi delta n / fs}: the phase advances by one fixed rotation per
+        // sample (a recurrence instead of a sine and cosine per sample)
+        let (step_s, step_c) = (2.0 * PI * delta / fs).sin_cos();
+        let (mut rc, mut rs) = (1.0, 0.0);
         let (mut c, mut s) = (0.0, 0.0);
-        for (n, wn) in w.iter().enumerate() {
-            let ph = 2.0 * PI * delta * n as f64 / fs;
-            c += wn * wn * ph.cos();
-            s += wn * wn * ph.sin();
+        for wn in w.iter() {
+            c += wn * wn * rc;
+            s += wn * wn * rs;
+            (rc, rs) = (rc * step_c - rs * step_s, rs * step_c + rc * step_s);
         }
         ((c * c + s * s).sqrt() / w2).max(0.5)
     };
@@ -204,17 +219,6 @@ pub fn fast_sc(
     // shifts whose half-bin neighbourhood reaches [0, alpha_max]
     let p_max = (alpha_max_hz / df + 0.5).floor() as usize;
     let mut out = vec![vec![Complex::new(0.0, 0.0); nf]; na];
-    // Bin-major single-precision copy of the STFT: the transforms along the frames read it
-    // contiguously and run twice as wide in SIMD; the map needs no more than f32 precision.
-    let tr: Vec<Vec<Complex<f32>>> = (0..nf)
-        .map(|i| {
-            frames
-                .iter()
-                .map(|fr| Complex::new(fr[i].re as f32, fr[i].im as f32))
-                .collect()
-        })
-        .collect();
-    drop(frames);
     let fft = plans.complex_f32.plan_fft_forward(la);
     let mut scratch = vec![Complex::new(0.0f32, 0.0); fft.get_inplace_scratch_len()];
     let mut buf = vec![Complex::new(0.0f32, 0.0); la];
