@@ -205,57 +205,19 @@ fn the_gear_indicators_rise_with_the_crack_and_the_event_is_one_tooth_wide() {
 
 #[test]
 fn the_casing_accelerometer_sees_the_casing_modes() {
-    // the frequency response of the linear model (mean mesh stiffness, contacts at their
-    // static stiffness left out: K and C of the links) from a force at the mesh and from
-    // one at bearing 1 to the casing sensor's acceleration
-    use nalgebra::{Complex, DMatrix, DVector};
+    // the frequency response of the linear model (see `frf`) from a force at the mesh and
+    // from one at bearing 1 to the casing sensor's acceleration
     let mut cfg = RigConfig::default();
     cfg.sensor.push(rigsim::config::SensorSection {
         name: "casing".into(),
         location: "casing".into(),
         frame_id: "casing_accel".into(),
     });
-    let m = rigsim::rig::Model::from_config(&cfg);
-    let (k0, c) = m.linear_kc();
-    // the contacts at the static equilibrium, linearized: the path from shafts to pedestals
-    let mut balls = m.new_ball_angles();
-    m.ball_angles(0.0, &vec![0.0; m.balls_total()], &mut balls);
-    let q0 = rigsim::rig::statics::equilibrium(&m, 0.0, &balls).unwrap_or_else(|e| panic!("{e}"));
-    let k = k0 + m.nonlinear_tangent(0.0, &q0, &balls);
-    let mass = m.masses();
-    let n = m.n();
-    let sensor = &m.sensors[1].terms;
-    let layout = m.force_layout();
-    let mesh = &layout.inputs[rigsim::rig::model::ForceLayout::mesh(4)];
-    let bearing = &layout.inputs[rigsim::rig::model::ForceLayout::bearing(1) + 1];
-    let frf = |input: &[(usize, f64)], f_hz: f64| {
-        let w = 2.0 * std::f64::consts::PI * f_hz;
-        let a = DMatrix::from_fn(n, n, |i, j| {
-            Complex::new(
-                k[(i, j)] - if i == j { w * w * mass[i] } else { 0.0 },
-                w * c[(i, j)],
-            )
-        });
-        let mut b = DVector::from_element(n, Complex::new(0.0, 0.0));
-        for &(i, v) in input {
-            b[i] += Complex::new(v, 0.0);
-        }
-        let q = a
-            .lu()
-            .solve(&b)
-            .unwrap_or_else(|| panic!("singular at {f_hz} Hz"));
-        sensor
-            .iter()
-            .map(|&(i, s)| q[i] * s * (-w * w))
-            .sum::<Complex<f64>>()
-            .norm()
+    let scan = |mesh: bool, lo: f64, hi: f64| -> Vec<f64> {
+        let f: Vec<f64> = (0..=20).map(|i| lo + (hi - lo) * i as f64 / 20.0).collect();
+        frf(&cfg, 1, mesh, &f)
     };
-    let scan = |input: &[(usize, f64)], lo: f64, hi: f64| -> Vec<f64> {
-        (0..=20)
-            .map(|i| frf(input, lo + (hi - lo) * i as f64 / 20.0))
-            .collect()
-    };
-    for (what, input) in [("mesh", mesh), ("bearing 1", bearing)] {
+    for (what, input) in [("mesh", true), ("bearing 1", false)] {
         // the trough between the two modes, and each mode's peak within 10 % of its
         // frequency. The pedestal links load the modes (their dampers add to the casing's
         // 3 %), so the peaks are broad: a mode must still rise 40 % above the trough, and
