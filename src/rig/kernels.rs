@@ -494,4 +494,72 @@ mod tests {
             }
         }
     }
+
+    #[test]
+    fn both_compiled_contact_and_ball_kernels_agree_with_the_plain_formulas() {
+        // 13 balls: three lanes of four and a remainder; some out of contact
+        let z = 13;
+        let (cos, sin): (Vec<f64>, Vec<f64>) = (0..z)
+            .map(|j| (0.4 + j as f64 * 0.48).sin_cos())
+            .map(|(s, c)| (c, s))
+            .unzip();
+        let depth: Vec<f64> = (0..z)
+            .map(|j| if j % 5 == 0 { 3e-6 } else { 0.0 })
+            .collect();
+        let c = Contacts {
+            dx_m: 2e-6,
+            dy_m: -8e-6,
+            clearance_m: 1e-6,
+            hertz_n_per_m1_5: 1.89e10,
+        };
+        let (mut fx, mut fy) = (0.0, 0.0);
+        for j in 0..z {
+            let d = c.dx_m * cos[j] + c.dy_m * sin[j] - c.clearance_m - depth[j];
+            if d > 0.0 {
+                let f = c.hertz_n_per_m1_5 * d.powf(1.5);
+                fx += f * cos[j];
+                fy += f * sin[j];
+            }
+        }
+        assert!(fx.abs() + fy.abs() > 1.0, "some balls are loaded");
+        // a slip above the series' range (0.05 rad) is redone exactly
+        let psi: Vec<f64> = (0..z)
+            .map(|j| if j == 7 { 0.3 } else { 0.004 * j as f64 - 0.02 })
+            .collect();
+        let (off_cos, off_sin): (Vec<f64>, Vec<f64>) = (0..z)
+            .map(|j| (j as f64 * 0.48).sin_cos())
+            .map(|(s, c)| (c, s))
+            .unzip();
+        let cage = BallPlacement {
+            cage_rad: 2.3,
+            cage_cos: 2.3f64.cos(),
+            cage_sin: 2.3f64.sin(),
+            spacing_rad: 0.48,
+        };
+        for kern in [Kernels { wide: false }, Kernels::detect()] {
+            let [gx, gy] = kern.contacts(&c, &cos, &sin, &depth);
+            // the sums' order differs: rounding of the largest force only
+            assert!((gx - fx).abs() < 1e-9 * fx.abs().max(1.0), "{gx} vs {fx}");
+            assert!((gy - fy).abs() < 1e-9 * fy.abs().max(1.0), "{gy} vs {fy}");
+            let (mut bc, mut bs, mut bp) = (vec![0.0; z], vec![0.0; z], vec![0.0; z]);
+            kern.place_balls(
+                cage,
+                (&off_cos, &off_sin),
+                &psi,
+                (&mut bc, &mut bs, &mut bp),
+            );
+            for j in 0..z {
+                let a = 2.3 + j as f64 * 0.48 + psi[j];
+                // the 5th-order series of the slip: its error is below psi^7 / 5040
+                assert!((bp[j] - a).abs() < 1e-12, "{j}");
+                assert!(
+                    (bc[j] - a.cos()).abs() < 1e-12,
+                    "{j}: {} vs {}",
+                    bc[j],
+                    a.cos()
+                );
+                assert!((bs[j] - a.sin()).abs() < 1e-12, "{j}");
+            }
+        }
+    }
 }
