@@ -6,12 +6,16 @@ use super::{
     Thresholds, Verdict,
 };
 use crate::dsp::drs::{DrsParams, drs};
-use crate::dsp::envelope::{bandpass_fft, squared_envelope_spectrum};
+use crate::dsp::envelope::banded_squared_envelope_spectrum;
+use crate::dsp::fast_len;
 use crate::dsp::gear_metrics::{ForeignLines, gear_indicators};
 use crate::dsp::kurtogram::{Band, kurtogram};
 use crate::dsp::scf::{Slice, db_difference, slice};
 use crate::dsp::stats::kurtosis;
 use crate::dsp::{DspError, Plans};
+
+/// Levels of the kurtogram (Antoni's dyadic and 1/3-dyadic split down to fs / 256).
+const KURTOGRAM_LEVELS: usize = 6;
 
 /// Slice resolution: 1024 bins at 48 kHz (47 Hz), enough averages in a few seconds.
 pub fn slice_nfft(fs: f64) -> usize {
@@ -120,7 +124,13 @@ fn analyse(plans: &mut Plans, sig: &Signal, th: &Thresholds) -> Result<Analysis,
     for m in [0.618_034, std::f64::consts::SQRT_2, std::f64::consts::E] {
         floor += band_mean_coherence(&slice(plans, res, fs, shaft * m, nfft)?, lo, hi) / 3.0;
     }
-    let kg = kurtogram(plans, res, fs, 6)?;
+    // the kurtogram's transforms span the whole stretch: on its newest fast length (under
+    // 3 % shorter) they run on radix kernels instead of Bluestein's, and its bands are cut
+    // exactly. The envelope spectrum keeps the whole stretch: its ratios read one bin at a
+    // line, whose height depends on where the bins fall
+    let fast = fast_len(res.len(), 3 << (KURTOGRAM_LEVELS + 1)).unwrap_or(res.len());
+    let res_fast = &res[res.len() - fast..];
+    let kg = kurtogram(plans, res_fast, fs, KURTOGRAM_LEVELS)?;
     let orders = sig.geometry.orders().at(shaft);
     // envelope band: the kurtogram's (wide enough to carry BPFI with its sidebands), unless
     // it finds nothing impulsive (then the band above the gear-dominated range). Only bands
@@ -139,8 +149,7 @@ fn analyse(plans: &mut Plans, sig: &Signal, th: &Thresholds) -> Result<Analysis,
             kurtosis: 0.0,
         },
     };
-    let banded = bandpass_fft(plans, res, fs, band.f_low_hz, band.f_high_hz);
-    let ses = squared_envelope_spectrum(plans, &banded);
+    let ses = banded_squared_envelope_spectrum(plans, res, fs, band.f_low_hz, band.f_high_hz);
     let df = fs / res.len() as f64;
     let tol = 0.015; // slip smears the lines by 1-2 %
     let bpfi = ses_ratio(&ses, df, orders.bpfi, tol);

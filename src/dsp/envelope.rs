@@ -34,6 +34,44 @@ pub fn squared_envelope_spectrum(plans: &mut Plans, x: &[f64]) -> Vec<f64> {
     buf[..n / 2].iter().map(|c| c.norm() / n as f64).collect()
 }
 
+/// The squared envelope spectrum of `x` band-passed to `lo_hz..=hi_hz` (brick wall):
+/// `squared_envelope_spectrum(bandpass_fft(x, ..))` in one forward and one inverse
+/// transform, since the band's analytic signal is its positive-frequency bins doubled.
+pub fn banded_squared_envelope_spectrum(
+    plans: &mut Plans,
+    x: &[f64],
+    fs: f64,
+    lo_hz: f64,
+    hi_hz: f64,
+) -> Vec<f64> {
+    let n = x.len();
+    if n == 0 {
+        return Vec::new();
+    }
+    let mut input = x.to_vec();
+    let r2c = plans.real.plan_fft_forward(n);
+    let mut half = r2c.make_output_vec();
+    // lengths from the plan itself: the transform cannot refuse them
+    let _ = r2c.process(&mut input, &mut half);
+    let mut buf = vec![Complex::new(0.0, 0.0); n];
+    for (k, h) in half.iter().enumerate() {
+        let f = k as f64 * fs / n as f64;
+        if f < lo_hz || f > hi_hz {
+            continue;
+        }
+        let edge = k == 0 || (n.is_multiple_of(2) && k == n / 2);
+        buf[k] = h * if edge { 1.0 } else { 2.0 } / n as f64;
+    }
+    plans.complex.plan_fft_inverse(n).process(&mut buf);
+    let env: Vec<f64> = buf.iter().map(|c| c.norm_sqr()).collect();
+    let m = env.iter().sum::<f64>() / n as f64;
+    let mut centred: Vec<f64> = env.iter().map(|&e| e - m).collect();
+    let r2c = plans.real.plan_fft_forward(n);
+    let mut spec = r2c.make_output_vec();
+    let _ = r2c.process(&mut centred, &mut spec);
+    spec[..n / 2].iter().map(|c| c.norm() / n as f64).collect()
+}
+
 /// Zero-phase band-pass by FFT masking (brick wall between `lo_hz` and `hi_hz`).
 pub fn bandpass_fft(plans: &mut Plans, x: &[f64], fs: f64, lo_hz: f64, hi_hz: f64) -> Vec<f64> {
     let n = x.len();
@@ -72,5 +110,36 @@ mod tests {
         // second harmonic from m^2/2 cos(2 w t): amplitude 0.125 / 2
         assert!((ses[20] - 0.0625).abs() < 1e-6, "{}", ses[20]);
         assert!(ses[15] < 1e-9);
+    }
+
+    #[test]
+    fn the_banded_envelope_spectrum_is_the_envelope_spectrum_of_the_band() {
+        // two AM carriers, one in the band and one out of it, on an even and an odd length
+        // (1 Hz bins both)
+        for n in [8000, 7999] {
+            let fs = n as f64;
+            let x: Vec<f64> = (0..n)
+                .map(|i| {
+                    let t = i as f64 / fs;
+                    (1.0 + 0.5 * (2.0 * PI * 10.0 * t).cos()) * (2.0 * PI * 1000.0 * t).cos()
+                        + (1.0 + 0.8 * (2.0 * PI * 37.0 * t).cos()) * (2.0 * PI * 3000.0 * t).cos()
+                })
+                .collect();
+            let mut plans = Plans::new();
+            let banded = bandpass_fft(&mut plans, &x, fs, 500.0, 2000.0);
+            let two_pass = squared_envelope_spectrum(&mut plans, &banded);
+            let one_pass = banded_squared_envelope_spectrum(&mut plans, &x, fs, 500.0, 2000.0);
+            assert_eq!(one_pass.len(), two_pass.len());
+            // the same bins by another order of operations: equal to rounding of the 0.5 line
+            let worst = one_pass
+                .iter()
+                .zip(&two_pass)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(worst < 1e-12, "{n}: {worst}");
+            // the out-of-band carrier's 37 Hz modulation is gone, the 10 Hz one is there
+            assert!((one_pass[10] - 0.5).abs() < 1e-9, "{}", one_pass[10]);
+            assert!(one_pass[37] < 1e-9, "{}", one_pass[37]);
+        }
     }
 }

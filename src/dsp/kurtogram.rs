@@ -81,9 +81,12 @@ pub fn kurtogram(
     let mean = x.iter().sum::<f64>() / n as f64;
     let mut spec: Vec<Complex<f64>> = x.iter().map(|&v| Complex::new(v - mean, 0.0)).collect();
     planner.plan_fft_forward(n).process(&mut spec);
+    // the mean is removed: DC is rounding only, and keeping the bin keeps the bands of a
+    // row one length (a length divisible by 3 x 2^(levels + 1) cuts every band exactly)
+    spec[0] = Complex::new(0.0, 0.0);
     let half = n / 2;
     let band_k = |lo: f64, hi: f64, planner: &mut FftPlanner<f64>| -> f64 {
-        let a = ((lo / fs * n as f64).round() as usize).max(1);
+        let a = (lo / fs * n as f64).round() as usize;
         let b = ((hi / fs * n as f64).round() as usize).min(half);
         if b <= a + 8 {
             return 0.0;

@@ -18,7 +18,7 @@ pub mod stats;
 pub mod tsa;
 pub mod window;
 
-pub use plan::Plans;
+pub use plan::{Plans, fast_len};
 
 /// Errors of the signal processing, naming the method and the numbers involved.
 #[derive(Debug, thiserror::Error)]
