@@ -125,7 +125,7 @@ fn analyse(plans: &mut Plans, sig: &Signal, th: &Thresholds) -> Result<Analysis,
         floor += band_mean_coherence(&slice(plans, res, fs, shaft * m, nfft)?, lo, hi) / 3.0;
     }
     // the kurtogram's transforms span the whole stretch: on its newest fast length (under
-    // 3 % shorter) they run on radix kernels instead of Bluestein's, and its bands are cut
+    // 6.3 % shorter) they run on radix kernels instead of Bluestein's, and its bands are cut
     // exactly. The envelope spectrum keeps the whole stretch: its ratios read one bin at a
     // line, whose height depends on where the bins fall
     let fast = fast_len(res.len(), 3 << (KURTOGRAM_LEVELS + 1)).unwrap_or(res.len());

@@ -39,22 +39,22 @@ impl Plans {
 }
 
 /// The longest length not above `n` that is a multiple of `multiple` with a quotient of
-/// no prime factor above 13: a transform of it runs on the planners' radix kernels, where
-/// an arbitrary length (a large prime factor) needs Bluestein's algorithm, three
-/// transforms of twice the length and a plan of its own. None when no such length
-/// reaches `n` (it is below `multiple`).
+/// 2s and 3s times at most one of 5, 7, 11 and 13: the planner runs such a length on its
+/// radix kernels and one butterfly, where any other length (two such factors, or a larger
+/// prime) needs Bluestein's algorithm, three transforms of twice the length and a plan of
+/// its own. None when `n` is below `multiple`.
 pub fn fast_len(n: usize, multiple: usize) -> Option<usize> {
     let multiple = multiple.max(1);
     (1..=n / multiple)
         .rev()
         .find(|&q| {
             let mut r = q;
-            for p in [2, 3, 5, 7, 11, 13] {
+            for p in [2, 3] {
                 while r.is_multiple_of(p) {
                     r /= p;
                 }
             }
-            r == 1
+            matches!(r, 1 | 5 | 7 | 11 | 13)
         })
         .map(|q| q * multiple)
 }
@@ -77,20 +77,20 @@ mod tests {
 
     #[test]
     fn fast_lengths_are_smooth_multiples_just_below_the_length() {
-        // 470_017 / 384 = 1_224.0; 1_224 = 2^3 x 3^2 x 17 and every quotient down to 1_216
-        // has a prime factor above 13 (1_222 = 2 x 13 x 47, 1_216 = 2^6 x 19); 1_215 = 3^5 x 5
-        assert_eq!(fast_len(470_017, 384), Some(466_560));
-        assert_eq!(fast_len(480_000, 384), Some(384 * 1_250));
-        assert_eq!(fast_len(1_000, 1), Some(1_000));
-        assert_eq!(fast_len(1_031, 1), Some(1_029)); // 1_031 is prime; 1_029 = 3 x 7^3
-        assert_eq!(fast_len(1_121, 1), Some(1_120)); // 1_121 = 19 x 59; 1_120 = 2^5 x 5 x 7
-        assert_eq!(fast_len(1_144, 1), Some(1_144)); // 2^3 x 11 x 13
+        // 10 s at 48 kHz after DRS's 24_576 samples: 455_424 = 384 x 1_186 (2 x 593); the
+        // quotients down to 1_153 have another factor (1_183 = 7 x 13^2: two of them), and
+        // 1_152 = 2^7 x 3^2
+        assert_eq!(fast_len(455_424, 384), Some(442_368));
+        assert_eq!(fast_len(480_000, 384), Some(384 * 1_248)); // 2^5 x 3 x 13
+        assert_eq!(fast_len(1_000, 1), Some(972)); // 2^2 x 3^5 (1_000 = 2^3 x 5^3)
+        assert_eq!(fast_len(1_031, 1), Some(1_024));
+        assert_eq!(fast_len(1_248, 1), Some(1_248));
         assert_eq!(fast_len(383, 384), None);
-        // never more than 3 % lost for the lengths an analysis sees (2 s and more at 48 kHz;
-        // the widest gap between such quotients there is 2.9 %, below 143_918)
+        // never more than 6.3 % lost for the lengths an analysis sees (2 s and more at
+        // 48 kHz; the widest gap between such quotients there is 6.2 %, below 110_550)
         for n in (96_000..3_000_000).step_by(97) {
             let m = fast_len(n, 384).unwrap_or(0);
-            assert!(m <= n && n - m < 3 * n / 100, "{n} -> {m}");
+            assert!(m <= n && (n - m) as f64 <= 0.063 * n as f64, "{n} -> {m}");
         }
     }
 }
