@@ -7,8 +7,10 @@ use std::f64::consts::PI;
 #[derive(Debug, Clone)]
 pub struct PeriodicSpline {
     y: Vec<f64>,
-    /// Second derivatives at the knots (in units of 1/h^2 with h = 1/n).
-    m: Vec<f64>,
+    /// Each interval's cubic in its own coordinate t in [0, 1): c0 + c1 t + c2 t^2 + c3 t^3
+    /// (from the knots and the second derivatives at them), so that a value is three
+    /// multiply-adds on one cache line.
+    cubic: Vec<[f64; 4]>,
 }
 
 impl PeriodicSpline {
@@ -21,23 +23,35 @@ impl PeriodicSpline {
         let rhs: Vec<f64> = (0..n)
             .map(|i| 6.0 * (y[(i + 1) % n] - 2.0 * y[i] + y[(i + n - 1) % n]))
             .collect();
+        // second derivatives at the knots, in units of 1/h^2 with h = 1/n
         let m = solve_cyclic(1.0, 4.0, 1.0, &rhs);
-        PeriodicSpline { y, m }
+        // a y0 + t y1 + ((a^3 - a) m0 + (t^3 - t) m1) / 6 with a = 1 - t, in powers of t
+        let cubic = (0..n)
+            .map(|i| {
+                let j = (i + 1) % n;
+                let (y0, y1, m0, m1) = (y[i], y[j], m[i], m[j]);
+                [
+                    y0,
+                    y1 - y0 - (2.0 * m0 + m1) / 6.0,
+                    m0 / 2.0,
+                    (m1 - m0) / 6.0,
+                ]
+            })
+            .collect();
+        PeriodicSpline { y, cubic }
     }
 
     /// Value at phase `u` (any real; wrapped to one period).
     #[inline]
     pub fn eval(&self, u: f64) -> f64 {
-        let n = self.y.len();
+        let n = self.cubic.len();
         let f = u - (u as i64 as f64);
         let f = if f < 0.0 { f + 1.0 } else { f };
         let x = f * n as f64;
         let i = (x as usize).min(n - 1);
         let t = x - i as f64;
-        let j = if i + 1 == n { 0 } else { i + 1 };
-        let (y0, y1, m0, m1) = (self.y[i], self.y[j], self.m[i], self.m[j]);
-        let a = 1.0 - t;
-        a * y0 + t * y1 + ((a * a * a - a) * m0 + (t * t * t - t) * m1) / 6.0
+        let [c0, c1, c2, c3] = self.cubic[i];
+        c0 + t * (c1 + t * (c2 + t * c3))
     }
 
     pub fn knots(&self) -> &[f64] {
@@ -235,6 +249,7 @@ impl ToothDeviation {
 
 /// Fixed, arbitrary phases: of the mesh harmonics (0.7 per order, so that they do not all
 /// peak together), the gear's runout, and the gears' eccentricities.
+#[cfg(test)]
 const MESH_PHASE_PER_ORDER: f64 = 0.7;
 #[cfg(test)]
 const GEAR_RUNOUT_PHASE: f64 = 1.3;
@@ -248,6 +263,45 @@ const GEAR_MODULATION_PHASE: f64 = 2.1;
 const GEAR_RUNOUT_ROTATION: (f64, f64) = (0.26749882862458735, 0.963558185417193);
 const PINION_MODULATION_ROTATION: (f64, f64) = (0.9210609940028851, 0.3894183423086505);
 const GEAR_MODULATION_ROTATION: (f64, f64) = (-0.5048461045998576, 0.8632093666488737);
+const MESH_PHASE_ROTATION: (f64, f64) = (0.7648421872844885, 0.644217687237691);
+
+/// The product of two rotations (cos, sin).
+#[inline]
+fn turn((c, s): (f64, f64), (cr, sr): (f64, f64)) -> (f64, f64) {
+    (c * cr - s * sr, s * cr + c * sr)
+}
+
+/// (cos, sin) of `n` times an angle from (cos, sin) of the angle, by squaring: a few
+/// products instead of a sine and cosine of an angle n times as large (its rounding, n
+/// times the angle's, is the same either way).
+#[inline]
+fn times(mut base: (f64, f64), mut n: u32) -> (f64, f64) {
+    let mut acc = (1.0, 0.0);
+    while n > 0 {
+        if n & 1 == 1 {
+            acc = turn(acc, base);
+        }
+        base = turn(base, base);
+        n >>= 1;
+    }
+    acc
+}
+
+/// (cos, sin) of the angle `theta` near `theta_near`, whose (cos, sin) is `near`: turned by
+/// the difference with its Taylor series where the difference is small (a 1:1 pair's two
+/// gears differ by their torsional deviations only, ~1e-4 rad; the series' first omitted
+/// term is then below 1e-20), else from the angle itself.
+#[inline]
+fn cos_sin_near(theta: f64, theta_near: f64, near: (f64, f64)) -> (f64, f64) {
+    let d = theta - theta_near;
+    if d.abs() >= 1e-2 {
+        return cos_sin(theta);
+    }
+    let d2 = d * d;
+    let c = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0));
+    let s = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)));
+    turn(near, (c, s))
+}
 
 /// (cos, sin) of an angle, wrapped to one turn first: the angles here grow without bound,
 /// and the library's cosine of a large argument is slow.
@@ -281,7 +335,7 @@ impl TransmissionError {
     #[inline]
     pub fn with_envelope(&self, theta_pinion: f64, theta_gear: f64) -> (f64, f64) {
         let pinion = cos_sin(theta_pinion);
-        let gear = cos_sin(theta_gear);
+        let gear = cos_sin_near(theta_gear, theta_pinion, pinion);
         let mut envelope = 1.0;
         if self.pinion_modulation != 0.0 {
             envelope += self.pinion_modulation * shifted(pinion, PINION_MODULATION_ROTATION);
@@ -296,7 +350,7 @@ impl TransmissionError {
             envelope += d.at(theta_gear);
         }
         // harmonic h is cos(h (z theta + phase)): the h-th power of the first's rotation
-        let (c1, s1) = cos_sin(self.pinion_teeth as f64 * theta_pinion + MESH_PHASE_PER_ORDER);
+        let (c1, s1) = turn(times(pinion, self.pinion_teeth), MESH_PHASE_ROTATION);
         let (mut ck, mut sk) = (c1, s1);
         let mut e = 0.0;
         for a in &self.mesh_harmonics_m {
@@ -313,6 +367,7 @@ impl TransmissionError {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::{Rng, SeedableRng};
 
     #[test]
     fn spline_interpolates_and_reproduces_a_sine() {
@@ -330,6 +385,32 @@ mod tests {
             assert!((s.eval(u) - (2.0 * PI * u).sin()).abs() < 1e-5);
         }
         assert!((s.eval(1.25) - s.eval(0.25)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn the_spline_is_twice_continuously_differentiable_through_every_knot() {
+        // random knots: each interval's cubic meets the next one's in value, slope and
+        // curvature (the defining property of the cubic spline), to rounding of values ~1
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let y: Vec<f64> = (0..17).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let s = PeriodicSpline::new(y.clone());
+        let n = s.cubic.len();
+        for (i, yi) in y.iter().enumerate() {
+            let [a0, a1, a2, a3] = s.cubic[i];
+            let [b0, b1, b2, _] = s.cubic[(i + 1) % n];
+            assert!((a0 - yi).abs() < 1e-15);
+            assert!((a0 + a1 + a2 + a3 - b0).abs() < 1e-13, "value at {}", i + 1);
+            assert!(
+                (a1 + 2.0 * a2 + 3.0 * a3 - b1).abs() < 1e-12,
+                "slope at {}",
+                i + 1
+            );
+            assert!(
+                (2.0 * a2 + 6.0 * a3 - 2.0 * b2).abs() < 1e-12,
+                "curvature at {}",
+                i + 1
+            );
+        }
     }
 
     #[test]
@@ -374,10 +455,37 @@ mod tests {
             (GEAR_RUNOUT_PHASE, GEAR_RUNOUT_ROTATION),
             (PINION_MODULATION_PHASE, PINION_MODULATION_ROTATION),
             (GEAR_MODULATION_PHASE, GEAR_MODULATION_ROTATION),
+            (MESH_PHASE_PER_ORDER, MESH_PHASE_ROTATION),
         ] {
             // to the last bit or one ulp (two libraries' rounding)
             assert!((phase.cos() - c).abs() <= 2e-16, "{phase}");
             assert!((phase.sin() - s).abs() <= 2e-16, "{phase}");
+        }
+    }
+
+    #[test]
+    fn rotations_by_powers_and_by_small_turns_are_the_angles() {
+        for i in 0..500 {
+            let a = 2.0 * PI * 1000.0 * i as f64 / 499.0 + 0.37;
+            let base = cos_sin(a);
+            for n in [1u32, 2, 31, 32, 40, 97] {
+                // both carry the rounding of an angle of n a (about 1e-16 n a rad: the
+                // product's, or n times the angle's), plus a few ulp per product
+                let (c, s) = times(base, n);
+                let want = cos_sin(n as f64 * a);
+                let tol = 1e-15 * n as f64 * a;
+                assert!((c - want.0).abs() < tol, "{a} x {n}");
+                assert!((s - want.1).abs() < tol, "{a} x {n}");
+            }
+            for d in [0.0, 1e-9, -3e-5, 4e-4, -9.9e-3, 1.5e-2, -2.0] {
+                // each side carries its own angle's rounding: ulp(6283 rad) ~ 1e-12
+                let (c, s) = cos_sin_near(a + d, a, base);
+                let want = cos_sin(a + d);
+                assert!(
+                    (c - want.0).abs() < 2e-12 && (s - want.1).abs() < 2e-12,
+                    "{a} + {d}: {c} {s} vs {want:?}"
+                );
+            }
         }
     }
 
@@ -438,7 +546,6 @@ mod tests {
 
     #[test]
     fn tooth_variation_is_one_zero_mean_value_per_tooth_of_the_asked_rms() {
-        use rand::SeedableRng;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
         let d = ToothDeviation::random(400, 0.03, &mut rng).expect("some");
         let v = d.per_tooth();
