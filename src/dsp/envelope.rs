@@ -35,8 +35,9 @@ pub fn squared_envelope_spectrum(plans: &mut Plans, x: &[f64]) -> Vec<f64> {
 }
 
 /// The squared envelope spectrum of `x` band-passed to `lo_hz..=hi_hz` (brick wall):
-/// `squared_envelope_spectrum(bandpass_fft(x, ..))` in one forward and one inverse
-/// transform, since the band's analytic signal is its positive-frequency bins doubled.
+/// `squared_envelope_spectrum(bandpass_fft(x, ..))` in three transforms (two of them real)
+/// instead of five: the band's analytic signal is its positive-frequency bins doubled, so
+/// one forward and one inverse transform give it, and one more the envelope's spectrum.
 pub fn banded_squared_envelope_spectrum(
     plans: &mut Plans,
     x: &[f64],
