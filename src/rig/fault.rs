@@ -126,8 +126,37 @@ fn ramp_profile(u: f64, lo: f64, hi: f64) -> f64 {
         // the flat middle: what the cosine gives at w = 1, exactly, without computing it
         return 1.0;
     };
-    // smooth in value and slope: half a cosine from 0 to 1
-    0.5 * (1.0 - (PI * w).cos())
+    half_cosine_step(w)
+}
+
+/// 0.5 (1 - cos(pi w)) for w in [0, 1]: smooth in value and slope from 0 to 1. It is
+/// 0.5 (1 + sin y) with y = pi (w - 1/2) in [-pi/2, pi/2], and sin y by its Taylor series
+/// to y^21: the first omitted term, (pi/2)^23 / 23!, is 1.3e-18, below the last bit of the
+/// result, and the polynomial costs a tenth of the library's cosine (it is evaluated for
+/// every ball on a fault's edge at every step).
+#[inline]
+fn half_cosine_step(w: f64) -> f64 {
+    let y = PI * (w - 0.5);
+    let y2 = y * y;
+    // 1/(2k+1)! for k = 10 down to 1, with alternating signs, by Horner in y^2
+    const C: [f64; 10] = [
+        1.0 / 51_090_942_171_709_440_000.0,
+        -1.0 / 121_645_100_408_832_000.0,
+        1.0 / 355_687_428_096_000.0,
+        -1.0 / 1_307_674_368_000.0,
+        1.0 / 6_227_020_800.0,
+        -1.0 / 39_916_800.0,
+        1.0 / 362_880.0,
+        -1.0 / 5_040.0,
+        1.0 / 120.0,
+        -1.0 / 6.0,
+    ];
+    let mut p = 0.0;
+    for c in C {
+        p = p * y2 + c;
+    }
+    let sin_y = y + y * y2 * p;
+    0.5 * (1.0 + sin_y)
 }
 
 impl BearingFault {
@@ -371,6 +400,21 @@ mod tests {
         assert_eq!(ramp_profile(1.0 + 1e-12, 0.2, 0.0), 0.0);
         // a smooth edge starts at zero
         assert!(ramp_profile(1e-6, 0.2, 0.0) < 1e-9);
+    }
+
+    #[test]
+    fn the_half_cosine_step_is_the_librarys_cosine_to_rounding() {
+        // 0.5 (1 - cos(pi w)) carries the rounding of its terms, a few 1e-17; the series'
+        // truncation is below that
+        let mut worst: f64 = 0.0;
+        for i in 0..=10_000 {
+            let w = i as f64 / 10_000.0;
+            let exact = 0.5 * (1.0 - (PI * w).cos());
+            worst = worst.max((half_cosine_step(w) - exact).abs());
+        }
+        assert!(worst < 4e-16, "largest difference {worst}");
+        assert!(half_cosine_step(0.0).abs() < 1e-16);
+        assert!((half_cosine_step(1.0) - 1.0).abs() < 1e-16);
     }
 
     #[test]
