@@ -77,14 +77,10 @@ struct Modal {
     vel: Vec<CVec>,
 }
 
-#[derive(Clone)]
-struct Snapshot {
-    z: CVec,
-    w0: CVec,
-    w_prev: CVec,
-    u: Vec<f64>,
-    u_prev: Vec<f64>,
-    level_prev: usize,
+/// Where a trial step has taken the rig, to be committed if the step is accepted.
+#[derive(Debug, Clone, Copy)]
+struct Pending {
+    level: usize,
     ticks: u64,
 }
 
@@ -118,6 +114,13 @@ pub struct Rig {
     w0: CVec,
     w_prev: CVec,
     w_pred: CVec,
+    /// a trial step's state, forcing and channel forces at its end: written by
+    /// [`Rig::trial`], they become the rig's own by swapping buffers when the step is
+    /// accepted, and a refused step leaves the rig as it was (nothing to restore)
+    z_next: CVec,
+    w_next: CVec,
+    u_next: Vec<f64>,
+    pending: Pending,
     /// observations now and at the equilibrium
     y: Vec<f64>,
     y_eq: Vec<f64>,
@@ -129,8 +132,6 @@ pub struct Rig {
     level_prev: usize,
     /// per channel: the static load the refinement tolerance is relative to, N
     load_scale: Vec<f64>,
-    /// snapshot for a rejected trial step
-    saved: Option<Box<Snapshot>>,
     /// steps taken at each level (statistics)
     steps_at_level: [u64; MAX_LEVEL + 1],
     /// linearized contact stiffness moved into A: (channel, observation, N/m)
@@ -240,6 +241,13 @@ impl Rig {
             z: CVec::zeros(modes),
             z_mid: CVec::zeros(modes),
             w_scratch: CVec::zeros(modes),
+            z_next: CVec::zeros(modes),
+            w_next: CVec::zeros(modes),
+            u_next: vec![0.0; channels],
+            pending: Pending {
+                level: BASE_LEVEL,
+                ticks: 0,
+            },
             w0: CVec::zeros(modes),
             w_prev: CVec::zeros(modes),
             w_pred: CVec::zeros(modes),
@@ -250,7 +258,6 @@ impl Rig {
             load_scale,
             u_eq,
             level_prev: BASE_LEVEL,
-            saved: None,
             steps_at_level: [0; MAX_LEVEL + 1],
             lin,
             q_eq,
@@ -276,7 +283,10 @@ impl Rig {
         self.dt
     }
     pub fn time(&self) -> f64 {
-        self.t0 + self.ticks as f64 * (2.0 * self.dt / (1u64 << MAX_LEVEL) as f64)
+        self.time_at(self.ticks)
+    }
+    fn time_at(&self, ticks: u64) -> f64 {
+        self.t0 + ticks as f64 * (2.0 * self.dt / (1u64 << MAX_LEVEL) as f64)
     }
     /// Displacements (from the unloaded geometry) at the current time; assembled on demand.
     pub fn displacements(&self) -> Vec<f64> {
@@ -328,16 +338,8 @@ impl Rig {
             || self
                 .model
                 .near_spall(self.time(), &self.balls, 2.0 * self.dt);
-        let miss = if near {
-            f64::INFINITY
-        } else {
-            self.save();
-            self.trial(0)
-        };
+        let miss = if near { f64::INFINITY } else { self.trial(0) };
         if miss > REFINE_TOLERANCE {
-            if !near {
-                self.restore();
-            }
             self.step();
             mid.accel.clear();
             mid.accel
@@ -346,17 +348,15 @@ impl Rig {
             self.step();
             return;
         }
+        self.commit();
         self.steps_at_level[0] += 1;
         self.read_outputs();
         // z(dt) = e^{λ dt} z0 + dt (φ1 - φ2) w0 + dt φ2 (w0 + w1) / 2: the predictor's form
-        // with w_prev = w1 and r = -1/2
-        let Some(snap) = &self.saved else {
-            return;
-        };
-        self.z_mid.copy_from(&snap.z);
+        // with w_prev = w1 and r = -1/2; z0, the pair's start, is in the buffer the commit
+        // swapped out
         let md = &self.modal;
         self.kern.predict(
-            &mut self.z_mid,
+            (&self.z_next, &mut self.z_mid),
             &self.w_prev,
             &self.w0,
             &mut self.w_scratch,
@@ -388,55 +388,26 @@ impl Rig {
     }
 
     fn advance(&mut self, level: usize) {
-        let refinable = level < MAX_LEVEL;
-        if refinable {
-            self.save();
-        }
         let miss = self.trial(level);
-        if refinable && miss > REFINE_TOLERANCE {
-            self.restore();
+        if level < MAX_LEVEL && miss > REFINE_TOLERANCE {
             self.advance(level + 1);
             self.advance(level + 1);
         } else {
+            self.commit();
             self.steps_at_level[level] += 1;
         }
     }
 
-    fn save(&mut self) {
-        match &mut self.saved {
-            Some(s) => {
-                s.z.copy_from(&self.z);
-                s.w0.copy_from(&self.w0);
-                s.w_prev.copy_from(&self.w_prev);
-                s.u.copy_from_slice(&self.u);
-                s.u_prev.copy_from_slice(&self.u_prev);
-                s.level_prev = self.level_prev;
-                s.ticks = self.ticks;
-            }
-            None => {
-                self.saved = Some(Box::new(Snapshot {
-                    z: self.z.clone(),
-                    w0: self.w0.clone(),
-                    w_prev: self.w_prev.clone(),
-                    u: self.u.clone(),
-                    u_prev: self.u_prev.clone(),
-                    level_prev: self.level_prev,
-                    ticks: self.ticks,
-                }))
-            }
-        }
-    }
-
-    fn restore(&mut self) {
-        if let Some(s) = &self.saved {
-            self.z.copy_from(&s.z);
-            self.w0.copy_from(&s.w0);
-            self.w_prev.copy_from(&s.w_prev);
-            self.u.copy_from_slice(&s.u);
-            self.u_prev.copy_from_slice(&s.u_prev);
-            self.level_prev = s.level_prev;
-            self.ticks = s.ticks;
-        }
+    /// Makes the last trial step the rig's state: its end becomes now, now becomes one step
+    /// ago (the older forcing's buffer is the next trial's).
+    fn commit(&mut self) {
+        std::mem::swap(&mut self.z, &mut self.z_next);
+        std::mem::swap(&mut self.w_prev, &mut self.w0);
+        std::mem::swap(&mut self.w0, &mut self.w_next);
+        std::mem::swap(&mut self.u_prev, &mut self.u);
+        std::mem::swap(&mut self.u, &mut self.u_next);
+        self.level_prev = self.pending.level;
+        self.ticks = self.pending.ticks;
     }
 
     /// One predictor-corrector step at `level`; returns the largest miss of the predicted
@@ -448,54 +419,52 @@ impl Rig {
         let r = (1u64 << self.level_prev) as f64 / (1u64 << level) as f64;
         let kern = self.kern;
         kern.predict(
-            &mut self.z,
+            (&self.z, &mut self.z_next),
             &self.w0,
             &self.w_prev,
             &mut self.w_pred,
             coeffs,
             r,
         );
-        self.ticks += 1u64 << (MAX_LEVEL - level);
-        self.level_prev = level;
-        let t = self.time();
+        self.pending = Pending {
+            level,
+            ticks: self.ticks + (1u64 << (MAX_LEVEL - level)),
+        };
+        let t = self.time_at(self.pending.ticks);
         self.slip
             .offsets(self.model.kinematics.slip_clock_s(t), &mut self.slip_now);
         self.model.ball_angles(t, &self.slip_now, &mut self.balls);
-        kern.observe(&md.observe, &self.z, &self.y_eq, &mut self.y);
-        // u_prev <- u (now the start of this step), u <- forces at its end
-        std::mem::swap(&mut self.u_prev, &mut self.u);
-        self.model
-            .channel_forces(t, &self.y, &self.balls, &mut self.u);
+        kern.observe(&md.observe, &self.z_next, &self.y_eq, &mut self.y);
+        let u1 = &mut self.u_next;
+        self.model.channel_forces(t, &self.y, &self.balls, u1);
         // a steady drive's channels stay zero and are not accumulated: not evaluated either
-        if self.active_channels == self.u.len() {
-            self.model.drive_forces(t, &mut self.u);
+        if self.active_channels == u1.len() {
+            self.model.drive_forces(t, u1);
+        } else {
+            u1[self.active_channels..].fill(0.0);
         }
-        for (u, ue) in self.u.iter_mut().zip(&self.u_eq) {
+        for (u, ue) in u1.iter_mut().zip(&self.u_eq) {
             *u -= ue;
         }
         for &(ch, ob, l) in &self.lin {
-            self.u[ch] -= l * (self.y[ob] - self.y_eq[ob]);
+            u1[ch] -= l * (self.y[ob] - self.y_eq[ob]);
         }
         // the prediction was u0 + r (u0 - u_{-1}) (w_pred in modal form); its miss, relative to
-        // the static load, is the step's local error. u_{-1} is in the snapshot, which is
-        // taken whenever the step may still be refined.
-        let miss = match &self.saved {
-            Some(snap) if level < MAX_LEVEL => self
-                .u
-                .iter()
+        // the static load, is the step's local error
+        let miss = if level < MAX_LEVEL {
+            u1.iter()
+                .zip(&self.u)
                 .zip(&self.u_prev)
-                .zip(&snap.u_prev)
                 .zip(&self.load_scale)
                 .map(|(((u1, u0), um), sc)| (u1 - (u0 + r * (u0 - um))).abs() / sc)
-                .fold(0.0, f64::max),
-            _ => 0.0,
+                .fold(0.0, f64::max)
+        } else {
+            0.0
         };
-        // the forcing at the step's end replaces the older one; the step is corrected by
-        // its difference from the prediction
-        std::mem::swap(&mut self.w_prev, &mut self.w0);
+        // the step is corrected by the forcing at its end's difference from the prediction
         let active = self.active_channels;
-        kern.accumulate(&md.input[..active], &self.u[..active], &mut self.w0);
-        kern.correct(&mut self.z, &self.w0, &self.w_pred, &coeffs.g1);
+        kern.accumulate(&md.input[..active], &u1[..active], &mut self.w_next);
+        kern.correct(&mut self.z_next, &self.w_next, &self.w_pred, &coeffs.g1);
         miss
     }
 
@@ -891,7 +860,8 @@ mod tests {
         let f = &md.levels[0];
         let mut out = Vec::new();
         for i in 1..=steps {
-            kern.predict(&mut z, &w0, &wp, &mut wq, f, 1.0);
+            let z0 = z.clone();
+            kern.predict((&z0, &mut z), &w0, &wp, &mut wq, f, 1.0);
             std::mem::swap(&mut wp, &mut w0);
             kern.accumulate(&md.input, &[force(i as f64 * h)], &mut w0);
             kern.correct(&mut z, &w0, &wq, &f.g1);

@@ -26,10 +26,6 @@ impl CVec {
     pub fn len(&self) -> usize {
         self.re.len()
     }
-    pub fn copy_from(&mut self, other: &CVec) {
-        self.re.copy_from_slice(&other.re);
-        self.im.copy_from_slice(&other.im);
-    }
     /// Re(sum self_k z_k)
     pub fn real_dot(&self, z: &CVec) -> f64 {
         self.re
@@ -122,10 +118,10 @@ impl Kernels {
         }
     }
 
-    /// z <- e^{λh} z + g0 w0 + g1 w_pred, with w_pred = w0 + r (w0 - w_prev) written out.
+    /// z1 <- e^{λh} z0 + g0 w0 + g1 w_pred, with w_pred = w0 + r (w0 - w_prev) written out.
     pub fn predict(
         self,
-        z: &mut CVec,
+        (z0, z1): (&CVec, &mut CVec),
         w0: &CVec,
         w_prev: &CVec,
         w_pred: &mut CVec,
@@ -135,7 +131,7 @@ impl Kernels {
         dispatch!(
             self,
             predict_body,
-            predict_wide(z, w0, w_prev, w_pred, f, r)
+            predict_wide((z0, z1), w0, w_prev, w_pred, f, r)
         )
     }
 
@@ -283,15 +279,16 @@ fn contacts_body(c: &Contacts, cos: &[f64], sin: &[f64], depth_m: &[f64]) -> [f6
 
 #[inline(always)]
 fn predict_body(
-    z: &mut CVec,
+    (z0, z1): (&CVec, &mut CVec),
     w0: &CVec,
     w_prev: &CVec,
     w_pred: &mut CVec,
     f: &StepFactors,
     r: f64,
 ) {
-    let m = z.len();
-    let (zr, zi) = (&mut z.re[..m], &mut z.im[..m]);
+    let m = z1.len();
+    let (xr0, xi0) = (&z0.re[..m], &z0.im[..m]);
+    let (zr, zi) = (&mut z1.re[..m], &mut z1.im[..m]);
     let (w0r, w0i) = (&w0.re[..m], &w0.im[..m]);
     let (wpr, wpi) = (&w_prev.re[..m], &w_prev.im[..m]);
     let (wqr, wqi) = (&mut w_pred.re[..m], &mut w_pred.im[..m]);
@@ -303,7 +300,7 @@ fn predict_body(
         let qi = w0i[k] + r * (w0i[k] - wpi[k]);
         wqr[k] = qr;
         wqi[k] = qi;
-        let (xr, xi) = (zr[k], zi[k]);
+        let (xr, xi) = (xr0[k], xi0[k]);
         zr[k] = er[k] * xr - ei[k] * xi + ar[k] * w0r[k] - ai[k] * w0i[k] + br[k] * qr - bi[k] * qi;
         zi[k] = er[k] * xi + ei[k] * xr + ar[k] * w0i[k] + ai[k] * w0r[k] + br[k] * qi + bi[k] * qr;
     }
@@ -393,7 +390,7 @@ fn accumulate_body(inputs: &[CVec], u: &[f64], w: &mut CVec) {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn predict_wide(
-    z: &mut CVec,
+    z: (&CVec, &mut CVec),
     w0: &CVec,
     w_prev: &CVec,
     w_pred: &mut CVec,
@@ -466,14 +463,14 @@ mod tests {
             }
             let (decay, g0, g1) = (sample(m, 0.2), sample(m, 0.5), sample(m, 0.9));
             let (w0, wp) = (sample(m, 1.1), sample(m, 1.3));
-            let mut zz = z.clone();
+            let mut zz = CVec::zeros(m);
             let mut wq = CVec::zeros(m);
             let f = StepFactors {
                 decay: decay.clone(),
                 g0: g0.clone(),
                 g1: g1.clone(),
             };
-            kern.predict(&mut zz, &w0, &wp, &mut wq, &f, 0.5);
+            kern.predict((&z, &mut zz), &w0, &wp, &mut wq, &f, 0.5);
             let c = |v: &CVec, k: usize| Complex::new(v.re[k], v.im[k]);
             for k in 0..m {
                 let q = c(&w0, k) + (c(&w0, k) - c(&wp, k)) * 0.5;
