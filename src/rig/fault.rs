@@ -132,31 +132,29 @@ fn ramp_profile(u: f64, lo: f64, hi: f64) -> f64 {
 /// 0.5 (1 - cos(pi w)) for w in [0, 1]: smooth in value and slope from 0 to 1. It is
 /// 0.5 (1 + sin y) with y = pi (w - 1/2) in [-pi/2, pi/2], and sin y by its Taylor series
 /// to y^21: the first omitted term, (pi/2)^23 / 23!, is 1.3e-18, below the last bit of the
-/// result, and the polynomial costs a tenth of the library's cosine (it is evaluated for
-/// every ball on a fault's edge at every step).
+/// result. The polynomial in y^2 is summed in pairs (Estrin's scheme), so that its terms do
+/// not wait on each other: it is evaluated for every ball on a fault's edge at every step.
 #[inline]
 fn half_cosine_step(w: f64) -> f64 {
-    let y = PI * (w - 0.5);
-    let y2 = y * y;
-    // 1/(2k+1)! for k = 10 down to 1, with alternating signs, by Horner in y^2
-    const C: [f64; 10] = [
-        1.0 / 51_090_942_171_709_440_000.0,
-        -1.0 / 121_645_100_408_832_000.0,
-        1.0 / 355_687_428_096_000.0,
-        -1.0 / 1_307_674_368_000.0,
-        1.0 / 6_227_020_800.0,
-        -1.0 / 39_916_800.0,
-        1.0 / 362_880.0,
-        -1.0 / 5_040.0,
-        1.0 / 120.0,
+    // (-1)^(k+1) / (2k+3)!, k = 0..9: sin y = y + y x p(x), x = y^2
+    const A: [f64; 10] = [
         -1.0 / 6.0,
+        1.0 / 120.0,
+        -1.0 / 5_040.0,
+        1.0 / 362_880.0,
+        -1.0 / 39_916_800.0,
+        1.0 / 6_227_020_800.0,
+        -1.0 / 1_307_674_368_000.0,
+        1.0 / 355_687_428_096_000.0,
+        -1.0 / 121_645_100_408_832_000.0,
+        1.0 / 51_090_942_171_709_440_000.0,
     ];
-    let mut p = 0.0;
-    for c in C {
-        p = p * y2 + c;
-    }
-    let sin_y = y + y * y2 * p;
-    0.5 * (1.0 + sin_y)
+    let y = PI * (w - 0.5);
+    let x = y * y;
+    let (x2, x4) = (x * x, x * x * (x * x));
+    let q = |k: usize| A[k] + A[k + 1] * x;
+    let p = (q(0) + q(2) * x2) + (q(4) + q(6) * x2) * x4 + q(8) * (x4 * x4);
+    0.5 * (1.0 + (y + y * x * p))
 }
 
 impl BearingFault {
