@@ -140,6 +140,8 @@ pub struct Rig {
     balls: BallAngles,
     slip: SlipJitter,
     slip_now: Vec<f64>,
+    /// the balls whose slip is read
+    slipping: Vec<std::ops::Range<usize>>,
     /// channels that can carry a force: all, or all but the drive's while it is steady
     /// (their forces are exactly zero then, and skipping them saves their products)
     active_channels: usize,
@@ -264,6 +266,7 @@ impl Rig {
             balls,
             slip,
             slip_now,
+            slipping: model.slipping_balls(),
             active_channels,
             model,
         })
@@ -274,6 +277,7 @@ impl Rig {
     pub fn apply_changes(&mut self, cfg: &crate::config::RigConfig) {
         self.model.apply_changes(cfg);
         self.active_channels = active_channels(&self.model, self.u.len());
+        self.slipping = self.model.slipping_balls();
     }
 
     pub fn model(&self) -> &Model {
@@ -431,8 +435,11 @@ impl Rig {
             ticks: self.ticks + (1u64 << (MAX_LEVEL - level)),
         };
         let t = self.time_at(self.pending.ticks);
-        self.slip
-            .offsets(self.model.kinematics.slip_clock_s(t), &mut self.slip_now);
+        self.slip.offsets_of(
+            self.model.kinematics.slip_clock_s(t),
+            &mut self.slip_now,
+            &self.slipping,
+        );
         self.model.ball_angles(t, &self.slip_now, &mut self.balls);
         kern.observe(&md.observe, &self.z_next, &self.y_eq, &mut self.y);
         let u1 = &mut self.u_next;

@@ -641,18 +641,38 @@ impl Model {
             .sum()
     }
 
-    /// Ball angles at time `t` given the slip offsets of every ball.
+    /// Whether bearing `bi`'s balls slip: those of a faulty bearing and of one that carries
+    /// a sensor. The others get no slip (it only smears their varying-compliance lines).
+    fn slips(&self, bi: usize) -> bool {
+        self.sensors.iter().any(|s| s.bearing == Some(bi))
+            || self.faults.iter().any(|(fb, _)| *fb == bi)
+    }
+
+    /// The balls whose slip [`Model::ball_angles`] reads, as index ranges over all balls.
+    pub fn slipping_balls(&self) -> Vec<std::ops::Range<usize>> {
+        let mut first = 0;
+        let mut out = Vec::new();
+        for (bi, b) in self.bearings.iter().enumerate() {
+            let z = b.geometry.balls as usize;
+            if self.slips(bi) {
+                out.push(first..first + z);
+            }
+            first += z;
+        }
+        out
+    }
+
+    /// Ball angles at time `t` given the slip offsets of the balls that slip
+    /// ([`Model::slipping_balls`]).
     pub fn ball_angles(&self, t: f64, slip: &[f64], out: &mut BallAngles) {
         let mut idx = 0;
         let mut last: Option<(f64, f64, f64, f64)> = None;
-        // bearings that are neither faulty nor carry the sensor get no slip (it only smears
-        // their varying-compliance lines) and, sharing one geometry, share one set of angles
+        // bearings whose balls do not slip, sharing one geometry, share one set of angles
         let mut shared: Option<(usize, BearingGeometry)> = None;
         for (bi, b) in self.bearings.iter().enumerate() {
             let g = &b.geometry;
             let z = g.balls as usize;
-            let slips = self.sensors.iter().any(|s| s.bearing == Some(bi))
-                || self.faults.iter().any(|(fb, _)| *fb == bi);
+            let slips = self.slips(bi);
             if !slips {
                 if let Some((from, geo)) = shared
                     && geo == *g

@@ -4,6 +4,7 @@
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
+use std::ops::Range;
 
 /// Per-ball slip offsets: independent Gaussian knots every `knot_s`, linearly interpolated.
 ///
@@ -58,29 +59,38 @@ impl SlipJitter {
     /// one knot interval from the latest time asked for (a rejected trial step); earlier
     /// times are held at that interval's start.
     pub fn offsets(&mut self, t: f64, out: &mut [f64]) {
+        let all = 0..self.balls.min(out.len());
+        self.offsets_of(t, out, std::slice::from_ref(&all));
+    }
+
+    /// [`SlipJitter::offsets`] of the balls in `which` only (the others in `out` are left
+    /// as they are); the knots drawn are the same, whichever balls are asked for.
+    pub fn offsets_of(&mut self, t: f64, out: &mut [f64], which: &[Range<usize>]) {
         if self.sigma_rad == 0.0 {
-            out.iter_mut().for_each(|o| *o = 0.0);
+            for r in which {
+                out[r.clone()].iter_mut().for_each(|o| *o = 0.0);
+            }
             return;
         }
         let k = (t / self.knot_s).floor() as i64;
-        if k < self.knot {
+        let (a, b, u) = if k < self.knot {
             let u = (t / self.knot_s - (self.knot - 1) as f64).max(0.0);
-            for (j, o) in out.iter_mut().enumerate().take(self.balls) {
-                *o = self.older[j] + (self.prev[j] - self.older[j]) * u;
+            (&self.older, &self.prev, u)
+        } else {
+            while self.knot < k {
+                std::mem::swap(&mut self.older, &mut self.prev);
+                std::mem::swap(&mut self.prev, &mut self.next);
+                for x in self.next.iter_mut() {
+                    *x = self.sigma_rad * self.rng.sample::<f64, _>(StandardNormal);
+                }
+                self.knot += 1;
             }
-            return;
-        }
-        while self.knot < k {
-            std::mem::swap(&mut self.older, &mut self.prev);
-            std::mem::swap(&mut self.prev, &mut self.next);
-            for x in self.next.iter_mut() {
-                *x = self.sigma_rad * self.rng.sample::<f64, _>(StandardNormal);
+            (&self.prev, &self.next, t / self.knot_s - self.knot as f64)
+        };
+        for r in which {
+            for j in r.clone() {
+                out[j] = a[j] + (b[j] - a[j]) * u;
             }
-            self.knot += 1;
-        }
-        let u = t / self.knot_s - self.knot as f64;
-        for (j, o) in out.iter_mut().enumerate().take(self.balls) {
-            *o = self.prev[j] + (self.next[j] - self.prev[j]) * u;
         }
     }
 }
