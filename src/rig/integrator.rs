@@ -28,7 +28,9 @@
 //! steps go one by one, when the pair's own refinement test fails, when a ball is about to
 //! meet a spall (an entry or an impact could fall wholly inside it), or when a bearing's
 //! contacts depart far from their linearization (the explicit forcing then carries much of
-//! the contact stiffness, whose error grows with the step squared).
+//! the contact stiffness, whose error grows with the step squared). After steps taken one
+//! by one, a pair is tried again once their own refinement test passes with room to spare
+//! (refused pairs come in runs, and each costs a trial).
 
 use super::kernels::{CVec, Kernels, MODE_CHUNK, ModeMajor, StepFactors};
 use super::model::{BallAngles, ForceLayout, Model};
@@ -58,6 +60,14 @@ const PAIR_DEPARTURE: f64 = 2.0;
 /// difference, which measures the step's local error): contact impacts and losses get fine
 /// steps, the smooth rest keeps the base step.
 const REFINE_TOLERANCE: f64 = 1e-2;
+
+/// After two steps taken one by one, the next pair is tried only if their largest miss was
+/// below this fraction of [`REFINE_TOLERANCE`]: a pair's miss is 2-4 times a single step's
+/// (first to second order in the step), and a refused pair costs a trial for nothing.
+/// Refusals come in runs (on a tuning seed, good bearings, 10 s: 68 % of refused pairs are
+/// followed by another, 4 % of accepted ones), so this skips most of the refused trials
+/// for a few pairs not taken.
+const PAIR_RETRY: f64 = 0.5;
 
 /// The diagonalized linear part, prepared once; step factors for dt / 2^level.
 struct Modal {
@@ -142,6 +152,10 @@ pub struct Rig {
     slip_now: Vec<f64>,
     /// the balls whose slip is read
     slipping: Vec<std::ops::Range<usize>>,
+    /// the largest miss of the single steps taken since the last pair was refused or not
+    /// tried, and whether to try the next pair
+    single_miss: f64,
+    try_pair: bool,
     /// channels that can carry a force: all, or all but the drive's while it is steady
     /// (their forces are exactly zero then, and skipping them saves their products)
     active_channels: usize,
@@ -267,6 +281,8 @@ impl Rig {
             slip,
             slip_now,
             slipping: model.slipping_balls(),
+            single_miss: 0.0,
+            try_pair: true,
             active_channels,
             model,
         })
@@ -342,16 +358,23 @@ impl Rig {
             || self
                 .model
                 .near_spall(self.time(), &self.balls, 2.0 * self.dt);
-        let miss = if near { f64::INFINITY } else { self.trial(0) };
+        let miss = if near || !self.try_pair {
+            f64::INFINITY
+        } else {
+            self.trial(0)
+        };
         if miss > REFINE_TOLERANCE {
+            self.single_miss = 0.0;
             self.step();
             mid.accel.clear();
             mid.accel
                 .extend((0..self.sensors()).map(|c| self.sensor_accel(c)));
             mid.tacho_angle_rad = self.tacho_angle();
             self.step();
+            self.try_pair = self.single_miss < PAIR_RETRY * REFINE_TOLERANCE;
             return;
         }
+        self.try_pair = true;
         self.commit();
         self.steps_at_level[0] += 1;
         self.read_outputs();
@@ -393,6 +416,9 @@ impl Rig {
 
     fn advance(&mut self, level: usize) {
         let miss = self.trial(level);
+        if level == BASE_LEVEL {
+            self.single_miss = self.single_miss.max(miss);
+        }
         if level < MAX_LEVEL && miss > REFINE_TOLERANCE {
             self.advance(level + 1);
             self.advance(level + 1);
