@@ -27,8 +27,9 @@
 //! pair's linear forcing, so it costs no force evaluation. A pair is refused, and the two
 //! steps go one by one, when the pair's own refinement test fails, when a ball is about to
 //! meet a spall (an entry or an impact could fall wholly inside it), or when a bearing's
-//! contacts depart far from their linearization (the explicit forcing then carries much of
-//! the contact stiffness, whose error grows with the step squared). After steps taken one
+//! contacts depart far from their linearization (an extended cavity in the load zone,
+//! where the forcing varies within a pair more than its linear hold follows: the balls
+//! cross the cavity's roughness). After steps taken one
 //! by one, a pair is tried again once their own refinement test passes with room to spare
 //! (refused pairs come in runs, and each costs a trial).
 
@@ -52,7 +53,10 @@ const BASE_LEVEL: usize = 1;
 /// linearization by more than this many times its static load (an extended cavity in the
 /// load zone): set so that pairing changes the extended fault's output by about a quarter
 /// of what halving the step does (0.24 % against 0.41 % rms on a tuning seed), and leaves
-/// 70 % of its steps paired.
+/// 70 % of its steps paired. Without it the pairs change that output by 0.58-0.85 % (0.3 s,
+/// tuning seeds 6902/6903/6905); treating those contacts implicitly in the corrector (their
+/// tangent stiffness, a 2 x 2 solve) was tried and does not reduce it, so what a pair misses
+/// there is the forcing's variation, not the contact stiffness the forcing carries.
 const PAIR_DEPARTURE: f64 = 2.0;
 
 /// A step is split in two when the channel forces at its end differ from their linear
@@ -346,8 +350,7 @@ impl Rig {
     pub fn step_pair(&mut self, mid: &mut Outputs) {
         // one by one where a pair could miss what the step's end does not show: a ball
         // about to meet a spall (its entry or impact can begin and end inside the pair), or
-        // contacts far from their linearization (the forcing then carries much of the
-        // contact stiffness, and its error grows with the step squared)
+        // contacts far from their linearization (see PAIR_DEPARTURE)
         let bearing_channels = 2 * self.model.bearings.len();
         let departure = self.u[..bearing_channels]
             .iter()
