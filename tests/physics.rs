@@ -622,3 +622,78 @@ fn a_spall_with_square_edges_is_a_true_step_and_still_a_spall() {
     let r = ses_peak_ratio(&ses_of(&x, fs), fs, x.len(), bpfi, 0.5);
     assert!(r > 10.0, "BPFI {r}");
 }
+
+#[test]
+fn an_inner_spall_strikes_hardest_in_the_load_zone() {
+    // The paper (C1): the inner-race spall's impulses are modulated by the load zone, "with
+    // the maximum being centred in the load zone". Each ball pass's largest |a| of the
+    // bearing part (faulty minus good rig, same seed, noise-free) is binned by where the
+    // spall then is, relative to the direction the static load pushes the shaft into
+    // bearing 1 (the load zone's centre).
+    let cfg = config(FaultKind::InnerLocalized, 7311);
+    let fs = cfg.daq.sample_rate_hz;
+    let secs = 3.0;
+    let (_, good) = signal(&config(FaultKind::None, 7311), secs);
+    let (_, faulty) = signal(&cfg, secs);
+    let part: Vec<f64> = faulty.iter().zip(&good).map(|(a, b)| a - b).collect();
+    let daq = rigsim::daq::Daq::new(&cfg).unwrap_or_else(|e| panic!("{e}"));
+    let model = daq.rig().model();
+    let b = &model.bearings[cfg.fault.bearing];
+    let layout = model.force_layout();
+    let q = daq.rig().q_static();
+    let zeros = vec![0.0; q.len()];
+    let o = 2 * cfg.fault.bearing;
+    let (dx, dy) = (
+        layout.observations[o].value(q, &zeros),
+        layout.observations[o + 1].value(q, &zeros),
+    );
+    let load_rad = dy.atan2(dx);
+    let spall_half_rad = 0.5
+        * rigsim::rig::fault::chord_angle_rad(
+            cfg.fault.spall_width_m,
+            b.geometry.inner_race_radius_m(),
+        );
+    let speed_hz = cfg.rig.shaft_speed_hz;
+    let pass = (fs / (b.geometry.orders().bpfi * speed_hz)) as usize;
+    // six sectors of 60 degrees, sector 0 centred on the load zone, 3 opposite it
+    let (mut sum, mut n) = ([0.0f64; 6], [0usize; 6]);
+    // the first 0.2 s settle
+    let skip = (0.2 * fs) as usize;
+    for (wi, w) in part[skip..].chunks_exact(pass).enumerate() {
+        let (k, peak) = w
+            .iter()
+            .enumerate()
+            .map(|(k, x)| (k, x.abs()))
+            .fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
+        let t = (skip + wi * pass + k) as f64 / fs;
+        let spall = cfg.fault.position_deg.to_radians()
+            + model.kinematics.shaft_angle_rad(t)
+            + spall_half_rad;
+        let rel = (spall - load_rad + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI)
+            - std::f64::consts::PI;
+        let sector = ((rel / (std::f64::consts::PI / 3.0)).round() as i64).rem_euclid(6) as usize;
+        sum[sector] += peak;
+        n[sector] += 1;
+    }
+    let mean: Vec<f64> = sum
+        .iter()
+        .zip(&n)
+        .map(|(s, &c)| s / c.max(1) as f64)
+        .collect();
+    let centre = mean[0];
+    // measured on tuning seeds 6601/6602 (12 bins of 30 degrees): 1.0 at the centre, 0.76
+    // at +-30 deg, 0.23 at +-60 deg, about 0.02 beyond. A load zone that did not shape the
+    // impulses would put every sector near the centre's level; 0.8 leaves room for the
+    // sectors' few passes (14-52 each) and the slip's spread of where they fall
+    assert!(n.iter().all(|&c| c >= 5), "ball passes per sector {n:?}");
+    for (s, m) in mean.iter().enumerate().skip(1) {
+        assert!(
+            *m < 0.8 * centre,
+            "sector {s}: {m} against the centre's {centre} ({mean:?})"
+        );
+    }
+    // away from the load zone the balls carry no load, and the spall strikes nothing
+    for s in [2, 3, 4] {
+        assert!(mean[s] < 0.1 * centre, "sector {s}: {mean:?}");
+    }
+}
