@@ -31,7 +31,9 @@
 //! where the forcing varies within a pair more than its linear hold follows: the balls
 //! cross the cavity's roughness). After steps taken one
 //! by one, a pair is tried again once their own refinement test passes with room to spare
-//! (refused pairs come in runs, and each costs a trial).
+//! (refused pairs come in runs, and each costs a trial). Refined steps come in runs too: a
+//! base step after a refined one is split straight away, until its halves pass with the
+//! same room to spare.
 
 use super::kernels::{CVec, Kernels, MODE_CHUNK, ModeMajor, StepFactors};
 use super::model::{BallAngles, ForceLayout, Model};
@@ -160,6 +162,10 @@ pub struct Rig {
     /// tried, and whether to try the next pair
     single_miss: f64,
     try_pair: bool,
+    /// the same for half steps: their largest miss since the last split, and whether to
+    /// split the next base step without trying it whole
+    half_miss: f64,
+    split_next: bool,
     /// channels that can carry a force: all, or all but the drive's while it is steady
     /// (their forces are exactly zero then, and skipping them saves their products)
     active_channels: usize,
@@ -287,6 +293,8 @@ impl Rig {
             slipping: model.slipping_balls(),
             single_miss: 0.0,
             try_pair: true,
+            half_miss: 0.0,
+            split_next: false,
             active_channels,
             model,
         })
@@ -418,17 +426,39 @@ impl Rig {
     }
 
     fn advance(&mut self, level: usize) {
+        if level == BASE_LEVEL && self.split_next {
+            // a step refined just before: its halves straight away, the whole step is tried
+            // again once they pass with room to spare (as pairs are)
+            self.split(level);
+            self.single_miss = f64::INFINITY;
+            return;
+        }
         let miss = self.trial(level);
         if level == BASE_LEVEL {
             self.single_miss = self.single_miss.max(miss);
+        } else if level == BASE_LEVEL + 1 {
+            self.half_miss = self.half_miss.max(miss);
         }
         if level < MAX_LEVEL && miss > REFINE_TOLERANCE {
-            self.advance(level + 1);
-            self.advance(level + 1);
+            if level == BASE_LEVEL {
+                self.split(level);
+            } else {
+                self.advance(level + 1);
+                self.advance(level + 1);
+            }
         } else {
             self.commit();
             self.steps_at_level[level] += 1;
         }
+    }
+
+    /// A base step as its two halves (each refined as needed); notes whether the next base
+    /// step should be split too.
+    fn split(&mut self, level: usize) {
+        self.half_miss = 0.0;
+        self.advance(level + 1);
+        self.advance(level + 1);
+        self.split_next = self.half_miss >= PAIR_RETRY * REFINE_TOLERANCE;
     }
 
     /// Makes the last trial step the rig's state: its end becomes now, now becomes one step
