@@ -29,11 +29,12 @@
 //! meet a spall (an entry or an impact could fall wholly inside it), or when a bearing's
 //! contacts depart far from their linearization (an extended cavity in the load zone,
 //! where the forcing varies within a pair more than its linear hold follows: the balls
-//! cross the cavity's roughness). After steps taken one
-//! by one, a pair is tried again once their own refinement test passes with room to spare
-//! (refused pairs come in runs, and each costs a trial). Refined steps come in runs too: a
-//! base step after a refined one is split straight away, until its halves pass with the
-//! same room to spare.
+//! cross the cavity's roughness).
+//!
+//! Refused pairs and refined steps come in runs, and each costs a trial for nothing. So
+//! after steps taken one by one the next pair is tried only once their own test passes
+//! with room to spare, and a base step after a refined one is split straight away until
+//! its halves do ([`RETRY_MARGIN`]).
 
 use super::kernels::{CVec, Kernels, MODE_CHUNK, ModeMajor, StepFactors};
 use super::model::{BallAngles, ForceLayout, Model};
@@ -67,13 +68,14 @@ const PAIR_DEPARTURE: f64 = 2.0;
 /// steps, the smooth rest keeps the base step.
 const REFINE_TOLERANCE: f64 = 1e-2;
 
-/// After two steps taken one by one, the next pair is tried only if their largest miss was
-/// below this fraction of [`REFINE_TOLERANCE`]: a pair's miss is 2-4 times a single step's
-/// (first to second order in the step), and a refused pair costs a trial for nothing.
-/// Refusals come in runs (on a tuning seed, good bearings, 10 s: 68 % of refused pairs are
-/// followed by another, 4 % of accepted ones), so this skips most of the refused trials
-/// for a few pairs not taken.
-const PAIR_RETRY: f64 = 0.5;
+/// After a step was taken as its parts (a pair as two base steps, a base step as two
+/// halves), the next is tried whole only if the parts' largest miss was below this fraction
+/// of [`REFINE_TOLERANCE`]: a whole step's miss is 2-4 times its parts' (first to second
+/// order in the step), and a refused trial costs a trial for nothing. Refusals come in runs
+/// (on a tuning seed, good bearings, 10 s: 68 % of refused pairs are followed by another,
+/// 4 % of accepted ones), so this skips most of the refused trials for a few whole steps
+/// not taken.
+const RETRY_MARGIN: f64 = 0.5;
 
 /// The diagonalized linear part, prepared once; step factors for dt / 2^level.
 struct Modal {
@@ -382,7 +384,7 @@ impl Rig {
                 .extend((0..self.sensors()).map(|c| self.sensor_accel(c)));
             mid.tacho_angle_rad = self.tacho_angle();
             self.step();
-            self.try_pair = self.single_miss < PAIR_RETRY * REFINE_TOLERANCE;
+            self.try_pair = self.single_miss < RETRY_MARGIN * REFINE_TOLERANCE;
             return;
         }
         self.try_pair = true;
@@ -458,7 +460,7 @@ impl Rig {
         self.half_miss = 0.0;
         self.advance(level + 1);
         self.advance(level + 1);
-        self.split_next = self.half_miss >= PAIR_RETRY * REFINE_TOLERANCE;
+        self.split_next = self.half_miss >= RETRY_MARGIN * REFINE_TOLERANCE;
     }
 
     /// Makes the last trial step the rig's state: its end becomes now, now becomes one step

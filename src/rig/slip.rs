@@ -66,9 +66,10 @@ impl SlipJitter {
     /// [`SlipJitter::offsets`] of the balls in `which` only (the others in `out` are left
     /// as they are); the knots drawn are the same, whichever balls are asked for.
     pub fn offsets_of(&mut self, t: f64, out: &mut [f64], which: &[Range<usize>]) {
+        let n = out.len();
         if self.sigma_rad == 0.0 {
             for r in which {
-                out[r.clone()].iter_mut().for_each(|o| *o = 0.0);
+                out[r.start.min(n)..r.end.min(n)].fill(0.0);
             }
             return;
         }
@@ -87,8 +88,9 @@ impl SlipJitter {
             }
             (&self.prev, &self.next, t / self.knot_s - self.knot as f64)
         };
+        let n = self.balls.min(out.len());
         for r in which {
-            for j in r.clone() {
+            for j in r.start.min(n)..r.end.min(n) {
                 out[j] = a[j] + (b[j] - a[j]) * u;
             }
         }
