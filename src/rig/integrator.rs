@@ -36,6 +36,7 @@
 //! with room to spare, and a base step after a refined one is split straight away until
 //! its halves do ([`RETRY_MARGIN`]).
 
+use super::fault::BearingFault;
 use super::kernels::{CVec, Kernels, MODE_CHUNK, ModeMajor, StepFactors};
 use super::model::{BallAngles, ForceLayout, Model};
 use super::slip::SlipJitter;
@@ -44,6 +45,7 @@ use super::streams::STREAM_SLIP;
 use nalgebra::{Complex, DMatrix};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use std::f64::consts::PI;
 
 /// Step levels: level 0 is a pair of steps (2 dt, taken by [`Rig::step_pair`] where the
 /// forces allow), level 1 the step dt, the deepest 2 dt / 2^MAX_LEVEL = dt / 8.
@@ -54,13 +56,28 @@ const BASE_LEVEL: usize = 1;
 
 /// Two steps are not taken as one while a bearing's contact forces depart from their
 /// linearization by more than this many times its static load (an extended cavity in the
-/// load zone): set so that pairing changes the extended fault's output by about a quarter
-/// of what halving the step does (0.24 % against 0.41 % rms on a tuning seed), and leaves
-/// 70 % of its steps paired. Without it the pairs change that output by 0.58-0.85 % (0.3 s,
-/// tuning seeds 6902/6903/6905); treating those contacts implicitly in the corrector (their
-/// tangent stiffness, a 2 x 2 solve) was tried and does not reduce it, so what a pair misses
-/// there is the forcing's variation, not the contact stiffness the forcing carries.
-const PAIR_DEPARTURE: f64 = 2.0;
+/// load zone). There the forcing carries the stiffness the linearization holds and the
+/// contacts have not (unloaded balls), times a deflection that oscillates at the contact
+/// resonance: faster than a pair's straight line follows. Solving the corrector to
+/// convergence (or implicitly in those contacts) does not change what a pair misses; a
+/// linearization nearer the contacts' mean does (FAULT_PHASES). Set on tuning seeds
+/// 6902/6903/6905 (0.5 s): pairing changes the extended fault's output by 0.18-0.20 % rms
+/// and leaves 76 % of its steps paired, and the paired output is nearer the converged one
+/// (4x finer steps: 0.47-0.53 %) than with the good race's linearization and this set to 2
+/// (0.51-0.57 %, 66 % paired). Without it the pairs change that output by 0.6-0.8 %.
+const PAIR_DEPARTURE: f64 = 3.0;
+
+/// Shaft angles at which a faulty bearing's contact stiffness is averaged for its
+/// linearization (with the ball positions over a ball pass): an inner-race fault turns with
+/// the shaft, in and out of the load zone. The linearization is what the exact flow
+/// carries; what differs from it is forcing, which a step follows only as a straight line.
+/// Linearized about the good race, a rig whose extended cavity sits in the load zone has
+/// its balls there unloaded, and the forcing then carries the stiffness those balls lost,
+/// oscillating at the contact resonance, faster than a pair of steps follows (tuning seeds
+/// 6902/6905: scaling the faulty bearing's stiffness in A by 0.8 or 0.6 lowered the single
+/// steps' error against 4x finer ones from 0.43-0.49 % to 0.37-0.45 %, and left more steps
+/// paired within the same pair error).
+const FAULT_PHASES: usize = 32;
 
 /// A step is split in two when the channel forces at its end differ from their linear
 /// extrapolation by more than this fraction of the static load (the predictor-corrector
@@ -851,6 +868,8 @@ fn mean_contact_stiffness(model: &Model, t0: f64, y_eq: &[f64]) -> Vec<(usize, u
     let period = model
         .kinematics
         .longest_ball_pass_s(&model.bearings[0].geometry);
+    let shaft0 = model.kinematics.shaft_angle_rad(t0);
+    let mut depth = [0.0f64; 64];
     for p in 0..positions {
         model.ball_angles(
             t0 + period * p as f64 / positions as f64,
@@ -860,13 +879,35 @@ fn mean_contact_stiffness(model: &Model, t0: f64, y_eq: &[f64]) -> Vec<(usize, u
         let mut first = 0;
         for (bi, b) in model.bearings.iter().enumerate() {
             let o = ForceLayout::bearing(bi);
-            let kb = model.bearing_tangent(b, y_eq[o], y_eq[o + 1], &balls, first);
-            for r in 0..2 {
-                for c in 0..2 {
-                    acc[bi][r][c] += kb[r][c] / positions as f64;
+            let z = b.geometry.balls as usize;
+            let dxy = (y_eq[o], y_eq[o + 1]);
+            let faults: Vec<&BearingFault> = model
+                .faults
+                .iter()
+                .filter(|(fb, _)| *fb == bi)
+                .map(|(_, f)| f)
+                .collect();
+            if faults.is_empty() {
+                let kb = model.bearing_tangent(b, dxy, &balls, first, &[]);
+                add_scaled(&mut acc[bi], &kb, 1.0 / positions as f64);
+            } else {
+                // the faults as they are at their onset, at every place an inner-race fault
+                // takes as its shaft turns (see FAULT_PHASES)
+                for q in 0..FAULT_PHASES {
+                    let shaft = shaft0 + 2.0 * PI * q as f64 / FAULT_PHASES as f64;
+                    let depth = &mut depth[..z];
+                    depth.fill(0.0);
+                    for f in &faults {
+                        let now = f.at(&b.geometry, f.onset_s.max(t0), shaft);
+                        for (d, &phi) in depth.iter_mut().zip(&balls.phi[first..first + z]) {
+                            *d = d.max(f.depth(&now, phi));
+                        }
+                    }
+                    let kb = model.bearing_tangent(b, dxy, &balls, first, depth);
+                    add_scaled(&mut acc[bi], &kb, 1.0 / (positions * FAULT_PHASES) as f64);
                 }
             }
-            first += b.geometry.balls as usize;
+            first += z;
         }
     }
     let mut out = Vec::new();
@@ -881,6 +922,14 @@ fn mean_contact_stiffness(model: &Model, t0: f64, y_eq: &[f64]) -> Vec<(usize, u
         }
     }
     out
+}
+
+fn add_scaled(acc: &mut [[f64; 2]; 2], k: &[[f64; 2]; 2], w: f64) {
+    for (ar, kr) in acc.iter_mut().zip(k) {
+        for (a, kv) in ar.iter_mut().zip(kr) {
+            *a += kv * w;
+        }
+    }
 }
 
 #[cfg(test)]

@@ -909,19 +909,21 @@ impl Model {
         kt
     }
 
-    /// Linearized contact stiffness of one bearing at a relative displacement, analytic.
+    /// Linearized contact stiffness of one bearing at a relative displacement, analytic,
+    /// with the race lowered by `depth_m[j]` under ball j (empty: a good race).
     pub fn bearing_tangent(
         &self,
         b: &BearingContact,
-        dx: f64,
-        dy: f64,
+        (dx, dy): (f64, f64),
         balls: &BallAngles,
         first: usize,
+        depth_m: &[f64],
     ) -> [[f64; 2]; 2] {
         let mut k = [[0.0; 2]; 2];
         for j in 0..b.geometry.balls as usize {
             let (c, s) = (balls.cos[first + j], balls.sin[first + j]);
-            let kj = hertz_stiffness(b.hertz_n_per_m1_5, dx * c + dy * s - b.clearance_m);
+            let depth = depth_m.get(j).copied().unwrap_or(0.0);
+            let kj = hertz_stiffness(b.hertz_n_per_m1_5, dx * c + dy * s - b.clearance_m - depth);
             k[0][0] += kj * c * c;
             k[0][1] += kj * c * s;
             k[1][0] += kj * c * s;
