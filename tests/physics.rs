@@ -330,9 +330,9 @@ fn two_steps_taken_as_one_change_the_output_less_than_the_step_error() {
     // Where the forces allow, the rig takes two steps as one and reads the first's end from
     // the exact flow in between. Against every step on its own, the noise-free output may
     // differ by at most half the 1 % budget of halving the step; measured on tuning seeds
-    // 6902/6905: 0.04-0.05 % (good, localized faults, crack), 6902/6903/6905: 0.18-0.21 %
+    // 6902/6905: 0.04-0.05 % (good, localized faults, crack), 6902/6903/6905: 0.20-0.25 %
     // (extended: its cavity in the load zone takes the contacts far from their
-    // linearization, where pairs are refused only beyond three times the static load). The
+    // linearization, where pairs are refused only beyond 3.5 times the static load). The
     // tacho is the same instant either way.
     for kind in [
         FaultKind::None,

@@ -61,22 +61,24 @@ const BASE_LEVEL: usize = 1;
 /// resonance: faster than a pair's straight line follows. Solving the corrector to
 /// convergence (or implicitly in those contacts) does not change what a pair misses; a
 /// linearization nearer the contacts' mean does (FAULT_PHASES). Set on tuning seeds
-/// 6902/6903/6905 (0.5 s): pairing changes the extended fault's output by 0.18-0.20 % rms
-/// and leaves 76 % of its steps paired, and the paired output is nearer the converged one
-/// (4x finer steps: 0.47-0.53 %) than with the good race's linearization and this set to 2
-/// (0.51-0.57 %, 66 % paired). Without it the pairs change that output by 0.6-0.8 %.
-const PAIR_DEPARTURE: f64 = 3.0;
+/// 6902/6903/6905 (0.5 s, noise-free) so that the paired output is as near the converged one
+/// (4x finer steps) as it was with the good race's linearization and this at 2: 0.51-0.59 %
+/// against 0.51-0.57 %; pairing changes the output by 0.20-0.24 % and leaves 76 % of the
+/// steps paired instead of 66 %. Without it the pairs change that output by 0.6-0.8 %.
+const PAIR_DEPARTURE: f64 = 3.5;
 
 /// Shaft angles at which a faulty bearing's contact stiffness is averaged for its
 /// linearization (with the ball positions over a ball pass): an inner-race fault turns with
-/// the shaft, in and out of the load zone. The linearization is what the exact flow
-/// carries; what differs from it is forcing, which a step follows only as a straight line.
-/// Linearized about the good race, a rig whose extended cavity sits in the load zone has
-/// its balls there unloaded, and the forcing then carries the stiffness those balls lost,
-/// oscillating at the contact resonance, faster than a pair of steps follows (tuning seeds
-/// 6902/6905: scaling the faulty bearing's stiffness in A by 0.8 or 0.6 lowered the single
-/// steps' error against 4x finer ones from 0.43-0.49 % to 0.37-0.45 %, and left more steps
-/// paired within the same pair error).
+/// the shaft, in and out of the load zone. At each, the tangent is taken where the shaft
+/// sits when the faulty race carries the bearing's static load (sunk into a cavity in the
+/// load zone). The linearization is what the exact flow carries; what differs from it is
+/// forcing, which a step follows only as a straight line. Linearized about the good race, a
+/// rig whose extended cavity sits in the load zone has its balls there unloaded, and the
+/// forcing then carries the stiffness those balls lost, oscillating at the contact
+/// resonance, faster than a pair of steps follows. Tuning seeds 6902/6903/6905, 0.5 s: the
+/// single steps' error against 4x finer ones 0.43-0.49 % -> 0.40-0.45 %; a cavity all
+/// round the race (seed 6902, 0.3 s), whose shaft sinks onto balls that carry it again,
+/// 0.35 % -> 0.20 % (the tangent at the unsunk shaft would have been near zero there).
 const FAULT_PHASES: usize = 32;
 
 /// A step is split in two when the channel forces at its end differ from their linear
@@ -903,7 +905,11 @@ fn mean_contact_stiffness(model: &Model, t0: f64, y_eq: &[f64]) -> Vec<(usize, u
                             *d = d.max(f.depth(&now, phi));
                         }
                     }
-                    let kb = model.bearing_tangent(b, dxy, &balls, first, depth);
+                    // where the shaft sits when the faulty race carries the bearing's
+                    // static load (sunk into a cavity in the load zone)
+                    let target = model.bearing_force(b, dxy, &balls, first, &[]);
+                    let sunk = carrying(model, b, dxy, target, &balls, first, depth);
+                    let kb = model.bearing_tangent(b, sunk, &balls, first, depth);
                     add_scaled(&mut acc[bi], &kb, 1.0 / (positions * FAULT_PHASES) as f64);
                 }
             }
@@ -922,6 +928,53 @@ fn mean_contact_stiffness(model: &Model, t0: f64, y_eq: &[f64]) -> Vec<(usize, u
         }
     }
     out
+}
+
+/// The relative displacement at which a bearing's balls, over a race lowered by `depth_m`,
+/// carry `target` (N), found by Newton's method from `start`; where the contacts there are
+/// too few to give a tangent, by the good race's tangent at `start` (a chord step: slower,
+/// but it moves the shaft towards the balls that will carry it). Stops where it cannot get
+/// nearer; the result is for a linearization, where a close point serves as well.
+fn carrying(
+    model: &Model,
+    b: &super::model::BearingContact,
+    start: (f64, f64),
+    target: [f64; 2],
+    balls: &BallAngles,
+    first: usize,
+    depth_m: &[f64],
+) -> (f64, f64) {
+    let good = model.bearing_tangent(b, start, balls, first, &[]);
+    let solve = |k: &[[f64; 2]; 2], r: [f64; 2]| -> Option<(f64, f64)> {
+        let det = k[0][0] * k[1][1] - k[0][1] * k[1][0];
+        let scale = k[0][0] * k[1][1] + k[0][1] * k[1][0];
+        (det.is_finite() && det > 1e-9 * scale.abs()).then(|| {
+            (
+                (k[1][1] * r[0] - k[0][1] * r[1]) / det,
+                (k[0][0] * r[1] - k[1][0] * r[0]) / det,
+            )
+        })
+    };
+    let norm = |r: [f64; 2]| r[0].hypot(r[1]);
+    let tol = 1e-9 * norm(target).max(1.0);
+    let mut d = start;
+    for _ in 0..100 {
+        let f = model.bearing_force(b, d, balls, first, depth_m);
+        let r = [target[0] - f[0], target[1] - f[1]];
+        if norm(r) < tol {
+            break;
+        }
+        let k = model.bearing_tangent(b, d, balls, first, depth_m);
+        let Some(step) = solve(&k, r).or_else(|| solve(&good, r)) else {
+            break;
+        };
+        d = (d.0 + step.0, d.1 + step.1);
+    }
+    if d.0.is_finite() && d.1.is_finite() {
+        d
+    } else {
+        start
+    }
 }
 
 fn add_scaled(acc: &mut [[f64; 2]; 2], k: &[[f64; 2]; 2], w: f64) {

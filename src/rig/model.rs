@@ -3,7 +3,7 @@
 //! of DOF), Hertzian bearings and the gear mesh. M, C and K come out of this list, so the
 //! DOF partition can change without touching the integrator.
 
-use super::bearing::{BearingGeometry, hertz_stiffness};
+use super::bearing::{BearingGeometry, hertz_force, hertz_stiffness};
 use super::fault::BearingFault;
 use super::gear::{MeshStiffness, ToothDeviation, TransmissionError};
 use super::kernels::{BallPlacement, Contacts, Kernels};
@@ -907,6 +907,27 @@ impl Model {
             }
         }
         kt
+    }
+
+    /// The contact force of one bearing's balls summed, (f_x, f_y) in N, at a relative
+    /// displacement, with the race lowered by `depth_m[j]` under ball j (empty: a good race).
+    pub fn bearing_force(
+        &self,
+        b: &BearingContact,
+        (dx, dy): (f64, f64),
+        balls: &BallAngles,
+        first: usize,
+        depth_m: &[f64],
+    ) -> [f64; 2] {
+        let mut f = [0.0; 2];
+        for j in 0..b.geometry.balls as usize {
+            let (c, s) = (balls.cos[first + j], balls.sin[first + j]);
+            let depth = depth_m.get(j).copied().unwrap_or(0.0);
+            let fj = hertz_force(b.hertz_n_per_m1_5, dx * c + dy * s - b.clearance_m - depth);
+            f[0] += fj * c;
+            f[1] += fj * s;
+        }
+        f
     }
 
     /// Linearized contact stiffness of one bearing at a relative displacement, analytic,
