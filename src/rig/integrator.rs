@@ -60,12 +60,18 @@ const BASE_LEVEL: usize = 1;
 /// contacts have not (unloaded balls), times a deflection that oscillates at the contact
 /// resonance: faster than a pair's straight line follows. Solving the corrector to
 /// convergence (or implicitly in those contacts) does not change what a pair misses; a
-/// linearization nearer the contacts' mean does (FAULT_PHASES). Set on tuning seeds
-/// 6902/6903/6905 (0.5 s, noise-free) so that the paired output is as near the converged one
-/// (4x finer steps) as it was with the good race's linearization and this at 2: 0.51-0.59 %
-/// against 0.51-0.57 %; pairing changes the output by 0.20-0.24 % and leaves 76 % of the
-/// steps paired instead of 66 %. Without it the pairs change that output by 0.6-0.8 %.
-const PAIR_DEPARTURE: f64 = 3.5;
+/// linearization nearer the contacts' mean does (FAULT_PHASES). With the good race's
+/// linearization, pairing changes the extended fault's output by 0.16-0.19 % rms (tuning
+/// seeds 6902/6903/6905, 0.5 s, noise-free), about half of what halving the step does;
+/// without the rule by 0.6-0.8 %.
+const PAIR_DEPARTURE: f64 = 2.0;
+
+/// [`PAIR_DEPARTURE`] for a bearing linearized with its fault (FAULT_PHASES), whose
+/// departures are smaller for the same error: set on the same seeds so that the paired
+/// output is as near the converged one (4x finer steps) as with the good race's
+/// linearization and the rule at 2 (0.51-0.59 % against 0.51-0.57 %); pairing then changes
+/// the output by 0.20-0.24 % and leaves 76 % of the steps paired instead of 66 %.
+const PAIR_DEPARTURE_WITH_FAULT: f64 = 3.5;
 
 /// Shaft angles at which a faulty bearing's contact stiffness is averaged for its
 /// linearization (with the ball positions over a ball pass): an inner-race fault turns with
@@ -173,6 +179,9 @@ pub struct Rig {
     steps_at_level: [u64; MAX_LEVEL + 1],
     /// linearized contact stiffness moved into A: (channel, observation, N/m)
     lin: Vec<(usize, usize, f64)>,
+    /// per bearing channel: the departure from the linearization, in static loads, beyond
+    /// which steps are not paired
+    departure_limit: Vec<f64>,
     q_eq: Vec<f64>,
     balls: BallAngles,
     slip: SlipJitter,
@@ -252,7 +261,18 @@ impl Rig {
             .collect();
         let mut u_eq = vec![0.0; layout.inputs.len()];
         model.channel_forces(t0, &y_eq, &balls, &mut u_eq);
-        let lin = mean_contact_stiffness(&model, t0, &y_eq);
+        let (lin, with_fault) = mean_contact_stiffness(&model, t0, &y_eq);
+        let departure_limit = with_fault
+            .iter()
+            .flat_map(|&w| {
+                let limit = if w {
+                    PAIR_DEPARTURE_WITH_FAULT
+                } else {
+                    PAIR_DEPARTURE
+                };
+                [limit; 2]
+            })
+            .collect();
         // K - B L O: the linearized contacts join the exact flow
         for &(ch, ob, l) in &lin {
             for &(i, bi) in &layout.inputs[ch] {
@@ -307,6 +327,7 @@ impl Rig {
             level_prev: BASE_LEVEL,
             steps_at_level: [0; MAX_LEVEL + 1],
             lin,
+            departure_limit,
             q_eq,
             balls,
             slip,
@@ -384,9 +405,10 @@ impl Rig {
         let departure = self.u[..bearing_channels]
             .iter()
             .zip(&self.load_scale)
-            .map(|(u, scale)| u.abs() / scale)
+            .zip(&self.departure_limit)
+            .map(|((u, scale), limit)| u.abs() / (scale * limit))
             .fold(0.0, f64::max);
-        let near = departure > PAIR_DEPARTURE
+        let near = departure > 1.0
             || self
                 .model
                 .near_spall(self.time(), &self.balls, 2.0 * self.dt);
@@ -862,7 +884,13 @@ fn load_scales(model: &Model, u_eq: &[f64], y_eq: &[f64]) -> Vec<f64> {
 /// Contact tangent stiffness at the equilibrium, averaged over one ball spacing of cage
 /// rotation (16 positions), as (channel, observation, N/m) entries of the bearings' 2 x 2
 /// blocks.
-fn mean_contact_stiffness(model: &Model, t0: f64, y_eq: &[f64]) -> Vec<(usize, usize, f64)> {
+/// The contacts' stiffness moved into A, (channel, observation, N/m), and per bearing
+/// whether it holds the bearing's faults.
+fn mean_contact_stiffness(
+    model: &Model,
+    t0: f64,
+    y_eq: &[f64],
+) -> (Vec<(usize, usize, f64)>, Vec<bool>) {
     let mut balls = model.new_ball_angles();
     let zeros = vec![0.0; model.balls_total()];
     let positions = 16;
@@ -872,6 +900,7 @@ fn mean_contact_stiffness(model: &Model, t0: f64, y_eq: &[f64]) -> Vec<(usize, u
         .longest_ball_pass_s(&model.bearings[0].geometry);
     let shaft0 = model.kinematics.shaft_angle_rad(t0);
     let mut depth = [0.0f64; 64];
+    let mut with_fault = vec![false; model.bearings.len()];
     for p in 0..positions {
         model.ball_angles(
             t0 + period * p as f64 / positions as f64,
@@ -883,12 +912,17 @@ fn mean_contact_stiffness(model: &Model, t0: f64, y_eq: &[f64]) -> Vec<(usize, u
             let o = ForceLayout::bearing(bi);
             let z = b.geometry.balls as usize;
             let dxy = (y_eq[o], y_eq[o + 1]);
+            // the faults there from the start: time 0 is the first sample, before it the
+            // warm-up; a fault that starts later keeps the good race's linearization, which
+            // suits the good rig it runs as until then
+            let from_start = t0.max(0.0);
             let faults: Vec<&BearingFault> = model
                 .faults
                 .iter()
-                .filter(|(fb, _)| *fb == bi)
+                .filter(|(fb, f)| *fb == bi && f.onset_s <= from_start)
                 .map(|(_, f)| f)
                 .collect();
+            with_fault[bi] = !faults.is_empty();
             if faults.is_empty() {
                 let kb = model.bearing_tangent(b, dxy, &balls, first, &[]);
                 add_scaled(&mut acc[bi], &kb, 1.0 / positions as f64);
@@ -927,7 +961,7 @@ fn mean_contact_stiffness(model: &Model, t0: f64, y_eq: &[f64]) -> Vec<(usize, u
             }
         }
     }
-    out
+    (out, with_fault)
 }
 
 /// The relative displacement at which a bearing's balls, over a race lowered by `depth_m`,
@@ -988,6 +1022,43 @@ fn add_scaled(acc: &mut [[f64; 2]; 2], k: &[[f64; 2]; 2], w: f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_race_lowered_all_round_carries_the_load_with_the_shaft_sunk() {
+        // a bearing of the default rig loaded downwards; its race lowered by 20 um under
+        // every ball: at the start no ball touches (no tangent), so the solve must find its
+        // way by the good race's tangent, and end where the balls carry the same load again,
+        // about 20 um lower, with a stiffness like the good race's
+        let model = Model::from_config(&crate::config::RigConfig::default());
+        let mut balls = model.new_ball_angles();
+        model.ball_angles(0.0, &vec![0.0; model.balls_total()], &mut balls);
+        let first = model.bearings[0].geometry.balls as usize;
+        let b = &model.bearings[1];
+        let start = (0.3e-6, -b.clearance_m - 4e-6);
+        let target = model.bearing_force(b, start, &balls, first, &[]);
+        assert!(target[1] < -100.0, "a loaded bearing: {target:?}");
+        let depth = vec![20e-6; b.geometry.balls as usize];
+        assert_eq!(
+            model.bearing_force(b, start, &balls, first, &depth),
+            [0.0, 0.0]
+        );
+        let sunk = carrying(&model, b, start, target, &balls, first, &depth);
+        let f = model.bearing_force(b, sunk, &balls, first, &depth);
+        let miss = (f[0] - target[0]).hypot(f[1] - target[1]) / target[1].abs();
+        assert!(miss < 1e-8, "force {f:?} against {target:?}");
+        let drop = start.1 - sunk.1;
+        // the ball under the load line needs the shaft 20 um lower to touch as before; one
+        // at angle a off it needs 20 um / cos a, so the shaft sinks somewhat more (the load
+        // zone's balls within about 35 degrees of the line: up to 25 um)
+        assert!(drop > 20e-6 && drop < 25e-6, "sank {drop} m");
+        let k_good = model.bearing_tangent(b, start, &balls, first, &[]);
+        let k_sunk = model.bearing_tangent(b, sunk, &balls, first, &depth);
+        // along the load the sunk bearing is nearly as stiff as the good one (the same load
+        // on fewer balls, each deflected more: a Hertz contact's stiffness grows as the cube
+        // root of its load), not near zero as at the unsunk shaft
+        let ratio = k_sunk[1][1] / k_good[1][1];
+        assert!(ratio > 0.8 && ratio < 1.0, "{k_sunk:?} vs {k_good:?}");
+    }
 
     #[test]
     fn phi_functions_match_their_closed_forms_on_both_sides_of_the_switch() {
