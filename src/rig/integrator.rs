@@ -883,9 +883,8 @@ fn load_scales(model: &Model, u_eq: &[f64], y_eq: &[f64]) -> Vec<f64> {
 
 /// Contact tangent stiffness at the equilibrium, averaged over one ball spacing of cage
 /// rotation (16 positions), as (channel, observation, N/m) entries of the bearings' 2 x 2
-/// blocks.
-/// The contacts' stiffness moved into A, (channel, observation, N/m), and per bearing
-/// whether it holds the bearing's faults.
+/// blocks (a bearing with a fault from the start averaged over its fault's positions too,
+/// FAULT_PHASES); and per bearing whether its linearization holds its faults.
 fn mean_contact_stiffness(
     model: &Model,
     t0: f64,
@@ -927,6 +926,9 @@ fn mean_contact_stiffness(
                 let kb = model.bearing_tangent(b, dxy, &balls, first, &[]);
                 add_scaled(&mut acc[bi], &kb, 1.0 / positions as f64);
             } else {
+                // the bearing's static load at these ball positions, which the faulty race
+                // must carry
+                let target = model.bearing_force(b, dxy, &balls, first, &[]);
                 // the faults as they are at their onset, at every place an inner-race fault
                 // takes as its shaft turns (see FAULT_PHASES)
                 for q in 0..FAULT_PHASES {
@@ -939,9 +941,8 @@ fn mean_contact_stiffness(
                             *d = d.max(f.depth(&now, phi));
                         }
                     }
-                    // where the shaft sits when the faulty race carries the bearing's
-                    // static load (sunk into a cavity in the load zone)
-                    let target = model.bearing_force(b, dxy, &balls, first, &[]);
+                    // where the shaft sits when the faulty race carries it (sunk into a
+                    // cavity in the load zone)
                     let sunk = carrying(model, b, dxy, target, &balls, first, depth);
                     let kb = model.bearing_tangent(b, sunk, &balls, first, depth);
                     add_scaled(&mut acc[bi], &kb, 1.0 / (positions * FAULT_PHASES) as f64);
