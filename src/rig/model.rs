@@ -920,10 +920,8 @@ impl Model {
         depth_m: &[f64],
     ) -> [f64; 2] {
         let mut f = [0.0; 2];
-        for j in 0..b.geometry.balls as usize {
-            let (c, s) = (balls.cos[first + j], balls.sin[first + j]);
-            let depth = depth_m.get(j).copied().unwrap_or(0.0);
-            let fj = hertz_force(b.hertz_n_per_m1_5, dx * c + dy * s - b.clearance_m - depth);
+        for (c, s, delta) in ball_deflections(b, (dx, dy), balls, first, depth_m) {
+            let fj = hertz_force(b.hertz_n_per_m1_5, delta);
             f[0] += fj * c;
             f[1] += fj * s;
         }
@@ -941,10 +939,8 @@ impl Model {
         depth_m: &[f64],
     ) -> [[f64; 2]; 2] {
         let mut k = [[0.0; 2]; 2];
-        for j in 0..b.geometry.balls as usize {
-            let (c, s) = (balls.cos[first + j], balls.sin[first + j]);
-            let depth = depth_m.get(j).copied().unwrap_or(0.0);
-            let kj = hertz_stiffness(b.hertz_n_per_m1_5, dx * c + dy * s - b.clearance_m - depth);
+        for (c, s, delta) in ball_deflections(b, (dx, dy), balls, first, depth_m) {
+            let kj = hertz_stiffness(b.hertz_n_per_m1_5, delta);
             k[0][0] += kj * c * c;
             k[0][1] += kj * c * s;
             k[1][0] += kj * c * s;
@@ -972,6 +968,23 @@ impl Model {
             off_sin,
         }
     }
+}
+
+/// Each ball of one bearing: the cosine and sine of its angle and its contact deflection,
+/// m, at the relative displacement (dx, dy) with the race lowered by `depth_m[j]` under
+/// ball j (empty: a good race); what the bearing's force and tangent sum over.
+fn ball_deflections<'a>(
+    b: &'a BearingContact,
+    (dx, dy): (f64, f64),
+    balls: &'a BallAngles,
+    first: usize,
+    depth_m: &'a [f64],
+) -> impl Iterator<Item = (f64, f64, f64)> + 'a {
+    (0..b.geometry.balls as usize).map(move |j| {
+        let (c, s) = (balls.cos[first + j], balls.sin[first + j]);
+        let depth = depth_m.get(j).copied().unwrap_or(0.0);
+        (c, s, dx * c + dy * s - b.clearance_m - depth)
+    })
 }
 
 #[cfg(test)]
