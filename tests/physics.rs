@@ -471,7 +471,9 @@ fn noise_is_set_by_the_snr_and_tacho_pulses_come_once_per_revolution() {
         pulses.extend(b.tacho_positions.iter().cloned());
     }
     let snr = 10.0 * (d.warmup_signal_power(0) / rigsim::dsp::stats::rms(&noise).powi(2)).log10();
-    assert!((snr - 12.0).abs() < 0.3, "SNR {snr} dB");
+    // the noise's power over 2 s of pink noise from 5 Hz spreads by 0.19 dB from seed to
+    // seed (200 seeds): within 3 of those
+    assert!((snr - 12.0).abs() < 0.6, "SNR {snr} dB");
     // 2 s at 10 Hz: 20 pulses, 4800 samples apart (torsional vibration moves them by far
     // less than a sample)
     assert!(
