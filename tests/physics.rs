@@ -333,15 +333,18 @@ fn two_steps_taken_as_one_change_the_output_less_than_the_step_error() {
     // 6902/6905: 0.04-0.05 % (good, localized faults, crack), 6902/6903/6905: 0.20-0.25 %
     // (extended: its cavity in the load zone takes the contacts far from their
     // linearization, where pairs are refused only beyond 3.5 times the static load). The
-    // tacho is the same instant either way.
-    for kind in [
-        FaultKind::None,
-        FaultKind::InnerLocalized,
-        FaultKind::OuterLocalized,
-        FaultKind::InnerExtended,
-        FaultKind::ToothCrack,
+    // tacho is the same instant either way. The extended fault also begins a third of the
+    // way in, where the rig is linearized again with it.
+    for (kind, onset_s) in [
+        (FaultKind::None, 0.0),
+        (FaultKind::InnerLocalized, 0.0),
+        (FaultKind::OuterLocalized, 0.0),
+        (FaultKind::InnerExtended, 0.0),
+        (FaultKind::InnerExtended, 0.1),
+        (FaultKind::ToothCrack, 0.0),
     ] {
-        let cfg = config(kind, 7303);
+        let mut cfg = config(kind, 7303);
+        cfg.fault.onset_s = onset_s;
         let n = (0.3 * cfg.daq.sample_rate_hz) as usize;
         let run = |mut d: rigsim::daq::Daq| {
             let (mut x, mut p) = (Vec::new(), Vec::new());

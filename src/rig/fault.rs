@@ -41,7 +41,7 @@ pub struct LocalizedSpall {
 }
 
 /// An extended inner-race fault: rough surface on a bucket-shaped cavity.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ExtendedFault {
     /// Angular extent at onset.
     pub extent_rad: f64,
@@ -54,14 +54,14 @@ pub struct ExtendedFault {
     pub wavelength_m: f64,
 }
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum FaultShape {
     Localized(LocalizedSpall),
     Extended(ExtendedFault),
 }
 
 /// A fault with its time history: good before `onset_s`, size growing linearly after it.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct BearingFault {
     pub shape: FaultShape,
     pub onset_s: f64,

@@ -118,6 +118,9 @@ struct Modal {
     /// rows for the full displacement and velocity (on demand only)
     disp: Vec<CVec>,
     vel: Vec<CVec>,
+    /// the modal coordinates of a state [d; v]: the kept modes' rows of U^-1 (inert
+    /// modes' rows zero), for carrying a state into another linearization
+    project: DMatrix<Complex<f64>>,
 }
 
 /// Where a trial step has taken the rig, to be committed if the step is accepted.
@@ -164,8 +167,11 @@ pub struct Rig {
     w_next: CVec,
     u_next: Vec<f64>,
     pending: Pending,
-    /// observations now and at the equilibrium
+    /// observations now (those the channel forces were evaluated at: a step's predicted
+    /// end), one step ago, a trial's, and at the equilibrium
     y: Vec<f64>,
+    y_prev: Vec<f64>,
+    y_next: Vec<f64>,
     y_eq: Vec<f64>,
     /// channel forces now (beyond the linearized part), one step ago, and at the equilibrium
     u: Vec<f64>,
@@ -182,6 +188,10 @@ pub struct Rig {
     /// per bearing channel: the departure from the linearization, in static loads, beyond
     /// which steps are not paired
     departure_limit: Vec<f64>,
+    /// the bearing faults the linearization holds, and when the next one begins (then the
+    /// rig is linearized again, see [`Rig::follow_faults`])
+    lin_faults: Vec<(usize, BearingFault)>,
+    relinearize_at_s: f64,
     q_eq: Vec<f64>,
     balls: BallAngles,
     slip: SlipJitter,
@@ -234,8 +244,6 @@ impl Rig {
             return Err(RigError::NoSensor);
         }
         let n = model.n();
-        let (mut k, c) = model.linear_kc();
-        let m = model.masses();
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(STREAM_SLIP);
         let knot_s = {
@@ -261,37 +269,14 @@ impl Rig {
             .collect();
         let mut u_eq = vec![0.0; layout.inputs.len()];
         model.channel_forces(t0, &y_eq, &balls, &mut u_eq);
-        let (lin, with_fault) = mean_contact_stiffness(&model, t0, &y_eq);
-        let departure_limit = with_fault
-            .iter()
-            .flat_map(|&w| {
-                let limit = if w {
-                    PAIR_DEPARTURE_WITH_FAULT
-                } else {
-                    PAIR_DEPARTURE
-                };
-                [limit; 2]
-            })
-            .collect();
-        // K - B L O: the linearized contacts join the exact flow
-        for &(ch, ob, l) in &lin {
-            for &(i, bi) in &layout.inputs[ch] {
-                for &(j, oj) in &layout.observations[ob].terms {
-                    k[(i, j)] -= bi * l * oj;
-                }
-            }
-        }
-        let mut a = DMatrix::zeros(2 * n, 2 * n);
-        for i in 0..n {
-            a[(i, n + i)] = 1.0;
-            for j in 0..n {
-                a[(n + i, j)] = -k[(i, j)] / m[i];
-                a[(n + i, n + j)] = -c[(i, j)] / m[i];
-            }
-        }
-        let sensor_terms: Vec<Vec<(usize, f64)>> =
-            model.sensors.iter().map(|s| s.terms.clone()).collect();
-        let modal = Modal::new(&a, 2.0 * dt, &m, &layout, &sensor_terms, model.tacho_dof)?;
+        let Linearization {
+            lin,
+            departure_limit,
+            modal,
+            faults: lin_faults,
+        } = linearize(&model, dt, t0, &y_eq)?;
+        let relinearize_at_s = next_onset_s(&model, t0);
+        let sensors = model.sensors.len();
         let modes = modal.levels[0].decay.re.len();
         let load_scale = load_scales(&model, &u_eq, &y_eq);
         let channels = layout.inputs.len();
@@ -303,7 +288,7 @@ impl Rig {
             ticks: 0,
             modal,
             kern: Kernels::detect(),
-            sensor_out: vec![0.0; sensor_terms.len()],
+            sensor_out: vec![0.0; sensors],
             tacho_out: 0.0,
             z: CVec::zeros(modes),
             z_mid: CVec::zeros(modes),
@@ -319,6 +304,8 @@ impl Rig {
             w_prev: CVec::zeros(modes),
             w_pred: CVec::zeros(modes),
             y: y_eq.clone(),
+            y_prev: y_eq.clone(),
+            y_next: y_eq.clone(),
             y_eq,
             u: vec![0.0; channels],
             u_prev: vec![0.0; channels],
@@ -328,6 +315,8 @@ impl Rig {
             steps_at_level: [0; MAX_LEVEL + 1],
             lin,
             departure_limit,
+            lin_faults,
+            relinearize_at_s,
             q_eq,
             balls,
             slip,
@@ -348,6 +337,8 @@ impl Rig {
         self.model.apply_changes(cfg);
         self.active_channels = active_channels(&self.model, self.u.len());
         self.slipping = self.model.slipping_balls();
+        // the faults may have changed: compared at the next step
+        self.relinearize_at_s = f64::NEG_INFINITY;
     }
 
     pub fn model(&self) -> &Model {
@@ -386,6 +377,7 @@ impl Rig {
 
     /// Advances one step of `dt` (internally split where the forces change sharply).
     pub fn step(&mut self) {
+        self.follow_faults();
         self.advance(BASE_LEVEL);
         self.read_outputs();
     }
@@ -398,6 +390,7 @@ impl Rig {
     /// first half with the forcing linear between the pair's ends, so it costs no force
     /// evaluation.
     pub fn step_pair(&mut self, mid: &mut Outputs) {
+        self.follow_faults();
         // one by one where a pair could miss what the step's end does not show: a ball
         // about to meet a spall (its entry or impact can begin and end inside the pair), or
         // contacts far from their linearization (see PAIR_DEPARTURE)
@@ -463,6 +456,77 @@ impl Rig {
         self.tacho_out = read_rows(self.kern, &self.modal, &self.z, &mut self.sensor_out);
     }
 
+    /// Linearizes the rig again where its bearing faults have changed since it was last
+    /// (a fault's onset, or a change applied while running), so that a fault that starts
+    /// later is carried by the exact flow from its onset on as one there from the start is
+    /// (FAULT_PHASES). The switch itself changes nothing but rounding: the state and the
+    /// forcing history are carried into the new modes. Should the new linear part not split
+    /// into modes, the rig keeps the one it has (it is exact too, only slower).
+    #[inline]
+    fn follow_faults(&mut self) {
+        if self.time() < self.relinearize_at_s {
+            return;
+        }
+        let now = self.time();
+        let present = faults_present(&self.model, now);
+        if present != self.lin_faults {
+            if let Ok(next) = linearize(&self.model, self.dt, now, &self.y_eq) {
+                self.switch_to(next);
+            }
+            self.lin_faults = present;
+        }
+        self.relinearize_at_s = next_onset_s(&self.model, now);
+    }
+
+    /// Takes `next` as the rig's linear part: the state now and one step ago into its
+    /// modes, the channel forces (beyond the linearized part) and their modal images with
+    /// the contact stiffness it moved into the flow instead of the old.
+    fn switch_to(&mut self, next: Linearization) {
+        let n = self.n;
+        let physical = |md: &Modal, z: &CVec| -> nalgebra::DVector<Complex<f64>> {
+            nalgebra::DVector::from_fn(2 * n, |i, _| {
+                let row = if i < n { &md.disp[i] } else { &md.vel[i - n] };
+                Complex::new(row.real_dot(z), 0.0)
+            })
+        };
+        // after a commit z_next holds the state one step ago (see Rig::commit)
+        let (x_now, x_prev) = (
+            physical(&self.modal, &self.z),
+            physical(&self.modal, &self.z_next),
+        );
+        let into = |z: &mut CVec, x: &nalgebra::DVector<Complex<f64>>| {
+            let c = &next.modal.project * x;
+            for (k, v) in c.iter().enumerate() {
+                z.re[k] = v.re;
+                z.im[k] = v.im;
+            }
+        };
+        into(&mut self.z, &x_now);
+        into(&mut self.z_next, &x_prev);
+        // u = f(y) - u_eq - L (y - y_eq): the old L added back, the new one taken away
+        for (u, y) in [(&mut self.u, &self.y), (&mut self.u_prev, &self.y_prev)] {
+            for &(ch, ob, l) in &self.lin {
+                u[ch] += l * (y[ob] - self.y_eq[ob]);
+            }
+            for &(ch, ob, l) in &next.lin {
+                u[ch] -= l * (y[ob] - self.y_eq[ob]);
+            }
+        }
+        let active = self.active_channels;
+        let md = &next.modal;
+        self.kern
+            .accumulate(&md.input[..active], &self.u[..active], &mut self.w0);
+        self.kern.accumulate(
+            &md.input[..active],
+            &self.u_prev[..active],
+            &mut self.w_prev,
+        );
+        self.modal = next.modal;
+        self.lin = next.lin;
+        self.departure_limit = next.departure_limit;
+        self.read_outputs();
+    }
+
     /// How many steps were taken at 2 dt (pairs), dt, dt/2, ... so far.
     pub fn steps_at_level(&self) -> &[u64] {
         &self.steps_at_level
@@ -512,6 +576,8 @@ impl Rig {
         std::mem::swap(&mut self.w0, &mut self.w_next);
         std::mem::swap(&mut self.u_prev, &mut self.u);
         std::mem::swap(&mut self.u, &mut self.u_next);
+        std::mem::swap(&mut self.y_prev, &mut self.y);
+        std::mem::swap(&mut self.y, &mut self.y_next);
         self.level_prev = self.pending.level;
         self.ticks = self.pending.ticks;
     }
@@ -543,9 +609,9 @@ impl Rig {
             &self.slipping,
         );
         self.model.ball_angles(t, &self.slip_now, &mut self.balls);
-        kern.observe(&md.observe, &self.z_next, &self.y_eq, &mut self.y);
+        kern.observe(&md.observe, &self.z_next, &self.y_eq, &mut self.y_next);
         let u1 = &mut self.u_next;
-        self.model.channel_forces(t, &self.y, &self.balls, u1);
+        self.model.channel_forces(t, &self.y_next, &self.balls, u1);
         // a steady drive's channels stay zero and are not accumulated: not evaluated either
         if self.active_channels == u1.len() {
             self.model.drive_forces(t, u1);
@@ -556,7 +622,7 @@ impl Rig {
             *u -= ue;
         }
         for &(ch, ob, l) in &self.lin {
-            u1[ch] -= l * (self.y[ob] - self.y_eq[ob]);
+            u1[ch] -= l * (self.y_next[ob] - self.y_eq[ob]);
         }
         // the prediction was u0 + r (u0 - u_{-1}) (w_pred in modal form); its miss, relative to
         // the static load, is the step's local error
@@ -775,6 +841,13 @@ impl Modal {
         };
         let disp = (0..n).map(|i| row(&[(i, 1.0)])).collect();
         let vel = (0..n).map(|i| row(&[(n + i, 1.0)])).collect();
+        let project = DMatrix::from_fn(mm, s, |k, j| {
+            if k < real {
+                uinv[(kept[k].0, j)]
+            } else {
+                Complex::new(0.0, 0.0)
+            }
+        });
         Ok(Modal {
             levels,
             input,
@@ -784,6 +857,7 @@ impl Modal {
             sensor_direct,
             disp,
             vel,
+            project,
         })
     }
 }
@@ -881,14 +955,101 @@ fn load_scales(model: &Model, u_eq: &[f64], y_eq: &[f64]) -> Vec<f64> {
     s
 }
 
+/// The rig's linear part as linearized at one time: the contact stiffness moved into the
+/// exact flow, the departure limits that go with it, its modes, and the faults it holds.
+struct Linearization {
+    lin: Vec<(usize, usize, f64)>,
+    departure_limit: Vec<f64>,
+    modal: Modal,
+    faults: Vec<(usize, BearingFault)>,
+}
+
+/// The bearing faults a linearization at time `t_s` holds: those begun by then, and those
+/// that begin with the first sample (time 0; before it is the warm-up). A fault that starts
+/// later is taken in at its onset (see [`Rig::follow_faults`]); until then the good race's
+/// linearization suits the good rig it runs as.
+fn faults_present(model: &Model, t_s: f64) -> Vec<(usize, BearingFault)> {
+    let by = t_s.max(0.0);
+    model
+        .faults
+        .iter()
+        .filter(|(_, f)| f.onset_s <= by)
+        .cloned()
+        .collect()
+}
+
+/// When the next bearing fault after `t_s` begins (never: infinity).
+fn next_onset_s(model: &Model, t_s: f64) -> f64 {
+    let by = t_s.max(0.0);
+    model
+        .faults
+        .iter()
+        .map(|(_, f)| f.onset_s)
+        .filter(|&onset| onset > by)
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Linearizes the rig about its equilibrium observations `y_eq` with the faults present at
+/// `t_lin_s` and splits the linear part into modes for the step `dt`.
+fn linearize(
+    model: &Model,
+    dt: f64,
+    t_lin_s: f64,
+    y_eq: &[f64],
+) -> Result<Linearization, RigError> {
+    let n = model.n();
+    let (mut k, c) = model.linear_kc();
+    let m = model.masses();
+    let layout = model.force_layout();
+    let faults = faults_present(model, t_lin_s);
+    let (lin, with_fault) = mean_contact_stiffness(model, t_lin_s, y_eq, &faults);
+    let departure_limit = with_fault
+        .iter()
+        .flat_map(|&w| {
+            let limit = if w {
+                PAIR_DEPARTURE_WITH_FAULT
+            } else {
+                PAIR_DEPARTURE
+            };
+            [limit; 2]
+        })
+        .collect();
+    // K - B L O: the linearized contacts join the exact flow
+    for &(ch, ob, l) in &lin {
+        for &(i, bi) in &layout.inputs[ch] {
+            for &(j, oj) in &layout.observations[ob].terms {
+                k[(i, j)] -= bi * l * oj;
+            }
+        }
+    }
+    let mut a = DMatrix::zeros(2 * n, 2 * n);
+    for i in 0..n {
+        a[(i, n + i)] = 1.0;
+        for j in 0..n {
+            a[(n + i, j)] = -k[(i, j)] / m[i];
+            a[(n + i, n + j)] = -c[(i, j)] / m[i];
+        }
+    }
+    let sensor_terms: Vec<Vec<(usize, f64)>> =
+        model.sensors.iter().map(|s| s.terms.clone()).collect();
+    let modal = Modal::new(&a, 2.0 * dt, &m, &layout, &sensor_terms, model.tacho_dof)?;
+    Ok(Linearization {
+        lin,
+        departure_limit,
+        modal,
+        faults,
+    })
+}
+
 /// Contact tangent stiffness at the equilibrium, averaged over one ball spacing of cage
-/// rotation (16 positions), as (channel, observation, N/m) entries of the bearings' 2 x 2
-/// blocks (a bearing with a fault from the start averaged over its fault's positions too,
-/// FAULT_PHASES); and per bearing whether its linearization holds its faults.
+/// rotation (16 positions) from `t0`, as (channel, observation, N/m) entries of the
+/// bearings' 2 x 2 blocks (a bearing with one of the `faults` averaged over its fault's
+/// positions too, FAULT_PHASES); and per bearing whether its linearization holds faults.
 fn mean_contact_stiffness(
     model: &Model,
     t0: f64,
     y_eq: &[f64],
+    faults: &[(usize, BearingFault)],
 ) -> (Vec<(usize, usize, f64)>, Vec<bool>) {
     let mut balls = model.new_ball_angles();
     let zeros = vec![0.0; model.balls_total()];
@@ -911,14 +1072,9 @@ fn mean_contact_stiffness(
             let o = ForceLayout::bearing(bi);
             let z = b.geometry.balls as usize;
             let dxy = (y_eq[o], y_eq[o + 1]);
-            // the faults there from the start: time 0 is the first sample, before it the
-            // warm-up; a fault that starts later keeps the good race's linearization, which
-            // suits the good rig it runs as until then
-            let from_start = t0.max(0.0);
-            let faults: Vec<&BearingFault> = model
-                .faults
+            let faults: Vec<&BearingFault> = faults
                 .iter()
-                .filter(|(fb, f)| *fb == bi && f.onset_s <= from_start)
+                .filter(|(fb, _)| *fb == bi)
                 .map(|(_, f)| f)
                 .collect();
             with_fault[bi] = !faults.is_empty();
@@ -1059,6 +1215,79 @@ mod tests {
         // root of its load), not near zero as at the unsunk shaft
         let ratio = k_sunk[1][1] / k_good[1][1];
         assert!(ratio > 0.8 && ratio < 1.0, "{k_sunk:?} vs {k_good:?}");
+    }
+
+    #[test]
+    fn a_fault_that_begins_later_is_linearized_at_its_onset_keeping_the_state() {
+        let mut cfg = crate::config::RigConfig::default();
+        cfg.fault.kind = crate::config::FaultKind::InnerExtended;
+        cfg.fault.onset_s = 0.004;
+        let model = Model::from_config(&cfg);
+        let faulty = 2 * cfg.fault.bearing;
+        let dt = 1.0 / 96_000.0;
+        let mut rig = Rig::new(model, dt, -0.002, 3).unwrap_or_else(|e| panic!("{e}"));
+        assert!(rig.lin_faults.is_empty());
+        assert_eq!(rig.departure_limit[faulty], PAIR_DEPARTURE);
+        let mut mid = Outputs::default();
+        // up to the onset; the switch comes at the start of the next step
+        while rig.time() < 0.004 {
+            rig.step_pair(&mut mid);
+        }
+        assert!(rig.lin_faults.is_empty());
+        let total = |r: &Rig, u: &[f64], y: &[f64]| -> Vec<f64> {
+            let mut f = u.to_vec();
+            for &(ch, ob, l) in &r.lin {
+                f[ch] += l * (y[ob] - r.y_eq[ob]);
+            }
+            f
+        };
+        let before = (
+            rig.displacements(),
+            rig.velocities(),
+            rig.sensor_accel(0),
+            total(&rig, &rig.u, &rig.y),
+            total(&rig, &rig.u_prev, &rig.y_prev),
+        );
+        let lin_before = rig.lin.clone();
+        rig.follow_faults();
+        assert_eq!(rig.lin_faults.len(), 1);
+        assert_eq!(rig.departure_limit[faulty], PAIR_DEPARTURE_WITH_FAULT);
+        assert_ne!(
+            rig.lin, lin_before,
+            "the faulty bearing's stiffness is another"
+        );
+        assert_eq!(rig.relinearize_at_s, f64::INFINITY);
+        // the state, the sensor and the forces (the linearized part with what rides in the
+        // forcing) are the same but for rounding through the mode shapes, whose
+        // conditioning gives about 1e-10 of the largest deviation here; 1e-6 leaves room
+        let close = |a: &[f64], b: &[f64], what: &str| {
+            let scale = a.iter().map(|v| v.abs()).fold(0.0, f64::max);
+            assert!(scale > 0.0, "{what}: the rig is moving");
+            for (x, y) in a.iter().zip(b) {
+                assert!((x - y).abs() <= 1e-6 * scale, "{what}: {x} vs {y}");
+            }
+        };
+        let q = rig.q_static().to_vec();
+        let dev = |d: &[f64]| -> Vec<f64> { d.iter().zip(&q).map(|(a, b)| a - b).collect() };
+        close(&dev(&before.0), &dev(&rig.displacements()), "displacement");
+        close(&before.1, &rig.velocities(), "velocity");
+        close(&[before.2], &[rig.sensor_accel(0)], "sensor");
+        close(&before.3, &total(&rig, &rig.u, &rig.y), "forces now");
+        close(
+            &before.4,
+            &total(&rig, &rig.u_prev, &rig.y_prev),
+            "forces before",
+        );
+        // and the modal forcing is the new modes' image of the new forcing
+        let mut w = CVec::zeros(rig.w0.len());
+        let active = rig.active_channels;
+        rig.kern
+            .accumulate(&rig.modal.input[..active], &rig.u[..active], &mut w);
+        assert_eq!(w.re, rig.w0.re);
+        for _ in 0..200 {
+            rig.step_pair(&mut mid);
+            assert!(mid.accel.iter().all(|a| a.is_finite()));
+        }
     }
 
     #[test]
