@@ -18,6 +18,51 @@ use std::time::{Duration, Instant};
 /// Blocks the model may run ahead of the publishing loop.
 const PRODUCER_LEAD_BLOCKS: usize = 8;
 
+/// The producer's lead, shared with the publishing loop: once the model is
+/// [`PRODUCER_LEAD_BLOCKS`] ahead it sleeps until the lead has fallen to half, then makes
+/// the missing blocks in one run. A thread woken for every block pays for its wake-up
+/// (cold caches, a core coming up from idle) every 100 ms; at real time that cost was a
+/// quarter of the sim's CPU beside `--rate max`.
+#[derive(Default)]
+struct Lead {
+    queued: std::sync::Mutex<usize>,
+    fallen: std::sync::Condvar,
+}
+
+impl Lead {
+    /// Before making a block: waits while the lead is full until it has fallen to half (or
+    /// `stop` is set; checked every 200 ms).
+    fn wait_for_room(&self, stop: &AtomicBool) {
+        let Ok(mut q) = self.queued.lock() else {
+            return;
+        };
+        if *q < PRODUCER_LEAD_BLOCKS {
+            return;
+        }
+        while *q > PRODUCER_LEAD_BLOCKS / 2 && !stop.load(Ordering::Relaxed) {
+            q = match self.fallen.wait_timeout(q, Duration::from_millis(200)) {
+                Ok((q, _)) => q,
+                Err(_) => return,
+            };
+        }
+    }
+
+    fn made(&self) {
+        if let Ok(mut q) = self.queued.lock() {
+            *q += 1;
+        }
+    }
+
+    fn taken(&self) {
+        if let Ok(mut q) = self.queued.lock() {
+            *q = q.saturating_sub(1);
+            if *q <= PRODUCER_LEAD_BLOCKS / 2 {
+                self.fallen.notify_one();
+            }
+        }
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct SimOptions {
     pub rate: Rate,
@@ -266,11 +311,17 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
     let (tx, rx) = mpsc::sync_channel::<Result<Produced, DaqError>>(PRODUCER_LEAD_BLOCKS);
     let producer_stop = std::sync::Arc::new(AtomicBool::new(false));
     let ps = producer_stop.clone();
+    let lead = std::sync::Arc::new(Lead::default());
+    let producer_lead = lead.clone();
     let producer = std::thread::Builder::new()
         .name("rig".into())
         .spawn(move || {
             let mut k = 0u64;
             while !ps.load(Ordering::Relaxed) && total_blocks.is_none_or(|t| k < t) {
+                producer_lead.wait_for_room(&ps);
+                if ps.load(Ordering::Relaxed) {
+                    break;
+                }
                 // live parameter changes, at the next block the model has not reached (they
                 // were checked when set; a refusal here is the timeline's, and is reported)
                 while let Ok(set) = param_rx.try_recv() {
@@ -285,6 +336,7 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
                     cpu_s: super::thread_cpu_s().zip(cpu).map(|(b, a)| b - a),
                 });
                 let failed = made.is_err();
+                producer_lead.made();
                 if tx.send(made).is_err() || failed {
                     break;
                 }
@@ -311,7 +363,10 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
                 break;
             }
             let p = match rx.recv_timeout(Duration::from_millis(200)) {
-                Ok(p) => p?,
+                Ok(p) => {
+                    lead.taken();
+                    p?
+                }
                 Err(mpsc::RecvTimeoutError::Timeout) => continue,
                 Err(mpsc::RecvTimeoutError::Disconnected) => break,
             };
