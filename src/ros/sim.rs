@@ -18,9 +18,16 @@ use std::time::{Duration, Instant};
 /// Blocks the model may run ahead of the publishing loop.
 const PRODUCER_LEAD_BLOCKS: usize = 8;
 
+/// The lead at which the model, having made its full lead, starts again: half of it, so
+/// that it wakes every 400 ms at real time instead of every block, with 400 ms in hand.
+/// (A fleet of 12 rigs on two cores had more late blocks with this than with a block per
+/// wake-up, 11 and 17 in two runs against 3, on a busy machine; 12 / 8 gave 6, and no CPU
+/// saving over one block per wake-up, alternated with it.)
+const PRODUCER_REFILL_AT: usize = 4;
+
 /// The producer's lead, shared with the publishing loop: once the model is
-/// [`PRODUCER_LEAD_BLOCKS`] ahead it sleeps until the lead has fallen to half, then makes
-/// the missing blocks in one run. A thread woken for every block pays for its wake-up
+/// [`PRODUCER_LEAD_BLOCKS`] ahead it sleeps until the lead has fallen to
+/// [`PRODUCER_REFILL_AT`], then makes the missing blocks in one run. A thread woken for every block pays for its wake-up
 /// (cold caches, a core coming up from idle) every 100 ms; at real time that cost was a
 /// quarter of the sim's CPU beside `--rate max`.
 #[derive(Default)]
@@ -30,8 +37,8 @@ struct Lead {
 }
 
 impl Lead {
-    /// Before making a block: waits while the lead is full until it has fallen to half (or
-    /// `stop` is set; checked every 200 ms).
+    /// Before making a block: waits while the lead is full until it has fallen to
+    /// [`PRODUCER_REFILL_AT`] (or `stop` is set; checked every 200 ms).
     fn wait_for_room(&self, stop: &AtomicBool) {
         let Ok(mut q) = self.queued.lock() else {
             return;
@@ -39,7 +46,7 @@ impl Lead {
         if *q < PRODUCER_LEAD_BLOCKS {
             return;
         }
-        while *q > PRODUCER_LEAD_BLOCKS / 2 && !stop.load(Ordering::Relaxed) {
+        while *q > PRODUCER_REFILL_AT && !stop.load(Ordering::Relaxed) {
             q = match self.fallen.wait_timeout(q, Duration::from_millis(200)) {
                 Ok((q, _)) => q,
                 Err(_) => return,
@@ -56,7 +63,7 @@ impl Lead {
     fn taken(&self) {
         if let Ok(mut q) = self.queued.lock() {
             *q = q.saturating_sub(1);
-            if *q <= PRODUCER_LEAD_BLOCKS / 2 {
+            if *q <= PRODUCER_REFILL_AT {
                 self.fallen.notify_one();
             }
         }
