@@ -7,7 +7,8 @@
 //! (the contacts' nonlinearity and time variation, the faults, the mesh stiffness variation
 //! and the transmission error).
 //!
-//! A is diagonalized once (complex modes; one of each conjugate pair is kept). Each mode is
+//! A is diagonalized when the rig is built, and again when its bearing faults change
+//! ([`Rig::follow_faults`]; complex modes, one of each conjugate pair is kept). Each mode is
 //! advanced *exactly* over a step h with u taken as linear in time between the step's ends
 //! (an exponential integrator with first-order hold):
 //!
