@@ -460,6 +460,8 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
         Ok(())
     })();
     producer_stop.store(true, Ordering::Relaxed);
+    // a producer waiting for room sees the stop at once, not at its next 200 ms check
+    lead.fallen.notify_all();
     drop(rx);
     let _ = producer.join();
     if let Some(b) = bag {
