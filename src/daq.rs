@@ -227,7 +227,7 @@ impl Daq {
     }
 
     fn pulses_at(&self, angle_rad: f64) -> i64 {
-        (angle_rad * self.pulses_per_rev as f64 / (2.0 * PI)).floor() as i64
+        crate::rig::fault::floor_i64(angle_rad * self.pulses_per_rev as f64 / (2.0 * PI))
     }
 
     /// Whether a change takes effect at the start of internal step `internal`.

@@ -60,7 +60,14 @@ impl BearingGeometry {
 
     /// (d/D) cos(alpha), the ratio every characteristic frequency depends on.
     pub fn ratio(&self) -> f64 {
-        self.ball_diameter_m / self.pitch_diameter_m * self.contact_angle_rad.cos()
+        let d_over_pitch = self.ball_diameter_m / self.pitch_diameter_m;
+        // every step asks (the cage's speed); cos(0) is exactly 1, so the radial bearing's
+        // ratio is the same number without the library's cosine
+        if self.contact_angle_rad == 0.0 {
+            d_over_pitch
+        } else {
+            d_over_pitch * self.contact_angle_rad.cos()
+        }
     }
 
     pub fn orders(&self) -> BearingOrders {

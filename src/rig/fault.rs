@@ -84,6 +84,19 @@ pub struct FaultNow {
     shaft_rad: f64,
 }
 
+/// `x.floor() as i64`, without the library's `floor`, which the baseline x86-64 target
+/// calls as a function (hot path: the slip knots and the tacho every step). The same
+/// result for every f64, NaN (0) and the saturated ends included.
+#[inline(always)]
+pub fn floor_i64(x: f64) -> i64 {
+    let k = x as i64;
+    if (k as f64) > x {
+        k.saturating_sub(1)
+    } else {
+        k
+    }
+}
+
 /// `x` wrapped into [0, 2 pi) without a division by fmod (hot path).
 #[inline(always)]
 pub fn wrap_2pi(x: f64) -> f64 {
@@ -386,6 +399,35 @@ impl ExtendedFault {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn floor_i64_is_the_library_floor_cast() {
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            2.999_999_999,
+            -2.000_000_001,
+            1e15 + 0.5,
+            -1e15 - 0.5,
+            9.3e18,
+            -9.3e18,
+            1e300,
+            -1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+        ];
+        xs.extend((0..2000).map(|i| (i as f64 - 1000.0) * 0.123_456_7));
+        for x in xs {
+            assert_eq!(floor_i64(x), x.floor() as i64, "{x}");
+        }
+    }
 
     #[test]
     fn an_edge_fraction_of_zero_is_a_true_step() {

@@ -35,7 +35,7 @@ impl SlipJitter {
     }
 
     pub fn new(balls: usize, knot_s: f64, sigma_rad: f64, t0: f64, mut rng: ChaCha8Rng) -> Self {
-        let knot = (t0 / knot_s).floor() as i64;
+        let knot = super::fault::floor_i64(t0 / knot_s);
         let mut draw = |n: usize| -> Vec<f64> {
             (0..n)
                 .map(|_| sigma_rad * rng.sample::<f64, _>(StandardNormal))
@@ -73,7 +73,7 @@ impl SlipJitter {
             }
             return;
         }
-        let k = (t / self.knot_s).floor() as i64;
+        let k = super::fault::floor_i64(t / self.knot_s);
         let (a, b, u) = if k < self.knot {
             let u = (t / self.knot_s - (self.knot - 1) as f64).max(0.0);
             (&self.older, &self.prev, u)
