@@ -44,12 +44,16 @@ impl PinkNoise {
         p.state.fill(0.0);
         // start in the stationary distribution: run the slowest section's time constant 20
         // times over (its variance then short by e^-40)
-        let slowest = p.sections.iter().map(|s| s.0).fold(0.0, f64::max);
-        let warm_up = (20.0 / (1.0 - slowest).max(1e-9)).ceil().min(1e7) as usize;
+        let warm_up = (20.0 / (1.0 - p.slowest_pole()).max(1e-9)).ceil().min(1e7) as usize;
         for _ in 0..warm_up {
             p.next_sample();
         }
         p
+    }
+
+    /// The pole nearest the unit circle: the section whose response lasts longest.
+    fn slowest_pole(&self) -> f64 {
+        self.sections.iter().map(|s| s.0).fold(0.0, f64::max)
     }
 
     /// The filter's output for white input x (before the gain).
@@ -67,7 +71,7 @@ impl PinkNoise {
     /// h_n ~ C p^n, so what is left is below h_n² / (1 - p²)) is below 1e-12 of the sum.
     fn impulse_response_energy(&mut self) -> f64 {
         self.state.fill(0.0);
-        let slowest = self.sections.iter().map(|s| s.0).fold(0.0, f64::max);
+        let slowest = self.slowest_pole();
         let tail = 1.0 / (1.0 - slowest * slowest).max(1e-18);
         let mut energy = 0.0;
         let mut x = 1.0;

@@ -20,16 +20,17 @@ const PRODUCER_LEAD_BLOCKS: usize = 8;
 
 /// The lead at which the model, having made its full lead, starts again: half of it, so
 /// that it wakes every 400 ms at real time instead of every block, with 400 ms in hand.
-/// (A fleet of 12 rigs on two cores had more late blocks with this than with a block per
-/// wake-up, 11 and 17 in two runs against 3, on a busy machine; 12 / 8 gave 6, and no CPU
-/// saving over one block per wake-up, alternated with it.)
+/// (A fleet of 12 rigs on two cores, a busy machine, had 11 and 17 late blocks in two runs
+/// with this, 3 with a block per wake-up; a lead of 12 refilled at 8 gave 6, but its sim
+/// at real time used as much CPU as the binary from before, alternated: 2.93 and 3.04 s over
+/// 30 s against 3.05 and 3.06 s, where this took 2.71 and 2.80 s.)
 const PRODUCER_REFILL_AT: usize = 4;
 
 /// The producer's lead, shared with the publishing loop: once the model is
 /// [`PRODUCER_LEAD_BLOCKS`] ahead it sleeps until the lead has fallen to
-/// [`PRODUCER_REFILL_AT`], then makes the missing blocks in one run. A thread woken for every block pays for its wake-up
-/// (cold caches, a core coming up from idle) every 100 ms; at real time that cost was a
-/// quarter of the sim's CPU beside `--rate max`.
+/// [`PRODUCER_REFILL_AT`], then makes the missing blocks in one run. A thread woken for
+/// every block pays for its wake-up (cold caches, a core coming up from idle) every 100 ms;
+/// at real time that cost was a quarter of the sim's CPU beside `--rate max`.
 #[derive(Default)]
 struct Lead {
     queued: std::sync::Mutex<usize>,
