@@ -180,6 +180,11 @@ fn values_outside_their_rules_are_refused_by_name_without_a_panic() {
         (&["diag", "--hop", "0"], &["--hop 0"]),
         (&["diag", "--hop=-1"], &["--hop -1"]),
         (&["diag", "--hysteresis", "0"], &["hysteresis"]),
+        (
+            &["diag", "--analysis-nice", "20"],
+            &["--analysis-nice", "20", "0..=19"],
+        ),
+        (&["diag", "--analysis-nice=-1"], &["--analysis-nice", "-1"]),
         (&["sim", "--seconds", "0"], &["`0`", "seconds"]),
         (&["sim", "--seconds=-5"], &["`-5`"]),
         (&["sim", "--seconds", "NaN"], &["`NaN`"]),

@@ -38,7 +38,16 @@ pub struct DiagOptions {
     pub force: bool,
     /// analyse only this sensor (by name); None: every sensor of the rig
     pub sensor: Option<String>,
+    /// niceness added to the analysis thread (0 to 19; 0 = as the process). The analysis
+    /// is the part that may wait: a node that falls behind skips to the newest window,
+    /// while a simulator beside it on the machine has deadlines.
+    pub analysis_nice: u8,
 }
+
+/// The niceness `rigsim diag` and `rigsim demo` add to the analysis thread: with it, a
+/// fleet of 12 rigs on two cores ran without a late block, where at 0 the diags took their
+/// full share and the simulators fell behind (see the README's fleet runs).
+pub const DEFAULT_ANALYSIS_NICE: u8 = 10;
 
 impl Default for DiagOptions {
     fn default() -> Self {
@@ -54,6 +63,8 @@ impl Default for DiagOptions {
             record: None,
             force: false,
             sensor: None,
+            // a library caller's threads keep their priority unless asked
+            analysis_nice: 0,
         }
     }
 }
@@ -301,6 +312,14 @@ pub fn run(
         open(&mut n, &mut ports, &mut recorder, &s)?;
     }
     spin(&mut n)?;
+    // from here this thread analyses; DDS's own threads, spawned above, keep their priority
+    // and go on receiving and acknowledging while it waits for a core
+    if let Err(e) = super::lower_thread_priority(opts.analysis_nice) {
+        eprintln!(
+            "rigsim diag: WARNING: the analysis keeps its priority (niceness +{} refused: {e})",
+            opts.analysis_nice
+        );
+    }
 
     let mut last_alarm: Option<Instant> = None;
     let mut last_data: Option<Instant> = None;

@@ -178,6 +178,33 @@ pub fn spin(node: &mut Node) -> Result<(), RosError> {
     Ok(())
 }
 
+/// Lowers the calling thread's scheduling priority: its niceness goes up by `nice` (0 to 19).
+/// On Linux niceness belongs to each thread, and raising it needs no privilege; threads
+/// spawned afterwards by this one inherit it, those spawned before keep theirs. Elsewhere
+/// this does nothing.
+pub fn lower_thread_priority(nice: u8) -> std::io::Result<()> {
+    if nice == 0 {
+        return Ok(());
+    }
+    #[cfg(target_os = "linux")]
+    {
+        // SAFETY: plain system calls on the calling thread's own id
+        unsafe {
+            let tid = libc::gettid() as libc::id_t;
+            *libc::__errno_location() = 0;
+            let now = libc::getpriority(libc::PRIO_PROCESS, tid);
+            if now == -1 && *libc::__errno_location() != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            let to = (now + i32::from(nice)).min(19);
+            if libc::setpriority(libc::PRIO_PROCESS, tid, to) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+        }
+    }
+    Ok(())
+}
+
 /// A publication that failed, naming the topic.
 #[derive(Debug, thiserror::Error)]
 #[error("publishing on {topic} failed: {message}")]
