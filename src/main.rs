@@ -261,10 +261,11 @@ struct DiagArgs {
     /// every sensor the rig's state lists, compared to say which component is failing).
     #[arg(long, value_name = "NAME", value_parser = flags::sensor_name)]
     sensor: Option<String>,
-    /// Niceness added to the analysis thread, 0 to 19 (0: none). Receiving stays at the
-    /// process's priority; the analysis gives way to a simulator or other real-time work on
-    /// the same cores, and a node that falls behind analyses the newest window.
-    #[arg(long, value_name = "N", default_value_t = rigsim::ros::diag::DEFAULT_ANALYSIS_NICE,
+    /// Niceness added to the analysis thread, 0 to 19. Receiving stays at the process's
+    /// priority; the analysis gives way to simulators or other real-time work on the same
+    /// cores (a node that falls behind analyses the newest window). E.g. 10 for diags that
+    /// share two cores with a fleet of simulators.
+    #[arg(long, value_name = "N", default_value_t = 0,
           value_parser = clap::value_parser!(u8).range(0..=19))]
     analysis_nice: u8,
 }
@@ -442,7 +443,6 @@ fn run(cli: Cli) -> Result<()> {
             let diag = std::thread::spawn(move || {
                 let opts = rigsim::ros::diag::DiagOptions {
                     idle_timeout_s: 5.0,
-                    analysis_nice: rigsim::ros::diag::DEFAULT_ANALYSIS_NICE,
                     ..Default::default()
                 };
                 rigsim::ros::diag::run(&opts, &ds, |e| {

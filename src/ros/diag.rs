@@ -44,11 +44,6 @@ pub struct DiagOptions {
     pub analysis_nice: u8,
 }
 
-/// The niceness `rigsim diag` and `rigsim demo` add to the analysis thread: with it, a
-/// fleet of 12 rigs on two cores ran without a late block, where at 0 the diags took their
-/// full share and the simulators fell behind (see the README's fleet runs).
-pub const DEFAULT_ANALYSIS_NICE: u8 = 10;
-
 impl Default for DiagOptions {
     fn default() -> Self {
         DiagOptions {
@@ -63,7 +58,6 @@ impl Default for DiagOptions {
             record: None,
             force: false,
             sensor: None,
-            // a library caller's threads keep their priority unless asked
             analysis_nice: 0,
         }
     }

@@ -205,6 +205,33 @@ pub fn lower_thread_priority(nice: u8) -> std::io::Result<()> {
     Ok(())
 }
 
+#[cfg(all(test, target_os = "linux"))]
+mod priority_tests {
+    #[test]
+    fn a_thread_lowers_its_own_priority_and_no_other() {
+        // SAFETY: reads of this thread's and the process's niceness
+        let of = |tid: libc::id_t| unsafe { libc::getpriority(libc::PRIO_PROCESS, tid) };
+        let main = unsafe { libc::gettid() } as libc::id_t;
+        let before = of(main);
+        let (inside, outside) = std::thread::spawn(move || {
+            let me = unsafe { libc::gettid() } as libc::id_t;
+            let start = of(me);
+            super::lower_thread_priority(3).expect("raising niceness needs no privilege");
+            // 0 asks for nothing
+            super::lower_thread_priority(0).expect("a no-op");
+            (of(me) - start, of(main))
+        })
+        .join()
+        .expect("the thread ran");
+        // capped at 19: a thread already above 16 rises less
+        assert_eq!(inside, 3.min(19 - before), "the thread's own niceness");
+        assert_eq!(
+            outside, before,
+            "the spawning thread's niceness is untouched"
+        );
+    }
+}
+
 /// A publication that failed, naming the topic.
 #[derive(Debug, thiserror::Error)]
 #[error("publishing on {topic} failed: {message}")]
