@@ -348,18 +348,17 @@ fn observe_body(r: &ModeMajor, z: &CVec, y0: &[f64], y: &mut [f64]) {
 
 #[inline(always)]
 fn dot2_body(a: &CVec, b: &CVec, z: &CVec) -> [f64; 2] {
-    let m = z.len();
-    debug_assert_eq!(m % MODE_CHUNK, 0);
+    debug_assert_eq!(z.len() % MODE_CHUNK, 0);
     let (mut sa, mut sb) = ([0.0f64; MODE_CHUNK], [0.0f64; MODE_CHUNK]);
-    for start in (0..m).step_by(MODE_CHUNK) {
-        let r = start..start + MODE_CHUNK;
-        let (zr, zi) = (&z.re[r.clone()], &z.im[r.clone()]);
-        let (ar, ai, br, bi) = (
-            &a.re[r.clone()],
-            &a.im[r.clone()],
-            &b.re[r.clone()],
-            &b.im[r],
-        );
+    // lane l sums the modes l, l + MODE_CHUNK, ...; chunk iterators need no index checks
+    fn chunks(v: &[f64]) -> std::slice::ChunksExact<'_, f64> {
+        v.chunks_exact(MODE_CHUNK)
+    }
+    let zs = chunks(&z.re).zip(chunks(&z.im));
+    let abs = chunks(&a.re)
+        .zip(chunks(&a.im))
+        .zip(chunks(&b.re).zip(chunks(&b.im)));
+    for ((zr, zi), ((ar, ai), (br, bi))) in zs.zip(abs) {
         for l in 0..MODE_CHUNK {
             sa[l] += ar[l] * zr[l] - ai[l] * zi[l];
             sb[l] += br[l] * zr[l] - bi[l] * zi[l];
@@ -370,20 +369,17 @@ fn dot2_body(a: &CVec, b: &CVec, z: &CVec) -> [f64; 2] {
 
 #[inline(always)]
 fn accumulate_body(inputs: &[CVec], u: &[f64], w: &mut CVec) {
-    let m = w.len();
-    debug_assert_eq!(m % MODE_CHUNK, 0);
-    for start in (0..m).step_by(MODE_CHUNK) {
-        let (mut ar, mut ai) = ([0.0f64; MODE_CHUNK], [0.0f64; MODE_CHUNK]);
-        for (&uc, input) in u.iter().zip(inputs) {
-            let ir = &input.re[start..start + MODE_CHUNK];
-            let ii = &input.im[start..start + MODE_CHUNK];
-            for l in 0..MODE_CHUNK {
-                ar[l] += uc * ir[l];
-                ai[l] += uc * ii[l];
-            }
+    // channel by channel over all modes: the same sums in the same order as mode by mode,
+    // with whole-vector loops that need no index checks
+    w.re.fill(0.0);
+    w.im.fill(0.0);
+    for (&uc, input) in u.iter().zip(inputs) {
+        for (a, x) in w.re.iter_mut().zip(&input.re) {
+            *a += uc * x;
         }
-        w.re[start..start + MODE_CHUNK].copy_from_slice(&ar);
-        w.im[start..start + MODE_CHUNK].copy_from_slice(&ai);
+        for (a, x) in w.im.iter_mut().zip(&input.im) {
+            *a += uc * x;
+        }
     }
 }
 
