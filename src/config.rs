@@ -363,6 +363,13 @@ defaulted!(
     f64,
     0.5
 );
+// added for the extended fault's stepped floor: 0 (the smooth floor) records as before
+defaulted!(
+    default_roughness_step_fraction,
+    is_default_roughness_step_fraction,
+    f64,
+    0.0
+);
 
 impl DriveSection {
     /// Moment of inertia of the whole train seen at the input shaft, kg m^2: the output
@@ -407,6 +414,13 @@ pub struct FaultSection {
     pub bucket_depth_m: f64,
     pub bucket_edge_fraction: f64,
     pub roughness_rms_m: f64,
+    /// extended fault: the share of the roughness that sits in sharp-edged steps (0 the
+    /// smooth floor, 1 a floor of flat cells)
+    #[serde(
+        default = "default_roughness_step_fraction",
+        skip_serializing_if = "is_default_roughness_step_fraction"
+    )]
+    pub roughness_step_fraction: f64,
     /// tooth faults: the gear that carries the faulty tooth
     #[serde(
         default = "default_gear_side",
@@ -1152,6 +1166,12 @@ impl RigConfig {
         v.range(&field("position_deg"), f.position_deg, -360.0, 360.0);
         v.range(&field("bucket_depth_m"), f.bucket_depth_m, 0.0, 1e-3);
         v.range(&field("roughness_rms_m"), f.roughness_rms_m, 0.0, 1e-3);
+        v.range(
+            &field("roughness_step_fraction"),
+            f.roughness_step_fraction,
+            0.0,
+            1.0,
+        );
         if !(f.extent_deg > 0.0 && f.extent_deg <= 360.0) {
             v.fail(
                 &field("extent_deg"),
@@ -1264,6 +1284,7 @@ pub const CHANGEABLE_KEYS: &[&str] = &[
     "fault.bucket_depth_m",
     "fault.bucket_edge_fraction",
     "fault.roughness_rms_m",
+    "fault.roughness_step_fraction",
 ];
 
 fn sets_speed(set: &toml::Table) -> bool {

@@ -333,19 +333,40 @@ fn halving_the_step_changes_the_output_little() {
     // the default step (2 per sample, refined at impacts) to half of it.
     // Measured (0.3 s, seed 41): good 0.04 %, inner spall 0.09 %, outer spall 0.06 %,
     // extended 0.4 %.
-    for kind in [
-        FaultKind::None,
-        FaultKind::InnerLocalized,
-        FaultKind::OuterLocalized,
-        FaultKind::InnerExtended,
+    // The extended fault's floor all in steps (roughness_step_fraction 1, a 20 um cavity
+    // whose floor the balls ride): its edges take the step down to dt/8 in runs; 0.28-0.30 %
+    // on tuning seeds 6902/6903/6905.
+    let stepped = |mut c: RigConfig| {
+        c.fault.bucket_depth_m = 20e-6;
+        c.fault.roughness_step_fraction = 1.0;
+        c
+    };
+    for (kind, cfg) in [
+        (FaultKind::None, config(FaultKind::None, 41)),
+        (
+            FaultKind::InnerLocalized,
+            config(FaultKind::InnerLocalized, 41),
+        ),
+        (
+            FaultKind::OuterLocalized,
+            config(FaultKind::OuterLocalized, 41),
+        ),
+        (
+            FaultKind::InnerExtended,
+            config(FaultKind::InnerExtended, 41),
+        ),
+        (
+            FaultKind::InnerExtended,
+            stepped(config(FaultKind::InnerExtended, 41)),
+        ),
     ] {
-        let cfg = config(kind, 41);
         let base = cfg.daq.substeps;
         let e = rel_rms_change(&clean(&cfg, 2 * base, 0.3), &clean(&cfg, base, 0.3));
         assert!(
             e < 0.01,
-            "{}: halving the step changed the output by {e}",
-            kind.as_str()
+            "{} (floor steps {}): halving the step changed the output by {e}",
+            kind.as_str(),
+            cfg.fault.roughness_step_fraction
         );
     }
 }
@@ -651,6 +672,39 @@ fn a_spall_with_square_edges_is_a_true_step_and_still_a_spall() {
     // the line's peak, +-0.5 Hz (see the two-sensor test), well above the median
     let r = ses_peak_ratio(&ses_of(&x, fs), fs, x.len(), bpfi, 0.5);
     assert!(r > 10.0, "BPFI {r}");
+}
+
+/// The extended fault's stepped floor (`fault.roughness_step_fraction`): the balls strike
+/// the asperities' edges, which rings the resonances, while the cavity's slow load
+/// modulation, the floor's low-frequency content, stays as it was.
+#[test]
+fn a_stepped_cavity_floor_rings_the_resonances_and_leaves_the_low_band() {
+    let mut cfg = config(FaultKind::InnerExtended, 7311);
+    cfg.fault.bucket_depth_m = 40e-6;
+    let fs = cfg.daq.sample_rate_hz;
+    let (_, smooth) = signal(&cfg, 1.0);
+    cfg.fault.roughness_step_fraction = 0.1;
+    cfg.validate().unwrap_or_else(|e| panic!("{e}"));
+    let (_, stepped) = signal(&cfg, 1.0);
+    let mut plans = Plans::new();
+    let (ps, px) = (
+        rigsim::dsp::spectrum::welch_psd(&mut plans, &smooth, fs, 1024),
+        rigsim::dsp::spectrum::welch_psd(&mut plans, &stepped, fs, 1024),
+    );
+    let df = fs / 1024.0;
+    let band_db = |lo: f64, hi: f64| {
+        let sum = |p: &[f64]| -> f64 {
+            let k = (lo / df) as usize..(hi / df) as usize;
+            p[k].iter().sum()
+        };
+        10.0 * (sum(&px) / sum(&ps)).log10()
+    };
+    // measured on tuning seeds 6902/6903/6905/6906 (1 s, noise-free): 12-20 kHz +8.5 to
+    // +10.6 dB, 0.2-2 kHz -0.6 to 0.0 dB; the bounds leave half the rise and three times
+    // the low band's spread
+    let (high, low) = (band_db(12_000.0, 20_000.0), band_db(200.0, 2_000.0));
+    assert!(high > 4.0, "12-20 kHz {high} dB");
+    assert!(low.abs() < 2.0, "0.2-2 kHz {low} dB");
 }
 
 #[test]

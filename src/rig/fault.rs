@@ -52,7 +52,16 @@ pub struct ExtendedFault {
     pub roughness_m: Vec<f64>,
     /// Low-pass wavelength of the roughness, eq. (8) of the paper: pi sqrt(2 a D_b).
     pub wavelength_m: f64,
+    /// Share of the roughness in sharp-edged steps: the floor is the smooth roughness
+    /// moved this far towards its stepped form (see [`stepped_roughness`]).
+    pub step_fraction: f64,
 }
+
+/// Grid points of the roughness per cell of its stepped form: half the wavelength, since
+/// the grid has at least 16 points per wavelength.
+const STEP_CELL_POINTS: usize = 8;
+/// Fraction of a cell over which the stepped floor passes to the next cell's height.
+const STEP_EDGE_FRACTION: f64 = 0.1;
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum FaultShape {
@@ -253,12 +262,36 @@ impl BearingFault {
                 let x = wrap_2pi(phi - now.shaft_rad) / (2.0 * PI) * n as f64;
                 let i = (x as usize).min(n - 1);
                 let t = x - i as f64;
-                let r = e.roughness_m[i] * (1.0 - t) + e.roughness_m[(i + 1) % n] * t;
+                let mut r = e.roughness_m[i] * (1.0 - t) + e.roughness_m[(i + 1) % n] * t;
+                if e.step_fraction > 0.0 {
+                    r += e.step_fraction * (stepped_roughness(&e.roughness_m, x) - r);
+                }
                 // the roughness fades in with the cavity so the ball meets no step at the rim
                 (now.max_depth_m * shape + r * shape).max(0.0)
             }
         }
     }
+}
+
+/// The stepped form of a roughness sampled on `r` (a power-of-two grid around the race), at
+/// grid coordinate `x` in [0, len): flat over each cell of [`STEP_CELL_POINTS`], at the
+/// height of the roughness at the cell's start, passing to the next cell's over the last
+/// [`STEP_EDGE_FRACTION`] of the cell (a half-cosine, continuous in value and slope). A
+/// ball rolling over it meets an edge, short against the contact, at every cell: the
+/// asperity impacts that a floor low-passed at the contact's scale lacks.
+#[inline]
+fn stepped_roughness(r: &[f64], x: f64) -> f64 {
+    let n = r.len();
+    let cells = x / STEP_CELL_POINTS as f64;
+    let cell = cells as usize; // x >= 0: truncation is the floor
+    let frac = cells - cell as f64;
+    let here = r[(cell * STEP_CELL_POINTS) % n];
+    let start = 1.0 - STEP_EDGE_FRACTION;
+    if frac < start {
+        return here;
+    }
+    let next = r[((cell + 1) * STEP_CELL_POINTS) % n];
+    here + (next - here) * half_cosine_step((frac - start) / STEP_EDGE_FRACTION)
 }
 
 /// The ground-truth size of a configured fault at onset (what `RigState` reports).
@@ -325,15 +358,18 @@ impl BearingFault {
             FaultKind::InnerExtended => {
                 let mut rng = ChaCha8Rng::seed_from_u64(seed);
                 rng.set_stream(STREAM_ROUGHNESS);
-                FaultShape::Extended(ExtendedFault::generate(
-                    geom,
-                    f.extent_deg.to_radians(),
-                    f.bucket_depth_m,
-                    f.bucket_edge_fraction,
-                    f.position_deg.to_radians(),
-                    f.roughness_rms_m,
-                    &mut rng,
-                ))
+                FaultShape::Extended(
+                    ExtendedFault::generate(
+                        geom,
+                        f.extent_deg.to_radians(),
+                        f.bucket_depth_m,
+                        f.bucket_edge_fraction,
+                        f.position_deg.to_radians(),
+                        f.roughness_rms_m,
+                        &mut rng,
+                    )
+                    .with_steps(f.roughness_step_fraction),
+                )
             }
         };
         Some(BearingFault {
@@ -392,6 +428,15 @@ impl ExtendedFault {
             position_rad,
             roughness_m: r,
             wavelength_m: wavelength,
+            step_fraction: 0.0,
+        }
+    }
+
+    /// The same fault with `fraction` of its roughness in sharp-edged steps (0..1).
+    pub fn with_steps(self, fraction: f64) -> Self {
+        ExtendedFault {
+            step_fraction: fraction,
+            ..self
         }
     }
 }
@@ -545,5 +590,62 @@ mod tests {
         let mut rng2 = rand_chacha::ChaCha8Rng::seed_from_u64(4);
         let e2 = ExtendedFault::generate(&g, 2.0 * PI / 3.0, 50e-6, 0.25, 0.0, 15e-6, &mut rng2);
         assert_ne!(e.roughness_m, e2.roughness_m);
+    }
+
+    #[test]
+    fn a_stepped_floor_is_flat_over_each_cell_and_steps_sharply_between_them() {
+        let g = BearingGeometry::koyo_1205();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let smooth = ExtendedFault::generate(&g, 2.0 * PI, 40e-6, 0.25, 0.0, 10e-6, &mut rng);
+        let r = smooth.roughness_m.clone();
+        let n = r.len();
+        let cell = STEP_CELL_POINTS as f64;
+        assert_eq!(n % STEP_CELL_POINTS, 0, "cells tile the race");
+        // flat at the cell's own height up to its edge, the next one's at the boundary
+        for c in [0usize, 7, n / STEP_CELL_POINTS - 1] {
+            let x0 = c as f64 * cell;
+            for u in [0.0, 0.3, 0.89] {
+                assert_eq!(
+                    stepped_roughness(&r, x0 + u * cell),
+                    r[c * STEP_CELL_POINTS]
+                );
+            }
+            let next = r[((c + 1) * STEP_CELL_POINTS) % n];
+            let end = stepped_roughness(&r, x0 + cell * (1.0 - 1e-9));
+            assert!((end - next).abs() < 1e-9 * 10e-6, "{c}: {end} vs {next}");
+        }
+        // the steps: over a tenth of a cell (0.8 grid points) instead of the smooth
+        // roughness's 16 points per wavelength, so the steepest slope (per grid point) is
+        // several times the smooth floor's; half a cosine over 0.8 points peaks at
+        // pi / 2 / 0.8 ~ 2 times the height difference
+        let slope = |f: &dyn Fn(f64) -> f64| {
+            (0..n * 10)
+                .map(|k| k as f64 / 10.0)
+                .map(|x| (f((x + 0.05).min(n as f64 - 1e-9)) - f(x)).abs() / 0.05)
+                .fold(0.0, f64::max)
+        };
+        let smooth_at = |x: f64| {
+            let i = x as usize;
+            let t = x - i as f64;
+            r[i] * (1.0 - t) + r[(i + 1) % n] * t
+        };
+        let (s_smooth, s_step) = (slope(&smooth_at), slope(&|x| stepped_roughness(&r, x)));
+        assert!(s_step > 4.0 * s_smooth, "{s_step} vs {s_smooth}");
+        // in the cavity's flat middle the floor is the smooth roughness moved by the fraction
+        let stepped = smooth.clone().with_steps(0.25);
+        let f = |e: ExtendedFault| BearingFault {
+            shape: FaultShape::Extended(e),
+            onset_s: 0.0,
+            growth_per_s: 0.0,
+        };
+        let (fs, fx) = (f(smooth), f(stepped));
+        let (ns, nx) = (fs.at(&g, 0.0, 0.0), fx.at(&g, 0.0, 0.0));
+        for k in 0..200 {
+            let phi = PI * (0.9 + 0.001 * k as f64);
+            let x = phi / (2.0 * PI) * n as f64;
+            let want = 40e-6 + smooth_at(x) + 0.25 * (stepped_roughness(&r, x) - smooth_at(x));
+            assert!((fx.depth(&nx, phi) - want.max(0.0)).abs() < 1e-15);
+            assert!((fs.depth(&ns, phi) - (40e-6 + smooth_at(x)).max(0.0)).abs() < 1e-15);
+        }
     }
 }

@@ -13,12 +13,21 @@ use std::sync::{Arc, Mutex};
 /// A set accepted by the node: (key, TOML value).
 pub type LiveSet = Vec<(String, toml::Value)>;
 
-/// The value of a dotted key in a configuration, as a parameter.
+/// The value of a dotted key in a configuration, as a parameter. A key the serialized
+/// config leaves out holds its default (fields added later are skipped while they do, so
+/// older configs record as before): its value is the embedded defaults'.
 fn current(cfg: &RigConfig, key: &str) -> Option<ParameterValue> {
-    let mut v = toml::Value::try_from(cfg).ok()?;
-    for part in key.split('.') {
-        v = v.get(part)?.clone();
-    }
+    let lookup = |mut v: toml::Value| -> Option<toml::Value> {
+        for part in key.split('.') {
+            v = v.get(part)?.clone();
+        }
+        Some(v)
+    };
+    let v = lookup(toml::Value::try_from(cfg).ok()?).or_else(|| {
+        lookup(toml::Value::Table(
+            crate::config::DEFAULT_TOML.parse::<toml::Table>().ok()?,
+        ))
+    })?;
     match v {
         toml::Value::Float(x) => Some(ParameterValue::Double(x)),
         toml::Value::Integer(i) => Some(ParameterValue::Integer(i)),
@@ -108,6 +117,21 @@ mod tests {
             current(&cfg, "fault.bearing"),
             Some(ParameterValue::Integer(1))
         );
+        // a field left out of the serialized config while it holds its default
+        assert_eq!(
+            current(&cfg, "fault.roughness_step_fraction"),
+            Some(ParameterValue::Double(0.0))
+        );
+        let mut stepped = cfg.clone();
+        stepped.fault.roughness_step_fraction = 0.25;
+        assert_eq!(
+            current(&stepped, "fault.roughness_step_fraction"),
+            Some(ParameterValue::Double(0.25))
+        );
+        // every changeable key is a parameter
+        for key in CHANGEABLE_KEYS {
+            assert!(current(&cfg, key).is_some(), "{key}");
+        }
         let shared = Mutex::new(cfg);
         let ok = check(
             &shared,
