@@ -1,7 +1,9 @@
 //! The model's figures 10 and 11 beside what the paper says of them, and the paper's
 //! statements measured: `cargo run --release --example paper_figures [-- SEED [SECONDS]]`
 //! writes docs/figures/paper_10_11.png and prints one table row per statement
-//! (docs/calibration.md keeps the record).
+//! (docs/calibration.md keeps the record; `rigsim::diag::paper` measures them). After the
+//! seed and seconds, `--config FILE` lays a configuration file over the embedded defaults
+//! (e.g. configs/paper_figures.toml) and KEY=VALUE settings over that.
 //!
 //! Three rigs of the same seed are simulated in process (good bearings, a localized and an
 //! extended inner-race fault, from t = 0) and analysed as `diagnose` does; the slices are
@@ -12,26 +14,18 @@ use rigsim::config::{FaultKind, RigConfig};
 use rigsim::daq::Daq;
 use rigsim::diag::{Analysis, Analyzer, GearTeeth, Signal, Thresholds};
 use rigsim::dsp::Plans;
-use rigsim::dsp::scf::{Slice, db_difference, slice};
+use rigsim::dsp::scf::{Slice, db_difference};
 use rigsim::rig::BearingGeometry;
 use std::path::Path;
-
-/// The bands the statements are about, Hz.
-const BANDS: [(f64, f64); 5] = [
-    (200.0, 500.0),
-    (500.0, 2000.0),
-    (2000.0, 5000.0),
-    (5000.0, 12000.0),
-    (12000.0, 20000.0),
-];
 
 fn run(
     kind: FaultKind,
     seed: u64,
     seconds: f64,
+    file: Option<(&str, &str)>,
     settings: &[String],
 ) -> Result<(Analysis, Signal), String> {
-    let mut cfg = RigConfig::from_layers(None, settings).map_err(|e| e.to_string())?;
+    let mut cfg = RigConfig::from_layers(file, settings).map_err(|e| e.to_string())?;
     cfg.seed = seed;
     cfg.fault.kind = kind;
     let mut daq = Daq::new(&cfg).map_err(|e| e.to_string())?;
@@ -55,36 +49,8 @@ fn run(
     Ok((a, signal))
 }
 
-fn median(v: &[f64]) -> f64 {
-    let mut s: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
-    s.sort_by(f64::total_cmp);
-    s.get(s.len() / 2).copied().unwrap_or(f64::NAN)
-}
-
-fn band(v: &[f64], df: f64, (lo, hi): (f64, f64)) -> &[f64] {
-    let a = ((lo / df) as usize).max(1).min(v.len());
-    let b = ((hi / df) as usize).min(v.len()).max(a);
-    &v[a..b]
-}
-
-fn mean(v: &[f64]) -> f64 {
-    v.iter().sum::<f64>() / v.len().max(1) as f64
-}
-
-fn bands_of(v: &[f64], df: f64, f: impl Fn(&[f64]) -> f64) -> String {
-    BANDS
-        .iter()
-        .map(|&b| format!("{:.2}", f(band(v, df, b))))
-        .collect::<Vec<_>>()
-        .join(" / ")
-}
-
-/// Smoothed over `w` bins (a moving mean), for the location of the maximum and the
-/// continuity, which single bins would make noisy.
-fn smooth(v: &[f64], w: usize) -> Vec<f64> {
-    (0..v.len())
-        .map(|i| mean(&v[i.saturating_sub(w / 2)..(i + w / 2 + 1).min(v.len())]))
-        .collect()
+fn bands(v: &[f64; 5]) -> String {
+    v.map(|x| format!("{x:.2}")).join(" / ")
 }
 
 fn main() {
@@ -109,85 +75,87 @@ fn real_main() -> Result<(), Box<dyn std::error::Error>> {
         },
         None => 10.0,
     };
-    let settings = args.get(2..).unwrap_or_default();
-    let (good, gs) = run(FaultKind::None, seed, seconds, settings)?;
-    let (loc, _) = run(FaultKind::InnerLocalized, seed, seconds, settings)?;
-    let (ext, es) = run(FaultKind::InnerExtended, seed, seconds, settings)?;
+    let mut settings = args.get(2..).unwrap_or_default();
+    // a configuration file first (laid over the embedded defaults), then KEY=VALUE settings
+    let text;
+    let mut file = None;
+    if settings.first().map(String::as_str) == Some("--config") {
+        let path = settings
+            .get(1)
+            .ok_or("--config needs a file: --config FILE")?;
+        text = std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?;
+        file = Some((path.as_str(), text.as_str()));
+        settings = &settings[2..];
+    }
+    let (good, gs) = run(FaultKind::None, seed, seconds, file, settings)?;
+    let (loc, _) = run(FaultKind::InnerLocalized, seed, seconds, file, settings)?;
+    let (ext, es) = run(FaultKind::InnerExtended, seed, seconds, file, settings)?;
     let df = ext.residual_shaft.df_hz;
-    let shaft = es.shaft_speed_hz;
+    let bpfi = es.geometry.orders().at(es.shaft_speed_hz).bpfi;
+    let m = rigsim::diag::paper::measure(
+        &mut Plans::new(),
+        &good,
+        &loc,
+        &ext,
+        es.sample_rate_hz,
+        bpfi,
+    )?;
 
-    // figure 10: the extended fault's residual at alpha = shaft speed
-    let coh = &ext.residual_shaft.coherence;
-    let floor = &good.residual_shaft.coherence;
-    let sm = smooth(coh, 11);
-    let smf = smooth(floor, 11);
-    let from = (200.0 / df) as usize;
-    let (imax, _) =
-        sm.iter().enumerate().skip(from).fold(
-            (from, f64::MIN),
-            |b, (i, &v)| if v > b.1 { (i, v) } else { b },
-        );
-    let continuous_to = (from..sm.len())
-        .find(|&i| sm[i] < 2.0 * smf[i])
-        .map(|i| i as f64 * df)
-        .unwrap_or(f64::NAN);
-    let at15 =
-        mean(band(coh, df, (14_000.0, 16_000.0))) / mean(band(floor, df, (14_000.0, 16_000.0)));
-    let mut plans = Plans::new();
-    let nfft = rigsim::diag::slice_nfft(es.sample_rate_hz);
-    let res = &ext.separation.residual;
-    let mut peak_at = |alpha: f64| -> Result<f64, Box<dyn std::error::Error>> {
-        let s = slice(&mut plans, res, es.sample_rate_hz, alpha, nfft)?;
-        Ok(band(&s.coherence, s.df_hz, (200.0, 20_000.0))
-            .iter()
-            .fold(0.0, |m: f64, &v| m.max(v)))
-    };
-    let bpfi = es.geometry.orders().at(shaft).bpfi;
-    let peaks = [
-        peak_at(shaft)?,
-        peak_at(2.0 * shaft)?,
-        peak_at(3.0 * shaft)?,
-        peak_at(bpfi)?,
-    ];
-
-    // figure 11: dB against the good bearing
-    let raw0_loc = db_difference(&loc.raw_alpha0.s, &good.raw_alpha0.s);
-    let raw0_ext = db_difference(&ext.raw_alpha0.s, &good.raw_alpha0.s);
-    let resa_loc = db_difference(&loc.residual_shaft.s, &good.residual_shaft.s);
-    let resa_ext = db_difference(&ext.residual_shaft.s, &good.residual_shaft.s);
-
-    println!("seed {seed}, {seconds} s; bands {BANDS:?} Hz");
+    println!(
+        "seed {seed}, {seconds} s; bands {:?} Hz",
+        rigsim::diag::paper::BANDS_HZ
+    );
     println!("| statement | measured |");
     println!("|---|---|");
     println!(
         "| fig. 10: residual coherence at alpha = shaft speed, band means (extended) | {} (good: {}) |",
-        bands_of(coh, df, mean),
-        bands_of(floor, df, mean)
+        bands(&m.coherence_band_means),
+        bands(&m.good_coherence_band_means)
     );
     println!(
         "| fig. 10: continuous (above twice the good bearing's) up to | {:.1} kHz |",
-        continuous_to / 1000.0
+        m.continuous_to_hz / 1000.0
+    );
+    println!(
+        "| fig. 10: continuous over 0.5-5 kHz: share above twice the good bearing's | {:.2} |",
+        m.continuous_share_500_to_5000_hz
     );
     println!(
         "| fig. 10: highest near 3 kHz; the maximum (500 Hz smoothing) at | {:.2} kHz |",
-        imax as f64 * df / 1000.0
+        m.maximum_hz / 1000.0
     );
-    println!("| fig. 10: also at 15 kHz: 14-16 kHz mean over the good bearing's | {at15:.1}x |");
+    println!(
+        "| fig. 10: also at 15 kHz: 14-16 kHz mean over the good bearing's | {:.1}x |",
+        m.at_15_khz_over_good
+    );
+    let p = m.peaks_1x_2x_3x_bpfi;
     println!(
         "| fig. 10: 2x, 3x shaft and BPFI small; peak coherence at 1x / 2x / 3x / BPFI | {:.2} / {:.2} / {:.2} / {:.2} |",
-        peaks[0], peaks[1], peaks[2], peaks[3]
+        p[0], p[1], p[2], p[3]
     );
     for (what, fault, d) in [
-        ("11a: raw alpha = 0", "localized", &raw0_loc),
-        ("11a: raw alpha = 0", "extended", &raw0_ext),
-        ("11b: residual alpha = shaft", "localized", &resa_loc),
-        ("11b: residual alpha = shaft", "extended", &resa_ext),
+        ("11a: raw alpha = 0", "localized", &m.raw_db_localized),
+        ("11a: raw alpha = 0", "extended", &m.raw_db_extended),
+        (
+            "11b: residual alpha = shaft",
+            "localized",
+            &m.residual_shaft_db_localized,
+        ),
+        (
+            "11b: residual alpha = shaft",
+            "extended",
+            &m.residual_shaft_db_extended,
+        ),
     ] {
         println!(
             "| fig. {what}, median dB against good, {fault} | {} |",
-            bands_of(d, df, median)
+            bands(d)
         );
     }
+    let raw0_loc = db_difference(&loc.raw_alpha0.s, &good.raw_alpha0.s);
+    let raw0_ext = db_difference(&ext.raw_alpha0.s, &good.raw_alpha0.s);
+    let resa_loc = db_difference(&loc.residual_shaft.s, &good.residual_shaft.s);
+    let resa_ext = db_difference(&ext.residual_shaft.s, &good.residual_shaft.s);
 
     let out = Path::new("docs/figures/paper_10_11.png");
     if let Some(dir) = out.parent() {

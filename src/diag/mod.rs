@@ -6,7 +6,8 @@
 //! [`assembler`] (a live stream's blocks into windows), [`speed`] (the shaft speed, one
 //! algorithm for both), [`Analyzer`] (the procedure, prepared once and run every window),
 //! [`Monitor`] (verdicts into an alarm with hysteresis), [`findings`] (the channels compared:
-//! which component is failing); [`pipeline`] runs the offline
+//! which component is failing), [`paper`] (the paper's statements of its figures 10 and 11
+//! measured); [`pipeline`] runs the offline
 //! `diagnose` on a bag and writes its report. A new indicator goes into [`Indicators`] and
 //! [`analyzer`]; a new verdict into [`Verdict`] and [`decide`].
 
@@ -24,6 +25,7 @@ pub mod input;
 pub mod live;
 pub mod live_rig;
 pub mod monitor;
+pub mod paper;
 pub mod pipeline;
 pub mod quality;
 pub mod speed;
