@@ -80,34 +80,36 @@ pub fn drs(plans: &mut Plans, x: &[f64], p: &DrsParams) -> Result<Separation, Ds
     let mut num = vec![Complex::new(0.0, 0.0); nb];
     let mut den = vec![0.0; nb];
     // Segment spectra, each computed once: when the delay is a multiple of the hop, the
-    // delayed segment of one position is the plain segment of an earlier one.
-    let mut cache: std::collections::HashMap<usize, Vec<Complex<f64>>> =
-        std::collections::HashMap::new();
+    // delayed segment of one position is the plain segment of the position `delay` back,
+    // kept from then (a queue of the last delay / hop spectra, moved, never copied).
     let mut inbuf = rfft.make_input_vec();
-    let mut spec = |start: usize,
-                    cache: &mut std::collections::HashMap<usize, Vec<Complex<f64>>>|
-     -> Vec<Complex<f64>> {
-        if let Some(v) = cache.get(&start) {
-            return v.clone();
-        }
+    let mut spec = |start: usize| -> Vec<Complex<f64>> {
         for i in 0..n {
             inbuf[i] = x[start + i] * w[i];
         }
         let mut out = rfft.make_output_vec();
         // the lengths match the plan by construction
         let _ = rfft.process(&mut inbuf, &mut out);
-        cache.insert(start, out.clone());
         out
     };
+    let mut kept: std::collections::VecDeque<(usize, Vec<Complex<f64>>)> =
+        std::collections::VecDeque::new();
     let mut s = p.delay;
     while s + n <= x.len() {
-        let a = spec(s, &mut cache);
-        let b = spec(s - p.delay, &mut cache);
-        cache.retain(|k, _| *k + p.delay > s);
+        let a = spec(s);
+        while kept.front().is_some_and(|(k, _)| *k < s - p.delay) {
+            kept.pop_front();
+        }
+        let b = match kept.front() {
+            Some((k, _)) if *k == s - p.delay => kept.pop_front().map(|(_, v)| v),
+            _ => None,
+        }
+        .unwrap_or_else(|| spec(s - p.delay));
         for i in 0..nb {
             num[i] += a[i] * b[i].conj();
             den[i] += b[i].norm_sqr();
         }
+        kept.push_back((s, a));
         s += p.hop;
     }
     // back to the full (Hermitian) spectrum for the two-sided filter
