@@ -380,17 +380,29 @@ fn two_steps_taken_as_one_change_the_output_less_than_the_step_error() {
     // (extended: its cavity in the load zone takes the contacts far from their
     // linearization, where pairs are refused only beyond 3.5 times the static load). The
     // tacho is the same instant either way. The extended fault also begins a third of the
-    // way in, where the rig is linearized again with it.
-    for (kind, onset_s) in [
-        (FaultKind::None, 0.0),
-        (FaultKind::InnerLocalized, 0.0),
-        (FaultKind::OuterLocalized, 0.0),
-        (FaultKind::InnerExtended, 0.0),
-        (FaultKind::InnerExtended, 0.1),
-        (FaultKind::ToothCrack, 0.0),
+    // way in, where the rig is linearized again with it. And a 20 um cavity with its floor
+    // all in steps (roughness_step_fraction 1), whose edges the balls strike: 0.28-0.30 %
+    // on tuning seeds 6902/6903/6905.
+    for (kind, onset_s, floor_steps) in [
+        (FaultKind::None, 0.0, false),
+        (FaultKind::InnerLocalized, 0.0, false),
+        (FaultKind::OuterLocalized, 0.0, false),
+        (FaultKind::InnerExtended, 0.0, false),
+        (FaultKind::InnerExtended, 0.1, false),
+        (FaultKind::InnerExtended, 0.0, true),
+        (FaultKind::ToothCrack, 0.0, false),
     ] {
         let mut cfg = config(kind, 7303);
         cfg.fault.onset_s = onset_s;
+        if floor_steps {
+            cfg.fault.bucket_depth_m = 20e-6;
+            cfg.fault.roughness_step_fraction = 1.0;
+        }
+        let label = match (floor_steps, onset_s > 0.0) {
+            (true, _) => format!("{}, its floor in steps", kind.as_str()),
+            (false, true) => format!("{}, from {onset_s} s", kind.as_str()),
+            (false, false) => kind.as_str().to_string(),
+        };
         let n = (0.3 * cfg.daq.sample_rate_hz) as usize;
         let run = |mut d: rigsim::daq::Daq| {
             let (mut x, mut p) = (Vec::new(), Vec::new());
@@ -407,21 +419,16 @@ fn two_steps_taken_as_one_change_the_output_less_than_the_step_error() {
         let (single, p2, single_levels) =
             run(rigsim::daq::Daq::without_step_pairs(&cfg).unwrap_or_else(|e| panic!("{e}")));
         let e = rel_rms_change(&single, &paired);
-        assert!(
-            e < 0.005,
-            "{}: pairing changed the output by {e}",
-            kind.as_str()
-        );
+        assert!(e < 0.005, "{label}: pairing changed the output by {e}");
         // pairs were taken (most steps: a good rig pairs 90 % of them), and never without
         assert!(
             levels[0] as f64 * 2.0 > 0.5 * (levels[0] * 2 + levels[1]) as f64,
-            "{}: steps per level {levels:?}",
-            kind.as_str()
+            "{label}: steps per level {levels:?}"
         );
-        assert_eq!(single_levels[0], 0, "{}", kind.as_str());
-        assert_eq!(p1.len(), p2.len(), "{}", kind.as_str());
+        assert_eq!(single_levels[0], 0, "{label}");
+        assert_eq!(p1.len(), p2.len(), "{label}");
         for (a, b) in p1.iter().zip(&p2) {
-            assert!((a - b).abs() < 1e-3, "{}: pulse {a} vs {b}", kind.as_str());
+            assert!((a - b).abs() < 1e-3, "{label}: pulse {a} vs {b}");
         }
     }
 }
