@@ -405,9 +405,12 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
                 if late > 1000.0 * block_s {
                     stats.late_blocks += 1;
                     if warned_at.is_none_or(|w| w.elapsed() > Duration::from_secs(5)) {
+                        // where in the stream: a stall at the start (every rig starting
+                        // at once) reads differently from one in the middle of a run
                         let line = format!(
-                            "{} late blocks so far ({late:.0} ms behind {factor}x real time): {}",
+                            "{} late blocks so far, the last ending at {:.1} s of the stream ({late:.0} ms behind {factor}x real time): {}",
                             stats.late_blocks,
+                            (k + 1) as f64 * block_s,
                             why_late(&cost, block_s / factor)
                         );
                         eprintln!("rigsim sim: WARNING: {line}");
