@@ -26,6 +26,10 @@ const PRODUCER_LEAD_BLOCKS: usize = 8;
 /// 30 s against 3.05 and 3.06 s, where this took 2.71 and 2.80 s.)
 const PRODUCER_REFILL_AT: usize = 4;
 
+/// The longest the clock waits for the model's first blocks (a machine too busy to make
+/// them in this long starts late rather than not at all).
+const PREFILL_LIMIT: Duration = Duration::from_secs(10);
+
 /// The producer's lead, shared with the publishing loop: once the model is
 /// [`PRODUCER_LEAD_BLOCKS`] ahead it sleeps until the lead has fallen to
 /// [`PRODUCER_REFILL_AT`], then makes the missing blocks in one run. A thread woken for
@@ -53,6 +57,11 @@ impl Lead {
                 Err(_) => return,
             };
         }
+    }
+
+    /// Whether at least `blocks` are made and not yet taken.
+    fn holds(&self, blocks: usize) -> bool {
+        self.queued.lock().map(|q| *q >= blocks).unwrap_or(true)
     }
 
     fn made(&self) {
@@ -304,13 +313,6 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
         )),
         None => None,
     };
-    let anchor = now_ns();
-    let state = rig_state(cfg, anchor);
-    publish(&p_state, state.clone(), "state", false, stop)?;
-    if let (Some(b), Some((cs, _, _))) = (&mut bag, &channels) {
-        b.write(*cs, anchor, &state)?;
-    }
-
     // producer: the rig runs ahead, bounded by the channel
     // (each block with the wall and CPU seconds its thread spent making it, so a late block
     // can be told from a slow model or a busy machine)
@@ -353,6 +355,26 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
         })
         .map_err(|e| RosError::Dds(e.to_string()))?;
 
+    // The clock starts once the model has made its first blocks: a fleet of rigs started
+    // at once otherwise met its first deadlines while every model was making its first
+    // block on the shared cores (12 rigs on two cores: the late blocks of a run all ended
+    // in the stream's first 0.3 s).
+    let prefill = Instant::now();
+    while !lead.holds(PRODUCER_REFILL_AT)
+        && !producer.is_finished()
+        && !stop.is_requested()
+        && prefill.elapsed() < PREFILL_LIMIT
+    {
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let anchor = now_ns();
+    let t0 = Instant::now();
+    let state = rig_state(cfg, anchor);
+    publish(&p_state, state.clone(), "state", false, stop)?;
+    if let (Some(b), Some((cs, _, _))) = (&mut bag, &channels) {
+        b.write(*cs, anchor, &state)?;
+    }
+
     let max_mode = opts.rate == Rate::Max;
     let factor = match opts.rate {
         Rate::Factor(r) => r,
@@ -360,7 +382,6 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
     };
     // the model's recent cost: (wall, cpu) seconds over the last 20 blocks
     let mut cost: std::collections::VecDeque<(f64, Option<f64>)> = Default::default();
-    let t0 = Instant::now();
     let mut lateness = Lateness::default();
     let mut stats = SimStats::default();
     let mut warned_at: Option<Instant> = None;
