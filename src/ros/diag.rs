@@ -319,10 +319,7 @@ pub fn run(
     let mut last_data: Option<Instant> = None;
     let result: Result<(), DiagError> = (|| {
         loop {
-            if stop.is_requested()
-                || last_data.is_some_and(|t| t.elapsed().as_secs_f64() > opts.idle_timeout_s)
-                || opts.seconds.is_some_and(|s| core.received_s() >= s)
-            {
+            if stop.is_requested() || opts.seconds.is_some_and(|s| core.received_s() >= s) {
                 break;
             }
             match poll.poll(&mut wake, Some(Duration::from_millis(100))) {
@@ -354,6 +351,12 @@ pub fn run(
                     super::log(&n, level, &line);
                 }
                 events(e);
+            }
+            // idleness is judged once the readers are drained: an analysis that waited long
+            // for a core (a fleet's diags at a lower priority) must not read as a silent
+            // stream while its blocks sit in the readers
+            if last_data.is_some_and(|t| t.elapsed().as_secs_f64() > opts.idle_timeout_s) {
+                break;
             }
             // one analysis round per wake-up: a node that fell behind analyses the newest
             // windows and skips the hops in between rather than falling further behind
