@@ -3,51 +3,17 @@
 //! writes docs/figures/paper_10_11.png and prints one table row per statement
 //! (docs/calibration.md keeps the record; `rigsim::diag::paper` measures them). After the
 //! seed and seconds, `--config FILE` lays a configuration file over the embedded defaults
-//! (e.g. configs/paper_figures.toml) and KEY=VALUE settings over that.
+//! and KEY=VALUE settings over that.
 //!
 //! Three rigs of the same seed are simulated in process (good bearings, a localized and an
 //! extended inner-race fault, from t = 0) and analysed as `diagnose` does; the slices are
 //! the residual's and the raw signal's at alpha = 0 and alpha = shaft speed.
 
 use plotters::prelude::*;
-use rigsim::config::{FaultKind, RigConfig};
-use rigsim::daq::Daq;
-use rigsim::diag::{Analysis, Analyzer, GearTeeth, Signal, Thresholds};
+use rigsim::config::RigConfig;
 use rigsim::dsp::Plans;
 use rigsim::dsp::scf::{Slice, db_difference};
-use rigsim::rig::BearingGeometry;
 use std::path::Path;
-
-fn run(
-    kind: FaultKind,
-    seed: u64,
-    seconds: f64,
-    file: Option<(&str, &str)>,
-    settings: &[String],
-) -> Result<(Analysis, Signal), String> {
-    let mut cfg = RigConfig::from_layers(file, settings).map_err(|e| e.to_string())?;
-    cfg.seed = seed;
-    cfg.fault.kind = kind;
-    let mut daq = Daq::new(&cfg).map_err(|e| e.to_string())?;
-    let n = (seconds * cfg.daq.sample_rate_hz) as usize;
-    let mut x = Vec::with_capacity(n);
-    while x.len() < n {
-        let b = daq.next_block().map_err(|e| e.to_string())?;
-        x.extend(b.channels[0].samples.iter().map(|&v| v as f64));
-    }
-    let signal = Signal {
-        samples: x,
-        sample_rate_hz: cfg.daq.sample_rate_hz,
-        shaft_speed_hz: cfg.rig.shaft_speed_hz,
-        band_top_hz: None,
-        geometry: BearingGeometry::from_config(&cfg.bearing),
-        gears: GearTeeth::of(&cfg),
-    };
-    let a = Analyzer::new(Thresholds::default())
-        .analyse(&signal)
-        .map_err(|e| e.to_string())?;
-    Ok((a, signal))
-}
 
 fn bands(v: &[f64; 5]) -> String {
     v.map(|x| format!("{x:.2}")).join(" / ")
@@ -87,19 +53,12 @@ fn real_main() -> Result<(), Box<dyn std::error::Error>> {
         file = Some((path.as_str(), text.as_str()));
         settings = &settings[2..];
     }
-    let (good, gs) = run(FaultKind::None, seed, seconds, file, settings)?;
-    let (loc, _) = run(FaultKind::InnerLocalized, seed, seconds, file, settings)?;
-    let (ext, es) = run(FaultKind::InnerExtended, seed, seconds, file, settings)?;
+    let mut cfg = RigConfig::from_layers(file, settings)?;
+    cfg.seed = seed;
+    let rigs = rigsim::diag::paper::simulate_rigs(&cfg, seconds)?;
+    let (good, loc, ext) = (&rigs.good, &rigs.localized, &rigs.extended);
     let df = ext.residual_shaft.df_hz;
-    let bpfi = es.geometry.orders().at(es.shaft_speed_hz).bpfi;
-    let m = rigsim::diag::paper::measure(
-        &mut Plans::new(),
-        &good,
-        &loc,
-        &ext,
-        es.sample_rate_hz,
-        bpfi,
-    )?;
+    let m = rigs.measure(&mut Plans::new())?;
 
     println!(
         "seed {seed}, {seconds} s; bands {:?} Hz",
@@ -172,7 +131,7 @@ fn real_main() -> Result<(), Box<dyn std::error::Error>> {
     eprintln!(
         "paper_figures: wrote {} ({} samples each)",
         out.display(),
-        gs.samples.len()
+        rigs.signal.samples.len()
     );
     Ok(())
 }

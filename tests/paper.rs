@@ -4,70 +4,19 @@
 //! 7501 was not used to choose anything. The statements that do not hold on the default rig
 //! (below 5 kHz, the maximum near 3 kHz, the presence at 15 kHz) are in the record.
 
-use rigsim::config::{FaultKind, RigConfig};
-use rigsim::daq::Daq;
-use rigsim::diag::paper::{PaperMeasures, measure};
-use rigsim::diag::{Analysis, Analyzer, GearTeeth, Signal, Thresholds};
+use rigsim::config::RigConfig;
+use rigsim::diag::paper::{PaperMeasures, simulate_rigs};
 use rigsim::dsp::Plans;
-use rigsim::rig::BearingGeometry;
 
-/// 10 s of `kind` at `seed` on the default rig, analysed as `diagnose` does.
-fn analysed(kind: FaultKind, seed: u64) -> (Analysis, Signal) {
-    let mut cfg = RigConfig {
+/// The statements on 10 s of the default rig's three rigs at `seed`.
+fn measured(seed: u64) -> PaperMeasures {
+    let cfg = RigConfig {
         seed,
         ..RigConfig::default()
     };
-    cfg.fault.kind = kind;
-    let mut daq = Daq::new(&cfg).unwrap_or_else(|e| panic!("{e}"));
-    let n = (10.0 * cfg.daq.sample_rate_hz) as usize;
-    let mut x = Vec::with_capacity(n);
-    while x.len() < n {
-        let b = daq.next_block().unwrap_or_else(|e| panic!("{e}"));
-        x.extend(b.channels[0].samples.iter().map(|&v| v as f64));
-    }
-    let signal = Signal {
-        samples: x,
-        sample_rate_hz: cfg.daq.sample_rate_hz,
-        shaft_speed_hz: cfg.rig.shaft_speed_hz,
-        band_top_hz: None,
-        geometry: BearingGeometry::from_config(&cfg.bearing),
-        gears: GearTeeth::of(&cfg),
-    };
-    let a = Analyzer::new(Thresholds::default())
-        .analyse(&signal)
-        .unwrap_or_else(|e| panic!("{e}"));
-    (a, signal)
-}
-
-fn measured(seed: u64) -> PaperMeasures {
-    let rigs: Vec<_> = [
-        FaultKind::None,
-        FaultKind::InnerLocalized,
-        FaultKind::InnerExtended,
-    ]
-    .into_iter()
-    .map(|k| std::thread::spawn(move || analysed(k, seed)))
-    .collect();
-    let mut done: Vec<(Analysis, Signal)> = rigs
-        .into_iter()
-        .map(|h| {
-            h.join()
-                .unwrap_or_else(|_| panic!("a rig of seed {seed} failed"))
-        })
-        .collect();
-    let (ext, es) = done.remove(2);
-    let (loc, _) = done.remove(1);
-    let (good, _) = done.remove(0);
-    let bpfi = es.geometry.orders().at(es.shaft_speed_hz).bpfi;
-    measure(
-        &mut Plans::new(),
-        &good,
-        &loc,
-        &ext,
-        es.sample_rate_hz,
-        bpfi,
-    )
-    .unwrap_or_else(|e| panic!("{e}"))
+    let rigs = simulate_rigs(&cfg, 10.0).unwrap_or_else(|e| panic!("{e}"));
+    rigs.measure(&mut Plans::new())
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 #[test]

@@ -3,11 +3,104 @@
 //! docs/calibration.md; `examples/paper_figures.rs` prints and draws it).
 //!
 //! Each figure compares a faulty rig with the good one: the rigs share their seed, so a band
-//! a fault does not reach reads 0 dB.
+//! a fault does not reach reads 0 dB. [`simulate_rigs`] makes the three rigs of one
+//! configuration in process; [`measure`] is pure.
 
-use super::Analysis;
+use super::{Analysis, Analyzer, GearTeeth, Signal, Thresholds};
+use crate::config::{FaultKind, RigConfig};
+use crate::daq::{Daq, DaqError};
 use crate::dsp::scf::{db_difference, slice};
 use crate::dsp::{DspError, Plans};
+use crate::rig::BearingGeometry;
+
+/// What can stop the three rigs: the model's error, or the analysis's.
+#[derive(Debug, thiserror::Error)]
+pub enum PaperError {
+    #[error("the {fault} rig: {source}")]
+    Model {
+        fault: &'static str,
+        source: DaqError,
+    },
+    #[error("the {fault} rig's analysis: {source}")]
+    Analysis {
+        fault: &'static str,
+        source: DspError,
+    },
+}
+
+/// The three rigs of one configuration (its seed and settings): good bearings, a localized
+/// and an extended inner-race fault from t = 0, each analysed as `diagnose` does.
+pub struct Rigs {
+    pub good: Analysis,
+    pub localized: Analysis,
+    pub extended: Analysis,
+    /// the extended rig's signal (its rate, speed and geometry)
+    pub signal: Signal,
+}
+
+impl Rigs {
+    /// The statements measured on these rigs.
+    pub fn measure(&self, plans: &mut Plans) -> Result<PaperMeasures, DspError> {
+        let s = &self.signal;
+        let bpfi = s.geometry.orders().at(s.shaft_speed_hz).bpfi;
+        measure(
+            plans,
+            &self.good,
+            &self.localized,
+            &self.extended,
+            s.sample_rate_hz,
+            bpfi,
+        )
+    }
+}
+
+/// `seconds` of the first sensor of `cfg`, with `fault.kind` set to each of the three, in
+/// process (one thread per rig).
+pub fn simulate_rigs(cfg: &RigConfig, seconds: f64) -> Result<Rigs, PaperError> {
+    let one = |kind: FaultKind| -> Result<(Analysis, Signal), PaperError> {
+        let fault = kind.as_str();
+        let model = |source| PaperError::Model { fault, source };
+        let mut cfg = cfg.clone();
+        cfg.fault.kind = kind;
+        let mut daq = Daq::new(&cfg).map_err(model)?;
+        let n = (seconds * cfg.daq.sample_rate_hz) as usize;
+        let mut x = Vec::with_capacity(n);
+        while x.len() < n {
+            let b = daq.next_block().map_err(model)?;
+            x.extend(b.channels[0].samples.iter().map(|&v| v as f64));
+        }
+        let signal = Signal {
+            samples: x,
+            sample_rate_hz: cfg.daq.sample_rate_hz,
+            shaft_speed_hz: cfg.rig.shaft_speed_hz,
+            band_top_hz: None,
+            geometry: BearingGeometry::from_config(&cfg.bearing),
+            gears: GearTeeth::of(&cfg),
+        };
+        let a = Analyzer::new(Thresholds::default())
+            .analyse(&signal)
+            .map_err(|source| PaperError::Analysis { fault, source })?;
+        Ok((a, signal))
+    };
+    let (good, localized, extended) = std::thread::scope(|s| {
+        let g = s.spawn(|| one(FaultKind::None));
+        let l = s.spawn(|| one(FaultKind::InnerLocalized));
+        let e = one(FaultKind::InnerExtended);
+        // a panic in a rig's thread is a bug: it goes on as one
+        let join = |h: std::thread::ScopedJoinHandle<
+            '_,
+            Result<(Analysis, Signal), PaperError>,
+        >| { h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)) };
+        (join(g), join(l), e)
+    });
+    let (extended, signal) = extended?;
+    Ok(Rigs {
+        good: good?.0,
+        localized: localized?.0,
+        extended,
+        signal,
+    })
+}
 
 /// The bands the statements are about, Hz: 0.2–0.5 / 0.5–2 / 2–5 / 5–12 / 12–20 kHz.
 pub const BANDS_HZ: [(f64, f64); 5] = [
