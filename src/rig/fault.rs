@@ -232,11 +232,16 @@ impl BearingFault {
         }
     }
 
+    /// Whether this is a localized spall (not an extended cavity).
+    pub fn is_localized(&self) -> bool {
+        matches!(self.shape, FaultShape::Localized(_))
+    }
+
     /// Whether a ball at angle `phi` (pedestal frame) is on a localized spall or within
     /// `margin_rad` of it, where its contact can change within a step faster than the
     /// step's end shows (an extended fault's slow cavity never counts).
     pub fn near_spall(&self, now: &FaultNow, phi: f64, margin_rad: f64) -> bool {
-        if !now.active || matches!(self.shape, FaultShape::Extended(_)) {
+        if !now.active || !self.is_localized() {
             return false;
         }
         wrap_2pi(phi - now.start_rad + margin_rad) < now.extent_rad + 2.0 * margin_rad

@@ -1068,10 +1068,10 @@ fn mean_contact_stiffness(
             &zeros,
             &mut balls,
         );
-        let mut first = 0;
         for (bi, b) in model.bearings.iter().enumerate() {
             let o = ForceLayout::bearing(bi);
             let z = b.geometry.balls as usize;
+            let first = balls.start(bi);
             let dxy = (y_eq[o], y_eq[o + 1]);
             let faults: Vec<&BearingFault> = faults
                 .iter()
@@ -1105,7 +1105,6 @@ fn mean_contact_stiffness(
                     add_scaled(&mut acc[bi], &kb, 1.0 / (positions * FAULT_PHASES) as f64);
                 }
             }
-            first += z;
         }
     }
     let mut out = Vec::new();
@@ -1190,7 +1189,7 @@ mod tests {
         let model = Model::from_config(&crate::config::RigConfig::default());
         let mut balls = model.new_ball_angles();
         model.ball_angles(0.0, &vec![0.0; model.balls_total()], &mut balls);
-        let first = model.bearings[0].geometry.balls as usize;
+        let first = balls.start(1);
         let b = &model.bearings[1];
         let start = (0.3e-6, -b.clearance_m - 4e-6);
         let target = model.bearing_force(b, start, &balls, first, &[]);

@@ -630,10 +630,21 @@ pub struct BallAngles {
     /// cosine and sine of each ball's fixed offset in the cage
     off_cos: Vec<f64>,
     off_sin: Vec<f64>,
+    /// per bearing, where its balls' angles are: bearings whose balls do not slip and that
+    /// share one geometry share one set (not copied: it is filled at every force evaluation)
+    start: Vec<usize>,
+}
+
+impl BallAngles {
+    /// The index of bearing `bearing`'s first ball in `phi`, `cos` and `sin`.
+    pub fn start(&self, bearing: usize) -> usize {
+        self.start[bearing]
+    }
 }
 
 impl Model {
-    /// Ball angle layout: bearing b, ball j at index b * Z + j.
+    /// The balls of every bearing (the length of a [`BallAngles`] set: bearing b's ball j
+    /// at its own place, though one that shares another's angles reads them there).
     pub fn balls_total(&self) -> usize {
         self.bearings
             .iter()
@@ -677,14 +688,13 @@ impl Model {
                 if let Some((from, geo)) = shared
                     && geo == *g
                 {
-                    out.cos.copy_within(from..from + z, idx);
-                    out.sin.copy_within(from..from + z, idx);
-                    out.phi.copy_within(from..from + z, idx);
+                    out.start[bi] = from;
                     idx += z;
                     continue;
                 }
                 shared = Some((idx, *g));
             }
+            out.start[bi] = idx;
             let cage_speed = self.kinematics.cage_speed_rad_s(g, t);
             let cage = self.kinematics.cage_angle_rad(g, t);
             // bearings of one geometry share the cage angle: one sin/cos per step
@@ -722,16 +732,16 @@ impl Model {
     /// `t`: where an entry or an impact can fall wholly inside a long step (the ball's
     /// travel against either race is below the shaft's, and twice that is the margin).
     pub fn near_spall(&self, t: f64, balls: &BallAngles, span_s: f64) -> bool {
-        if self.faults.is_empty() {
+        // an extended fault's slow cavity never counts: without a spall nothing to look at
+        if !self.faults.iter().any(|(_, f)| f.is_localized()) {
             return false;
         }
         let shaft = self.kinematics.shaft_angle_rad(t);
         let margin_rad = 2.0 * 2.0 * PI * self.kinematics.shaft_speed_hz(t).abs() * span_s;
-        let mut start = 0;
         self.bearings.iter().enumerate().any(|(bi, b)| {
             let z = b.geometry.balls as usize;
-            let phi = &balls.phi[start..start + z];
-            start += z;
+            let first = balls.start(bi);
+            let phi = &balls.phi[first..first + z];
             self.faults
                 .iter()
                 .filter(|(fb, _)| *fb == bi)
@@ -786,12 +796,12 @@ impl Model {
 
     /// The channel forces of [`Model::force_layout`] from the observed values `y` at time `t`.
     pub fn channel_forces(&self, t: f64, y: &[f64], balls: &BallAngles, u: &mut [f64]) {
-        let mut idx = 0;
         let shaft = self.kinematics.shaft_angle_rad(t);
         for (bi, b) in self.bearings.iter().enumerate() {
             let o = ForceLayout::bearing(bi);
             let (dx, dy) = (y[o], y[o + 1]);
             let z = b.geometry.balls as usize;
+            let idx = balls.start(bi);
             // a bearing carries at most a few faults; the deepest at a ball's angle counts
             let mut on_this = self
                 .faults
@@ -828,7 +838,6 @@ impl Model {
                 }
                 None => self.kernels.contacts(&contacts, cs, sn, &[0.0; 64][..z]),
             };
-            idx += z;
             u[o] = fx;
             u[o + 1] = fy;
         }
@@ -951,6 +960,15 @@ impl Model {
 
     pub fn new_ball_angles(&self) -> BallAngles {
         let n = self.balls_total();
+        let start = self
+            .bearings
+            .iter()
+            .scan(0, |first, b| {
+                let here = *first;
+                *first += b.geometry.balls as usize;
+                Some(here)
+            })
+            .collect();
         let mut off_cos = Vec::with_capacity(n);
         let mut off_sin = Vec::with_capacity(n);
         for b in &self.bearings {
@@ -966,6 +984,7 @@ impl Model {
             sin: vec![0.0; n],
             off_cos,
             off_sin,
+            start,
         }
     }
 }
