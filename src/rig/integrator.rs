@@ -38,7 +38,7 @@
 //! its halves do ([`RETRY_MARGIN`]).
 
 use super::fault::BearingFault;
-use super::kernels::{CVec, Kernels, MODE_CHUNK, ModeMajor, StepFactors};
+use super::kernels::{CVec, ChunkMajor, Kernels, MODE_CHUNK, ModeMajor, StepFactors};
 use super::model::{BallAngles, ForceLayout, Model};
 use super::slip::SlipJitter;
 use super::statics::{StaticsError, equilibrium};
@@ -107,7 +107,7 @@ const RETRY_MARGIN: f64 = 0.5;
 struct Modal {
     levels: Vec<StepFactors>,
     /// per channel: the modal image of its unit force
-    input: Vec<CVec>,
+    input: ChunkMajor,
     /// the observations' deviations as Re(R z)
     observe: ModeMajor,
     /// the outputs read after every step: each sensor DOF's acceleration and the tacho
@@ -516,12 +516,9 @@ impl Rig {
         let active = self.active_channels;
         let md = &next.modal;
         self.kern
-            .accumulate(&md.input[..active], &self.u[..active], &mut self.w0);
-        self.kern.accumulate(
-            &md.input[..active],
-            &self.u_prev[..active],
-            &mut self.w_prev,
-        );
+            .accumulate(&md.input, &self.u[..active], &mut self.w0);
+        self.kern
+            .accumulate(&md.input, &self.u_prev[..active], &mut self.w_prev);
         self.modal = next.modal;
         self.lin = next.lin;
         self.departure_limit = next.departure_limit;
@@ -639,7 +636,7 @@ impl Rig {
         };
         // the step is corrected by the forcing at its end's difference from the prediction
         let active = self.active_channels;
-        kern.accumulate(&md.input[..active], &u1[..active], &mut self.w_next);
+        kern.accumulate(&md.input, &u1[..active], &mut self.w_next);
         kern.correct(&mut self.z_next, &self.w_next, &self.w_pred, &coeffs.g1);
         miss
     }
@@ -766,7 +763,7 @@ impl Modal {
             })
             .collect();
         // z_k = (U^-1 x)_k; a unit channel force enters the velocity rows as M^-1 b
-        let input = layout
+        let input: Vec<CVec> = layout
             .inputs
             .iter()
             .map(|b| {
@@ -777,6 +774,7 @@ impl Modal {
                 })
             })
             .collect();
+        let input = ChunkMajor::from_columns(&input);
         let row = |coeffs: &[(usize, f64)]| -> CVec {
             padded(&|k| {
                 let (col, w) = kept[k];
@@ -1282,7 +1280,7 @@ mod tests {
         let mut w = CVec::zeros(rig.w0.len());
         let active = rig.active_channels;
         rig.kern
-            .accumulate(&rig.modal.input[..active], &rig.u[..active], &mut w);
+            .accumulate(&rig.modal.input, &rig.u[..active], &mut w);
         assert_eq!(w.re, rig.w0.re);
         for _ in 0..200 {
             rig.step_pair(&mut mid);

@@ -74,6 +74,35 @@ impl ModeMajor {
     }
 }
 
+/// Columns over the modes (one per force channel), stored a chunk of [`MODE_CHUNK`] modes at
+/// a time with the channels one after another within it, so that w = sum_c u_c col_c keeps
+/// a chunk's sums in registers across the channels and writes it once.
+#[derive(Debug, Clone)]
+pub(crate) struct ChunkMajor {
+    channels: usize,
+    re: Vec<f64>,
+    im: Vec<f64>,
+}
+
+impl ChunkMajor {
+    /// `columns`, each over the same modes (a multiple of [`MODE_CHUNK`]).
+    pub fn from_columns(columns: &[CVec]) -> ChunkMajor {
+        let channels = columns.len();
+        let modes = columns.first().map_or(0, |c| c.re.len());
+        debug_assert_eq!(modes % MODE_CHUNK, 0);
+        let mut re = vec![0.0; channels * modes];
+        let mut im = vec![0.0; channels * modes];
+        for (c, col) in columns.iter().enumerate() {
+            for k in 0..modes {
+                let at = ((k / MODE_CHUNK) * channels + c) * MODE_CHUNK + k % MODE_CHUNK;
+                re[at] = col.re[k];
+                im[at] = col.im[k];
+            }
+        }
+        ChunkMajor { channels, re, im }
+    }
+}
+
 /// The per-mode factors of one step length h.
 pub(crate) struct StepFactors {
     /// e^{λh}
@@ -150,8 +179,8 @@ impl Kernels {
         dispatch!(self, dot2_body, dot2_wide(a, b, z))
     }
 
-    /// w <- sum over channels c of u_c * inputs[c]
-    pub fn accumulate(self, inputs: &[CVec], u: &[f64], w: &mut CVec) {
+    /// w <- sum over channels c of u_c * inputs[c], for the first `u.len()` channels
+    pub fn accumulate(self, inputs: &ChunkMajor, u: &[f64], w: &mut CVec) {
         dispatch!(self, accumulate_body, accumulate_wide(inputs, u, w))
     }
 
@@ -368,18 +397,29 @@ fn dot2_body(a: &CVec, b: &CVec, z: &CVec) -> [f64; 2] {
 }
 
 #[inline(always)]
-fn accumulate_body(inputs: &[CVec], u: &[f64], w: &mut CVec) {
-    // channel by channel over all modes: the same sums in the same order as mode by mode,
-    // with whole-vector loops that need no index checks
-    w.re.fill(0.0);
-    w.im.fill(0.0);
-    for (&uc, input) in u.iter().zip(inputs) {
-        for (a, x) in w.re.iter_mut().zip(&input.re) {
-            *a += uc * x;
+fn accumulate_body(inputs: &ChunkMajor, u: &[f64], w: &mut CVec) {
+    // each mode's sum runs over the channels in order from zero (the sums of channel by
+    // channel over whole vectors), a chunk's in registers
+    let u = &u[..u.len().min(inputs.channels)];
+    let block = inputs.channels * MODE_CHUNK;
+    let out =
+        w.re.chunks_exact_mut(MODE_CHUNK)
+            .zip(w.im.chunks_exact_mut(MODE_CHUNK));
+    let cols = inputs
+        .re
+        .chunks_exact(block)
+        .zip(inputs.im.chunks_exact(block));
+    for ((wr, wi), (br, bi)) in out.zip(cols) {
+        let (mut re, mut im) = ([0.0f64; MODE_CHUNK], [0.0f64; MODE_CHUNK]);
+        let per_channel = br.chunks_exact(MODE_CHUNK).zip(bi.chunks_exact(MODE_CHUNK));
+        for (&uc, (xr, xi)) in u.iter().zip(per_channel) {
+            for l in 0..MODE_CHUNK {
+                re[l] += uc * xr[l];
+                im[l] += uc * xi[l];
+            }
         }
-        for (a, x) in w.im.iter_mut().zip(&input.im) {
-            *a += uc * x;
-        }
+        wr.copy_from_slice(&re);
+        wi.copy_from_slice(&im);
     }
 }
 
@@ -416,7 +456,7 @@ unsafe fn dot2_wide(a: &CVec, b: &CVec, z: &CVec) -> [f64; 2] {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn accumulate_wide(inputs: &[CVec], u: &[f64], w: &mut CVec) {
+unsafe fn accumulate_wide(inputs: &ChunkMajor, u: &[f64], w: &mut CVec) {
     accumulate_body(inputs, u, w)
 }
 
@@ -478,11 +518,21 @@ mod tests {
             assert!((d[0] - rows[0].real_dot(&z)).abs() < 1e-12);
             assert!((d[1] - rows[1].real_dot(&z)).abs() < 1e-12);
             let mut w = CVec::zeros(m);
-            kern.accumulate(&rows[..5], &[1.0, -2.0, 0.5, 0.0, 3.0], &mut w);
+            kern.accumulate(
+                &ChunkMajor::from_columns(&rows[..5]),
+                &[1.0, -2.0, 0.5, 0.0, 3.0],
+                &mut w,
+            );
             for k in 0..m {
                 let e = c(&rows[0], k) - c(&rows[1], k) * 2.0
                     + c(&rows[2], k) * 0.5
                     + c(&rows[4], k) * 3.0;
+                assert!((c(&w, k) - e).norm() < 1e-12);
+            }
+            // the first channels only, as a steady drive leaves its own out
+            kern.accumulate(&ChunkMajor::from_columns(&rows[..5]), &[1.0, -2.0], &mut w);
+            for k in 0..m {
+                let e = c(&rows[0], k) - c(&rows[1], k) * 2.0;
                 assert!((c(&w, k) - e).norm() < 1e-12);
             }
         }
