@@ -402,6 +402,12 @@ fn accumulate_body(inputs: &ChunkMajor, u: &[f64], w: &mut CVec) {
     // channel over whole vectors), a chunk's in registers
     let u = &u[..u.len().min(inputs.channels)];
     let block = inputs.channels * MODE_CHUNK;
+    if block == 0 {
+        // no channels: nothing forces the modes
+        w.re.fill(0.0);
+        w.im.fill(0.0);
+        return;
+    }
     let out =
         w.re.chunks_exact_mut(MODE_CHUNK)
             .zip(w.im.chunks_exact_mut(MODE_CHUNK));
