@@ -52,6 +52,7 @@ fn tooth_faults_are_found_and_a_good_rig_is_good() {
     ] {
         let s = run(name, &format!("[fault]\nkind = \"{kind}\"\n"), seed, 5.0);
         assert_eq!(s.verdict, Verdict::GearTooth, "{name}: {}", s.reason);
+        assert!(s.masked.is_empty(), "{name}: {:?}", s.masked);
         // 32:32: both shafts turn at one speed, so vibration cannot tell which gear; and
         // no bearing is blamed for a gear fault
         assert_eq!(
@@ -64,11 +65,45 @@ fn tooth_faults_are_found_and_a_good_rig_is_good() {
     let s = run("good", "", 7203, 5.0);
     assert_eq!(s.verdict, Verdict::Good, "{}", s.reason);
     assert!(s.findings.is_empty(), "{:?}", s.findings);
+    // no bearing finding, so nothing kept the gears from being checked
+    assert!(s.masked.is_empty(), "{:?}", s.masked);
     let j: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(dir().join("good-out/summary.json")).unwrap_or_default(),
     )
     .unwrap_or_default();
     assert_eq!(j["findings"], serde_json::json!([]));
+}
+
+#[test]
+fn a_crack_beside_an_outer_spall_is_reported_as_unchecked_not_as_good() {
+    // The known limit (README, Known limits): beside an outer spall the spall's slipping
+    // impacts outweigh a 2 mm crack's event in the synchronous average (FM4 2-3 on the
+    // tuning seeds, 11-19 alone), so the crack is not found. What must not happen is the
+    // gear passing as checked: the summary names it under "masked", with the reason.
+    let toml = "[fault]\nkind = \"tooth-crack\"\n\n[[faults]]\nkind = \"outer-localized\"\n";
+    let s = run("crack-beside-spall", toml, 7216, 5.0);
+    assert_eq!(
+        components(&s),
+        vec![("bearing1".to_string(), Verdict::OuterLocalized)],
+        "{}",
+        s.reason
+    );
+    assert_eq!(s.masked.len(), 1, "{:?}", s.masked);
+    assert_eq!(s.masked[0].component, "pinion-or-gear");
+    assert_eq!(s.masked[0].sensor, "bearing1");
+    assert!(s.reason.contains("not checked"), "{}", s.reason);
+    let j: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir().join("crack-beside-spall-out/summary.json"))
+            .unwrap_or_default(),
+    )
+    .unwrap_or_default();
+    assert_eq!(j["masked"][0]["component"], "pinion-or-gear", "{j}");
+    let text = std::fs::read_to_string(dir().join("crack-beside-spall-out/summary.txt"))
+        .unwrap_or_default();
+    assert!(
+        text.contains("not checked: pinion-or-gear (sensor bearing1)"),
+        "{text}"
+    );
 }
 
 #[test]

@@ -2,8 +2,8 @@
 //! every window (its FFT plans are kept between runs).
 
 use super::{
-    Analysis, Comparison, Component, GearIndicators, GearTeeth, Indicators, LocalFinding, Signal,
-    Thresholds, Verdict,
+    Analysis, Comparison, Component, GearIndicators, GearTeeth, Indicators, LocalFinding,
+    MaskedGear, Signal, Thresholds, Verdict,
 };
 use crate::dsp::drs::{DrsParams, drs};
 use crate::dsp::envelope::banded_squared_envelope_spectrum;
@@ -193,6 +193,8 @@ fn analyse(plans: &mut Plans, sig: &Signal, th: &Thresholds) -> Result<Analysis,
     }
     let inner_race = matches!(bearing, Verdict::InnerLocalized | Verdict::InnerExtended);
     findings.extend(decide_gear(&ind, sig.gears, inner_race, th));
+    let gear_found = findings.iter().any(|f| f.fault == Verdict::GearTooth);
+    let gear_masked = masked_gears(&ind, sig.gears, bearing, gear_found, th);
     let (verdict, reason) = match findings.iter().max_by_key(|f| f.fault.severity()) {
         Some(top) => {
             let others: Vec<String> = findings
@@ -204,6 +206,9 @@ fn analyse(plans: &mut Plans, sig: &Signal, th: &Thresholds) -> Result<Analysis,
             for o in others {
                 reason += "; ";
                 reason += &o;
+            }
+            for m in &gear_masked {
+                reason += &format!("; {} not checked: {}", m.component.as_str(), m.reason);
             }
             (top.fault, reason)
         }
@@ -221,6 +226,7 @@ fn analyse(plans: &mut Plans, sig: &Signal, th: &Thresholds) -> Result<Analysis,
         verdict,
         reason,
         findings,
+        gear_masked,
         indicators: ind,
         orders,
         separation: sep,
@@ -368,6 +374,66 @@ pub fn decide_gear(
     })
 }
 
+/// The gears a bearing finding keeps this channel from checking. A localized bearing
+/// fault's slipping impacts are not locked to the shaft, but what is left of them in the
+/// shaft's synchronous average can outweigh a tooth's event many times over (at the default
+/// rig's sensor a 0.8 mm outer spall's content below 1.6 kHz is 9 dB above the whole gear
+/// signal's, and a 2 mm crack beside a 0.2-0.8 mm outer spall reads FM4 2-3). Such an average is the
+/// bearing's, not the gear's: its even and odd revolutions disagree (repeatability below
+/// `gear_repeatability`; a good gear's own tooth pattern gives 0.9 on the tuning runs, a
+/// crack's 0.99, a localized spall's leftovers -0.7 to 0.5). An inner-race fault turns with
+/// the shaft and leaves its own synchronous trace, which raises the bar a tooth's event must
+/// clear to `gear_fm4_beside_inner_race`. Either way a tooth fault below that would not show,
+/// and the summary says so instead of letting the gear pass as good. Nothing is masked when
+/// a gear fault was found or no bearing fault was.
+pub fn masked_gears(
+    i: &Indicators,
+    gears: Option<GearTeeth>,
+    bearing: Verdict,
+    gear_found: bool,
+    th: &Thresholds,
+) -> Vec<MaskedGear> {
+    let Some(gears) = gears else {
+        return Vec::new();
+    };
+    if gear_found || !bearing.is_fault() {
+        return Vec::new();
+    }
+    let inner_race = matches!(bearing, Verdict::InnerLocalized | Verdict::InnerExtended);
+    let shafts = [
+        (
+            if gears.shafts_differ() {
+                Component::Pinion
+            } else {
+                Component::PinionOrGear
+            },
+            "input",
+            i.pinion,
+        ),
+        (Component::Gear, "output", i.gear),
+    ];
+    shafts
+        .into_iter()
+        .filter_map(|(component, shaft, g)| {
+            let g = g?;
+            let reason = if g.repeatability < th.gear_repeatability {
+                format!(
+                    "the {shaft} shaft's synchronous average holds the {bearing} fault's leftovers, not the gear's pattern (its even and odd revolutions agree by {:.2}, a gear's by {:.2} or more), so a tooth fault there would not show",
+                    g.repeatability, th.gear_repeatability
+                )
+            } else if inner_race {
+                format!(
+                    "the {bearing} fault turns with the {shaft} shaft and fills its synchronous average (FM4 {:.1}): beside it a tooth fault shows only from FM4 {:.1}",
+                    g.fm4, th.gear_fm4_beside_inner_race
+                )
+            } else {
+                return None;
+            };
+            Some(MaskedGear { component, reason })
+        })
+        .collect()
+}
+
 /// dB differences of the four slices against a baseline analysis.
 pub fn compare(a: &Analysis, base: &Analysis, fs: f64) -> Comparison {
     let df = a.raw_alpha0.df_hz;
@@ -388,5 +454,91 @@ pub fn compare(a: &Analysis, base: &Analysis, fs: f64) -> Comparison {
         residual_alpha0_above_5khz_db: band_mean_db(&e0, df, 5000.0, top),
         residual_shaft_below_5khz_db: band_mean_db(&es, df, 100.0, 5000.0),
         residual_shaft_above_5khz_db: band_mean_db(&es, df, 5000.0, top),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn with_pinion(fm4: f64, repeatability: f64) -> Indicators {
+        Indicators {
+            residual_local_kurtosis: 3.0,
+            residual_kurtosis: 3.0,
+            ses_ratio_bpfi: 1.0,
+            ses_ratio_bpfi_sidebands: 1.0,
+            ses_ratio_bpfo: 1.0,
+            ses_ratio_2bsf: 1.0,
+            ses_ratio_shaft: 1.0,
+            coherence_at_shaft: 0.03,
+            coherence_floor: 0.03,
+            coherence_ratio: 1.0,
+            envelope_band_hz: [8000.0, 16000.0],
+            envelope_band_kurtosis: 3.0,
+            pinion: Some(GearIndicators {
+                fm4,
+                na4: 3.0,
+                ser: 0.1,
+                event_angle_deg: 0.0,
+                repeatability,
+                revolutions: 100,
+            }),
+            gear: None,
+        }
+    }
+
+    #[test]
+    fn a_bearing_finding_that_fills_the_average_masks_the_gears() {
+        let th = Thresholds::default();
+        let pair = Some(GearTeeth::UNSW);
+        // an outer spall's leftovers: even and odd revolutions disagree (-0.22 on tuning
+        // seed 6611 beside a 2 mm crack)
+        let m = masked_gears(
+            &with_pinion(2.6, -0.22),
+            pair,
+            Verdict::OuterLocalized,
+            false,
+            &th,
+        );
+        assert_eq!(m.len(), 1, "{m:?}");
+        assert_eq!(m[0].component, Component::PinionOrGear);
+        assert!(m[0].reason.contains("outer-localized"), "{}", m[0].reason);
+        // an extended inner-race fault repeats with the shaft (0.96 on the tuning seeds):
+        // checked, but only against the raised bar, and the reason says which
+        let m = masked_gears(
+            &with_pinion(3.1, 0.96),
+            pair,
+            Verdict::InnerExtended,
+            false,
+            &th,
+        );
+        assert_eq!(m.len(), 1, "{m:?}");
+        assert!(m[0].reason.contains("15.0"), "{}", m[0].reason);
+        // nothing masked: a good bearing, a gear fault found, no gears, or an outer spall
+        // whose average still repeats (a bigger tooth event than its leftovers)
+        for (v, found, gears, rep) in [
+            (Verdict::Good, false, pair, -0.2),
+            (Verdict::OuterLocalized, true, pair, -0.2),
+            (Verdict::OuterLocalized, false, None, -0.2),
+            (Verdict::OuterLocalized, false, pair, 0.9),
+        ] {
+            let m = masked_gears(&with_pinion(3.0, rep), gears, v, found, &th);
+            assert!(m.is_empty(), "{v} found {found} rep {rep}: {m:?}");
+        }
+        // a 32:40 pair names each shaft's gear
+        let mut i = with_pinion(2.6, -0.3);
+        i.gear = i.pinion;
+        let m = masked_gears(
+            &i,
+            Some(GearTeeth {
+                pinion: 32,
+                gear: 40,
+            }),
+            Verdict::OuterLocalized,
+            false,
+            &th,
+        );
+        let names: Vec<&str> = m.iter().map(|g| g.component.as_str()).collect();
+        assert_eq!(names, ["pinion", "gear"]);
     }
 }

@@ -7,7 +7,7 @@
 //! [`bearing_strength`]). A gear tooth's event is compared by FM4 likewise.
 //! With one channel, a bearing fault is named after the bearing that channel sits on.
 
-use super::{Component, Indicators, LocalFinding, Verdict};
+use super::{Component, Indicators, LocalFinding, MaskedGear, Verdict};
 use crate::dsp::gear_metrics::GearIndicators;
 use serde::Serialize;
 
@@ -20,6 +20,8 @@ pub struct ChannelAnalysis<'a> {
     pub bearing: Option<usize>,
     pub findings: &'a [LocalFinding],
     pub indicators: &'a Indicators,
+    /// the gears its bearing finding kept it from checking
+    pub masked: &'a [MaskedGear],
 }
 
 /// The evidence of a finding: the bearing indicators of its channel, or the gear's.
@@ -156,4 +158,106 @@ pub fn localize(channels: &[ChannelAnalysis<'_>]) -> Vec<Finding> {
     }
     out.sort_by_key(|f| std::cmp::Reverse(f.fault.severity()));
     out
+}
+
+/// A gear no channel could check, as `summary.json` lists it under `"masked"`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Masked {
+    /// `pinion`, `gear` or `pinion-or-gear`
+    pub component: String,
+    /// the first channel that says so
+    pub sensor: String,
+    pub reason: String,
+}
+
+/// The gears of a recording that went unchecked: masked by a bearing finding on every
+/// channel that analysed them. None when a gear fault was found: its channel could check.
+pub fn masked(channels: &[ChannelAnalysis<'_>], findings: &[Finding]) -> Vec<Masked> {
+    if findings.iter().any(|f| !f.fault.is_bearing()) {
+        return Vec::new();
+    }
+    let mut out: Vec<Masked> = Vec::new();
+    for c in channels {
+        for m in c.masked {
+            let name = m.component.as_str();
+            let everywhere = channels
+                .iter()
+                .all(|o| o.masked.iter().any(|n| n.component == m.component));
+            if everywhere && !out.iter().any(|o| o.component == name) {
+                out.push(Masked {
+                    component: name.to_string(),
+                    sensor: c.sensor.to_string(),
+                    reason: m.reason.clone(),
+                });
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn quiet() -> Indicators {
+        Indicators {
+            residual_local_kurtosis: 3.0,
+            residual_kurtosis: 3.0,
+            ses_ratio_bpfi: 1.0,
+            ses_ratio_bpfi_sidebands: 1.0,
+            ses_ratio_bpfo: 1.0,
+            ses_ratio_2bsf: 1.0,
+            ses_ratio_shaft: 1.0,
+            coherence_at_shaft: 0.03,
+            coherence_floor: 0.03,
+            coherence_ratio: 1.0,
+            envelope_band_hz: [8000.0, 16000.0],
+            envelope_band_kurtosis: 3.0,
+            pinion: None,
+            gear: None,
+        }
+    }
+
+    #[test]
+    fn a_gear_is_unchecked_only_where_no_channel_could_check_it() {
+        let i = quiet();
+        let m = [MaskedGear {
+            component: Component::PinionOrGear,
+            reason: "leftovers".into(),
+        }];
+        let ch = |sensor, masked| ChannelAnalysis {
+            sensor,
+            bearing: Some(1),
+            findings: &[],
+            indicators: &i,
+            masked,
+        };
+        let both = [ch("a", &m[..]), ch("b", &m[..])];
+        let got = masked(&both, &[]);
+        assert_eq!(
+            got,
+            vec![Masked {
+                component: "pinion-or-gear".into(),
+                sensor: "a".into(),
+                reason: "leftovers".into(),
+            }]
+        );
+        // another channel checked it
+        assert!(masked(&[ch("a", &m[..]), ch("b", &[])], &[]).is_empty());
+        // a gear fault was found: some channel could check
+        let tooth = Finding {
+            component: "pinion-or-gear".into(),
+            fault: Verdict::GearTooth,
+            sensor: "b".into(),
+            reason: String::new(),
+            indicators: Evidence::Bearing {
+                residual_local_kurtosis: 0.0,
+                ses_ratio_bpfi: 0.0,
+                ses_ratio_bpfo: 0.0,
+                coherence_ratio: 0.0,
+                strength: 0.0,
+            },
+        };
+        assert!(masked(&both, &[tooth]).is_empty());
+    }
 }

@@ -117,6 +117,7 @@ pub struct Analysed {
     pub reason: String,
     pub findings: Vec<super::LocalFinding>,
     pub indicators: super::Indicators,
+    pub gear_masked: Vec<super::MaskedGear>,
 }
 
 /// The messages of one analysed window.
@@ -567,6 +568,19 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
                 if angle { "angle-domain" } else { "stationary" }.into(),
             ),
         ];
+        if ind.pinion.is_some() {
+            // whether the gears could be checked beside this window's bearing finding
+            let check = if a.gear_masked.is_empty() {
+                "checked".to_string()
+            } else {
+                a.gear_masked
+                    .iter()
+                    .map(|m| format!("{} not checked: {}", m.component.as_str(), m.reason))
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            };
+            values.push(kv("gear_check", check));
+        }
         if let Some(c) = &cmp {
             for (k, v) in [
                 (
@@ -599,6 +613,7 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
                 reason: a.reason.clone(),
                 findings: a.findings.clone(),
                 indicators: a.indicators.clone(),
+                gear_masked: a.gear_masked.clone(),
             }),
             events,
             residual,
@@ -756,6 +771,14 @@ mod tests {
                     .unwrap_or_default()
             };
             assert_eq!(get("speed_path"), "angle-domain");
+            // beside an inner-race spall the gears are not checked, and /diagnostics says
+            // so; a good rig's are
+            let check = get("gear_check");
+            if want == "good" {
+                assert_eq!(check, "checked");
+            } else {
+                assert!(check.starts_with("pinion-or-gear not checked"), "{check}");
+            }
             let hz: f64 = get("shaft_speed_hz").parse().unwrap_or(0.0);
             assert!((8.0..14.0).contains(&hz), "{hz}");
             assert!(o.residual.is_none());

@@ -3,7 +3,7 @@
 //! ([`localize`]) into one alarm that names the failing component. The sensors come from
 //! the rig's state; before one arrives the first sensor's stream is analysed alone.
 
-use super::findings::{ChannelAnalysis, Finding, localize};
+use super::findings::{ChannelAnalysis, Finding, localize, masked};
 use super::live::{Baseline, DiagEvent, LiveDiagnosis, LiveOptions, Outputs};
 use super::{Indicators, Monitor, Thresholds, Verdict};
 use crate::config::RigConfig;
@@ -379,6 +379,7 @@ impl<S: Clone + Eq + std::hash::Hash> LiveRig<S> {
                     bearing: c.bearing,
                     findings: &a.findings,
                     indicators: &a.indicators,
+                    masked: &a.gear_masked,
                 })
             })
             .collect();
@@ -403,6 +404,9 @@ impl<S: Clone + Eq + std::hash::Hash> LiveRig<S> {
                 for f in &findings[1..] {
                     reason += "; also ";
                     reason += &describe(f);
+                }
+                for m in masked(&compared, &findings) {
+                    reason += &format!("; {} not checked: {}", m.component, m.reason);
                 }
                 let i = indicators_of(&top.sensor)?.clone();
                 (self.monitor.feed_verdict(top.fault, &i, &reason), Some(top))

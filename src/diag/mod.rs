@@ -31,7 +31,7 @@ pub mod quality;
 pub mod speed;
 mod verdict;
 
-pub use analyzer::{Analyzer, compare, decide, decide_gear, min_samples, slice_nfft};
+pub use analyzer::{Analyzer, compare, decide, decide_gear, masked_gears, min_samples, slice_nfft};
 pub use monitor::{AlarmState, Hysteresis, Monitor};
 pub use verdict::{FaultClass, Verdict};
 
@@ -193,6 +193,15 @@ pub struct LocalFinding {
     pub reason: String,
 }
 
+/// A gear a channel could not check: a bearing fault it found fills the shaft's
+/// synchronous average, so a tooth fault there would not show (see
+/// [`masked_gears`](analyzer::masked_gears)).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MaskedGear {
+    pub component: Component,
+    pub reason: String,
+}
+
 /// Everything the analysis produced (curves for the figures, numbers for the summary).
 #[derive(Debug, Clone)]
 pub struct Analysis {
@@ -201,6 +210,8 @@ pub struct Analysis {
     pub reason: String,
     /// every fault found: a bearing's and a gear tooth's may be found together
     pub findings: Vec<LocalFinding>,
+    /// the gears this channel could not check beside its bearing finding
+    pub gear_masked: Vec<MaskedGear>,
     pub indicators: Indicators,
     pub orders: BearingOrders,
     pub separation: Separation,

@@ -1,7 +1,7 @@
 //! `rigsim diagnose`: the paper's procedure on a bag (and an optional baseline bag), with
 //! `summary.json` (top-level `verdict`), `summary.txt` and the figures written to a folder.
 
-use super::findings::{ChannelAnalysis, Finding, localize};
+use super::findings::{ChannelAnalysis, Finding, Masked, localize, masked};
 use super::input::{self, InputError};
 use super::{Analysis, Signal};
 use super::{Analyzer, Comparison, Indicators, Thresholds, Verdict, compare, min_samples};
@@ -56,6 +56,10 @@ pub struct Summary {
     pub reason: String,
     /// every component found faulty, most severe first; empty for a good rig
     pub findings: Vec<Finding>,
+    /// the gears no sensor could check because a bearing fault it found fills the shaft's
+    /// synchronous average (a tooth fault there would not show); empty when every gear was
+    /// checked
+    pub masked: Vec<Masked>,
     pub bag: String,
     /// the sensor of the figures, the indicators and the baseline comparison below
     pub sensor: String,
@@ -92,6 +96,12 @@ impl Summary {
             s += &format!(
                 "finding: {} {} (sensor {})\n",
                 f.component, f.fault, f.sensor
+            );
+        }
+        for m in &self.masked {
+            s += &format!(
+                "not checked: {} (sensor {}): {}\n",
+                m.component, m.sensor, m.reason
             );
         }
         if self.sensors.len() > 1 {
@@ -382,10 +392,12 @@ pub fn diagnose_with(
                 bearing: c.location.and_then(|l| l.bearing()),
                 findings: &analysis.findings,
                 indicators: &analysis.indicators,
+                masked: &analysis.gear_masked,
             })
         })
         .collect();
     let findings = localize(&compared);
+    let masked = masked(&compared, &findings);
     let sensors: Vec<SensorSummary> = chans
         .iter()
         .zip(&analyses)
@@ -417,6 +429,9 @@ pub fn diagnose_with(
                     g.fault, g.component, g.sensor
                 );
             }
+            for m in &masked {
+                r += &format!("; {} not checked: {}", m.component, m.reason);
+            }
             (f.fault, r)
         }
         None if compared.is_empty() => (Verdict::InvalidData, sensors[0].reason.clone()),
@@ -427,6 +442,7 @@ pub fn diagnose_with(
         verdict,
         reason,
         findings,
+        masked,
         bag: what.clone(),
         sensor: chans[0].name.clone(),
         sensors,
