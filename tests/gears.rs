@@ -104,6 +104,25 @@ fn a_crack_beside_an_outer_spall_is_reported_as_unchecked_not_as_good() {
         text.contains("not checked: pinion-or-gear (sensor bearing1)"),
         "{text}"
     );
+    // with a sensor on every housing the remote ones may miss the spall's impacts (their
+    // kurtosis under the bar) while its leftovers fill their averages: they have not
+    // checked the gear either, so it stays masked
+    let mut four = toml.to_string();
+    for b in [0, 2, 3] {
+        four += &format!(
+            "\n[[sensor]]\nname = \"bearing{b}\"\nlocation = \"bearing{b}\"\nframe_id = \"bearing{b}_accel\"\n"
+        );
+    }
+    let s = run("crack-beside-spall-four", &four, 7217, 5.0);
+    assert_eq!(s.sensors.len(), 4);
+    assert_eq!(
+        components(&s),
+        vec![("bearing1".to_string(), Verdict::OuterLocalized)],
+        "{}",
+        s.reason
+    );
+    assert_eq!(s.masked.len(), 1, "{:?}", s.masked);
+    assert_eq!(s.masked[0].component, "pinion-or-gear");
 }
 
 #[test]
@@ -170,6 +189,8 @@ fn four_housings_name_the_faulty_bearing() {
         s.reason
     );
     assert_eq!(s.findings[0].sensor, "bearing2");
+    // beside an inner-race finding the gears are checked against a raised bar only
+    assert_eq!(s.masked.len(), 1, "{:?}", s.masked);
 }
 
 /// The default rig's signal with a crack of `depth_m`, the DRS periodic part from it.

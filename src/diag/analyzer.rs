@@ -194,7 +194,7 @@ fn analyse(plans: &mut Plans, sig: &Signal, th: &Thresholds) -> Result<Analysis,
     let inner_race = matches!(bearing, Verdict::InnerLocalized | Verdict::InnerExtended);
     findings.extend(decide_gear(&ind, sig.gears, inner_race, th));
     let gear_found = findings.iter().any(|f| f.fault == Verdict::GearTooth);
-    let gear_masked = masked_gears(&ind, sig.gears, bearing, gear_found, th);
+    let gear_masked = masked_gears(&ind, bearing, gear_found, th);
     let (verdict, reason) = match findings.iter().max_by_key(|f| f.fault.severity()) {
         Some(top) => {
             let others: Vec<String> = findings
@@ -386,23 +386,22 @@ pub fn decide_gear(
 /// clear to `gear_fm4_beside_inner_race`. Either way a tooth fault below that would not show,
 /// and the summary says so instead of letting the gear pass as good. Nothing is masked when
 /// a gear fault was found or no bearing fault was.
+/// `bearing` is the bearing fault found (on this channel, or on another of the recording:
+/// its leftovers reach every channel); the channel's gear averages say which shafts it has.
 pub fn masked_gears(
     i: &Indicators,
-    gears: Option<GearTeeth>,
     bearing: Verdict,
     gear_found: bool,
     th: &Thresholds,
 ) -> Vec<MaskedGear> {
-    let Some(gears) = gears else {
-        return Vec::new();
-    };
-    if gear_found || !bearing.is_fault() {
+    if gear_found || !bearing.is_bearing() {
         return Vec::new();
     }
     let inner_race = matches!(bearing, Verdict::InnerLocalized | Verdict::InnerExtended);
+    // the output shaft has its own average only when it turns at another speed
     let shafts = [
         (
-            if gears.shafts_differ() {
+            if i.gear.is_some() {
                 Component::Pinion
             } else {
                 Component::PinionOrGear
@@ -490,12 +489,10 @@ mod tests {
     #[test]
     fn a_bearing_finding_that_fills_the_average_masks_the_gears() {
         let th = Thresholds::default();
-        let pair = Some(GearTeeth::UNSW);
         // an outer spall's leftovers: even and odd revolutions disagree (-0.22 on tuning
         // seed 6611 beside a 2 mm crack)
         let m = masked_gears(
             &with_pinion(2.6, -0.22),
-            pair,
             Verdict::OuterLocalized,
             false,
             &th,
@@ -505,39 +502,28 @@ mod tests {
         assert!(m[0].reason.contains("outer-localized"), "{}", m[0].reason);
         // an extended inner-race fault repeats with the shaft (0.96 on the tuning seeds):
         // checked, but only against the raised bar, and the reason says which
-        let m = masked_gears(
-            &with_pinion(3.1, 0.96),
-            pair,
-            Verdict::InnerExtended,
-            false,
-            &th,
-        );
+        let m = masked_gears(&with_pinion(3.1, 0.96), Verdict::InnerExtended, false, &th);
         assert_eq!(m.len(), 1, "{m:?}");
         assert!(m[0].reason.contains("15.0"), "{}", m[0].reason);
         // nothing masked: a good bearing, a gear fault found, no gears, or an outer spall
         // whose average still repeats (a bigger tooth event than its leftovers)
-        for (v, found, gears, rep) in [
-            (Verdict::Good, false, pair, -0.2),
-            (Verdict::OuterLocalized, true, pair, -0.2),
-            (Verdict::OuterLocalized, false, None, -0.2),
-            (Verdict::OuterLocalized, false, pair, 0.9),
+        let no_gears = Indicators {
+            pinion: None,
+            ..with_pinion(3.0, -0.2)
+        };
+        for (v, found, i) in [
+            (Verdict::Good, false, with_pinion(3.0, -0.2)),
+            (Verdict::OuterLocalized, true, with_pinion(3.0, -0.2)),
+            (Verdict::OuterLocalized, false, no_gears),
+            (Verdict::OuterLocalized, false, with_pinion(3.0, 0.9)),
         ] {
-            let m = masked_gears(&with_pinion(3.0, rep), gears, v, found, &th);
-            assert!(m.is_empty(), "{v} found {found} rep {rep}: {m:?}");
+            let m = masked_gears(&i, v, found, &th);
+            assert!(m.is_empty(), "{v} found {found} {:?}: {m:?}", i.pinion);
         }
-        // a 32:40 pair names each shaft's gear
+        // a 32:40 pair (the output shaft has its own average) names each shaft's gear
         let mut i = with_pinion(2.6, -0.3);
         i.gear = i.pinion;
-        let m = masked_gears(
-            &i,
-            Some(GearTeeth {
-                pinion: 32,
-                gear: 40,
-            }),
-            Verdict::OuterLocalized,
-            false,
-            &th,
-        );
+        let m = masked_gears(&i, Verdict::OuterLocalized, false, &th);
         let names: Vec<&str> = m.iter().map(|g| g.component.as_str()).collect();
         assert_eq!(names, ["pinion", "gear"]);
     }

@@ -7,7 +7,7 @@
 //! [`bearing_strength`]). A gear tooth's event is compared by FM4 likewise.
 //! With one channel, a bearing fault is named after the bearing that channel sits on.
 
-use super::{Component, Indicators, LocalFinding, MaskedGear, Verdict};
+use super::{Component, Indicators, LocalFinding, MaskedGear, Thresholds, Verdict, masked_gears};
 use crate::dsp::gear_metrics::GearIndicators;
 use serde::Serialize;
 
@@ -170,19 +170,39 @@ pub struct Masked {
     pub reason: String,
 }
 
-/// The gears of a recording that went unchecked: masked by a bearing finding on every
-/// channel that analysed them. None when a gear fault was found: its channel could check.
-pub fn masked(channels: &[ChannelAnalysis<'_>], findings: &[Finding]) -> Vec<Masked> {
+/// The gears of a recording that went unchecked: masked on every channel that analysed
+/// them. A channel that found no bearing fault itself is judged by the recording's most
+/// severe one: a remote housing may miss a spall's impacts (its kurtosis under the bar)
+/// while their leftovers still fill its synchronous average. None when a gear fault was
+/// found: its channel could check.
+pub fn masked(
+    channels: &[ChannelAnalysis<'_>],
+    findings: &[Finding],
+    th: &Thresholds,
+) -> Vec<Masked> {
     if findings.iter().any(|f| !f.fault.is_bearing()) {
         return Vec::new();
     }
+    let Some(bearing) = findings.first().map(|f| f.fault) else {
+        return Vec::new();
+    };
+    let per_channel: Vec<Vec<MaskedGear>> = channels
+        .iter()
+        .map(|c| {
+            if c.findings.iter().any(|f| f.fault.is_bearing()) {
+                c.masked.to_vec()
+            } else {
+                masked_gears(c.indicators, bearing, false, th)
+            }
+        })
+        .collect();
     let mut out: Vec<Masked> = Vec::new();
-    for c in channels {
-        for m in c.masked {
+    for (c, ms) in channels.iter().zip(&per_channel) {
+        for m in ms {
             let name = m.component.as_str();
-            let everywhere = channels
+            let everywhere = per_channel
                 .iter()
-                .all(|o| o.masked.iter().any(|n| n.component == m.component));
+                .all(|o| o.iter().any(|n| n.component == m.component));
             if everywhere && !out.iter().any(|o| o.component == name) {
                 out.push(Masked {
                     component: name.to_string(),
@@ -218,46 +238,80 @@ mod tests {
         }
     }
 
+    fn with_pinion(repeatability: f64) -> Indicators {
+        Indicators {
+            pinion: Some(GearIndicators {
+                fm4: 2.6,
+                na4: 3.0,
+                ser: 0.1,
+                event_angle_deg: 0.0,
+                repeatability,
+                revolutions: 100,
+            }),
+            ..quiet()
+        }
+    }
+
+    fn outer(sensor: &str) -> Finding {
+        Finding {
+            component: "bearing1".into(),
+            fault: Verdict::OuterLocalized,
+            sensor: sensor.into(),
+            reason: String::new(),
+            indicators: Evidence::Bearing {
+                residual_local_kurtosis: 11.0,
+                ses_ratio_bpfi: 1.0,
+                ses_ratio_bpfo: 120.0,
+                coherence_ratio: 1.0,
+                strength: 11.0,
+            },
+        }
+    }
+
     #[test]
     fn a_gear_is_unchecked_only_where_no_channel_could_check_it() {
-        let i = quiet();
+        let th = Thresholds::default();
+        let th = &th;
+        // the spall's own channel: its finding and its masked gear
+        let own = [LocalFinding {
+            fault: Verdict::OuterLocalized,
+            component: Component::Bearing,
+            reason: String::new(),
+        }];
         let m = [MaskedGear {
             component: Component::PinionOrGear,
             reason: "leftovers".into(),
         }];
-        let ch = |sensor, masked| ChannelAnalysis {
-            sensor,
+        let (leftovers, repeating) = (with_pinion(-0.4), with_pinion(0.9));
+        let at_spall = ChannelAnalysis {
+            sensor: "bearing1",
             bearing: Some(1),
-            findings: &[],
-            indicators: &i,
-            masked,
+            findings: &own,
+            indicators: &leftovers,
+            masked: &m,
         };
-        let both = [ch("a", &m[..]), ch("b", &m[..])];
-        let got = masked(&both, &[]);
-        assert_eq!(
-            got,
-            vec![Masked {
-                component: "pinion-or-gear".into(),
-                sensor: "a".into(),
-                reason: "leftovers".into(),
-            }]
-        );
-        // another channel checked it
-        assert!(masked(&[ch("a", &m[..]), ch("b", &[])], &[]).is_empty());
-        // a gear fault was found: some channel could check
+        // a remote housing that missed the impacts: judged by the recording's finding
+        let remote = |indicators| ChannelAnalysis {
+            sensor: "bearing2",
+            bearing: Some(2),
+            findings: &[],
+            indicators,
+            masked: &[],
+        };
+        let got = masked(&[at_spall, remote(&leftovers)], &[outer("bearing1")], th);
+        assert_eq!(got.len(), 1, "{got:?}");
+        assert_eq!(got[0].component, "pinion-or-gear");
+        assert_eq!(got[0].sensor, "bearing1");
+        assert_eq!(got[0].reason, "leftovers");
+        // the remote housing's average repeats: there the gear was checked
+        assert!(masked(&[at_spall, remote(&repeating)], &[outer("bearing1")], th).is_empty());
+        // nothing found, or a gear fault found: nothing is masked
+        assert!(masked(&[at_spall, remote(&leftovers)], &[], th).is_empty());
         let tooth = Finding {
             component: "pinion-or-gear".into(),
             fault: Verdict::GearTooth,
-            sensor: "b".into(),
-            reason: String::new(),
-            indicators: Evidence::Bearing {
-                residual_local_kurtosis: 0.0,
-                ses_ratio_bpfi: 0.0,
-                ses_ratio_bpfo: 0.0,
-                coherence_ratio: 0.0,
-                strength: 0.0,
-            },
+            ..outer("bearing2")
         };
-        assert!(masked(&both, &[tooth]).is_empty());
+        assert!(masked(&[at_spall], &[outer("bearing1"), tooth], th).is_empty());
     }
 }

@@ -405,7 +405,7 @@ impl<S: Clone + Eq + std::hash::Hash> LiveRig<S> {
                     reason += "; also ";
                     reason += &describe(f);
                 }
-                for m in masked(&compared, &findings) {
+                for m in masked(&compared, &findings, self.monitor.thresholds()) {
                     reason += &format!("; {} not checked: {}", m.component, m.reason);
                 }
                 let i = indicators_of(&top.sensor)?.clone();

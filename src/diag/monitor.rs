@@ -75,6 +75,11 @@ pub struct Monitor {
 }
 
 impl Monitor {
+    /// The thresholds its verdicts were decided by.
+    pub fn thresholds(&self) -> &Thresholds {
+        &self.thresholds
+    }
+
     pub fn new(hysteresis: u32, thresholds: Thresholds) -> Self {
         Monitor {
             hysteresis: Hysteresis::new(hysteresis),

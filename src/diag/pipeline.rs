@@ -397,7 +397,7 @@ pub fn diagnose_with(
         })
         .collect();
     let findings = localize(&compared);
-    let masked = masked(&compared, &findings);
+    let masked = masked(&compared, &findings, &th);
     let sensors: Vec<SensorSummary> = chans
         .iter()
         .zip(&analyses)
