@@ -374,20 +374,24 @@ pub fn decide_gear(
     })
 }
 
-/// The gears a bearing finding keeps this channel from checking. A localized bearing
-/// fault's slipping impacts are not locked to the shaft, but what is left of them in the
-/// shaft's synchronous average can outweigh a tooth's event many times over (at the default
-/// rig's sensor a 0.8 mm outer spall's content below 1.6 kHz is 9 dB above the whole gear
-/// signal's, and a 2 mm crack beside a 0.2-0.8 mm outer spall reads FM4 2-3). Such an average is the
-/// bearing's, not the gear's: its even and odd revolutions disagree (repeatability below
-/// `gear_repeatability`; a good gear's own tooth pattern gives 0.9 on the tuning runs, a
-/// crack's 0.99, a localized spall's leftovers -0.7 to 0.5). An inner-race fault turns with
-/// the shaft and leaves its own synchronous trace, which raises the bar a tooth's event must
-/// clear to `gear_fm4_beside_inner_race`. Either way a tooth fault below that would not show,
-/// and the summary says so instead of letting the gear pass as good. Nothing is masked when
-/// a gear fault was found or no bearing fault was.
-/// `bearing` is the bearing fault found (on this channel, or on another of the recording:
-/// its leftovers reach every channel); the channel's gear averages say which shafts it has.
+/// The gears a bearing finding keeps this channel from checking.
+///
+/// A localized bearing fault's slipping impacts are not locked to the shaft, but what is
+/// left of them in the shaft's synchronous average can outweigh a tooth's event many times
+/// over: at the default rig's sensor a 0.8 mm outer spall's content below 1.6 kHz is 9 dB
+/// above the whole gear signal's, and a 2 mm crack beside a 0.2-0.8 mm outer spall reads
+/// FM4 2-3 (tuning seeds 6611-6632). Such an average is the bearing's, not the gear's: its
+/// even and odd revolutions disagree (repeatability below `gear_repeatability`; a good
+/// gear's own tooth pattern gives 0.9 there, a crack's 0.99, a localized spall's leftovers
+/// -0.7 to 0.5). An inner-race fault turns with the shaft and leaves its own synchronous
+/// trace, which raises the bar a tooth's event must clear to `gear_fm4_beside_inner_race`.
+/// Either way a tooth fault below that would not show, and the summary says so instead of
+/// letting the gear pass as good. Nothing is masked when a gear fault was found or no
+/// bearing fault was.
+///
+/// `bearing` is the bearing fault found, on this channel or on another of the recording
+/// (its leftovers reach every channel). The output shaft has an average of its own only
+/// when it turns at another speed, so the averages present name the gears.
 pub fn masked_gears(
     i: &Indicators,
     bearing: Verdict,
@@ -398,7 +402,6 @@ pub fn masked_gears(
         return Vec::new();
     }
     let inner_race = matches!(bearing, Verdict::InnerLocalized | Verdict::InnerExtended);
-    // the output shaft has its own average only when it turns at another speed
     let shafts = [
         (
             if i.gear.is_some() {

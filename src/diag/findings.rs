@@ -200,9 +200,12 @@ pub fn masked(
     for (c, ms) in channels.iter().zip(&per_channel) {
         for m in ms {
             let name = m.component.as_str();
-            let everywhere = per_channel
+            // a channel without gear averages (too short a record) checked nothing
+            let everywhere = channels
                 .iter()
-                .all(|o| o.iter().any(|n| n.component == m.component));
+                .zip(&per_channel)
+                .filter(|(o, _)| o.indicators.pinion.is_some())
+                .all(|(_, o)| o.iter().any(|n| n.component == m.component));
             if everywhere && !out.iter().any(|o| o.component == name) {
                 out.push(Masked {
                     component: name.to_string(),
@@ -305,6 +308,12 @@ mod tests {
         assert_eq!(got[0].reason, "leftovers");
         // the remote housing's average repeats: there the gear was checked
         assert!(masked(&[at_spall, remote(&repeating)], &[outer("bearing1")], th).is_empty());
+        // a channel without gear averages checked nothing, so it does not count
+        let none = quiet();
+        assert_eq!(
+            masked(&[at_spall, remote(&none)], &[outer("bearing1")], th).len(),
+            1
+        );
         // nothing found, or a gear fault found: nothing is masked
         assert!(masked(&[at_spall, remote(&leftovers)], &[], th).is_empty());
         let tooth = Finding {
