@@ -82,14 +82,7 @@ fn a_crack_beside_an_outer_spall_is_reported_as_unchecked_not_as_good() {
     // gear passing as checked: the summary names it under "masked", with the reason.
     let toml = "[fault]\nkind = \"tooth-crack\"\n\n[[faults]]\nkind = \"outer-localized\"\n";
     let s = run("crack-beside-spall", toml, 7216, 5.0);
-    assert_eq!(
-        components(&s),
-        vec![("bearing1".to_string(), Verdict::OuterLocalized)],
-        "{}",
-        s.reason
-    );
-    assert_eq!(s.masked.len(), 1, "{:?}", s.masked);
-    assert_eq!(s.masked[0].component, "pinion-or-gear");
+    spall_found_gear_masked(&s);
     assert_eq!(s.masked[0].sensor, "bearing1");
     assert!(s.reason.contains("not checked"), "{}", s.reason);
     let j: serde_json::Value = serde_json::from_str(
@@ -107,22 +100,37 @@ fn a_crack_beside_an_outer_spall_is_reported_as_unchecked_not_as_good() {
     // with a sensor on every housing the remote ones may miss the spall's impacts (their
     // kurtosis under the bar) while its leftovers fill their averages: they have not
     // checked the gear either, so it stays masked
-    let mut four = toml.to_string();
-    for b in [0, 2, 3] {
-        four += &format!(
-            "\n[[sensor]]\nname = \"bearing{b}\"\nlocation = \"bearing{b}\"\nframe_id = \"bearing{b}_accel\"\n"
-        );
-    }
-    let s = run("crack-beside-spall-four", &four, 7217, 5.0);
+    let s = run(
+        "crack-beside-spall-four",
+        &on_every_housing(toml),
+        7217,
+        5.0,
+    );
     assert_eq!(s.sensors.len(), 4);
+    spall_found_gear_masked(&s);
+}
+
+/// The outer spall is the one finding and the gears are listed as unchecked.
+fn spall_found_gear_masked(s: &Summary) {
     assert_eq!(
-        components(&s),
+        components(s),
         vec![("bearing1".to_string(), Verdict::OuterLocalized)],
         "{}",
         s.reason
     );
     assert_eq!(s.masked.len(), 1, "{:?}", s.masked);
     assert_eq!(s.masked[0].component, "pinion-or-gear");
+}
+
+/// `toml` with a sensor on bearings 0, 2 and 3 too (the default one is on bearing 1).
+fn on_every_housing(toml: &str) -> String {
+    let mut out = toml.to_string();
+    for b in [0, 2, 3] {
+        out += &format!(
+            "\n[[sensor]]\nname = \"bearing{b}\"\nlocation = \"bearing{b}\"\nframe_id = \"bearing{b}_accel\"\n"
+        );
+    }
+    out
 }
 
 #[test]
@@ -151,12 +159,7 @@ fn the_faulty_gear_is_named_when_the_shafts_turn_at_different_speeds() {
 
 #[test]
 fn four_housings_name_the_faulty_bearing() {
-    let mut toml = String::from("[fault]\nkind = \"inner-localized\"\nbearing = 2\n");
-    for b in [0, 2, 3] {
-        toml += &format!(
-            "\n[[sensor]]\nname = \"bearing{b}\"\nlocation = \"bearing{b}\"\nframe_id = \"bearing{b}_accel\"\n"
-        );
-    }
+    let toml = on_every_housing("[fault]\nkind = \"inner-localized\"\nbearing = 2\n");
     let s = run("four", &toml, 7206, 5.0);
     assert_eq!(s.sensors.len(), 4);
     // every channel carries the BPFI line in its envelope (the fault reaches every housing

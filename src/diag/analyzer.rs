@@ -463,39 +463,13 @@ pub fn compare(a: &Analysis, base: &Analysis, fs: f64) -> Comparison {
 mod tests {
     use super::*;
 
-    fn with_pinion(fm4: f64, repeatability: f64) -> Indicators {
-        Indicators {
-            residual_local_kurtosis: 3.0,
-            residual_kurtosis: 3.0,
-            ses_ratio_bpfi: 1.0,
-            ses_ratio_bpfi_sidebands: 1.0,
-            ses_ratio_bpfo: 1.0,
-            ses_ratio_2bsf: 1.0,
-            ses_ratio_shaft: 1.0,
-            coherence_at_shaft: 0.03,
-            coherence_floor: 0.03,
-            coherence_ratio: 1.0,
-            envelope_band_hz: [8000.0, 16000.0],
-            envelope_band_kurtosis: 3.0,
-            pinion: Some(GearIndicators {
-                fm4,
-                na4: 3.0,
-                ser: 0.1,
-                event_angle_deg: 0.0,
-                repeatability,
-                revolutions: 100,
-            }),
-            gear: None,
-        }
-    }
-
     #[test]
     fn a_bearing_finding_that_fills_the_average_masks_the_gears() {
         let th = Thresholds::default();
         // an outer spall's leftovers: even and odd revolutions disagree (-0.22 on tuning
         // seed 6611 beside a 2 mm crack)
         let m = masked_gears(
-            &with_pinion(2.6, -0.22),
+            &Indicators::with_pinion(2.6, -0.22),
             Verdict::OuterLocalized,
             false,
             &th,
@@ -505,26 +479,39 @@ mod tests {
         assert!(m[0].reason.contains("outer-localized"), "{}", m[0].reason);
         // an extended inner-race fault repeats with the shaft (0.96 on the tuning seeds):
         // checked, but only against the raised bar, and the reason says which
-        let m = masked_gears(&with_pinion(3.1, 0.96), Verdict::InnerExtended, false, &th);
+        let m = masked_gears(
+            &Indicators::with_pinion(3.1, 0.96),
+            Verdict::InnerExtended,
+            false,
+            &th,
+        );
         assert_eq!(m.len(), 1, "{m:?}");
         assert!(m[0].reason.contains("15.0"), "{}", m[0].reason);
         // nothing masked: a good bearing, a gear fault found, no gears, or an outer spall
         // whose average still repeats (a bigger tooth event than its leftovers)
         let no_gears = Indicators {
             pinion: None,
-            ..with_pinion(3.0, -0.2)
+            ..Indicators::with_pinion(3.0, -0.2)
         };
         for (v, found, i) in [
-            (Verdict::Good, false, with_pinion(3.0, -0.2)),
-            (Verdict::OuterLocalized, true, with_pinion(3.0, -0.2)),
+            (Verdict::Good, false, Indicators::with_pinion(3.0, -0.2)),
+            (
+                Verdict::OuterLocalized,
+                true,
+                Indicators::with_pinion(3.0, -0.2),
+            ),
             (Verdict::OuterLocalized, false, no_gears),
-            (Verdict::OuterLocalized, false, with_pinion(3.0, 0.9)),
+            (
+                Verdict::OuterLocalized,
+                false,
+                Indicators::with_pinion(3.0, 0.9),
+            ),
         ] {
             let m = masked_gears(&i, v, found, &th);
             assert!(m.is_empty(), "{v} found {found} {:?}: {m:?}", i.pinion);
         }
         // a 32:40 pair (the output shaft has its own average) names each shaft's gear
-        let mut i = with_pinion(2.6, -0.3);
+        let mut i = Indicators::with_pinion(2.6, -0.3);
         i.gear = i.pinion;
         let m = masked_gears(&i, Verdict::OuterLocalized, false, &th);
         let names: Vec<&str> = m.iter().map(|g| g.component.as_str()).collect();

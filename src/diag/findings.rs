@@ -222,37 +222,8 @@ pub fn masked(
 mod tests {
     use super::*;
 
-    fn quiet() -> Indicators {
-        Indicators {
-            residual_local_kurtosis: 3.0,
-            residual_kurtosis: 3.0,
-            ses_ratio_bpfi: 1.0,
-            ses_ratio_bpfi_sidebands: 1.0,
-            ses_ratio_bpfo: 1.0,
-            ses_ratio_2bsf: 1.0,
-            ses_ratio_shaft: 1.0,
-            coherence_at_shaft: 0.03,
-            coherence_floor: 0.03,
-            coherence_ratio: 1.0,
-            envelope_band_hz: [8000.0, 16000.0],
-            envelope_band_kurtosis: 3.0,
-            pinion: None,
-            gear: None,
-        }
-    }
-
     fn with_pinion(repeatability: f64) -> Indicators {
-        Indicators {
-            pinion: Some(GearIndicators {
-                fm4: 2.6,
-                na4: 3.0,
-                ser: 0.1,
-                event_angle_deg: 0.0,
-                repeatability,
-                revolutions: 100,
-            }),
-            ..quiet()
-        }
+        Indicators::with_pinion(2.6, repeatability)
     }
 
     fn outer(sensor: &str) -> Finding {
@@ -309,7 +280,7 @@ mod tests {
         // the remote housing's average repeats: there the gear was checked
         assert!(masked(&[at_spall, remote(&repeating)], &[outer("bearing1")], th).is_empty());
         // a channel without gear averages checked nothing, so it does not count
-        let none = quiet();
+        let none = Indicators::quiet();
         assert_eq!(
             masked(&[at_spall, remote(&none)], &[outer("bearing1")], th).len(),
             1

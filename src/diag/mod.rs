@@ -148,6 +148,45 @@ pub struct Indicators {
     pub gear: Option<GearIndicators>,
 }
 
+#[cfg(test)]
+impl Indicators {
+    /// A good bearing's indicators without gear averages, for the decisions' tests to
+    /// change one field at a time.
+    pub(crate) fn quiet() -> Self {
+        Indicators {
+            residual_local_kurtosis: 3.0,
+            residual_kurtosis: 3.0,
+            ses_ratio_bpfi: 1.0,
+            ses_ratio_bpfi_sidebands: 1.0,
+            ses_ratio_bpfo: 1.0,
+            ses_ratio_2bsf: 1.0,
+            ses_ratio_shaft: 1.0,
+            coherence_at_shaft: 0.03,
+            coherence_floor: 0.03,
+            coherence_ratio: 1.0,
+            envelope_band_hz: [8000.0, 16000.0],
+            envelope_band_kurtosis: 3.0,
+            pinion: None,
+            gear: None,
+        }
+    }
+
+    /// The same with an input-shaft average of this FM4 and repeatability.
+    pub(crate) fn with_pinion(fm4: f64, repeatability: f64) -> Self {
+        Indicators {
+            pinion: Some(GearIndicators {
+                fm4,
+                na4: 3.0,
+                ser: 0.1,
+                event_angle_deg: 0.0,
+                repeatability,
+                revolutions: 100,
+            }),
+            ..Indicators::quiet()
+        }
+    }
+}
+
 /// dB comparison with a baseline, averaged over bands (the numbers behind figure 11).
 #[derive(Debug, Clone, Serialize)]
 pub struct Comparison {

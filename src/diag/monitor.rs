@@ -166,17 +166,11 @@ mod tests {
             residual_local_kurtosis: kurtosis,
             residual_kurtosis: kurtosis,
             ses_ratio_bpfi: ses_bpfi,
-            ses_ratio_bpfi_sidebands: 1.0,
-            ses_ratio_bpfo: 1.0,
-            ses_ratio_2bsf: 1.0,
-            ses_ratio_shaft: 1.0,
             coherence_at_shaft: 0.03 * coherence_ratio,
-            coherence_floor: 0.03,
             coherence_ratio,
             envelope_band_hz: [1250.0, 1500.0],
             envelope_band_kurtosis: 1.0,
-            pinion: None,
-            gear: None,
+            ..Indicators::quiet()
         }
     }
 
