@@ -208,7 +208,7 @@ fn analyse(plans: &mut Plans, sig: &Signal, th: &Thresholds) -> Result<Analysis,
                 reason += &o;
             }
             for m in &gear_masked {
-                reason += &format!("; {} not checked: {}", m.component.as_str(), m.reason);
+                reason += &format!("; {m}");
             }
             (top.fault, reason)
         }

@@ -170,6 +170,13 @@ pub struct Masked {
     pub reason: String,
 }
 
+impl std::fmt::Display for Masked {
+    /// As the recording's verdict reason and the rig's alarm say it.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} not checked: {}", self.component, self.reason)
+    }
+}
+
 /// The gears of a recording that went unchecked: masked on every channel that analysed
 /// them. A channel that found no bearing fault itself is judged by the recording's most
 /// severe one: a remote housing may miss a spall's impacts (its kurtosis under the bar)

@@ -575,7 +575,7 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
             } else {
                 a.gear_masked
                     .iter()
-                    .map(|m| format!("{} not checked: {}", m.component.as_str(), m.reason))
+                    .map(|m| m.to_string())
                     .collect::<Vec<_>>()
                     .join("; ")
             };

@@ -406,7 +406,7 @@ impl<S: Clone + Eq + std::hash::Hash> LiveRig<S> {
                     reason += &describe(f);
                 }
                 for m in masked(&compared, &findings, self.monitor.thresholds()) {
-                    reason += &format!("; {} not checked: {}", m.component, m.reason);
+                    reason += &format!("; {m}");
                 }
                 let i = indicators_of(&top.sensor)?.clone();
                 (self.monitor.feed_verdict(top.fault, &i, &reason), Some(top))

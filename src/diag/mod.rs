@@ -241,6 +241,18 @@ pub struct MaskedGear {
     pub reason: String,
 }
 
+impl std::fmt::Display for MaskedGear {
+    /// As the verdict's reason and /diagnostics say it.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} not checked: {}",
+            self.component.as_str(),
+            self.reason
+        )
+    }
+}
+
 /// Everything the analysis produced (curves for the figures, numbers for the summary).
 #[derive(Debug, Clone)]
 pub struct Analysis {

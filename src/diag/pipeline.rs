@@ -430,7 +430,7 @@ pub fn diagnose_with(
                 );
             }
             for m in &masked {
-                r += &format!("; {} not checked: {}", m.component, m.reason);
+                r += &format!("; {m}");
             }
             (f.fault, r)
         }
