@@ -58,7 +58,7 @@ fn main() {
         sample_rate_hz: fs,
         shaft_speed_hz: cfg.rig.shaft_speed_hz,
         band_top_hz: None,
-        geometry: rigsim::rig::BearingGeometry::from_config(&cfg.bearing),
+        orders: rigsim::rig::BearingGeometry::from_config(&cfg.bearing).orders(),
         gears: rigsim::diag::GearTeeth::of(&cfg),
     };
     let th = rigsim::diag::Thresholds::default();

@@ -56,6 +56,16 @@ pub const MAX_SECONDS: f64 = 1e6;
 
 /// `--seconds`: simulated (or received) seconds, a finite number in (0, 1e6]. A run covers
 /// whole blocks, so it is rounded up to the block length.
+/// A shaft speed in Hz: positive and finite, at most 1000.
+pub fn speed_hz(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 && v <= 1000.0 => Ok(v),
+        _ => Err(format!(
+            "`{s}`: a shaft speed in Hz, above 0 and at most 1000"
+        )),
+    }
+}
+
 pub fn seconds(s: &str) -> Result<f64, String> {
     match s.parse::<f64>() {
         Ok(v) if v.is_finite() && v > 0.0 && v <= MAX_SECONDS => Ok(v),

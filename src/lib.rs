@@ -24,7 +24,7 @@
 //!     sample_rate_hz: cfg.daq.sample_rate_hz,
 //!     shaft_speed_hz: cfg.rig.shaft_speed_hz,
 //!     band_top_hz: None,
-//!     geometry: rigsim::rig::BearingGeometry::from_config(&cfg.bearing),
+//!     orders: rigsim::rig::BearingGeometry::from_config(&cfg.bearing).orders(),
 //!     gears: diag::GearTeeth::of(&cfg),
 //! };
 //! let mut analyzer = diag::Analyzer::new(diag::Thresholds::default());
@@ -39,6 +39,8 @@ pub mod dataset;
 pub mod diag;
 pub mod dsp;
 pub mod flags;
+pub mod import;
+pub mod machine;
 pub mod msgs;
 pub mod offline;
 pub mod profile;

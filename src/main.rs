@@ -55,6 +55,13 @@ enum Command {
         /// every sensor of the bag, compared to say which component is failing)
         #[arg(long, value_name = "NAME", value_parser = flags::sensor_name)]
         sensor: Option<String>,
+        /// The machine description to read the bag for (default: the one its state
+        /// carries), e.g. machines/cwru-drive-end.toml.
+        #[arg(long, value_name = "FILE")]
+        machine: Option<PathBuf>,
+        /// The shaft speed, Hz, instead of the tacho's or the declared one.
+        #[arg(long, value_name = "HZ", value_parser = flags::speed_hz)]
+        speed_hz: Option<f64>,
     },
     /// The simulator node: publishes accel, tacho and state (real-time paced) and records
     /// them to MCAP.
@@ -95,6 +102,9 @@ enum Command {
     /// any config keys), one recording each, and manifest.csv; on every core, resumable,
     /// shardable over a cluster scheduler.
     Dataset(cli::dataset::DatasetArgs),
+    /// Import a measured recording (WAV, CSV, NumPy, MATLAB v5) into a bag that
+    /// `diagnose`, `replay` and `diag` take as they take a simulated one.
+    Import(cli::import::ImportArgs),
     /// Inspect bags.
     Bag {
         #[command(subcommand)]
@@ -616,10 +626,20 @@ fn run(cli: Cli) -> Result<()> {
             baseline,
             out,
             sensor,
+            machine,
+            speed_hz,
         } => {
+            let machine = match machine {
+                Some(p) => Some(rigsim::machine::Machine::from_file(&p)?),
+                None => None,
+            };
             let bar = ProgressBar::new_spinner();
             bar.enable_steady_tick(std::time::Duration::from_millis(120));
-            let opts = rigsim::diag::pipeline::DiagnoseOptions { sensor };
+            let opts = rigsim::diag::pipeline::DiagnoseOptions {
+                sensor,
+                machine,
+                speed_hz,
+            };
             let s = rigsim::diag::pipeline::diagnose_with(
                 &bag,
                 baseline.as_deref(),
@@ -638,6 +658,7 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Dataset(a) => cli::dataset::run_dataset(a, install_stop),
+        Command::Import(a) => cli::import::run_import(a),
         Command::Config {
             print_default,
             check,

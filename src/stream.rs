@@ -193,6 +193,7 @@ fn state_message(cfg: &RigConfig, stamp_ns: u64, from_index: u64, cause: &Cause)
         load_profile_nm: load_nm,
         speed_ripple_percent: cfg.rig.speed_ripple_percent,
         speed_ripple_hz: cfg.rig.speed_ripple_hz,
+        machine_toml: crate::machine::Machine::of_config(cfg).to_toml(),
     }
 }
 

@@ -102,7 +102,13 @@ pub fn read_recording_with(path: &Path, limits: ReadLimits) -> Result<Recording,
         } else if schema == TachoBlock::TYPE_NAME {
             rec.tacho.push(decode!(TachoBlock));
         } else if schema == RigState::TYPE_NAME {
-            let st = decode!(RigState);
+            let st = match RigState::from_cdr_any(m.data) {
+                Ok(v) => v,
+                Err(e) => {
+                    rec.truncated = Some(bad(e));
+                    return false;
+                }
+            };
             if rec.state.is_none() {
                 rec.state = Some(st);
             } else if rec.changes.len() < MAX_CHANGES {

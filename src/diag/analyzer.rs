@@ -2,11 +2,11 @@
 //! every window (its FFT plans are kept between runs).
 
 use super::{
-    Analysis, Comparison, Component, GearIndicators, GearTeeth, Indicators, LocalFinding,
-    MaskedGear, Signal, Thresholds, Verdict,
+    Analysis, Comparison, Component, Confidence, GearIndicators, GearTeeth, Indicators,
+    LocalFinding, MaskedGear, Signal, Thresholds, Verdict,
 };
 use crate::dsp::drs::{DrsParams, drs};
-use crate::dsp::envelope::banded_squared_envelope_spectrum;
+use crate::dsp::envelope::banded_squared_envelope_spectra;
 use crate::dsp::fast_len;
 use crate::dsp::gear_metrics::{ForeignLines, gear_indicators};
 use crate::dsp::kurtogram::{Band, kurtogram};
@@ -62,6 +62,73 @@ fn band_mean_db(d: &[f64], df: f64, lo: f64, hi: f64) -> f64 {
     let a = ((lo / df) as usize).max(1);
     let b = ((hi / df) as usize).min(d.len());
     d[a..b].iter().sum::<f64>() / (b - a).max(1) as f64
+}
+
+/// The fault lines of one envelope spectrum, each over the spectrum's median.
+#[derive(Debug, Clone, Copy, Default)]
+struct EnvelopeLines {
+    bpfi: f64,
+    bpfi_sidebands: f64,
+    bpfo: f64,
+    bsf2: f64,
+    bsf2_sidebands: f64,
+    ftf: f64,
+    shaft: f64,
+}
+
+impl EnvelopeLines {
+    fn strongest(&self) -> f64 {
+        self.bpfi.max(self.bpfo).max(self.bsf2)
+    }
+}
+
+/// Whether 2 x BSF stands apart from the race faults' lines (see
+/// [`Indicators::ball_line_distinct`]): farther than the search tolerance of both lines.
+fn ball_line_distinct(o: &crate::rig::BearingOrders, shaft: f64, tol: f64) -> bool {
+    let ball = 2.0 * o.bsf;
+    let mut race = vec![
+        o.bpfi - 2.0 * shaft,
+        o.bpfi - shaft,
+        o.bpfi,
+        o.bpfi + shaft,
+        o.bpfi + 2.0 * shaft,
+    ];
+    race.extend((1..=3).map(|m| m as f64 * o.bpfo));
+    race.iter().all(|&f| (f - ball).abs() > tol * (f + ball))
+}
+
+/// Envelope bands beside the wide one: the kurtogram's two most impulsive cells that do not
+/// overlap, inside the passband (`top_hz`: above it the filter's transition band, where a
+/// few of the largest impacts can out-kurtose the resonance without its ball-pass
+/// periodicity; on the angle path the passband at the fastest revolution, above which an
+/// order carries signal only while the shaft turns slowly, an on-off the kurtogram would
+/// read as impulsiveness) and wide enough to carry BPFI with its sidebands.
+fn envelope_bands(kg: &crate::dsp::kurtogram::Kurtogram, top_hz: f64, bpfi_hz: f64) -> Vec<Band> {
+    let mut cells: Vec<Band> = kg
+        .rows
+        .iter()
+        .flatten()
+        .filter(|b| {
+            b.f_high_hz <= top_hz + 1e-9
+                && b.kurtosis > 0.5
+                && b.f_high_hz - b.f_low_hz >= 4.0 * bpfi_hz
+        })
+        .copied()
+        .collect();
+    cells.sort_by(|a, b| b.kurtosis.total_cmp(&a.kurtosis));
+    let mut out: Vec<Band> = Vec::new();
+    for c in cells {
+        if out.len() == 2 {
+            break;
+        }
+        if out
+            .iter()
+            .all(|o| c.f_high_hz <= o.f_low_hz || c.f_low_hz >= o.f_high_hz)
+        {
+            out.push(c);
+        }
+    }
+    out
 }
 
 /// The procedure with its thresholds and FFT plans, prepared once and run on every window.
@@ -131,7 +198,7 @@ fn analyse(plans: &mut Plans, sig: &Signal, th: &Thresholds) -> Result<Analysis,
     let fast = fast_len(res.len(), 3 << (KURTOGRAM_LEVELS + 1)).unwrap_or(res.len());
     let res_fast = &res[res.len() - fast..];
     let kg = kurtogram(plans, res_fast, fs, KURTOGRAM_LEVELS)?;
-    let orders = sig.geometry.orders().at(shaft);
+    let orders = sig.orders.at(shaft);
     // envelope band: the kurtogram's (wide enough to carry BPFI with its sidebands), unless
     // it finds nothing impulsive (then the band above the gear-dominated range). Only bands
     // inside the anti-alias passband count: above it the signal is the filter's transition
@@ -142,36 +209,58 @@ fn analyse(plans: &mut Plans, sig: &Signal, th: &Thresholds) -> Result<Analysis,
     let passband = crate::daq::ANTI_ALIAS_PASSBAND * fs;
     let limit = sig.band_top_hz.unwrap_or(f64::INFINITY);
     let top = passband.min(limit);
-    let best = kg.best_where(|b| b.f_high_hz <= top + 1e-9);
-    let band = match best {
-        Some(b) if b.kurtosis > 0.5 && b.f_high_hz - b.f_low_hz >= 4.0 * orders.bpfi => b,
-        _ => Band {
-            level: 0.0,
-            index: 0,
-            f_low_hz: 5_000.0f64.min(0.2 * fs).min(0.5 * limit),
-            f_high_hz: (0.46 * fs).min(limit),
-            kurtosis: 0.0,
-        },
+    let wide = Band {
+        level: 0.0,
+        index: 0,
+        f_low_hz: 5_000.0f64.min(0.2 * fs).min(0.5 * limit),
+        f_high_hz: (0.46 * fs).min(limit),
+        kurtosis: 0.0,
     };
-    let ses = banded_squared_envelope_spectrum(plans, res, fs, band.f_low_hz, band.f_high_hz);
+    // the envelope is read in a few bands, and the one whose fault line stands highest is
+    // kept: the kurtogram's most impulsive band can hold the impacts of another source
+    // or miss the resonance a fault excites best (a 48 kHz inner-race record's best band,
+    // 10.5-12 kHz, shows BPFI at 7.5x its median, a band below it 30x)
+    let mut bands = envelope_bands(&kg, top, orders.bpfi);
+    bands.push(wide);
+    let ranges: Vec<(f64, f64)> = bands.iter().map(|b| (b.f_low_hz, b.f_high_hz)).collect();
+    let spectra = banded_squared_envelope_spectra(plans, res, fs, &ranges);
     let df = fs / res.len() as f64;
     let tol = 0.015; // slip smears the lines by 1-2 %
-    let bpfi = ses_ratio(&ses, df, orders.bpfi, tol);
-    let side = 0.5
-        * (ses_ratio(&ses, df, orders.bpfi - shaft, tol)
-            + ses_ratio(&ses, df, orders.bpfi + shaft, tol));
-    let bpfo = ses_ratio(&ses, df, orders.bpfo, tol);
-    let bsf2 = ses_ratio(&ses, df, 2.0 * orders.bsf, tol);
-    let sh = ses_ratio(&ses, df, shaft, 0.005);
+    let lines = |ses: &[f64]| {
+        let r = |f: f64| ses_ratio(ses, df, f, tol);
+        EnvelopeLines {
+            bpfi: r(orders.bpfi),
+            bpfi_sidebands: 0.5 * (r(orders.bpfi - shaft) + r(orders.bpfi + shaft)),
+            bpfo: r(orders.bpfo),
+            bsf2: r(2.0 * orders.bsf),
+            bsf2_sidebands: 0.5
+                * (r(2.0 * orders.bsf - orders.ftf) + r(2.0 * orders.bsf + orders.ftf)),
+            ftf: r(orders.ftf),
+            shaft: ses_ratio(ses, df, shaft, 0.005),
+        }
+    };
+    let (k_best, best_lines) = spectra.iter().map(|s| lines(s)).enumerate().fold(
+        (0, None::<EnvelopeLines>),
+        |(kb, b), (k, l)| match b {
+            Some(b) if b.strongest() >= l.strongest() => (kb, Some(b)),
+            _ => (k, Some(l)),
+        },
+    );
+    let band = bands[k_best];
+    let l = best_lines.unwrap_or_default();
+    let ses = spectra.into_iter().nth(k_best).unwrap_or_default();
     let lk = local_kurtosis(res, (0.01 * fs) as usize);
     let ind = Indicators {
         residual_local_kurtosis: lk,
         residual_kurtosis: kurtosis(res),
-        ses_ratio_bpfi: bpfi,
-        ses_ratio_bpfi_sidebands: side,
-        ses_ratio_bpfo: bpfo,
-        ses_ratio_2bsf: bsf2,
-        ses_ratio_shaft: sh,
+        ses_ratio_bpfi: l.bpfi,
+        ses_ratio_bpfi_sidebands: l.bpfi_sidebands,
+        ses_ratio_bpfo: l.bpfo,
+        ses_ratio_2bsf: l.bsf2,
+        ses_ratio_2bsf_sidebands: l.bsf2_sidebands,
+        ses_ratio_ftf: l.ftf,
+        ball_line_distinct: ball_line_distinct(&orders, shaft, tol),
+        ses_ratio_shaft: l.shaft,
         coherence_at_shaft: coh,
         coherence_floor: floor,
         coherence_ratio: if floor > 0.0 { coh / floor } else { 0.0 },
@@ -219,7 +308,13 @@ fn analyse(plans: &mut Plans, sig: &Signal, th: &Thresholds) -> Result<Analysis,
                     p.fm4, p.repeatability
                 )
             });
-            (Verdict::Good, bearing_reason + &gear)
+            // an abnormality names no component: it is the channel's verdict, no finding
+            let v = if bearing == Verdict::Abnormal {
+                Verdict::Abnormal
+            } else {
+                Verdict::Good
+            };
+            (v, bearing_reason + &gear)
         }
     };
     Ok(Analysis {
@@ -258,12 +353,13 @@ fn gear_averages(
     };
     let x = &sep.periodic[sep.valid_from..];
     let period = sig.sample_rate_hz / sig.shaft_speed_hz;
-    let o = sig.geometry.orders();
+    let o = sig.orders;
     // the cage's 0.4 orders would cover every order, and no cage fault is modelled
     let lines = [o.bpfo, o.bpfi, 2.0 * o.bsf];
     let found = match bearing {
         Verdict::InnerLocalized | Verdict::InnerExtended => Some(o.bpfi),
         Verdict::OuterLocalized => Some(o.bpfo),
+        Verdict::BallLocalized => Some(2.0 * o.bsf),
         _ => None,
     };
     // the input shaft's bearings turn with the pinion, the output shaft's with the gear
@@ -287,12 +383,27 @@ fn gear_averages(
     Ok((p, w))
 }
 
-/// The decision: a localized fault is impulsive and shows its ball-pass frequency in the
-/// envelope; an extended fault is not impulsive but its residual is cyclostationary at the
-/// shaft speed; otherwise the bearing is good.
+/// The decision, one rule set for simulated and measured signals:
+/// * a race spall is impulsive (10 ms kurtosis) and shows its ball-pass frequency in the
+///   envelope, stronger than the other fault lines;
+/// * a ball spall shows 2 x BSF, the strongest line, its impacts impulsive or bursty (they
+///   come and go as the cage carries the ball through the load zone). Its FTF sidebands are
+///   reported, not decisive: read over the 1.5 % a slipping line needs, they stand 2.3-3.2x
+///   the envelope's median on every CWRU development record, the healthy one's included;
+/// * an extended inner-race fault is cyclostationary at the shaft speed and its residual's
+///   power is modulated over the revolution (the paper's mechanism, which a healthy
+///   machine's shaft-rate content does not give);
+/// * `abnormal`: clearly not healthy, but no fault's signature: a fault line with impulses
+///   that fits no rule above, or a strongly shaft-cyclostationary residual without the
+///   extended fault's modulation;
+/// * otherwise good.
 pub fn decide(i: &Indicators, th: &Thresholds) -> (Verdict, String) {
     let impulsive = i.residual_local_kurtosis >= th.impulsive_kurtosis;
-    if impulsive && (i.ses_ratio_bpfi >= th.ses_ratio || i.ses_ratio_bpfo >= th.ses_ratio) {
+    let modulation = i.residual_kurtosis - i.residual_local_kurtosis;
+    let bursty = modulation >= th.modulation_kurtosis;
+    let race = i.ses_ratio_bpfi.max(i.ses_ratio_bpfo);
+    let ball = i.ses_ratio_2bsf;
+    if impulsive && race >= th.ses_ratio && race >= ball {
         if i.ses_ratio_bpfi >= i.ses_ratio_bpfo {
             return (
                 Verdict::InnerLocalized,
@@ -310,22 +421,116 @@ pub fn decide(i: &Indicators, th: &Thresholds) -> (Verdict, String) {
             ),
         );
     }
-    if i.coherence_ratio >= th.coherence_ratio {
+    // where a race spall's lines fall on 2 x BSF, the ball line must stand twice the race's
+    let ball_over = if i.ball_line_distinct {
+        race
+    } else {
+        2.0 * race
+    };
+    if (impulsive || bursty) && ball >= th.ses_ratio && ball > ball_over {
+        return (
+            Verdict::BallLocalized,
+            format!(
+                "2xBSF {:.1}x the envelope median (BPFI {:.1}x, BPFO {:.1}x; FTF sidebands {:.1}x, FTF {:.1}x), residual kurtosis {:.1} (10 ms) / {:.1} (whole)",
+                ball,
+                i.ses_ratio_bpfi,
+                i.ses_ratio_bpfo,
+                i.ses_ratio_2bsf_sidebands,
+                i.ses_ratio_ftf,
+                i.residual_local_kurtosis,
+                i.residual_kurtosis
+            ),
+        );
+    }
+    if i.coherence_ratio >= th.coherence_ratio && bursty {
         return (
             Verdict::InnerExtended,
             format!(
-                "residual cyclostationary at the shaft speed (coherence {:.3}, {:.1}x its floor) without impulses (kurtosis {:.1})",
-                i.coherence_at_shaft, i.coherence_ratio, i.residual_local_kurtosis
+                "residual cyclostationary at the shaft speed (coherence {:.3}, {:.1}x its floor) and its power modulated over the revolution (kurtosis {:.1} whole, {:.1} over 10 ms) without impulses",
+                i.coherence_at_shaft,
+                i.coherence_ratio,
+                i.residual_kurtosis,
+                i.residual_local_kurtosis
+            ),
+        );
+    }
+    if (impulsive || bursty) && race.max(ball) >= th.ses_ratio {
+        return (
+            Verdict::Abnormal,
+            format!(
+                "a bearing line stands out (BPFI {:.1}x, BPFO {:.1}x, 2xBSF {:.1}x) with bursts (kurtosis {:.1} over 10 ms, {:.1} whole), but fits no fault's signature (a race spall's impacts are impulsive over 10 ms)",
+                i.ses_ratio_bpfi,
+                i.ses_ratio_bpfo,
+                i.ses_ratio_2bsf,
+                i.residual_local_kurtosis,
+                i.residual_kurtosis
+            ),
+        );
+    }
+    if i.coherence_ratio >= th.abnormal_coherence_ratio {
+        return (
+            Verdict::Abnormal,
+            format!(
+                "residual strongly cyclostationary at the shaft speed ({:.1}x its floor) but Gaussian over the revolution (kurtosis {:.1} whole, {:.1} over 10 ms) and without a fault line (BPFI {:.1}x, BPFO {:.1}x, 2xBSF {:.1}x): no fault's signature",
+                i.coherence_ratio,
+                i.residual_kurtosis,
+                i.residual_local_kurtosis,
+                i.ses_ratio_bpfi,
+                i.ses_ratio_bpfo,
+                i.ses_ratio_2bsf
             ),
         );
     }
     (
         Verdict::Good,
         format!(
-            "no bearing signature: BPFI {:.1}x, BPFO {:.1}x, shaft-speed coherence {:.1}x its floor, kurtosis {:.1}",
-            i.ses_ratio_bpfi, i.ses_ratio_bpfo, i.coherence_ratio, i.residual_local_kurtosis
+            "no bearing signature: BPFI {:.1}x, BPFO {:.1}x, 2xBSF {:.1}x, shaft-speed coherence {:.1}x its floor, kurtosis {:.1} (10 ms) / {:.1} (whole)",
+            i.ses_ratio_bpfi,
+            i.ses_ratio_bpfo,
+            i.ses_ratio_2bsf,
+            i.coherence_ratio,
+            i.residual_local_kurtosis,
+            i.residual_kurtosis
         ),
     )
+}
+
+/// How sure `v`, decided on `i`, is (see [`Confidence`]).
+pub fn confidence(v: Verdict, i: &Indicators, th: &Thresholds) -> Confidence {
+    let line = |x: f64| x / th.ses_ratio;
+    let imp = i.residual_local_kurtosis / th.impulsive_kurtosis;
+    let bursts = (i.residual_kurtosis - i.residual_local_kurtosis) / th.modulation_kurtosis;
+    let fm4 = i
+        .pinion
+        .map_or(0.0, |p| p.fm4)
+        .max(i.gear.map_or(0.0, |g| g.fm4));
+    let margin = match v {
+        Verdict::InnerLocalized => line(i.ses_ratio_bpfi).min(imp),
+        Verdict::OuterLocalized => line(i.ses_ratio_bpfo).min(imp),
+        Verdict::BallLocalized => line(i.ses_ratio_2bsf).min(imp.max(bursts)),
+        Verdict::InnerExtended => (i.coherence_ratio / th.coherence_ratio).min(bursts),
+        Verdict::GearTooth => fm4 / th.gear_fm4,
+        Verdict::Abnormal | Verdict::InvalidData => 0.0,
+        Verdict::Good => {
+            let race = line(i.ses_ratio_bpfi.max(i.ses_ratio_bpfo)).min(imp);
+            let ball = line(i.ses_ratio_2bsf).min(imp.max(bursts));
+            let ext = (i.coherence_ratio / th.coherence_ratio).min(bursts);
+            let closest = race
+                .max(ball)
+                .max(ext)
+                .max(i.coherence_ratio / th.abnormal_coherence_ratio);
+            if closest > 0.0 {
+                1.0 / closest
+            } else {
+                f64::INFINITY
+            }
+        }
+    };
+    let mut c = Confidence::of_margin(margin.min(1e6));
+    if matches!(v, Verdict::Abnormal | Verdict::InvalidData) {
+        c.level = "low";
+    }
+    c
 }
 
 /// The gear decision: a shaft's synchronous average with a once-per-revolution event (FM4

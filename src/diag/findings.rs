@@ -86,7 +86,10 @@ fn group(v: Verdict) -> u8 {
 /// the gears), of the kind the channels show at their most severe, on the component of
 /// the channel that shows that kind the strongest. Ordered most severe first. Two faults
 /// of one race on two bearings at once are reported as one.
-pub fn localize(channels: &[ChannelAnalysis<'_>]) -> Vec<Finding> {
+///
+/// `bearing_names` names the bearings by index (the machine's); a bearing without a name
+/// there is `bearing<k>`.
+pub fn localize(channels: &[ChannelAnalysis<'_>], bearing_names: &[String]) -> Vec<Finding> {
     let mut kinds: Vec<Verdict> = Vec::new();
     for c in channels {
         for f in c.findings {
@@ -128,8 +131,12 @@ pub fn localize(channels: &[ChannelAnalysis<'_>]) -> Vec<Finding> {
         let i = c.indicators;
         let (component, indicators) = if kind.is_bearing() {
             (
-                c.bearing
-                    .map_or("bearing".to_string(), |b| format!("bearing{b}")),
+                c.bearing.map_or("bearing".to_string(), |b| {
+                    bearing_names
+                        .get(b)
+                        .cloned()
+                        .unwrap_or_else(|| format!("bearing{b}"))
+                }),
                 Evidence::Bearing {
                     residual_local_kurtosis: i.residual_local_kurtosis,
                     ses_ratio_bpfi: i.ses_ratio_bpfi,

@@ -1,11 +1,11 @@
 //! From a recording (decoded bag) to an analysable [`Signal`]: continuity, rates, the shaft
 //! speed and the bearing geometry, with every problem named.
 
+use super::Signal;
 use super::quality::{Problem, assess};
-use super::{GearTeeth, Signal};
 use crate::bag::Recording;
 use crate::config::RigConfig;
-use crate::rig::BearingGeometry;
+use crate::machine::{Machine, MachineError};
 
 #[derive(Debug, thiserror::Error)]
 pub enum InputError {
@@ -33,9 +33,36 @@ pub enum InputError {
     },
     #[error(
         "{what}: no shaft speed: fewer than three tacho pulses inside the analysed stretch (the \
-         speed is measured from the tacho, as on a real rig); record the tacho topic"
+         speed is measured from the tacho, as on a real rig); record the tacho topic, or give \
+         the speed with --speed-hz"
     )]
     NoSpeed { what: String },
+    #[error(
+        "{what}: its state's machine description cannot be used ({source}); give one with --machine FILE"
+    )]
+    Machine { what: String, source: MachineError },
+    #[error(
+        "{what}: its state's config_toml is not a complete rigsim configuration ({message}) and it carries no machine description; give the machine with --machine FILE"
+    )]
+    PartialConfig { what: String, message: String },
+    #[error(
+        "{what}: the shaft speed {speed_hz:.3} Hz ({by}) is outside the machine's speed range {lo}-{hi} Hz; check the tacho's pulses per revolution or the declared speed, or the machine's speed_range_hz"
+    )]
+    SpeedOutOfRange {
+        what: String,
+        speed_hz: f64,
+        by: &'static str,
+        lo: f64,
+        hi: f64,
+    },
+    #[error(
+        "{what}: the analysed stretch holds {revolutions:.2} shaft revolutions at {speed_hz:.3} Hz; at least 3 are needed (a longer recording, or check the tacho)"
+    )]
+    TooFewRevolutions {
+        what: String,
+        revolutions: f64,
+        speed_hz: f64,
+    },
     #[error("{what} cannot serve as a baseline: {problem}")]
     InvalidBaseline {
         what: String,
@@ -49,6 +76,80 @@ pub enum InputError {
         bag: f64,
         baseline: f64,
     },
+}
+
+/// The machine a recording was made on, and what else its state declares.
+#[derive(Debug, Clone)]
+pub struct MachineContext {
+    pub machine: Machine,
+    /// the speed an imported recording declared (never a simulator's set point: that is
+    /// ground truth, and the speed of a simulated run is measured from its tacho)
+    pub declared_speed_hz: Option<f64>,
+    /// where the description came from, when that needs saying
+    pub warning: Option<String>,
+}
+
+/// The `cause` of the state `rigsim import` writes.
+pub const IMPORT_CAUSE: &str = "import";
+
+/// The machine of a recording: `given` (`--machine`), else its state's description, else
+/// the one its state's simulator configuration implies; without a state, the UNSW rig is
+/// assumed and said so. A state whose description or configuration cannot be used is an
+/// error naming why, never a silent default.
+pub fn machine_of(
+    rec: &Recording,
+    what: &str,
+    given: Option<&Machine>,
+) -> Result<MachineContext, InputError> {
+    let declared = rec
+        .state
+        .as_ref()
+        .filter(|s| {
+            s.cause == IMPORT_CAUSE && s.shaft_speed_hz > 0.0 && s.shaft_speed_hz.is_finite()
+        })
+        .map(|s| s.shaft_speed_hz);
+    let ctx = |machine, warning| MachineContext {
+        machine,
+        declared_speed_hz: declared,
+        warning,
+    };
+    if let Some(m) = given {
+        return Ok(ctx(m.clone(), None));
+    }
+    let Some(st) = &rec.state else {
+        let cfg = RigConfig::default();
+        return Ok(ctx(
+            Machine::of_config(&cfg),
+            Some(format!(
+                "{what}: no rig state; assuming the Koyo 1205 geometry and 32:32 gears (the UNSW rig; give another machine with --machine FILE)"
+            )),
+        ));
+    };
+    if !st.machine_toml.is_empty() {
+        return Machine::from_toml(&st.machine_toml)
+            .map(|m| ctx(m, None))
+            .map_err(|source| InputError::Machine {
+                what: what.into(),
+                source,
+            });
+    }
+    match toml::from_str::<RigConfig>(&st.config_toml) {
+        Ok(c) => Ok(ctx(Machine::of_config(&c), None)),
+        Err(e) => Err(InputError::PartialConfig {
+            what: what.into(),
+            message: e.message().to_string(),
+        }),
+    }
+}
+
+/// Revolutions a stretch must hold to be diagnosed.
+pub const MIN_REVOLUTIONS: f64 = 3.0;
+
+/// How a stretch's speed is found where no tacho says it.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SpeedOptions {
+    /// `--speed-hz`: overrides every other source
+    pub given_hz: Option<f64>,
 }
 
 /// A signal with what was noticed while assembling it.
@@ -86,16 +187,36 @@ pub fn assemble(
     what: &str,
     min_samples_at: impl Fn(f64) -> usize,
 ) -> Result<Assembled, InputError> {
-    assemble_blocks(rec, &rec.accel, what, min_samples_at)
+    let m = machine_of(rec, what, None)?;
+    let sensor = m.machine.sensors.first().map(|s| s.name.clone());
+    let mut a = assemble_blocks(
+        rec,
+        &rec.accel,
+        what,
+        min_samples_at,
+        &m,
+        sensor.as_deref(),
+        SpeedOptions::default(),
+    )?;
+    a.warnings.extend(m.warning);
+    Ok(a)
 }
 
 /// Builds the signal of one sensor's `accel` blocks (the recording's tacho and state give
 /// the speed and the rig) from their longest gap-free run.
+///
+/// The sensor (`sensor`, a name of the machine's) says which bearing the signal is read
+/// for. The speed: `speed.given_hz`, else the tacho, else the declared speed of an
+/// imported recording, else (an imported recording that declared none) the spectrum's
+/// shaft harmonics; it must lie in the machine's speed range.
 pub fn assemble_blocks(
     rec: &Recording,
     accel: &[crate::msgs::AccelBlock],
     what: &str,
     min_samples_at: impl Fn(f64) -> usize,
+    machine: &MachineContext,
+    sensor: Option<&str>,
+    speed: SpeedOptions,
 ) -> Result<Assembled, InputError> {
     if accel.is_empty() {
         return Err(InputError::NoAccel {
@@ -222,19 +343,9 @@ pub fn assemble_blocks(
             "{what}: longer than {c} s; the first {c} s were read (the analysis holds at most that)"
         ));
     }
-    let cfg = rec
-        .state
-        .as_ref()
-        .and_then(|s| toml::from_str::<RigConfig>(&s.config_toml).ok());
-    let geometry = match &cfg {
-        Some(c) => BearingGeometry::from_config(&c.bearing),
-        None => {
-            warnings.push(format!(
-                "{what}: no rig state; assuming the Koyo 1205 geometry and 32:32 gears"
-            ));
-            BearingGeometry::koyo_1205()
-        }
-    };
+    let m = &machine.machine;
+    let bearing = sensor.map_or(0, |n| m.sensor_bearing(n));
+    let orders = m.bearing_orders(bearing);
     // the speed comes from the tacho alone, as on a real rig: the pulses inside the stretch,
     // relative to its first sample
     let ppr = rec.tacho.first().map_or(1, |t| t.pulses_per_rev.max(1));
@@ -249,9 +360,61 @@ pub fn assemble_blocks(
     pulses.sort_by(f64::total_cmp);
     pulses.dedup();
     let resampler = crate::dsp::order::OrderResampler::new();
-    let Ok(p) = super::speed::prepare(samples, &pulses, fs, ppr, &resampler) else {
-        return Err(InputError::NoSpeed { what: what.into() });
+    let constant = |samples, hz, source| super::speed::Prepared {
+        samples,
+        sample_rate_hz: fs,
+        shaft_speed_hz: hz,
+        band_top_hz: None,
+        report: super::speed::SpeedReport::constant(hz, source),
+        fallback: None,
     };
+    use super::speed::SpeedSource;
+    let p = match speed.given_hz {
+        Some(hz) => constant(samples, hz, SpeedSource::Given),
+        None => match super::speed::prepare(samples, &pulses, fs, ppr, &resampler) {
+            Ok(p) => p,
+            Err(samples) => match machine.declared_speed_hz {
+                Some(hz) => constant(samples, hz, SpeedSource::Declared),
+                None if rec.state.as_ref().is_some_and(|s| s.cause == IMPORT_CAUSE) => {
+                    let mut plans = crate::dsp::Plans::new();
+                    let Some(hz) = super::speed::estimate_from_spectrum(
+                        &mut plans,
+                        &samples,
+                        fs,
+                        m.speed_range_hz,
+                    ) else {
+                        return Err(InputError::NoSpeed { what: what.into() });
+                    };
+                    warnings.push(format!(
+                        "{what}: no tacho and no declared speed: the speed {hz:.2} Hz was estimated from the spectrum's shaft harmonics inside {}-{} Hz; give --speed-hz if it is wrong",
+                        m.speed_range_hz[0], m.speed_range_hz[1]
+                    ));
+                    constant(samples, hz, SpeedSource::Estimated)
+                }
+                None => return Err(InputError::NoSpeed { what: what.into() }),
+            },
+        },
+    };
+    // a few revolutions at least: the shaft-rate statistics and the ball passes' lines
+    // need them, and a stretch shorter than that is a tacho read wrong
+    let revolutions = p.samples.len() as f64 * p.report.mean_hz / p.sample_rate_hz;
+    if revolutions < MIN_REVOLUTIONS {
+        return Err(InputError::TooFewRevolutions {
+            what: what.into(),
+            revolutions,
+            speed_hz: p.report.mean_hz,
+        });
+    }
+    let [lo, hi] = m.speed_range_hz;
+    if !(p.report.mean_hz >= lo && p.report.mean_hz <= hi) {
+        return Err(InputError::SpeedOutOfRange {
+            what: what.into(),
+            speed_hz: p.report.mean_hz,
+            by: p.report.source.as_str(),
+            lo,
+            hi,
+        });
+    }
     if let Some(why) = &p.fallback {
         warnings.push(format!(
             "{what}: the speed varies ({:.2}-{:.2} Hz) but the signal could not be resampled \
@@ -265,11 +428,8 @@ pub fn assemble_blocks(
             sample_rate_hz: p.sample_rate_hz,
             shaft_speed_hz: p.shaft_speed_hz,
             band_top_hz: p.band_top_hz,
-            geometry,
-            gears: match &cfg {
-                Some(c) => GearTeeth::of(c),
-                None => Some(GearTeeth::UNSW),
-            },
+            orders,
+            gears: m.gears(),
         },
         first_sample_index: first_index,
         warnings,

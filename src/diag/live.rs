@@ -9,11 +9,11 @@ use super::{Analysis, Analyzer, Monitor, Signal, Thresholds, Verdict, compare};
 use crate::config::RigConfig;
 use crate::dsp::DspError;
 use crate::dsp::db::power_db;
+use crate::machine::Machine;
 use crate::msgs::{
     AccelBlock, BearingAlarm, DiagnosticArray, DiagnosticStatus, Header, KeyValue, RigState,
     SpectralSlice, TachoBlock, Time,
 };
-use crate::rig::BearingGeometry;
 
 /// What the node reports to its caller (one line of JSON each on stdout from the CLI).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -157,6 +157,17 @@ pub enum BaselineError {
     Analysis { path: String, source: DspError },
 }
 
+/// The machine a state describes: its description, else its simulator configuration's;
+/// None when it holds neither (the caller keeps what it had).
+pub fn machine_of_state(st: &RigState) -> Option<Machine> {
+    if !st.machine_toml.is_empty() {
+        return Machine::from_toml(&st.machine_toml).ok();
+    }
+    toml::from_str::<RigConfig>(&st.config_toml)
+        .ok()
+        .map(|c| Machine::of_config(&c))
+}
+
 impl Baseline {
     /// Reads and analyses a baseline bag with the checks `diagnose` applies.
     pub fn from_bag(
@@ -203,8 +214,10 @@ pub struct LiveDiagnosis<S> {
     baseline: Option<Baseline>,
     /// a baseline not yet checked against the stream's operating point
     baseline_checked: bool,
-    geometry: BearingGeometry,
-    gears: Option<crate::diag::GearTeeth>,
+    /// the machine its state described (the UNSW rig until a state comes)
+    machine: Machine,
+    /// the speed an imported recording declared: used while no tacho says it
+    declared_speed_hz: Option<f64>,
     bearing: u8,
     /// the sensor's name and its bearing (None: the casing), when the caller set them
     sensor: Option<(String, Option<usize>)>,
@@ -228,8 +241,8 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
             speed: SpeedEstimator::new(),
             baseline,
             baseline_checked: false,
-            geometry: BearingGeometry::koyo_1205(),
-            gears: Some(crate::diag::GearTeeth::UNSW),
+            machine: Machine::of_config(&RigConfig::default()),
+            declared_speed_hz: None,
             bearing: 1,
             sensor: None,
             frame_id: String::new(),
@@ -255,21 +268,25 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
         self.assembler.received()
     }
 
-    /// The simulator's state: the bearing geometry and the sensor's bearing (never the
-    /// speed: that comes from the tacho).
+    /// The rig's state: its machine (the bearings' orders, the gears) and the sensor's
+    /// bearing; the speed only where an imported recording declared it (a simulator's
+    /// set point is never used: its speed comes from the tacho).
     pub fn on_state(&mut self, st: &RigState) {
-        if let Ok(c) = toml::from_str::<RigConfig>(&st.config_toml) {
-            self.on_config(&c);
-        } else {
-            self.bearing = st.fault_bearing;
+        self.declared_speed_hz = (st.cause == super::input::IMPORT_CAUSE
+            && st.shaft_speed_hz.is_finite()
+            && st.shaft_speed_hz > 0.0)
+            .then_some(st.shaft_speed_hz);
+        match machine_of_state(st) {
+            Some(m) => self.on_machine(&m),
+            None => self.bearing = st.fault_bearing,
         }
     }
 
-    /// The rig's configuration (from its state).
-    pub fn on_config(&mut self, c: &RigConfig) {
-        self.geometry = BearingGeometry::from_config(&c.bearing);
-        self.gears = crate::diag::GearTeeth::of(c);
-        self.bearing = c.daq.sensor_bearing as u8;
+    /// The machine (from the rig's state).
+    pub fn on_machine(&mut self, m: &Machine) {
+        self.machine = m.clone();
+        let first = m.sensors.first().map(|s| s.name.as_str()).unwrap_or("");
+        self.bearing = m.sensor_bearing(first) as u8;
         if let Some((_, Some(b))) = &self.sensor {
             self.bearing = *b as u8;
         }
@@ -326,8 +343,8 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
 
     /// Once, when a window's worth of signal has come without any way to know the speed.
     pub fn waiting_for_speed(&mut self) -> Option<DiagEvent> {
-        let waiting = self.speed.shaft_speed_hz().is_none()
-            && self.received_s() >= self.opts.window.window_s();
+        let waiting =
+            self.shaft_speed_hz().is_none() && self.received_s() >= self.opts.window.window_s();
         if waiting && !self.no_speed_reported {
             self.no_speed_reported = true;
             return Some(DiagEvent::NoSpeed {
@@ -337,9 +354,14 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
         None
     }
 
+    /// The tacho's recent speed, else the declared one.
+    fn shaft_speed_hz(&self) -> Option<f64> {
+        self.speed.shaft_speed_hz().or(self.declared_speed_hz)
+    }
+
     /// Analyses the next window when one is ready.
     pub fn poll(&mut self) -> Option<Result<Outputs, DspError>> {
-        let shaft = self.speed.shaft_speed_hz()?;
+        let shaft = self.shaft_speed_hz()?;
         let w = self.assembler.next_window(shaft)?;
         Some(self.analyse(w, shaft))
     }
@@ -458,8 +480,8 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
             sample_rate_hz: rate,
             shaft_speed_hz: shaft,
             band_top_hz: band_top,
-            geometry: self.geometry,
-            gears: self.gears,
+            orders: self.machine.bearing_orders(self.bearing as usize),
+            gears: self.machine.gears(),
         };
         let mut events = Vec::new();
         if !self.baseline_checked {
@@ -870,7 +892,7 @@ mod tests {
             sample_rate_hz: 48_000.0,
             shaft_speed_hz: 12.0,
             band_top_hz: None,
-            geometry: BearingGeometry::koyo_1205(),
+            orders: crate::rig::BearingGeometry::koyo_1205().orders(),
             gears: Some(crate::diag::GearTeeth::UNSW),
         };
         let analysis = an.analyse(&signal).unwrap_or_else(|e| panic!("{e}"));

@@ -6,7 +6,6 @@
 use super::findings::{ChannelAnalysis, Finding, localize, masked};
 use super::live::{Baseline, DiagEvent, LiveDiagnosis, LiveOptions, Outputs};
 use super::{Indicators, Monitor, Thresholds, Verdict};
-use crate::config::RigConfig;
 use crate::dsp::DspError;
 use crate::msgs::{AccelBlock, BearingAlarm, DiagnosticArray, DiagnosticStatus, RigState};
 use crate::msgs::{SpectralSlice, TachoBlock};
@@ -93,12 +92,18 @@ pub struct LiveRig<S> {
     /// a baseline waiting for the first sensor's channel (it is that sensor's)
     baseline: Option<Baseline>,
     monitor: Monitor,
-    config: Option<RigConfig>,
+    machine: Option<crate::machine::Machine>,
     state_seen: bool,
     said_missing: bool,
     said_over: bool,
     /// rounds the alarm has waited for a sensor's first window
     waited: u32,
+}
+
+/// A sensor of the machine: its name and the index of the bearing under it.
+struct Spec {
+    name: String,
+    bearing: Option<usize>,
 }
 
 impl<S: Clone + Eq + std::hash::Hash> LiveRig<S> {
@@ -113,7 +118,7 @@ impl<S: Clone + Eq + std::hash::Hash> LiveRig<S> {
             only,
             channels: Vec::new(),
             baseline,
-            config: None,
+            machine: None,
             state_seen: false,
             said_missing: false,
             said_over: false,
@@ -133,8 +138,8 @@ impl<S: Clone + Eq + std::hash::Hash> LiveRig<S> {
         };
         let mut diag = LiveDiagnosis::new(self.opts.clone(), baseline);
         diag.set_sensor(name, bearing);
-        if let Some(c) = &self.config {
-            diag.on_config(c);
+        if let Some(m) = &self.machine {
+            diag.on_machine(m);
         }
         self.channels.push(Channel {
             stream: SensorStream {
@@ -157,28 +162,35 @@ impl<S: Clone + Eq + std::hash::Hash> LiveRig<S> {
     /// topics the caller must now subscribe to), the bearing geometry and the gears.
     pub fn on_state(&mut self, st: &RigState) -> (Vec<SensorStream>, Vec<RigEvent>) {
         let mut events = Vec::new();
-        let Ok(cfg) = toml::from_str::<RigConfig>(&st.config_toml) else {
-            for c in &mut self.channels {
-                c.diag.on_state(st);
-            }
+        for c in &mut self.channels {
+            c.diag.on_state(st);
+        }
+        let Some(machine) = super::live::machine_of_state(st) else {
             return (Vec::new(), events);
         };
         self.state_seen = true;
-        self.config = Some(cfg.clone());
-        let sensors = cfg.sensors();
+        self.machine = Some(machine.clone());
+        let sensors: Vec<Spec> = machine
+            .sensors
+            .iter()
+            .map(|s| Spec {
+                name: s.name.clone(),
+                bearing: s.bearing.as_deref().and_then(|b| machine.bearing_index(b)),
+            })
+            .collect();
         // the first channel, analysed before the state came, learns its real name
         if let (Some(c), Some(s)) = (self.channels.first_mut(), sensors.first())
             && c.stream.channel == 0
             && c.stream.name != s.name
         {
             c.stream.name = s.name.clone();
-            c.bearing = s.location.bearing();
+            c.bearing = s.bearing;
             c.diag.set_sensor(&s.name, c.bearing);
         }
         for c in &mut self.channels {
-            c.diag.on_config(&cfg);
+            c.diag.on_machine(&machine);
         }
-        let wanted: Vec<(usize, &crate::config::SensorSpec)> = sensors
+        let wanted: Vec<(usize, &Spec)> = sensors
             .iter()
             .enumerate()
             .filter(|(_, s)| self.only.as_ref().is_none_or(|o| *o == s.name))
@@ -214,7 +226,7 @@ impl<S: Clone + Eq + std::hash::Hash> LiveRig<S> {
                 over.push(s.name.clone());
                 continue;
             }
-            self.add(k, &s.name, s.location.bearing());
+            self.add(k, &s.name, s.bearing);
             if let Some(c) = self.channels.last() {
                 new.push(c.stream.clone());
             }
@@ -383,7 +395,12 @@ impl<S: Clone + Eq + std::hash::Hash> LiveRig<S> {
                 })
             })
             .collect();
-        let findings = localize(&compared);
+        let names: Vec<String> = self
+            .machine
+            .as_ref()
+            .map(|m| m.bearings.iter().map(|b| b.name.clone()).collect())
+            .unwrap_or_default();
+        let findings = localize(&compared, &names);
         let invalid: Vec<String> = with
             .iter()
             .filter(|c| c.latest.as_ref().is_some_and(|l| l.analysed.is_none()))
@@ -414,12 +431,27 @@ impl<S: Clone + Eq + std::hash::Hash> LiveRig<S> {
             None if !invalid.is_empty() => (self.monitor.feed_invalid(&invalid.join("; ")), None),
             None => {
                 let first = compared.first()?;
-                let reason = with
-                    .iter()
-                    .find_map(|c| c.latest.as_ref()?.analysed.as_ref())
-                    .map_or(String::new(), |a| a.reason.clone());
-                let i = first.indicators.clone();
-                (self.monitor.feed_verdict(Verdict::Good, &i, &reason), None)
+                let analysed = || {
+                    with.iter()
+                        .filter_map(|c| Some((c, c.latest.as_ref()?.analysed.as_ref()?)))
+                };
+                // an abnormality on any channel, else good
+                let (verdict, reason, i) =
+                    match analysed().find(|(_, a)| a.verdict == Verdict::Abnormal) {
+                        Some((c, a)) => (
+                            Verdict::Abnormal,
+                            format!("sensor {}: {}", c.stream.name, a.reason),
+                            a.indicators.clone(),
+                        ),
+                        None => (
+                            Verdict::Good,
+                            analysed()
+                                .next()
+                                .map_or(String::new(), |(_, a)| a.reason.clone()),
+                            first.indicators.clone(),
+                        ),
+                    };
+                (self.monitor.feed_verdict(verdict, &i, &reason), None)
             }
         };
         let mut alarm = newest;
@@ -480,7 +512,7 @@ fn describe(f: &Finding) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::{FaultKind, SensorSection};
+    use crate::config::{FaultKind, RigConfig, SensorSection};
     use crate::daq::Daq;
 
     /// A rig with the default sensor (bearing 1) and the other three housings, its state and

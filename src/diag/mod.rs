@@ -15,7 +15,7 @@ use crate::dsp::drs::Separation;
 pub use crate::dsp::gear_metrics::GearIndicators;
 use crate::dsp::kurtogram::Band;
 use crate::dsp::scf::Slice;
-use crate::rig::{BearingGeometry, BearingOrders};
+use crate::rig::BearingOrders;
 use serde::Serialize;
 
 pub mod analyzer;
@@ -31,7 +31,9 @@ pub mod quality;
 pub mod speed;
 mod verdict;
 
-pub use analyzer::{Analyzer, compare, decide, decide_gear, masked_gears, min_samples, slice_nfft};
+pub use analyzer::{
+    Analyzer, compare, confidence, decide, decide_gear, masked_gears, min_samples, slice_nfft,
+};
 pub use monitor::{AlarmState, Hysteresis, Monitor};
 pub use verdict::{FaultClass, Verdict};
 
@@ -41,7 +43,9 @@ pub struct Signal {
     pub samples: Vec<f64>,
     pub sample_rate_hz: f64,
     pub shaft_speed_hz: f64,
-    pub geometry: BearingGeometry,
+    /// the watched bearing's defect orders, as multiples of `shaft_speed_hz` (the reference
+    /// shaft's; a bearing on another shaft has its shaft's ratio applied)
+    pub orders: BearingOrders,
     /// the gears' teeth (the tacho's shaft carries the pinion); None without gears (the
     /// bearing bench): no gear indicators
     pub gears: Option<GearTeeth>,
@@ -89,8 +93,21 @@ pub struct Thresholds {
     /// Mean 10 ms kurtosis of the residual above which it counts as impulsive.
     pub impulsive_kurtosis: f64,
     /// Mean cyclic coherence of the residual at alpha = shaft speed over its value at
-    /// non-harmonic alphas, for an extended fault.
+    /// non-harmonic alphas, for an extended fault...
     pub coherence_ratio: f64,
+    /// ... with the residual's power modulated once per revolution: its whole kurtosis at
+    /// least this much above its mean 10 ms kurtosis (Gaussian noise switched on and off
+    /// with duty d has kurtosis 3 / d, and each 10 ms of it stays near 3). The paper's
+    /// mechanism does that (the rough patch turns through the load zone): 2.9-4.1 above on
+    /// simulated extended faults (tuning seeds 9101-9102). A healthy real machine is
+    /// cyclostationary at its shaft speed too (unbalance, misalignment, the motor) but its
+    /// residual stays Gaussian over the revolution: 0.2 above on CWRU's healthy record 97,
+    /// 0.6-0.8 on two records the published benchmark cannot diagnose. A ball spall, whose
+    /// impacts come and go with the cage, is bursty by the same measure.
+    pub modulation_kurtosis: f64,
+    /// Cyclic coherence ratio beyond which a residual without any fault's signature is
+    /// still `abnormal` (twice the extended fault's)
+    pub abnormal_coherence_ratio: f64,
     /// FM4 of a shaft's synchronous average above which a tooth has a local fault. Set
     /// between the two populations of the tuning runs (3, 5, 6 and 10 s records, seeds
     /// 6611-6748): every average without a tooth fault (good rigs at constant speed,
@@ -118,6 +135,8 @@ impl Default for Thresholds {
             ses_ratio: 8.0,
             impulsive_kurtosis: 4.0,
             coherence_ratio: 2.5,
+            modulation_kurtosis: 1.5,
+            abnormal_coherence_ratio: 5.0,
             gear_fm4: 6.5,
             gear_fm4_beside_inner_race: 15.0,
             gear_repeatability: 0.6,
@@ -134,7 +153,17 @@ pub struct Indicators {
     pub ses_ratio_bpfi: f64,
     pub ses_ratio_bpfi_sidebands: f64,
     pub ses_ratio_bpfo: f64,
+    /// a ball spall strikes both races once per ball revolution: twice the ball spin
     pub ses_ratio_2bsf: f64,
+    /// the mean of 2 x BSF - FTF and 2 x BSF + FTF: the ball's load changes as the cage
+    /// carries it through the load zone
+    pub ses_ratio_2bsf_sidebands: f64,
+    /// the cage's line (FTF)
+    pub ses_ratio_ftf: f64,
+    /// false where 2 x BSF falls within the lines' tolerance of an inner-race sideband
+    /// (BPFI +- 1 or 2 shaft orders) or a BPFO harmonic (1-3): a race spall then raises it
+    /// too (the Koyo 1205's 2 x BSF is 5.17 orders, its BPFI - 2 x shaft 5.12)
+    pub ball_line_distinct: bool,
     pub ses_ratio_shaft: f64,
     pub coherence_at_shaft: f64,
     pub coherence_floor: f64,
@@ -160,6 +189,9 @@ impl Indicators {
             ses_ratio_bpfi_sidebands: 1.0,
             ses_ratio_bpfo: 1.0,
             ses_ratio_2bsf: 1.0,
+            ses_ratio_2bsf_sidebands: 1.0,
+            ses_ratio_ftf: 1.0,
+            ball_line_distinct: true,
             ses_ratio_shaft: 1.0,
             coherence_at_shaft: 0.03,
             coherence_floor: 0.03,
@@ -183,6 +215,32 @@ impl Indicators {
                 revolutions: 100,
             }),
             ..Indicators::quiet()
+        }
+    }
+}
+
+/// How sure a verdict is: how far its deciding indicator stands past its threshold (for
+/// `good`, how far the closest fault's stays below; for a rule of two conditions, the
+/// weaker one's).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Confidence {
+    /// `high` (a margin of 2 or more), `medium` (1.3 or more) or `low`; `abnormal` and
+    /// invalid data are always `low`: they name no fault
+    pub level: &'static str,
+    pub margin: f64,
+}
+
+impl Confidence {
+    pub fn of_margin(margin: f64) -> Self {
+        Confidence {
+            level: if margin >= 2.0 {
+                "high"
+            } else if margin >= 1.3 {
+                "medium"
+            } else {
+                "low"
+            },
+            margin,
         }
     }
 }

@@ -42,7 +42,7 @@ impl Rigs {
     /// The statements measured on these rigs.
     pub fn measure(&self, plans: &mut Plans) -> Result<PaperMeasures, DspError> {
         let s = &self.signal;
-        let bpfi = s.geometry.orders().at(s.shaft_speed_hz).bpfi;
+        let bpfi = s.orders.at(s.shaft_speed_hz).bpfi;
         measure(
             plans,
             &self.good,
@@ -74,7 +74,7 @@ pub fn simulate_rigs(cfg: &RigConfig, seconds: f64) -> Result<Rigs, PaperError> 
             sample_rate_hz: cfg.daq.sample_rate_hz,
             shaft_speed_hz: cfg.rig.shaft_speed_hz,
             band_top_hz: None,
-            geometry: BearingGeometry::from_config(&cfg.bearing),
+            orders: BearingGeometry::from_config(&cfg.bearing).orders(),
             gears: GearTeeth::of(&cfg),
         };
         let a = Analyzer::new(Thresholds::default())

@@ -7,8 +7,8 @@ use super::{Analysis, Signal};
 use super::{Analyzer, Comparison, Indicators, Thresholds, Verdict, compare, min_samples};
 use crate::bag::Recording;
 use crate::bag::read::{ReadLimits, read_recording_with};
-use crate::config::{RigConfig, SensorLocation};
 use crate::dsp::{DspError, Plans};
+use crate::machine::Machine;
 use crate::msgs::AccelBlock;
 use crate::report::{
     DrawResult, Envelope, Slices, plot_envelope, plot_kurtogram, plot_scf_map, plot_separation,
@@ -40,9 +40,12 @@ pub struct BearingFrequencies {
 pub struct SensorSummary {
     pub name: String,
     pub topic: String,
-    /// `bearing0` .. `bearing3` or `casing`; None when the recording does not say
+    /// the machine's bearing under the sensor (`bearing0` .. `bearing3` on the UNSW rig);
+    /// None off every bearing (the casing, a base plate) or when the recording does not say
     pub location: Option<String>,
     pub verdict: Verdict,
+    /// how sure its verdict is; None when its data could not be analysed
+    pub confidence: Option<super::Confidence>,
     pub reason: String,
     /// None when its data could not be analysed
     pub indicators: Option<Indicators>,
@@ -53,6 +56,8 @@ pub struct Summary {
     /// the most severe finding's (good without findings; invalid-data when the data of
     /// every analysed sensor could not be analysed)
     pub verdict: Verdict,
+    /// how sure the verdict is, on the sensor that decides it
+    pub confidence: Option<super::Confidence>,
     pub reason: String,
     /// every component found faulty, most severe first; empty for a good rig
     pub findings: Vec<Finding>,
@@ -66,6 +71,10 @@ pub struct Summary {
     /// every analysed sensor
     pub sensors: Vec<SensorSummary>,
     pub baseline: Option<String>,
+    /// the machine the recording was read for (its description's name)
+    pub machine: String,
+    /// the bearing the first sensor is read for
+    pub bearing: String,
     /// the fault the recording says it holds (simulated runs), for checking
     pub recorded_fault: Option<String>,
     /// the rate of the analysed samples: the recording's, or on the angle-domain path the
@@ -89,8 +98,16 @@ pub struct Summary {
 impl Summary {
     pub fn text(&self) -> String {
         let mut s = format!(
-            "verdict: {}\n  {}\nbag: {}\n",
-            self.verdict, self.reason, self.bag
+            "verdict: {}{}\n  {}\nbag: {}\nmachine: {} (bearing {})\n",
+            self.verdict,
+            self.confidence.map_or(String::new(), |c| format!(
+                " ({} confidence, margin {:.2})",
+                c.level, c.margin
+            )),
+            self.reason,
+            self.bag,
+            self.machine,
+            self.bearing
         );
         for f in &self.findings {
             s += &format!(
@@ -114,7 +131,8 @@ impl Summary {
         }
         let sp = &self.speed;
         s += &format!(
-            "speed (tacho) {:.3} Hz mean, {:.3}-{:.3} Hz; {} path\n",
+            "speed ({}) {:.3} Hz mean, {:.3}-{:.3} Hz; {} path\n",
+            sp.source.as_str(),
             sp.mean_hz,
             sp.min_hz,
             sp.max_hz,
@@ -202,47 +220,44 @@ const LIMITS: ReadLimits = ReadLimits {
 struct Channel<'a> {
     name: String,
     topic: String,
-    location: Option<SensorLocation>,
+    /// the bearing under it (None: the casing, a base plate, or unknown)
+    location: Option<String>,
     blocks: &'a [AccelBlock],
 }
 
-/// The recording's accelerometers, the first sensor's (`<ns>/accel`) first.
-fn channels(rec: &Recording) -> Vec<Channel<'_>> {
-    let specs = rec
-        .state
-        .as_ref()
-        .and_then(|s| toml::from_str::<RigConfig>(&s.config_toml).ok())
-        .map(|c| c.sensors())
-        .unwrap_or_default();
+/// The recording's accelerometers, the first sensor's (`<ns>/accel`) first, named and
+/// placed by the machine's sensors (channel k is its sensor k).
+fn channels<'a>(rec: &'a Recording, machine: &Machine) -> Vec<Channel<'a>> {
+    let specs: Vec<(String, Option<String>)> = machine
+        .sensors
+        .iter()
+        .map(|s| {
+            let at = s.bearing.clone();
+            (s.name.clone(), at)
+        })
+        .collect();
     let topic = rec.accel_topic.clone().unwrap_or_else(|| "accel".into());
     let first = specs.first();
     let mut out = vec![Channel {
         name: first.map_or_else(
             || topic.rsplit('/').next().unwrap_or("accel").to_string(),
-            |s| s.name.clone(),
+            |s| s.0.clone(),
         ),
         topic,
-        location: first.map(|s| s.location),
+        location: first.and_then(|s| s.1.clone()),
         blocks: &rec.accel,
     }];
     for (topic, blocks) in &rec.other_accel {
         let name = topic.rsplit('/').next().unwrap_or(topic).to_string();
-        let spec = specs.iter().skip(1).find(|s| s.name == name);
+        let spec = specs.iter().skip(1).find(|s| s.0 == name);
         out.push(Channel {
             name,
             topic: topic.clone(),
-            location: spec.map(|s| s.location),
+            location: spec.and_then(|s| s.1.clone()),
             blocks,
         });
     }
     out
-}
-
-fn location_name(l: Option<SensorLocation>) -> Option<String> {
-    l.map(|l| match l {
-        SensorLocation::Bearing(b) => format!("bearing{b}"),
-        SensorLocation::Casing => "casing".to_string(),
-    })
 }
 
 /// What `diagnose` analyses.
@@ -250,6 +265,10 @@ fn location_name(l: Option<SensorLocation>) -> Option<String> {
 pub struct DiagnoseOptions {
     /// only this sensor (its name, e.g. `bearing1`); None: every sensor of the recording
     pub sensor: Option<String>,
+    /// the machine (`--machine`), instead of the one the recording's state describes
+    pub machine: Option<Machine>,
+    /// the shaft speed (`--speed-hz`), instead of the tacho's or the declared one
+    pub speed_hz: Option<f64>,
 }
 
 /// The offline procedure on a bag (and optional baseline bag): writes summary.json,
@@ -278,7 +297,11 @@ pub fn diagnose_with(
     progress("reading the bag");
     let rec = read_recording_with(bag, LIMITS)?;
     let what = bag.display().to_string();
-    let mut chans = channels(&rec);
+    let machine = input::machine_of(&rec, &what, opts.machine.as_ref())?;
+    let speed = input::SpeedOptions {
+        given_hz: opts.speed_hz,
+    };
+    let mut chans = channels(&rec, &machine.machine);
     if let Some(want) = &opts.sensor {
         let names: Vec<String> = chans.iter().map(|c| c.name.clone()).collect();
         chans.retain(|c| &c.name == want);
@@ -293,14 +316,22 @@ pub fn diagnose_with(
     // the first sensor decides whether the bag can be read at all (its errors are the
     // bag's); a further sensor that cannot be assembled is reported, not fatal
     let mut assembled = Vec::with_capacity(chans.len());
-    let mut warnings = Vec::new();
+    let mut warnings: Vec<String> = machine.warning.iter().cloned().collect();
     for (k, c) in chans.iter().enumerate() {
         let label = if chans.len() > 1 || k > 0 {
             format!("{what} ({})", c.name)
         } else {
             what.clone()
         };
-        match input::assemble_blocks(&rec, c.blocks, &label, min_samples) {
+        match input::assemble_blocks(
+            &rec,
+            c.blocks,
+            &label,
+            min_samples,
+            &machine,
+            Some(&c.name),
+            speed,
+        ) {
             Ok(a) => {
                 warnings.extend(a.warnings.iter().cloned());
                 assembled.push(Some(a));
@@ -389,14 +420,23 @@ pub fn diagnose_with(
         .filter_map(|(c, a)| {
             a.as_ref().map(|analysis| ChannelAnalysis {
                 sensor: &c.name,
-                bearing: c.location.and_then(|l| l.bearing()),
+                bearing: c
+                    .location
+                    .as_deref()
+                    .and_then(|b| machine.machine.bearing_index(b)),
                 findings: &analysis.findings,
                 indicators: &analysis.indicators,
                 masked: &analysis.gear_masked,
             })
         })
         .collect();
-    let findings = localize(&compared);
+    let names: Vec<String> = machine
+        .machine
+        .bearings
+        .iter()
+        .map(|b| b.name.clone())
+        .collect();
+    let findings = localize(&compared, &names);
     let masked = masked(&compared, &findings, &th);
     let sensors: Vec<SensorSummary> = chans
         .iter()
@@ -405,8 +445,11 @@ pub fn diagnose_with(
         .map(|((c, a), p)| SensorSummary {
             name: c.name.clone(),
             topic: c.topic.clone(),
-            location: location_name(c.location),
+            location: c.location.clone(),
             verdict: a.as_ref().map_or(Verdict::InvalidData, |a| a.verdict),
+            confidence: a
+                .as_ref()
+                .map(|a| super::confidence(a.verdict, &a.indicators, &th)),
             reason: match (a, p) {
                 (Some(a), _) => a.reason.clone(),
                 (None, p) => format!(
@@ -435,11 +478,33 @@ pub fn diagnose_with(
             (f.fault, r)
         }
         None if compared.is_empty() => (Verdict::InvalidData, sensors[0].reason.clone()),
-        None => (Verdict::Good, sensors[0].reason.clone()),
+        None => match sensors.iter().find(|c| c.verdict == Verdict::Abnormal) {
+            Some(c) => (
+                Verdict::Abnormal,
+                format!("sensor {}: {}", c.name, c.reason),
+            ),
+            None => (Verdict::Good, sensors[0].reason.clone()),
+        },
     };
-    let o_first = asm.signal.geometry.orders().at(asm.signal.shaft_speed_hz);
+    let o_first = asm.signal.orders.at(asm.signal.shaft_speed_hz);
+    // how sure: the deciding sensor's confidence in the recording's verdict
+    let decider = findings.first().map(|f| f.sensor.clone()).or_else(|| {
+        sensors
+            .iter()
+            .find(|c| c.verdict == verdict)
+            .map(|c| c.name.clone())
+    });
+    let confidence = decider.and_then(|name| {
+        let i = sensors
+            .iter()
+            .find(|c| c.name == name)?
+            .indicators
+            .as_ref()?;
+        Some(super::confidence(verdict, i, &th))
+    });
     let mut summary = Summary {
         verdict,
+        confidence,
         reason,
         findings,
         masked,
@@ -447,6 +512,12 @@ pub fn diagnose_with(
         sensor: chans[0].name.clone(),
         sensors,
         baseline: baseline.map(|p| p.display().to_string()),
+        machine: machine.machine.name.clone(),
+        bearing: machine
+            .machine
+            .bearings
+            .get(machine.machine.sensor_bearing(&chans[0].name))
+            .map_or_else(String::new, |b| b.name.clone()),
         recorded_fault: asm.truth.clone(),
         sample_rate_hz: asm.signal.sample_rate_hz,
         analysed_samples: if analyses[0].is_some() {
@@ -456,7 +527,7 @@ pub fn diagnose_with(
         },
         first_sample_index: asm.first_sample_index,
         speed: asm.speed,
-        bearing_orders: asm.signal.geometry.orders(),
+        bearing_orders: asm.signal.orders,
         bearing_frequencies: BearingFrequencies {
             shaft_hz: asm.signal.shaft_speed_hz,
             ftf_hz: o_first.ftf,

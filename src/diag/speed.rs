@@ -47,9 +47,36 @@ pub enum SpeedPath {
 /// 0.7 Hz, several lines of a 10 s record.
 pub const VARYING_SPEED: f64 = 0.01;
 
+/// Where the analysed speed came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SpeedSource {
+    /// measured from the tacho pulses
+    #[default]
+    Tacho,
+    /// the speed an imported recording declared (`rigsim import --speed-rpm / --speed-from`)
+    Declared,
+    /// estimated from the shaft harmonics of the spectrum, inside the machine's speed range
+    Estimated,
+    /// given on the command line (`--speed-hz`)
+    Given,
+}
+
+impl SpeedSource {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SpeedSource::Tacho => "tacho",
+            SpeedSource::Declared => "declared",
+            SpeedSource::Estimated => "estimated from the spectrum",
+            SpeedSource::Given => "given (--speed-hz)",
+        }
+    }
+}
+
 /// The speed a stretch of tacho pulses measures.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct SpeedReport {
+    pub source: SpeedSource,
     /// mean speed over the stretch (revolutions / time), Hz
     pub mean_hz: f64,
     /// slowest and fastest revolution, Hz
@@ -73,6 +100,7 @@ impl SpeedReport {
             .collect();
         if per_rev.len() < 2 {
             return Some(SpeedReport {
+                source: SpeedSource::Tacho,
                 mean_hz: median,
                 min_hz: median,
                 max_hz: median,
@@ -99,6 +127,7 @@ impl SpeedReport {
             per_rev.len() as f64 * sample_rate_hz / (last - first)
         };
         Some(SpeedReport {
+            source: SpeedSource::Tacho,
             mean_hz: mean,
             min_hz: lo,
             max_hz: hi,
@@ -109,6 +138,79 @@ impl SpeedReport {
             },
         })
     }
+}
+
+impl SpeedReport {
+    /// A constant speed from elsewhere than a tacho: analysed in time.
+    pub fn constant(speed_hz: f64, source: SpeedSource) -> Self {
+        SpeedReport {
+            source,
+            mean_hz: speed_hz,
+            min_hz: speed_hz,
+            max_hz: speed_hz,
+            path: SpeedPath::Stationary,
+        }
+    }
+}
+
+/// Shaft harmonics used by [`estimate_from_spectrum`].
+const HARMONICS: usize = 4;
+
+/// The shaft speed a stretch's spectrum shows, inside `range_hz`: the fundamental whose
+/// first [`HARMONICS`] lines stand highest over their neighbourhoods (a harmonic sum of log
+/// ratios, so one strong line elsewhere cannot win alone). None when no candidate's lines
+/// stand out (their mean is under 3x the local median). The resolution is the record's
+/// (0.1 Hz for 10 s); a mains line at twice a speed near half the mains frequency can pull
+/// the estimate, which is why a declared or measured speed is preferred.
+pub fn estimate_from_spectrum(
+    plans: &mut crate::dsp::Plans,
+    x: &[f64],
+    sample_rate_hz: f64,
+    range_hz: [f64; 2],
+) -> Option<f64> {
+    let n = x.len();
+    if n < 1024 || !(range_hz[0] > 0.0 && range_hz[1] > range_hz[0]) {
+        return None;
+    }
+    let mean = x.iter().sum::<f64>() / n as f64;
+    let w = crate::dsp::window::hann(n);
+    let mut buf: Vec<f64> = x.iter().zip(&w).map(|(v, w)| (v - mean) * w).collect();
+    let fft = plans.real.plan_fft_forward(n);
+    let mut spec = fft.make_output_vec();
+    fft.process(&mut buf, &mut spec).ok()?;
+    let mag: Vec<f64> = spec.iter().map(|c| c.norm()).collect();
+    let df = sample_rate_hz / n as f64;
+    let top = HARMONICS as f64 * range_hz[1] + 25.0 * df;
+    if top >= 0.5 * sample_rate_hz {
+        return None;
+    }
+    let score = |f: f64| -> f64 {
+        let mut sum = 0.0;
+        for h in 1..=HARMONICS {
+            let c = (h as f64 * f / df).round() as usize;
+            let peak = mag[c.saturating_sub(1)..=(c + 1).min(mag.len() - 1)]
+                .iter()
+                .cloned()
+                .fold(0.0, f64::max);
+            let mut around: Vec<f64> = mag[c.saturating_sub(25)..(c + 26).min(mag.len())].to_vec();
+            around.sort_by(f64::total_cmp);
+            let med = around[around.len() / 2];
+            if med > 0.0 && peak > 0.0 {
+                sum += (peak / med).ln();
+            }
+        }
+        sum / HARMONICS as f64
+    };
+    let step = 0.25 * df;
+    let count = ((range_hz[1] - range_hz[0]) / step).ceil() as usize;
+    let (best, s) = (0..=count)
+        .map(|k| range_hz[0] + k as f64 * step)
+        .map(|f| (f, score(f)))
+        .fold(
+            (0.0, f64::NEG_INFINITY),
+            |a, b| if b.1 > a.1 { b } else { a },
+        );
+    (s >= 3.0f64.ln()).then_some(best)
 }
 
 /// A stretch made ready for the analysis: in time at a steady speed, at uniform shaft
@@ -221,6 +323,37 @@ impl SpeedEstimator {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A machine's harmonics at 29.3 Hz under noise, with a mains line at 60 Hz beside
+    /// them: the estimate is within a bin (0.1 Hz at 10 s) of the speed; white noise alone
+    /// has no speed.
+    #[test]
+    fn the_speed_is_estimated_from_the_shaft_harmonics() {
+        use rand::{Rng, SeedableRng};
+        let fs = 12_000.0;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let noise: Vec<f64> = (0..120_000).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let x: Vec<f64> = noise
+            .iter()
+            .enumerate()
+            .map(|(k, n)| {
+                let t = k as f64 / fs;
+                let tau = std::f64::consts::TAU;
+                n + 0.08
+                    * ((tau * 29.3 * t).sin()
+                        + 0.6 * (tau * 58.6 * t).sin()
+                        + 0.4 * (tau * 87.9 * t).sin())
+                    + 0.2 * (tau * 60.0 * t).sin()
+            })
+            .collect();
+        let mut plans = crate::dsp::Plans::new();
+        let f = estimate_from_spectrum(&mut plans, &x, fs, [24.0, 30.5]).unwrap_or(0.0);
+        assert!((f - 29.3).abs() <= 0.1, "{f}");
+        assert_eq!(
+            estimate_from_spectrum(&mut plans, &noise, fs, [24.0, 30.5]),
+            None
+        );
+    }
 
     #[test]
     fn median_spacing_survives_a_missed_pulse() {

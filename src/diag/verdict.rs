@@ -13,6 +13,11 @@ pub enum Verdict {
     InnerLocalized,
     OuterLocalized,
     InnerExtended,
+    /// a rolling element's spall: 2 x BSF in the envelope, modulated at the cage's rate
+    BallLocalized,
+    /// the signal departs clearly from a healthy machine's but matches no fault's
+    /// signature: better said so than a wrong fault's name
+    Abnormal,
     /// a local fault of a gear tooth (a crack or a spall): a once-per-revolution event in
     /// the gear's synchronous average
     GearTooth,
@@ -27,16 +32,18 @@ pub enum FaultClass {
     None,
     Localized,
     Extended,
-    /// nothing can be said (invalid data)
+    /// nothing can be said of its kind (invalid data, or an abnormality without a name)
     Unknown,
 }
 
 impl Verdict {
-    pub const ALL: [Verdict; 6] = [
+    pub const ALL: [Verdict; 8] = [
         Verdict::Good,
         Verdict::InnerLocalized,
         Verdict::OuterLocalized,
         Verdict::InnerExtended,
+        Verdict::BallLocalized,
+        Verdict::Abnormal,
         Verdict::GearTooth,
         Verdict::InvalidData,
     ];
@@ -47,6 +54,8 @@ impl Verdict {
             Verdict::InnerLocalized => "inner-localized",
             Verdict::OuterLocalized => "outer-localized",
             Verdict::InnerExtended => "inner-extended",
+            Verdict::BallLocalized => "ball-localized",
+            Verdict::Abnormal => "abnormal",
             Verdict::GearTooth => "gear-tooth",
             Verdict::InvalidData => "invalid-data",
         }
@@ -66,17 +75,21 @@ impl Verdict {
     pub fn class(self) -> FaultClass {
         match self {
             Verdict::Good => FaultClass::None,
-            Verdict::InnerLocalized | Verdict::OuterLocalized | Verdict::GearTooth => {
-                FaultClass::Localized
-            }
+            Verdict::InnerLocalized
+            | Verdict::OuterLocalized
+            | Verdict::BallLocalized
+            | Verdict::GearTooth => FaultClass::Localized,
             Verdict::InnerExtended => FaultClass::Extended,
-            Verdict::InvalidData => FaultClass::Unknown,
+            Verdict::InvalidData | Verdict::Abnormal => FaultClass::Unknown,
         }
     }
 
-    /// A fault (not good, not invalid data).
+    /// A fault (not good, not invalid data, not an abnormality without a name).
     pub fn is_fault(self) -> bool {
-        !matches!(self, Verdict::Good | Verdict::InvalidData)
+        !matches!(
+            self,
+            Verdict::Good | Verdict::InvalidData | Verdict::Abnormal
+        )
     }
 
     /// A fault of a bearing.
@@ -91,9 +104,10 @@ impl Verdict {
         match self {
             Verdict::Good => 0,
             Verdict::InvalidData => 1,
-            Verdict::InnerExtended => 2,
-            Verdict::InnerLocalized | Verdict::OuterLocalized => 3,
-            Verdict::GearTooth => 4,
+            Verdict::Abnormal => 2,
+            Verdict::InnerExtended => 3,
+            Verdict::InnerLocalized | Verdict::OuterLocalized | Verdict::BallLocalized => 4,
+            Verdict::GearTooth => 5,
         }
     }
 
@@ -102,7 +116,7 @@ impl Verdict {
         use crate::msgs::BearingAlarm;
         match self {
             Verdict::Good => BearingAlarm::OK,
-            Verdict::InvalidData => BearingAlarm::WARN,
+            Verdict::InvalidData | Verdict::Abnormal => BearingAlarm::WARN,
             _ => BearingAlarm::ERROR,
         }
     }

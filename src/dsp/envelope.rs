@@ -45,32 +45,49 @@ pub fn banded_squared_envelope_spectrum(
     lo_hz: f64,
     hi_hz: f64,
 ) -> Vec<f64> {
+    banded_squared_envelope_spectra(plans, x, fs, &[(lo_hz, hi_hz)])
+        .pop()
+        .unwrap_or_default()
+}
+
+/// [`banded_squared_envelope_spectrum`] of several bands of one signal: the forward
+/// transform is shared, each band costs two more.
+pub fn banded_squared_envelope_spectra(
+    plans: &mut Plans,
+    x: &[f64],
+    fs: f64,
+    bands: &[(f64, f64)],
+) -> Vec<Vec<f64>> {
     let n = x.len();
     if n == 0 {
-        return Vec::new();
+        return bands.iter().map(|_| Vec::new()).collect();
     }
     let mut input = x.to_vec();
     let r2c = plans.real.plan_fft_forward(n);
     let mut half = r2c.make_output_vec();
     // lengths from the plan itself: the transform cannot refuse them
     let _ = r2c.process(&mut input, &mut half);
-    let mut buf = vec![Complex::new(0.0, 0.0); n];
-    for (k, h) in half.iter().enumerate() {
-        let f = k as f64 * fs / n as f64;
-        if f < lo_hz || f > hi_hz {
-            continue;
+    let mut out = Vec::with_capacity(bands.len());
+    for &(lo_hz, hi_hz) in bands {
+        let mut buf = vec![Complex::new(0.0, 0.0); n];
+        for (k, h) in half.iter().enumerate() {
+            let f = k as f64 * fs / n as f64;
+            if f < lo_hz || f > hi_hz {
+                continue;
+            }
+            let edge = k == 0 || (n.is_multiple_of(2) && k == n / 2);
+            buf[k] = h * if edge { 1.0 } else { 2.0 } / n as f64;
         }
-        let edge = k == 0 || (n.is_multiple_of(2) && k == n / 2);
-        buf[k] = h * if edge { 1.0 } else { 2.0 } / n as f64;
+        plans.complex.plan_fft_inverse(n).process(&mut buf);
+        let env: Vec<f64> = buf.iter().map(|c| c.norm_sqr()).collect();
+        let m = env.iter().sum::<f64>() / n as f64;
+        let mut centred: Vec<f64> = env.iter().map(|&e| e - m).collect();
+        let r2c = plans.real.plan_fft_forward(n);
+        let mut spec = r2c.make_output_vec();
+        let _ = r2c.process(&mut centred, &mut spec);
+        out.push(spec[..n / 2].iter().map(|c| c.norm() / n as f64).collect());
     }
-    plans.complex.plan_fft_inverse(n).process(&mut buf);
-    let env: Vec<f64> = buf.iter().map(|c| c.norm_sqr()).collect();
-    let m = env.iter().sum::<f64>() / n as f64;
-    let mut centred: Vec<f64> = env.iter().map(|&e| e - m).collect();
-    let r2c = plans.real.plan_fft_forward(n);
-    let mut spec = r2c.make_output_vec();
-    let _ = r2c.process(&mut centred, &mut spec);
-    spec[..n / 2].iter().map(|c| c.norm() / n as f64).collect()
+    out
 }
 
 /// Zero-phase band-pass by FFT masking (brick wall between `lo_hz` and `hi_hz`).

@@ -96,6 +96,68 @@ pub struct RigState {
     pub load_profile_nm: Vec<f64>,
     pub speed_ripple_percent: f64,
     pub speed_ripple_hz: f64,
+    /// the machine description (`rigsim::machine`); empty in bags of earlier versions
+    pub machine_toml: String,
+}
+
+/// `RigState` before `machine_toml`: what bags of earlier versions hold.
+#[derive(Deserialize)]
+struct RigStateWithoutMachine {
+    header: Header,
+    shaft_speed_hz: f64,
+    load_torque_nm: f64,
+    fault_kind: String,
+    fault_bearing: u8,
+    fault_onset_s: f64,
+    fault_size_m: f64,
+    fault_depth_m: f64,
+    fault_roughness_rms_m: f64,
+    fault_growth_per_s: f64,
+    seed: u64,
+    config_toml: String,
+    valid_from_sample_index: u64,
+    cause: String,
+    speed_profile_t_s: Vec<f64>,
+    speed_profile_hz: Vec<f64>,
+    load_profile_t_s: Vec<f64>,
+    load_profile_nm: Vec<f64>,
+    speed_ripple_percent: f64,
+    speed_ripple_hz: f64,
+}
+
+impl RigState {
+    /// Decodes a state message, also one recorded before `machine_toml` existed (then
+    /// empty: the diagnosis falls back on `config_toml`).
+    pub fn from_cdr_any(data: &[u8]) -> Result<RigState, CdrError> {
+        from_cdr::<RigState>(data).or_else(|e| {
+            let Ok(o) = decode_as::<RigStateWithoutMachine>(data, Self::TYPE_NAME) else {
+                return Err(e);
+            };
+            Ok(RigState {
+                header: o.header,
+                shaft_speed_hz: o.shaft_speed_hz,
+                load_torque_nm: o.load_torque_nm,
+                fault_kind: o.fault_kind,
+                fault_bearing: o.fault_bearing,
+                fault_onset_s: o.fault_onset_s,
+                fault_size_m: o.fault_size_m,
+                fault_depth_m: o.fault_depth_m,
+                fault_roughness_rms_m: o.fault_roughness_rms_m,
+                fault_growth_per_s: o.fault_growth_per_s,
+                seed: o.seed,
+                config_toml: o.config_toml,
+                valid_from_sample_index: o.valid_from_sample_index,
+                cause: o.cause,
+                speed_profile_t_s: o.speed_profile_t_s,
+                speed_profile_hz: o.speed_profile_hz,
+                load_profile_t_s: o.load_profile_t_s,
+                load_profile_nm: o.load_profile_nm,
+                speed_ripple_percent: o.speed_ripple_percent,
+                speed_ripple_hz: o.speed_ripple_hz,
+                machine_toml: String::new(),
+            })
+        })
+    }
 }
 
 /// rigsim_msgs/SpectralSlice
@@ -252,6 +314,10 @@ pub fn to_cdr<T: Serialize>(msg: &T) -> Result<Vec<u8>, CdrError> {
 
 /// Decodes a CDR payload with its encapsulation header.
 pub fn from_cdr<T: RosMessage>(data: &[u8]) -> Result<T, CdrError> {
+    decode_as::<T>(data, T::TYPE_NAME)
+}
+
+fn decode_as<T: DeserializeOwned>(data: &[u8], type_name: &str) -> Result<T, CdrError> {
     if data.len() < 4 {
         return Err(CdrError::TooShort { len: data.len() });
     }
@@ -262,7 +328,7 @@ pub fn from_cdr<T: RosMessage>(data: &[u8]) -> Result<T, CdrError> {
     cdr_encoding::from_bytes::<T, LittleEndian>(&data[4..])
         .map(|(m, _)| m)
         .map_err(|e| CdrError::Decode {
-            type_name: T::TYPE_NAME.to_string(),
+            type_name: type_name.to_string(),
             message: e.to_string(),
         })
 }

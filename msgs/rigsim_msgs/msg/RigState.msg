@@ -20,3 +20,4 @@ float64[] load_profile_t_s      # the load set point likewise
 float64[] load_profile_nm       # empty for the constant load_torque_nm
 float64 speed_ripple_percent    # sinusoidal ripple on the speed, percent of the speed
 float64 speed_ripple_hz         # its frequency
+string machine_toml             # the machine as the diagnosis sees it: shafts, bearings, gears, sensors (rigsim's machine description)
