@@ -29,24 +29,29 @@ channel_contains = ["acc"]
 const FS: f64 = 12_000.0;
 const SHAFT_HZ: f64 = 25.0;
 
-/// 8 s of an outer-race spall: impacts at BPFO ringing a 3 kHz resonance (damping ratio
-/// 0.05), 1 % jitter of their spacing as a slipping ball's, in Gaussian-like noise; and a
-/// tacho square wave at the shaft speed.
+/// 8 s of the outer spall at 12 kHz (see [`outer_spall_at`]).
 fn outer_spall() -> (Vec<f64>, Vec<f64>) {
+    outer_spall_at(FS)
+}
+
+/// 8 s of an outer-race spall at `fs`: impacts at BPFO ringing a 3 kHz resonance (damping
+/// ratio 0.05), 1 % jitter of their spacing as a slipping ball's, in Gaussian-like noise;
+/// and a tacho square wave at the shaft speed.
+fn outer_spall_at(fs: f64) -> (Vec<f64>, Vec<f64>) {
     use rand::{Rng, SeedableRng};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
-    let n = (8.0 * FS) as usize;
+    let n = (8.0 * fs) as usize;
     let mut x: Vec<f64> = (0..n)
         .map(|_| (0..4).map(|_| rng.random_range(-0.05..0.05)).sum())
         .collect();
     let bpfo = 3.5848 * SHAFT_HZ;
     let (f0, zeta) = (3_000.0, 0.05);
     let mut t = 0.01;
-    while t < n as f64 / FS {
-        let k0 = (t * FS) as usize;
-        let end = (k0 + 200).min(n);
+    while t < n as f64 / fs {
+        let k0 = (t * fs) as usize;
+        let end = (k0 + (fs / 60.0) as usize).min(n);
         for (k, v) in x.iter_mut().enumerate().take(end).skip(k0) {
-            let tau = k as f64 / FS - t;
+            let tau = k as f64 / fs - t;
             if tau >= 0.0 {
                 *v += (-zeta * TAU * f0 * tau).exp() * (TAU * f0 * tau).sin();
             }
@@ -55,7 +60,7 @@ fn outer_spall() -> (Vec<f64>, Vec<f64>) {
     }
     let tacho = (0..n)
         .map(|k| {
-            if (k as f64 / FS * SHAFT_HZ).fract() < 0.5 {
+            if (k as f64 / fs * SHAFT_HZ).fract() < 0.5 {
                 5.0
             } else {
                 0.0
@@ -366,6 +371,42 @@ fn bad_recordings_are_refused_with_the_problem_named_and_nothing_written() {
         .unwrap_or_else(|e| panic!("{e}"));
     let e = run(&csv, with(&["--channel", "acc_de"]));
     assert!(e.contains("balls"), "{e}");
+}
+
+/// A 96 kHz recording through NumPy: the band choice and the indicators hold at the top
+/// of the 10-100 kHz range, and the sensor is mapped by the machine's `channel_contains`.
+#[test]
+fn a_96_khz_npy_recording_is_diagnosed() {
+    let c = case("npy96");
+    let fs = 96_000.0;
+    let (x, _) = outer_spall_at(fs);
+    let npy = c.root.join("acc_de.npy");
+    {
+        use npyz::WriterBuilder;
+        let f = std::fs::File::create(&npy).unwrap_or_else(|e| panic!("{e}"));
+        let mut w = npyz::WriteOptions::<f64>::new()
+            .default_dtype()
+            .writer(std::io::BufWriter::new(f))
+            .begin_1d()
+            .unwrap_or_else(|e| panic!("{e}"));
+        w.extend(x.iter().copied())
+            .unwrap_or_else(|e| panic!("{e}"));
+        w.finish().unwrap_or_else(|e| panic!("{e}"));
+    }
+    let bag = c.root.join("b.mcap");
+    run_ok(import_cmd(&c, &npy, &bag).args([
+        "--channel",
+        "acc_de",
+        "--sample-rate-hz",
+        "96000",
+        "--speed-rpm",
+        "1500",
+    ]));
+    let out = c.root.join("d");
+    run_ok(rigsim().arg("diagnose").arg(&bag).arg("--out").arg(&out));
+    let s = summary(&out);
+    assert_eq!(s["verdict"], "outer-localized", "{}", s["reason"]);
+    assert_eq!(s["sample_rate_hz"], 96_000.0);
 }
 
 /// `replay` drives the live `diag` with an imported bag: without a tacho the node takes

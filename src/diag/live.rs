@@ -443,6 +443,11 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
     }
 
     fn analyse(&mut self, w: Window, shaft: f64) -> Result<Outputs, DspError> {
+        let speed_source = if self.speed.shaft_speed_hz().is_some() {
+            "tacho"
+        } else {
+            "declared speed"
+        };
         let fs = w.sample_rate_hz;
         let t_end = w.end_s();
         if let Some(p) = super::quality::assess(&w.samples, w.first_sample_index, fs) {
@@ -582,9 +587,17 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
             ),
             kv("ses_ratio_bpfi", format!("{:.2}", ind.ses_ratio_bpfi)),
             kv("ses_ratio_bpfo", format!("{:.2}", ind.ses_ratio_bpfo)),
+            kv("ses_ratio_2bsf", format!("{:.2}", ind.ses_ratio_2bsf)),
             kv("coherence_ratio", format!("{:.2}", ind.coherence_ratio)),
+            kv(
+                "confidence",
+                super::confidence(a.verdict, ind, self.analyzer.thresholds())
+                    .level
+                    .into(),
+            ),
             kv("window_s", format!("{:.2}", window_len as f64 / fs)),
             kv("shaft_speed_hz", format!("{shaft:.3}")),
+            kv("speed_source", speed_source.into()),
             kv(
                 "speed_path",
                 if angle { "angle-domain" } else { "stationary" }.into(),
@@ -602,6 +615,8 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
                     .join("; ")
             };
             values.push(kv("gear_check", check));
+        } else if self.machine.gears().is_none() {
+            values.push(kv("gear_check", "the machine has no gears".into()));
         }
         if let Some(c) = &cmp {
             for (k, v) in [
@@ -625,7 +640,7 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
             values,
         );
         alarm.message = format!(
-            "{}; shaft {shaft:.2} Hz from the tacho, {} path",
+            "{}; shaft {shaft:.2} Hz from the {speed_source}, {} path",
             alarm.message,
             if angle { "angle-domain" } else { "stationary" }
         );

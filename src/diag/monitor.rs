@@ -124,8 +124,9 @@ impl Monitor {
             ),
             super::FaultClass::Localized => (i.ses_ratio_bpfi.max(i.ses_ratio_bpfo), th.ses_ratio),
             super::FaultClass::Extended => (i.coherence_ratio, th.coherence_ratio),
-            // not reached: invalid data is never analysed
-            super::FaultClass::Unknown => (0.0, th.coherence_ratio),
+            // an abnormality: how far the residual's shaft-rate cyclostationarity stands
+            // on the scale that makes one (invalid data is never analysed)
+            super::FaultClass::Unknown => (i.coherence_ratio, th.abnormal_coherence_ratio),
             // the closest any bearing fault came to its rule, on the extended scale: a
             // localized one needs a line and impulses together, so it comes as close as
             // the weaker of the two (a good rig's envelope in a gear-dominated band can

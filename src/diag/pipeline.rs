@@ -75,6 +75,9 @@ pub struct Summary {
     pub machine: String,
     /// the bearing the first sensor is read for
     pub bearing: String,
+    /// the machine's gear pair; null for a machine without gears, which gets no gear
+    /// checks (its gears are not passed as good: it has none)
+    pub gears: Option<super::GearTeeth>,
     /// the fault the recording says it holds (simulated runs), for checking
     pub recorded_fault: Option<String>,
     /// the rate of the analysed samples: the recording's, or on the angle-domain path the
@@ -109,6 +112,9 @@ impl Summary {
             self.machine,
             self.bearing
         );
+        if self.gears.is_none() {
+            s += "gears: none on this machine, so no gear checks\n";
+        }
         for f in &self.findings {
             s += &format!(
                 "finding: {} {} (sensor {})\n",
@@ -513,6 +519,7 @@ pub fn diagnose_with(
         sensors,
         baseline: baseline.map(|p| p.display().to_string()),
         machine: machine.machine.name.clone(),
+        gears: machine.machine.gears(),
         bearing: machine
             .machine
             .bearings
