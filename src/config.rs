@@ -53,6 +53,9 @@ pub enum FaultKind {
     OuterLocalized,
     /// a rough cavity over part of the inner race
     InnerExtended,
+    /// a spall on one rolling element (ball 0 of `fault.bearing`): it strikes the outer and
+    /// the inner race in turn, once each per revolution of the ball
+    BallLocalized,
     /// a crack at the root of one tooth (`fault.gear`, `fault.tooth`): the tooth pair's
     /// stiffness drops while that tooth is in mesh
     ToothCrack,
@@ -69,6 +72,7 @@ impl FaultKind {
             FaultKind::InnerLocalized => "inner-localized",
             FaultKind::OuterLocalized => "outer-localized",
             FaultKind::InnerExtended => "inner-extended",
+            FaultKind::BallLocalized => "ball-localized",
             FaultKind::ToothCrack => "tooth-crack",
             FaultKind::ToothSpall => "tooth-spall",
         }
@@ -498,6 +502,10 @@ pub struct RigConfig {
     /// The run's timeline: `[[event]]` tables, each setting changeable keys at a time.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub event: Vec<EventSection>,
+    /// The machine's own vibration at every sensor (absent: none; see
+    /// [`crate::background`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub background: Option<crate::background::BackgroundSection>,
 }
 
 /// A timeline event: at `at_s` (simulated time, s) the keys of `set` take new values.
@@ -810,6 +818,13 @@ impl RigConfig {
         v.range("daq.snr_db", q.snr_db, -40.0, 200.0);
         // 1e6 m/s^2 is 100 000 g, beyond any accelerometer's range
         v.range("daq.noise_rms_m_s2", q.noise_rms_m_s2, 0.0, 1e6);
+        if let Some((key, value, rule)) = self
+            .background
+            .as_ref()
+            .and_then(|b| b.problem(q.sample_rate_hz))
+        {
+            v.fail(&key, value, &rule);
+        }
         v.range("daq.warmup_s", q.warmup_s, 0.0, 60.0);
         // the SNR is set against the signal power of the warm-up's last revolution
         let start_hz = self
@@ -1182,6 +1197,8 @@ impl RigConfig {
         // A spall wider than the race circumference (of the race it sits on) is impossible.
         let race_d = match f.kind {
             FaultKind::OuterLocalized => b.pitch_diameter_m + b.ball_diameter_m,
+            // a ball's spall lies on the ball: at most a third of its circumference
+            FaultKind::BallLocalized => b.ball_diameter_m / 3.0,
             _ => b.pitch_diameter_m - b.ball_diameter_m,
         };
         if !(f.spall_width_m > 0.0 && f.spall_width_m < race_d) {
@@ -1189,7 +1206,7 @@ impl RigConfig {
                 &field("spall_width_m"),
                 f.spall_width_m,
                 &format!(
-                    "must be in (0, {race_d:.4e}) m: a localized spall cannot be wider than the race"
+                    "must be in (0, {race_d:.4e}) m: a localized spall cannot be wider than the race (a ball's: a third of the ball's diameter)"
                 ),
             );
         }

@@ -7,6 +7,9 @@ use crate::config::RigConfig;
 use crate::dsp::filter::{Decimator, kaiser_lowpass};
 use crate::dsp::noise::PinkNoise;
 use crate::rig::streams::STREAM_NOISE;
+
+/// Mixed into a channel's noise stream for its background (a stream of its own).
+const STREAM_BACKGROUND: u64 = 1 << 40;
 use crate::rig::{Model, Outputs, Rig, RigError};
 use crate::timeline::{Cause, Change};
 use rand::SeedableRng;
@@ -90,6 +93,8 @@ struct Channel {
     ready: VecDeque<(i64, f64)>,
     noise: PinkNoise,
     noise_rms: f64,
+    /// the machine's own vibration, added with the noise
+    background: Option<crate::background::Background>,
     /// mean-square signal of the warm-up revolution, (m/s^2)^2
     signal_power: f64,
 }
@@ -163,6 +168,11 @@ impl Daq {
                         .as_ref()
                         .map(|t| Decimator::new(t.clone(), substeps, -warm_steps + 1)),
                     ready: VecDeque::new(),
+                    background: cfg.background.as_ref().map(|b| {
+                        let mut r = ChaCha8Rng::seed_from_u64(cfg.seed);
+                        r.set_stream(noise_stream(k, &s.name) ^ STREAM_BACKGROUND);
+                        crate::background::Background::new(b, fs, cfg.rig.shaft_speed_hz, r)
+                    }),
                     noise: PinkNoise::new(fs, 5.0, rng),
                     noise_rms: 0.0,
                     signal_power: 0.0,
@@ -371,8 +381,9 @@ impl Daq {
                     // `accel_and_tacho_share_sample_zero_for_every_substep_count`)
                     debug_assert_eq!(m as u64, first + produced as u64);
                     o.clean.push(y as f32);
+                    let machine = ch.background.as_mut().map_or(0.0, |b| b.next_sample());
                     o.samples
-                        .push((y + ch.noise_rms * ch.noise.next_sample()) as f32);
+                        .push((y + machine + ch.noise_rms * ch.noise.next_sample()) as f32);
                 }
             }
             produced += 1;

@@ -32,7 +32,9 @@
 //! assert_eq!(a.verdict, diag::Verdict::Good);
 //! ```
 
+pub mod background;
 pub mod bag;
+pub mod calibration;
 pub mod config;
 pub mod daq;
 pub mod dataset;

@@ -29,7 +29,9 @@ pub fn min_samples(fs: f64) -> usize {
     DrsParams::for_rate(fs).min_len().max((2.0 * fs) as usize)
 }
 
-fn ses_ratio(ses: &[f64], df: f64, f: f64, tol_frac: f64) -> f64 {
+/// The squared envelope spectrum's peak within `tol_frac` of `f` over its median up to
+/// 500 Hz.
+pub(crate) fn ses_ratio(ses: &[f64], df: f64, f: f64, tol_frac: f64) -> f64 {
     let tol = (f * tol_frac).max(2.0 * df);
     let lo = ((f - tol) / df).floor().max(1.0) as usize;
     let hi = (((f + tol) / df).ceil() as usize).min(ses.len() - 1);

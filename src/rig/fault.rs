@@ -63,10 +63,28 @@ const STEP_CELL_POINTS: usize = 8;
 /// Fraction of a cell over which the stepped floor passes to the next cell's height.
 const STEP_EDGE_FRACTION: f64 = 0.1;
 
+/// A spall on one ball. The ball spins in the cage at (D/d)(1 + (d/D) cos a) times its
+/// angular travel round the bearing, so its spall meets the outer race and, half a turn
+/// later, the inner race once per revolution of the ball each: 2 x BSF impacts, whose
+/// strength the ball's place in the load zone sets (the cage carries it round at FTF).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BallSpall {
+    /// which ball (index into the bearing's balls)
+    pub ball: usize,
+    /// Length along the ball's circumference at onset.
+    pub width_m: f64,
+    pub depth_m: f64,
+    pub edge_fraction: f64,
+    pub exit_edge_fraction: f64,
+    /// The spall's spin angle at a ball angle of 0: 0 faces the outer race.
+    pub position_rad: f64,
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub enum FaultShape {
     Localized(LocalizedSpall),
     Extended(ExtendedFault),
+    Ball(BallSpall),
 }
 
 /// A fault with its time history: good before `onset_s`, size growing linearly after it.
@@ -91,6 +109,8 @@ pub struct FaultNow {
     edge_hi: f64,
     /// Shaft angle (the inner-race coordinate offset).
     shaft_rad: f64,
+    /// a ball spall: its spin angle per radian of the ball's travel round the bearing
+    spin_per_rad: f64,
 }
 
 /// `x.floor() as i64`, without the library's `floor`, which the baseline x86-64 target
@@ -218,6 +238,25 @@ impl BearingFault {
                     edge_lo: lo,
                     edge_hi: hi,
                     shaft_rad,
+                    spin_per_rad: 0.0,
+                }
+            }
+            FaultShape::Ball(s) => {
+                let width = s.width_m * g;
+                // the spall's sag against the race is the ball's own over the spall's chord
+                let depth = s
+                    .depth_m
+                    .min(ball_drop_depth_m(geom.ball_diameter_m, width));
+                FaultNow {
+                    active,
+                    start_rad: s.position_rad,
+                    extent_rad: chord_angle_rad(width, 0.5 * geom.ball_diameter_m),
+                    max_depth_m: depth,
+                    edge_lo: s.edge_fraction,
+                    edge_hi: s.exit_edge_fraction,
+                    shaft_rad,
+                    spin_per_rad: geom.pitch_diameter_m / geom.ball_diameter_m
+                        * (1.0 + geom.ratio()),
                 }
             }
             FaultShape::Extended(e) => FaultNow {
@@ -228,30 +267,64 @@ impl BearingFault {
                 edge_lo: e.bucket_edge_fraction,
                 edge_hi: e.bucket_edge_fraction,
                 shaft_rad,
+                spin_per_rad: 0.0,
             },
         }
     }
 
-    /// Whether this is a localized spall (not an extended cavity).
+    /// Whether this is a localized spall, on a race or a ball (not an extended cavity).
     pub fn is_localized(&self) -> bool {
-        matches!(self.shape, FaultShape::Localized(_))
+        matches!(self.shape, FaultShape::Localized(_) | FaultShape::Ball(_))
     }
 
-    /// Whether a ball at angle `phi` (pedestal frame) is on a localized spall or within
+    /// A ball spall's angle past its leading edge against the outer race (the first) and
+    /// the inner race, for ball `ball` at angle `phi`; None for another ball or fault.
+    fn ball_phases(&self, now: &FaultNow, ball: usize, phi: f64) -> Option<[f64; 2]> {
+        let FaultShape::Ball(s) = &self.shape else {
+            return None;
+        };
+        if ball != s.ball {
+            return None;
+        }
+        let psi = now.spin_per_rad * phi - now.start_rad;
+        Some([wrap_2pi(psi), wrap_2pi(psi - PI)])
+    }
+
+    /// Whether ball `ball` at angle `phi` (pedestal frame) is on a localized spall or within
     /// `margin_rad` of it, where its contact can change within a step faster than the
     /// step's end shows (an extended fault's slow cavity never counts).
-    pub fn near_spall(&self, now: &FaultNow, phi: f64, margin_rad: f64) -> bool {
+    pub fn near_spall(&self, now: &FaultNow, ball: usize, phi: f64, margin_rad: f64) -> bool {
         if !now.active || !self.is_localized() {
             return false;
+        }
+        if let FaultShape::Ball(_) = &self.shape {
+            // a ball's spin sweeps its spall past the race (D/d)(1+r) times as fast
+            let m = margin_rad * now.spin_per_rad;
+            return self.ball_phases(now, ball, phi).is_some_and(|ph| {
+                ph.iter()
+                    .any(|&p| wrap_2pi(p + m) < now.extent_rad + 2.0 * m)
+            });
         }
         wrap_2pi(phi - now.start_rad + margin_rad) < now.extent_rad + 2.0 * margin_rad
     }
 
-    /// Depth C_d seen by a ball at pedestal-frame angle `phi` (>= 0, metres).
+    /// Depth C_d seen by ball `ball` at pedestal-frame angle `phi` (>= 0, metres).
     #[inline]
-    pub fn depth(&self, now: &FaultNow, phi: f64) -> f64 {
+    pub fn depth(&self, now: &FaultNow, ball: usize, phi: f64) -> f64 {
         if !now.active {
             return 0.0;
+        }
+        if let FaultShape::Ball(_) = &self.shape {
+            let Some(ph) = self.ball_phases(now, ball, phi) else {
+                return 0.0;
+            };
+            return ph
+                .iter()
+                .filter(|&&p| p < now.extent_rad)
+                .map(|&p| {
+                    now.max_depth_m * ramp_profile(p / now.extent_rad, now.edge_lo, now.edge_hi)
+                })
+                .fold(0.0, f64::max);
         }
         let d = wrap_2pi(phi - now.start_rad);
         if d >= now.extent_rad {
@@ -260,7 +333,7 @@ impl BearingFault {
         let u = d / now.extent_rad;
         let shape = ramp_profile(u, now.edge_lo, now.edge_hi);
         match &self.shape {
-            FaultShape::Localized(_) => now.max_depth_m * shape,
+            FaultShape::Localized(_) | FaultShape::Ball(_) => now.max_depth_m * shape,
             FaultShape::Extended(e) => {
                 // roughness is fixed to the race: look it up at the race coordinate
                 let n = e.roughness_m.len();
@@ -323,13 +396,15 @@ impl FaultSize {
                 depth_m: 0.0,
                 roughness_rms_m: 0.0,
             },
-            FaultKind::InnerLocalized | FaultKind::OuterLocalized => FaultSize {
-                size_m: f.spall_width_m,
-                depth_m: f
-                    .spall_depth_m
-                    .min(ball_drop_depth_m(geom.ball_diameter_m, f.spall_width_m)),
-                roughness_rms_m: 0.0,
-            },
+            FaultKind::InnerLocalized | FaultKind::OuterLocalized | FaultKind::BallLocalized => {
+                FaultSize {
+                    size_m: f.spall_width_m,
+                    depth_m: f
+                        .spall_depth_m
+                        .min(ball_drop_depth_m(geom.ball_diameter_m, f.spall_width_m)),
+                    roughness_rms_m: 0.0,
+                }
+            }
             FaultKind::InnerExtended => FaultSize {
                 size_m: f.extent_deg.to_radians() * geom.inner_race_radius_m(),
                 depth_m: f.bucket_depth_m,
@@ -360,6 +435,14 @@ impl BearingFault {
                     position_rad: f.position_deg.to_radians(),
                 })
             }
+            FaultKind::BallLocalized => FaultShape::Ball(BallSpall {
+                ball: 0,
+                width_m: f.spall_width_m,
+                depth_m: f.spall_depth_m,
+                edge_fraction: f.edge_fraction,
+                exit_edge_fraction: f.exit_edge_fraction,
+                position_rad: f.position_deg.to_radians(),
+            }),
             FaultKind::InnerExtended => {
                 let mut rng = ChaCha8Rng::seed_from_u64(seed);
                 rng.set_stream(STREAM_ROUGHNESS);
@@ -450,6 +533,74 @@ impl ExtendedFault {
 mod tests {
     use super::*;
 
+    /// A ball's spall meets the outer race, then the inner, once each per revolution of
+    /// the ball: as the ball travels at the cage's speed, the entries alternate between the
+    /// races and are 1 / (2 BSF) apart (the SKF 6205: BSF = 2.3568 x shaft). No other ball
+    /// sees it.
+    #[test]
+    fn a_ball_spall_strikes_each_race_once_per_ball_revolution() {
+        let g = BearingGeometry {
+            balls: 9,
+            ball_diameter_m: 7.94e-3,
+            pitch_diameter_m: 39.04e-3,
+            contact_angle_rad: 0.0,
+        };
+        let f = BearingFault {
+            shape: FaultShape::Ball(BallSpall {
+                ball: 0,
+                width_m: 0.5e-3,
+                depth_m: 1e-3,
+                edge_fraction: 0.2,
+                exit_edge_fraction: 0.03,
+                position_rad: 0.3,
+            }),
+            onset_s: 0.0,
+            growth_per_s: 0.0,
+        };
+        let shaft_hz = 30.0;
+        let cage_rad_s = g.cage_speed_rad_s(2.0 * PI * shaft_hz);
+        let bsf_hz = g.orders().bsf * shaft_hz;
+        let dt = 1e-7;
+        let mut entries: Vec<(f64, bool)> = Vec::new();
+        let mut was = false;
+        let now = f.at(&g, 0.0, 0.0);
+        for k in 0..(0.4 / dt) as usize {
+            let t = k as f64 * dt;
+            let phi = cage_rad_s * t;
+            let on = f.depth(&now, 0, phi) > 0.0;
+            if on && !was {
+                // which race: the spall faces the outer race in the first half-turn
+                let psi = wrap_2pi(now.spin_per_rad * phi - 0.3);
+                entries.push((t, psi < PI));
+            }
+            was = on;
+            assert_eq!(f.depth(&now, 1, phi), 0.0, "ball 1 has no spall");
+        }
+        // 2 x BSF = 141 Hz: 56 entries in 0.4 s
+        assert!(entries.len() >= 55, "{}", entries.len());
+        for w in entries.windows(2) {
+            let gap = w[1].0 - w[0].0;
+            // the step of the scan is the only error: 1e-7 s in 7 ms
+            assert!(
+                (gap - 0.5 / bsf_hz).abs() < 2.0 * dt,
+                "{gap} against {}",
+                0.5 / bsf_hz
+            );
+            assert_ne!(w[0].1, w[1].1, "the races alternate");
+        }
+        // the depth is the ball's own sag over the spall's chord, as for a race spall
+        let deepest = (0..10_000)
+            .map(|k| {
+                f.depth(
+                    &now,
+                    0,
+                    (0.3 + k as f64 * 1e-4 * now.extent_rad) / now.spin_per_rad,
+                )
+            })
+            .fold(0.0, f64::max);
+        assert!((deepest - ball_drop_depth_m(g.ball_diameter_m, 0.5e-3)).abs() < 1e-9);
+    }
+
     #[test]
     fn floor_i64_is_the_library_floor_cast() {
         let mut xs = vec![
@@ -531,19 +682,20 @@ mod tests {
         };
         let now = f.at(&g, 0.0, 0.0);
         let ext = chord_angle_rad(0.8e-3, g.outer_race_radius_m());
-        assert_eq!(f.depth(&now, 1.0 - 1e-6), 0.0);
-        assert!(f.depth(&now, 1.0 + 0.01 * ext) < 0.05 * 22.4e-6);
+        assert_eq!(f.depth(&now, 0, 1.0 - 1e-6), 0.0);
+        assert!(f.depth(&now, 0, 1.0 + 0.01 * ext) < 0.05 * 22.4e-6);
         assert!(
-            (f.depth(&now, 1.0 + 0.5 * ext) - ball_drop_depth_m(g.ball_diameter_m, 0.8e-3)).abs()
+            (f.depth(&now, 0, 1.0 + 0.5 * ext) - ball_drop_depth_m(g.ball_diameter_m, 0.8e-3))
+                .abs()
                 < 1e-12
         );
-        assert_eq!(f.depth(&now, 1.0 + 1.01 * ext), 0.0);
+        assert_eq!(f.depth(&now, 0, 1.0 + 1.01 * ext), 0.0);
         // before onset nothing
         let late = BearingFault {
             onset_s: 1.0,
             ..f.clone()
         };
-        assert_eq!(late.depth(&late.at(&g, 0.5, 0.0), 1.0 + 0.5 * ext), 0.0);
+        assert_eq!(late.depth(&late.at(&g, 0.5, 0.0), 0, 1.0 + 0.5 * ext), 0.0);
     }
 
     #[test]
@@ -563,8 +715,8 @@ mod tests {
         };
         let ext = chord_angle_rad(0.8e-3, g.inner_race_radius_m());
         let now = f.at(&g, 0.0, 2.0);
-        assert!(f.depth(&now, 2.0 + 0.5 * ext) > 0.0);
-        assert_eq!(f.depth(&now, 0.5 * ext), 0.0);
+        assert!(f.depth(&now, 0, 2.0 + 0.5 * ext) > 0.0);
+        assert_eq!(f.depth(&now, 0, 0.5 * ext), 0.0);
     }
 
     #[test]
@@ -649,8 +801,8 @@ mod tests {
             let phi = PI * (0.9 + 0.001 * k as f64);
             let x = phi / (2.0 * PI) * n as f64;
             let want = 40e-6 + smooth_at(x) + 0.25 * (stepped_roughness(&r, x) - smooth_at(x));
-            assert!((fx.depth(&nx, phi) - want.max(0.0)).abs() < 1e-15);
-            assert!((fs.depth(&ns, phi) - (40e-6 + smooth_at(x)).max(0.0)).abs() < 1e-15);
+            assert!((fx.depth(&nx, 0, phi) - want.max(0.0)).abs() < 1e-15);
+            assert!((fs.depth(&ns, 0, phi) - (40e-6 + smooth_at(x)).max(0.0)).abs() < 1e-15);
         }
     }
 }

@@ -1092,8 +1092,12 @@ fn mean_contact_stiffness(
                     depth.fill(0.0);
                     for f in &faults {
                         let now = f.at(&b.geometry, f.onset_s.max(t0), shaft);
-                        for (d, &phi) in depth.iter_mut().zip(&balls.phi[first..first + z]) {
-                            *d = d.max(f.depth(&now, phi));
+                        for (j, (d, &phi)) in depth
+                            .iter_mut()
+                            .zip(&balls.phi[first..first + z])
+                            .enumerate()
+                        {
+                            *d = d.max(f.depth(&now, j, phi));
                         }
                     }
                     // where the shaft sits when the faulty race carries it (sunk into a

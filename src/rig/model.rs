@@ -747,7 +747,9 @@ impl Model {
                 .filter(|(fb, _)| *fb == bi)
                 .any(|(_, f)| {
                     let now = f.at(&b.geometry, t, shaft);
-                    phi.iter().any(|&p| f.near_spall(&now, p, margin_rad))
+                    phi.iter()
+                        .enumerate()
+                        .any(|(j, &p)| f.near_spall(&now, j, p, margin_rad))
                 })
         })
     }
@@ -826,12 +828,12 @@ impl Model {
                     let mut depth = [0.0f64; 64];
                     for (j, d) in depth[..z].iter_mut().enumerate() {
                         let phi = balls.phi[idx + j];
-                        *d = fault.depth(now, phi);
+                        *d = fault.depth(now, j, phi);
                         if let Some((f2, n2)) = &second {
-                            *d = d.max(f2.depth(n2, phi));
+                            *d = d.max(f2.depth(n2, j, phi));
                         }
                         for (f, n) in &more {
-                            *d = d.max(f.depth(n, phi));
+                            *d = d.max(f.depth(n, j, phi));
                         }
                     }
                     self.kernels.contacts(&contacts, cs, sn, &depth[..z])
