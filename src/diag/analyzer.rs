@@ -6,7 +6,7 @@ use super::{
     LocalFinding, MaskedGear, Signal, Thresholds, Verdict,
 };
 use crate::dsp::drs::{DrsParams, drs};
-use crate::dsp::envelope::banded_squared_envelope_spectra;
+use crate::dsp::envelope::{banded_squared_envelope_spectra, banded_squared_envelope_spectrum};
 use crate::dsp::fast_len;
 use crate::dsp::gear_metrics::{ForeignLines, gear_indicators};
 use crate::dsp::kurtogram::{Band, kurtogram};
@@ -225,10 +225,8 @@ fn analyse(plans: &mut Plans, sig: &Signal, th: &Thresholds) -> Result<Analysis,
     let mut bands = envelope_bands(&kg, top, orders.bpfi);
     bands.push(wide);
     let ranges: Vec<(f64, f64)> = bands.iter().map(|b| (b.f_low_hz, b.f_high_hz)).collect();
-    let spectra = banded_squared_envelope_spectra(plans, res, fs, &ranges);
-    let df = fs / res.len() as f64;
     let tol = 0.015; // slip smears the lines by 1-2 %
-    let lines = |ses: &[f64]| {
+    let lines = |ses: &[f64], df: f64| {
         let r = |f: f64| ses_ratio(ses, df, f, tol);
         EnvelopeLines {
             bpfi: r(orders.bpfi),
@@ -241,16 +239,29 @@ fn analyse(plans: &mut Plans, sig: &Signal, th: &Thresholds) -> Result<Analysis,
             shaft: ses_ratio(ses, df, shaft, 0.005),
         }
     };
-    let (k_best, best_lines) = spectra.iter().map(|s| lines(s)).enumerate().fold(
-        (0, None::<EnvelopeLines>),
-        |(kb, b), (k, l)| match b {
-            Some(b) if b.strongest() >= l.strongest() => (kb, Some(b)),
-            _ => (k, Some(l)),
-        },
-    );
+    // the bands are ranked on the stretch's last power-of-two samples, at most 2^17 (2.7 s
+    // at 48 kHz: 0.37 Hz bins, a fifth of the 1.5 % a line is looked for in at 10 Hz), and
+    // only the band kept is read on the whole stretch
+    let k_best = if bands.len() > 1 {
+        let pow2 = (1usize << res.len().ilog2()).min(1 << 17);
+        let tail = &res[res.len() - pow2..];
+        let df_tail = fs / pow2 as f64;
+        banded_squared_envelope_spectra(plans, tail, fs, &ranges)
+            .iter()
+            .map(|s| lines(s, df_tail).strongest())
+            .enumerate()
+            .fold(
+                (0, f64::NEG_INFINITY),
+                |b, (k, v)| if v > b.1 { (k, v) } else { b },
+            )
+            .0
+    } else {
+        0
+    };
     let band = bands[k_best];
-    let l = best_lines.unwrap_or_default();
-    let ses = spectra.into_iter().nth(k_best).unwrap_or_default();
+    let ses = banded_squared_envelope_spectrum(plans, res, fs, band.f_low_hz, band.f_high_hz);
+    let df = fs / res.len() as f64;
+    let l = lines(&ses, df);
     let lk = local_kurtosis(res, (0.01 * fs) as usize);
     let ind = Indicators {
         residual_local_kurtosis: lk,

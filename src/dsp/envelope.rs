@@ -68,8 +68,12 @@ pub fn banded_squared_envelope_spectra(
     // lengths from the plan itself: the transform cannot refuse them
     let _ = r2c.process(&mut input, &mut half);
     let mut out = Vec::with_capacity(bands.len());
+    let mut buf = vec![Complex::new(0.0, 0.0); n];
+    let mut centred = vec![0.0; n];
+    let r2c = plans.real.plan_fft_forward(n);
+    let mut spec = r2c.make_output_vec();
     for &(lo_hz, hi_hz) in bands {
-        let mut buf = vec![Complex::new(0.0, 0.0); n];
+        buf.fill(Complex::new(0.0, 0.0));
         for (k, h) in half.iter().enumerate() {
             let f = k as f64 * fs / n as f64;
             if f < lo_hz || f > hi_hz {
@@ -79,11 +83,10 @@ pub fn banded_squared_envelope_spectra(
             buf[k] = h * if edge { 1.0 } else { 2.0 } / n as f64;
         }
         plans.complex.plan_fft_inverse(n).process(&mut buf);
-        let env: Vec<f64> = buf.iter().map(|c| c.norm_sqr()).collect();
-        let m = env.iter().sum::<f64>() / n as f64;
-        let mut centred: Vec<f64> = env.iter().map(|&e| e - m).collect();
-        let r2c = plans.real.plan_fft_forward(n);
-        let mut spec = r2c.make_output_vec();
+        let m = buf.iter().map(|c| c.norm_sqr()).sum::<f64>() / n as f64;
+        for (c, b) in centred.iter_mut().zip(&buf) {
+            *c = b.norm_sqr() - m;
+        }
         let _ = r2c.process(&mut centred, &mut spec);
         out.push(spec[..n / 2].iter().map(|c| c.norm() / n as f64).collect());
     }
