@@ -58,6 +58,7 @@ fn main() {
                 shard: Shard::WHOLE,
                 format: Format::Mcap,
                 force: false,
+                slurm_first_task_id: None,
             };
             let t = Instant::now();
             if let Err(e) = run(&plan, &opts, &Stop::new(), &|_: Progress| {}) {

@@ -62,6 +62,14 @@ fn contents(dir: &Path) -> BTreeMap<String, Vec<u8>> {
     out
 }
 
+/// A folder's files less the shards' own (their manifests, the shard record): what a merged
+/// folder shares with a whole run.
+fn without_shard_files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    let mut m = contents(dir);
+    m.retain(|k, _| (!k.starts_with("manifest.") || k == "manifest.csv") && k != "shards.json");
+    m
+}
+
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
 }
@@ -109,7 +117,8 @@ fn jobs_and_shards_give_the_same_bytes() {
     assert_eq!(rows[7]["axis.seed"], "2");
 
     // three shards, one of them chosen by a Kubernetes index, one by a Slurm array task
-    // counted from 1, merged: the same folder as the whole run
+    // counted from 1 (--array=1-3: task 2 runs shard 2), merged: the same folder as the
+    // whole run
     let sharded = tmp.path().join("sharded");
     dataset(&spec, &sharded, &["--shard", "0/3", "--jobs", "2"]);
     run_ok(
@@ -127,8 +136,9 @@ fn jobs_and_shards_give_the_same_bytes() {
             .arg(&spec)
             .arg("--out")
             .arg(&sharded)
-            .env("SLURM_ARRAY_TASK_ID", "3")
+            .env("SLURM_ARRAY_TASK_ID", "2")
             .env("SLURM_ARRAY_TASK_MIN", "1")
+            .env("SLURM_ARRAY_TASK_MAX", "3")
             .env("SLURM_ARRAY_TASK_COUNT", "3"),
     );
     let parts: Vec<String> = contents(&sharded)
@@ -147,9 +157,16 @@ fn jobs_and_shards_give_the_same_bytes() {
     let ids: Vec<&str> = part1.iter().map(|r| r["id"].as_str()).collect();
     assert_eq!(ids, [&rows[1]["id"], &rows[4]["id"], &rows[7]["id"]]);
     run_ok(rigsim().args(["dataset", "merge"]).arg(&sharded));
-    let mut merged = contents(&sharded);
-    merged.retain(|k, _| !k.starts_with("manifest.") || k == "manifest.csv");
-    assert_eq!(a, merged, "merged shards differ from the whole run");
+    assert_eq!(
+        contents(&sharded)["shards.json"],
+        b"{\n  \"count\": 3\n}\n",
+        "the shard count is recorded"
+    );
+    assert_eq!(
+        a,
+        without_shard_files(&sharded),
+        "merged shards differ from the whole run"
+    );
 
     // the scheduler's variables select what --shard selects
     let plan = |envs: &[(&str, &str)], args: &[&str]| -> String {
@@ -471,16 +488,33 @@ fn invalid_items_are_named_before_anything_runs() {
     // bad flags and scheduler variables: a clear error, nothing written
     let good = write_spec(tmp.path(), "good.toml", SPEC);
     type Case<'a> = (&'a [&'a str], &'a [(&'a str, &'a str)], &'a str);
-    let cases: [Case; 5] = [
+    let cases: [Case; 7] = [
         (&["--shard", "3/3"], &[], "0 <= I < N"),
         (&["--shard", "x"], &[], "expected I/N"),
         (&[], &[("JOB_COMPLETION_INDEX", "1")], "--shard-count"),
         (
-            &[],
+            &["--shard-count", "4"],
             &[
                 ("SLURM_ARRAY_TASK_ID", "5"),
-                ("SLURM_ARRAY_TASK_COUNT", "4"),
+                ("SLURM_ARRAY_TASK_MIN", "0"),
+                ("SLURM_ARRAY_TASK_MAX", "7"),
+                ("SLURM_ARRAY_TASK_COUNT", "8"),
             ],
+            "would run one shard",
+        ),
+        (
+            &[],
+            &[
+                ("SLURM_ARRAY_TASK_ID", "2"),
+                ("SLURM_ARRAY_TASK_MIN", "2"),
+                ("SLURM_ARRAY_TASK_MAX", "2"),
+                ("SLURM_ARRAY_TASK_COUNT", "1"),
+            ],
+            "array of one task",
+        ),
+        (
+            &["--shard-count", "2"],
+            &[("JOB_COMPLETION_INDEX", "2")],
             "does not exist",
         ),
         (&["--jobs", "0"], &[], "--jobs"),
@@ -535,4 +569,155 @@ fn an_item_that_fails_while_running_is_named_by_its_values_and_the_rest_are_kept
     );
     // the good item is on disk and in the journal
     assert_eq!(journal_rows(&dir), 1, "{err}");
+}
+
+/// The scheduler variables of Slurm array task `id` of an array of `lo..=hi` holding
+/// `count` tasks, as Slurm sets them.
+fn slurm_task(id: u32, lo: u32, hi: u32, count: u32) -> Vec<(&'static str, String)> {
+    vec![
+        ("SLURM_ARRAY_JOB_ID", "77".to_string()),
+        ("SLURM_ARRAY_TASK_ID", id.to_string()),
+        ("SLURM_ARRAY_TASK_MIN", lo.to_string()),
+        ("SLURM_ARRAY_TASK_MAX", hi.to_string()),
+        ("SLURM_ARRAY_TASK_COUNT", count.to_string()),
+        ("SLURM_ARRAY_TASK_STEP", "1".to_string()),
+    ]
+}
+
+fn dataset_with_env(spec: &Path, out: &Path, envs: &[(&str, String)], args: &[&str]) -> Output {
+    let mut c = dataset_command(spec, out, args);
+    for (k, v) in envs {
+        c.env(k, v);
+    }
+    c.output().expect("runs")
+}
+
+#[test]
+fn a_resubmitted_slurm_task_runs_the_shard_it_ran_first() {
+    let tmp = temp_dir("dataset-resubmit");
+    let spec = write_spec(tmp.path(), "spec.toml", SPEC);
+    let reference = tmp.path().join("reference");
+    dataset(&spec, &reference, &["--jobs", "1"]);
+    // `sbatch --array=1-4`; task 2 never finishes (cancelled before it started)
+    let dir = tmp.path().join("ds");
+    for id in [1, 3, 4] {
+        let out = dataset_with_env(&spec, &dir, &slurm_task(id, 1, 4, 4), &["--jobs", "1"]);
+        let err = text(&out.stderr);
+        assert!(out.status.success(), "task {id}: {err}");
+        let shard = format!("shard {}/4 by SLURM_ARRAY_TASK_ID={id}", id % 4);
+        assert!(err.contains(&shard), "task {id}: {err}");
+    }
+    assert_eq!(
+        text(&std::fs::read(dir.join("shards.json")).expect("record")),
+        "{\n  \"count\": 4,\n  \"slurm_first_task_id\": 1\n}\n"
+    );
+    // the merge names the task to resubmit by its ID
+    let out = rigsim()
+        .args(["dataset", "merge"])
+        .arg(&dir)
+        .output()
+        .expect("runs");
+    let err = text(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        err.contains("2 planned items are missing")
+            && err.contains("shard 2/4")
+            && err.contains("sbatch --array=2`"),
+        "{err}"
+    );
+    // `sbatch --array=2`: Slurm says COUNT=1, MIN=MAX=2; the task runs shard 2 of 4
+    let out = dataset_with_env(&spec, &dir, &slurm_task(2, 2, 2, 1), &["--jobs", "1"]);
+    let err = text(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("shard 2/4 by SLURM_ARRAY_TASK_ID=2, 4 shards from shards.json")
+            && err.contains("2 items: 0 already complete, 2 written"),
+        "{err}"
+    );
+    assert!(
+        !dir.join("manifest.csv").exists(),
+        "a shard writes no whole manifest"
+    );
+    // run again, the task finds its shard complete and exits 0 without simulating
+    let out = dataset_with_env(&spec, &dir, &slurm_task(2, 2, 2, 1), &["--jobs", "1"]);
+    let err = text(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("2 already complete, 0 written"), "{err}");
+    run_ok(rigsim().args(["dataset", "merge"]).arg(&dir));
+    assert_eq!(contents(&reference), without_shard_files(&dir));
+
+    // another count for the same folder is refused, and writes nothing (an array of 2
+    // without --shard-count is taken for a resubmission of tasks 0 and 1 of the 4)
+    let before = contents(&dir);
+    let out = dataset_with_env(
+        &spec,
+        &dir,
+        &slurm_task(0, 0, 1, 2),
+        &["--shard-count", "2"],
+    );
+    let err = text(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("made in 4 shards"),
+        "{err}"
+    );
+    let out = dataset_output(&spec, &dir, &["--shard", "1/3"]);
+    assert!(text(&out.stderr).contains("made in 4 shards"));
+    assert_eq!(before, contents(&dir), "a refused run changed the folder");
+    // a folder of another dataset keeps no say: --force makes the new one with its count
+    let other = write_spec(tmp.path(), "other.toml", &SPEC.replace("[1, 2]", "[3]"));
+    dataset(&other, &dir, &["--force", "--shard", "0/2"]);
+    assert_eq!(
+        text(&std::fs::read(dir.join("shards.json")).expect("record")),
+        "{\n  \"count\": 2\n}\n"
+    );
+}
+
+#[test]
+fn two_processes_of_one_shard_at_once_make_each_item_once() {
+    let tmp = temp_dir("dataset-twice");
+    let spec_text = SPEC.replace("seconds = 1.0", "seconds = 2.0");
+    let spec = write_spec(tmp.path(), "spec.toml", &spec_text);
+    let reference = tmp.path().join("reference");
+    dataset(&spec, &reference, &["--jobs", "2"]);
+    let dir = tmp.path().join("ds");
+    // shard 1 of 2, twice at once (a task resubmitted while its first run still runs)
+    let start = || {
+        let mut c = dataset_command(&spec, &dir, &["--jobs", "1"]);
+        for (k, v) in slurm_task(1, 0, 1, 2) {
+            c.env(k, v);
+        }
+        c.stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("starts")
+    };
+    let (a, b) = (start(), start());
+    let outs = [
+        a.wait_with_output().expect("ends"),
+        b.wait_with_output().expect("ends"),
+    ];
+    let mut written = 0;
+    for o in &outs {
+        let err = text(&o.stderr);
+        assert!(o.status.success(), "{err}");
+        let n: usize = err
+            .split(" already complete, ")
+            .nth(1)
+            .and_then(|r| r.split(' ').next())
+            .and_then(|n| n.parse().ok())
+            .unwrap_or_else(|| panic!("no summary: {err}"));
+        written += n;
+    }
+    assert_eq!(
+        written, 4,
+        "the shard's 4 items are made once between the two"
+    );
+    let leftovers: Vec<String> = contents(&dir)
+        .into_keys()
+        .filter(|k| k.contains(".partial") || k.ends_with(".lock") || k.starts_with("journal."))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+    let out = dataset_with_env(&spec, &dir, &slurm_task(0, 0, 1, 2), &["--jobs", "1"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    run_ok(rigsim().args(["dataset", "merge"]).arg(&dir));
+    assert_eq!(contents(&reference), without_shard_files(&dir));
 }

@@ -5,6 +5,7 @@ use anyhow::{Result, bail};
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use rigsim::dataset::run::{Progress, RunOptions};
+use rigsim::dataset::shard::{self, Assigned};
 use rigsim::dataset::spec::{Plan, cell};
 use rigsim::dataset::{Format, Shard, load_plan, run};
 use rigsim::stop::Stop;
@@ -37,11 +38,12 @@ pub struct DatasetRunArgs {
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1024))]
     jobs: Option<u32>,
     /// Run only shard I of N: the items k with k mod N = I (default: the scheduler's
-    /// JOB_COMPLETION_INDEX or SLURM_ARRAY_TASK_ID, else the whole plan).
+    /// JOB_COMPLETION_INDEX, or SLURM_ARRAY_TASK_ID mod N, else the whole plan).
     #[arg(long, value_name = "I/N")]
     shard: Option<String>,
-    /// The number of shards when the scheduler gives only an index (a Kubernetes Indexed
-    /// Job's completions).
+    /// The number of shards N for a scheduler's task (a Kubernetes Indexed Job's
+    /// completions; default: the count the folder's shards.json records, else a Slurm
+    /// array's task count); a count other than the folder's is refused.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
     shard_count: Option<u32>,
     /// What each item is written as.
@@ -55,12 +57,21 @@ pub struct DatasetRunArgs {
     force: bool,
 }
 
-fn shard_of(a: &DatasetRunArgs) -> Result<Shard> {
-    if let Some(s) = &a.shard {
-        return Ok(Shard::parse(s)?);
-    }
+/// The shard by `--shard`, the scheduler's variables and the folder's record of the shard
+/// count (the rules: [`rigsim::dataset::shard`]).
+fn shard_of(a: &DatasetRunArgs, plan: &Plan) -> Result<Assigned> {
+    let recorded = match &a.out {
+        Some(dir) => shard::recorded(dir, &plan.fingerprint(a.format.as_str()))?,
+        None => None,
+    };
     let count = a.shard_count.map(|c| c as usize);
-    Ok(Shard::from_scheduler(|k| std::env::var(k).ok(), count)?.unwrap_or(Shard::WHOLE))
+    let env = |k: &str| std::env::var(k).ok();
+    Ok(shard::assign(
+        a.shard.as_deref(),
+        count,
+        env,
+        recorded.as_ref(),
+    )?)
 }
 
 fn print_plan(plan: &Plan, shard: Shard) {
@@ -100,7 +111,8 @@ pub fn run_dataset(a: DatasetArgs, stop: impl FnOnce() -> Result<Stop>) -> Resul
         bail!("pass a dataset SPEC (or `dataset merge DIR`)");
     };
     let plan = load_plan(spec)?;
-    let shard = shard_of(&a)?;
+    let assigned = shard_of(&a, &plan)?;
+    let shard = assigned.shard;
     if a.plan {
         print_plan(&plan, shard);
         return Ok(());
@@ -125,6 +137,7 @@ pub fn run_dataset(a: DatasetArgs, stop: impl FnOnce() -> Result<Stop>) -> Resul
         shard,
         format: a.format,
         force: a.force,
+        slurm_first_task_id: assigned.slurm_first_task_id,
     };
     let r = run::run(&plan, &opts, &stop, &|p: Progress| {
         // the bar counts simulated milliseconds: items differ in length
@@ -136,9 +149,10 @@ pub fn run_dataset(a: DatasetArgs, stop: impl FnOnce() -> Result<Stop>) -> Resul
     let r = r?;
     let rtf = r.signal_s / r.wall_s.max(1e-9);
     eprintln!(
-        "dataset {} (shard {shard}, {} jobs): {} items: {} already complete, {} written ({} \
-         redone), {} failed; {:.3} h of signal written in {:.1} s, {:.1}x real time",
+        "dataset {} (shard {shard} by {}, {} jobs): {} items: {} already complete, {} written \
+         ({} redone), {} failed; {:.3} h of signal written in {:.1} s, {:.1}x real time",
         dir.display(),
+        assigned.origin,
         jobs,
         r.planned,
         r.skipped,

@@ -11,6 +11,8 @@
 //! DIR/journal.<I>-of-<N>.csv  rows of the items shard I completed, in completion order
 //! DIR/manifest.csv            every item in plan order (a whole run, or `dataset merge`)
 //! DIR/manifest.<I>-of-<N>.csv the part of shard I, in plan order
+//! DIR/shards.json             the shard count N every task of the folder uses ([`shard`])
+//! DIR/journal.<I>-of-<N>.lock held while a process runs shard I
 //! ```
 //!
 //! Item k belongs to shard k mod N: the plan's last axes vary fastest, so striding spreads
@@ -20,6 +22,7 @@
 pub mod item;
 pub mod manifest;
 pub mod run;
+pub mod shard;
 pub mod spec;
 
 use std::fmt;
@@ -131,62 +134,6 @@ impl Shard {
         Ok(Shard { index, count })
     }
 
-    /// The shard a cluster scheduler assigned: a Kubernetes Indexed Job sets
-    /// `JOB_COMPLETION_INDEX` (the count is the job's `completions`, passed as
-    /// `shard_count`); a Slurm job array sets `SLURM_ARRAY_TASK_ID` and
-    /// `SLURM_ARRAY_TASK_COUNT` (ids counted from `SLURM_ARRAY_TASK_MIN`, so `--array=1-4`
-    /// works). `None`: no scheduler, the whole plan.
-    pub fn from_scheduler(
-        env: impl Fn(&str) -> Option<String>,
-        shard_count: Option<usize>,
-    ) -> Result<Option<Shard>, DatasetError> {
-        let num = |name: &str| -> Result<Option<usize>, DatasetError> {
-            match env(name) {
-                None => Ok(None),
-                Some(v) => v.trim().parse().map(Some).map_err(|_| {
-                    DatasetError::Scheduler(format!("{name}=`{v}`: not a non-negative integer"))
-                }),
-            }
-        };
-        if let Some(index) = num("JOB_COMPLETION_INDEX")? {
-            let count = shard_count.ok_or_else(|| {
-                DatasetError::Scheduler(format!(
-                    "JOB_COMPLETION_INDEX={index} (a Kubernetes Indexed Job): pass the job's \
-                     completions as --shard-count N"
-                ))
-            })?;
-            return Self::checked(index, count, "JOB_COMPLETION_INDEX");
-        }
-        if let Some(id) = num("SLURM_ARRAY_TASK_ID")? {
-            let count = match (shard_count, num("SLURM_ARRAY_TASK_COUNT")?) {
-                (Some(c), _) | (None, Some(c)) => c,
-                (None, None) => {
-                    return Err(DatasetError::Scheduler(format!(
-                        "SLURM_ARRAY_TASK_ID={id} without SLURM_ARRAY_TASK_COUNT: pass \
-                         --shard-count N"
-                    )));
-                }
-            };
-            let min = num("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
-            let index = id.checked_sub(min).ok_or_else(|| {
-                DatasetError::Scheduler(format!(
-                    "SLURM_ARRAY_TASK_ID={id} is below SLURM_ARRAY_TASK_MIN={min}"
-                ))
-            })?;
-            return Self::checked(index, count, "SLURM_ARRAY_TASK_ID");
-        }
-        Ok(None)
-    }
-
-    fn checked(index: usize, count: usize, var: &str) -> Result<Option<Shard>, DatasetError> {
-        if count == 0 || index >= count {
-            return Err(DatasetError::Scheduler(format!(
-                "{var}: shard {index} of {count} does not exist (0 <= index < count)"
-            )));
-        }
-        Ok(Some(Shard { index, count }))
-    }
-
     pub fn holds(self, item_index: usize) -> bool {
         item_index % self.count == self.index
     }
@@ -206,14 +153,6 @@ impl fmt::Display for Shard {
 mod tests {
     use super::*;
 
-    fn env<'a>(vars: &'a [(&'a str, &'a str)]) -> impl Fn(&str) -> Option<String> + 'a {
-        move |k| {
-            vars.iter()
-                .find(|(n, _)| *n == k)
-                .map(|(_, v)| v.to_string())
-        }
-    }
-
     #[test]
     fn shards_parse_and_partition_the_plan() {
         assert_eq!(Shard::parse("1/3").ok(), Some(Shard { index: 1, count: 3 }));
@@ -224,30 +163,5 @@ mod tests {
         for k in 0..20 {
             assert_eq!(shards.iter().filter(|s| s.holds(k)).count(), 1);
         }
-    }
-
-    #[test]
-    fn scheduler_variables_give_the_shard() {
-        let none: [(&str, &str); 0] = [];
-        assert_eq!(Shard::from_scheduler(env(&none), None).ok(), Some(None));
-        let k8s = [("JOB_COMPLETION_INDEX", "2")];
-        assert_eq!(
-            Shard::from_scheduler(env(&k8s), Some(3)).ok().flatten(),
-            Some(Shard { index: 2, count: 3 })
-        );
-        let e = Shard::from_scheduler(env(&k8s), None).expect_err("needs a count");
-        assert!(e.to_string().contains("--shard-count"), "{e}");
-        assert!(Shard::from_scheduler(env(&k8s), Some(2)).is_err());
-        let slurm = [
-            ("SLURM_ARRAY_TASK_ID", "4"),
-            ("SLURM_ARRAY_TASK_COUNT", "4"),
-            ("SLURM_ARRAY_TASK_MIN", "1"),
-        ];
-        assert_eq!(
-            Shard::from_scheduler(env(&slurm), None).ok().flatten(),
-            Some(Shard { index: 3, count: 4 })
-        );
-        let bad = [("SLURM_ARRAY_TASK_ID", "x")];
-        assert!(Shard::from_scheduler(env(&bad), Some(2)).is_err());
     }
 }

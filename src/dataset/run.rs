@@ -2,6 +2,7 @@
 //! merging the shards' manifests.
 
 use super::manifest::{self, Journal, header, journal_path, manifest_path, row, row_file};
+use super::shard::{self, Layout, ShardLock};
 use super::spec::{Plan, cell};
 use super::{DatasetError, Format, Shard, item};
 use crate::stop::Stop;
@@ -39,6 +40,9 @@ pub struct RunOptions {
     pub shard: Shard,
     pub format: Format,
     pub force: bool,
+    /// the first task ID of the Slurm array that runs the shard, when that array covers
+    /// every shard (recorded in `shards.json`, see [`shard::Layout`])
+    pub slurm_first_task_id: Option<u64>,
 }
 
 /// Where a run stands, for a progress bar.
@@ -109,7 +113,9 @@ pub fn read_dataset_file(dir: &Path) -> Result<Option<DatasetFile>, DatasetError
 
 fn is_ours(name: &str) -> bool {
     name == DATASET_FILE
+        || name == shard::SHARDS_FILE
         || (name.starts_with("journal.") || name.starts_with("manifest.")) && name.ends_with(".csv")
+        || name.starts_with("journal.") && name.ends_with(".lock")
 }
 
 /// Deletes the files of the dataset `old` describes (and nothing else).
@@ -206,6 +212,24 @@ pub fn run(
     let dir = &opts.dir;
     let want = describe(plan, opts.format);
     prepare(dir, &want, opts.force)?;
+    if !opts.shard.is_whole() {
+        shard::record_layout(
+            dir,
+            &Layout {
+                count: opts.shard.count,
+                slurm_first_task_id: opts.slurm_first_task_id,
+            },
+        )?;
+    }
+    // one process per shard: a second one (a task resubmitted while the first still runs)
+    // waits here, then finds the first one's items complete
+    let _lock = ShardLock::acquire(dir, opts.shard, || {
+        eprintln!(
+            "rigsim dataset: shard {} of {} is being run by another process; waiting for it",
+            opts.shard,
+            dir.display()
+        )
+    })?;
     let hdr = want.header.clone();
     let done = journaled(dir, &hdr)?;
 
@@ -416,9 +440,13 @@ pub fn merge(dir: &Path) -> Result<MergeReport, DatasetError> {
             n.strip_suffix(".csv")?.rsplit_once("-of-")?.1.parse().ok()
         })
         .collect();
-    let shard_count = (counts.len() == 1)
-        .then(|| counts.iter().next().copied())
-        .flatten();
+    let layout = shard::read_layout(dir)?;
+    let shard_count = match &layout {
+        Some(l) => Some(l.count),
+        None => (counts.len() == 1)
+            .then(|| counts.iter().next().copied())
+            .flatten(),
+    };
     let planned: BTreeMap<&str, &PlannedItem> =
         ds.items.iter().map(|it| (it.id.as_str(), it)).collect();
     let missing: Vec<String> = ds
@@ -436,11 +464,21 @@ pub fn merge(dir: &Path) -> Result<MergeReport, DatasetError> {
         .collect();
     let mut problems = Vec::new();
     if !missing.is_empty() {
-        problems.push(format!(
+        let mut p = format!(
             "{} planned items are missing: {}",
             missing.len(),
             list(&missing)
-        ));
+        );
+        if let Some(n) = shard_count {
+            let shards: std::collections::BTreeSet<usize> = ds
+                .items
+                .iter()
+                .filter(|it| !found.contains_key(&it.id))
+                .map(|it| it.index % n)
+                .collect();
+            p.push_str(&redo_advice(&shards, n, layout.as_ref()));
+        }
+        problems.push(p);
     }
     if !duplicated.is_empty() {
         problems.push(format!(
@@ -483,6 +521,31 @@ pub fn merge(dir: &Path) -> Result<MergeReport, DatasetError> {
         items: ordered.len(),
         manifest: path,
     })
+}
+
+/// How to run the shards that lack items again, in the forms a user resubmits.
+fn redo_advice(
+    shards: &std::collections::BTreeSet<usize>,
+    n: usize,
+    layout: Option<&Layout>,
+) -> String {
+    let named: Vec<String> = shards.iter().map(|s| format!("{s}/{n}")).collect();
+    // a Slurm task T runs shard T mod n: the IDs of the first array if the folder knows it
+    let ids: Vec<String> = shards
+        .iter()
+        .map(|&k| {
+            layout
+                .and_then(|l| l.slurm_task_id(k))
+                .unwrap_or(k as u64)
+                .to_string()
+        })
+        .collect();
+    format!(
+        "; to finish, run shard {} again (--shard I/N; the Kubernetes index is I), or \
+         resubmit the same batch script as `sbatch --array={}`",
+        named.join(", "),
+        ids.join(",")
+    )
 }
 
 fn file_name(p: &Path) -> String {
