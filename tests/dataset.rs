@@ -721,3 +721,383 @@ fn two_processes_of_one_shard_at_once_make_each_item_once() {
     run_ok(rigsim().args(["dataset", "merge"]).arg(&dir));
     assert_eq!(contents(&reference), without_shard_files(&dir));
 }
+
+/// The fenced blocks of docs/cluster.md, as (language, text).
+fn cluster_doc_blocks() -> Vec<(String, String)> {
+    let p = common::root().join("docs/cluster.md");
+    let doc = std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    let mut blocks = Vec::new();
+    let mut open: Option<(String, String)> = None;
+    for line in doc.lines() {
+        match (&mut open, line.strip_prefix("```")) {
+            (None, Some(lang)) => open = Some((lang.trim().to_string(), String::new())),
+            (Some(_), Some(_)) => blocks.extend(open.take()),
+            (Some((_, body)), None) => {
+                body.push_str(line);
+                body.push('\n');
+            }
+            (None, None) => {}
+        }
+    }
+    blocks
+}
+
+/// The Slurm batch script of docs/cluster.md, as written.
+fn slurm_batch_script() -> String {
+    cluster_doc_blocks()
+        .into_iter()
+        .map(|(_, b)| b)
+        .find(|b| b.starts_with("#!/bin/sh\n") && b.contains("#SBATCH --array="))
+        .expect("docs/cluster.md has a batch script")
+}
+
+#[test]
+fn the_kubernetes_job_of_the_docs_makes_the_dataset() {
+    use yaml_rust2::{Yaml, YamlLoader};
+    let yaml = cluster_doc_blocks()
+        .into_iter()
+        .find(|(lang, _)| lang == "yaml")
+        .expect("docs/cluster.md has a manifest")
+        .1;
+    let docs = YamlLoader::load_from_str(&yaml).expect("the manifest is YAML");
+    let job = &docs[0];
+    assert_eq!(job["kind"].as_str(), Some("Job"));
+    let spec = &job["spec"];
+    assert_eq!(spec["completionMode"].as_str(), Some("Indexed"));
+    let completions = spec["completions"].as_i64().expect("completions") as usize;
+    let pod = &spec["template"]["spec"];
+    let container = &pod["containers"][0];
+    let command: Vec<String> = container["command"]
+        .as_vec()
+        .expect("a command")
+        .iter()
+        .map(|v| v.as_str().expect("strings").to_string())
+        .collect();
+    let at = |flag: &str| -> usize {
+        command
+            .iter()
+            .position(|a| a == flag)
+            .unwrap_or_else(|| panic!("{flag} in {command:?}"))
+    };
+    assert_eq!(command[0], "rigsim");
+    assert_eq!(
+        command[at("--shard-count") + 1],
+        completions.to_string(),
+        "--shard-count must be the job's completions"
+    );
+    // each mount path becomes a folder here, the spec in the ConfigMap's
+    let tmp = temp_dir("dataset-k8s");
+    let mounts: Vec<(String, PathBuf)> = container["volumeMounts"]
+        .as_vec()
+        .expect("mounts")
+        .iter()
+        .map(|m| {
+            let name = m["name"].as_str().expect("name");
+            let path = m["mountPath"].as_str().expect("mountPath").to_string();
+            (path, tmp.path().join(name))
+        })
+        .collect();
+    let local = |a: &str| -> String {
+        for (mount, dir) in &mounts {
+            if let Some(rest) = a.strip_prefix(mount.as_str()) {
+                return format!("{}{rest}", dir.display());
+            }
+        }
+        a.to_string()
+    };
+    let args: Vec<String> = command[1..].iter().map(|a| local(a)).collect();
+    let spec_path = PathBuf::from(&args[1]);
+    std::fs::create_dir_all(spec_path.parent().expect("a folder")).expect("mkdir");
+    std::fs::write(&spec_path, SPEC).expect("spec");
+    let out_dir = PathBuf::from(&args[at("--out")]);
+    std::fs::create_dir_all(out_dir.parent().expect("a folder")).expect("mkdir");
+    assert!(matches!(pod["restartPolicy"], Yaml::String(ref s) if s == "Never"));
+    // every index, the last one twice (a retried pod), as the Job runs them
+    for index in (0..completions).chain([completions - 1]) {
+        let out = rigsim()
+            .args(&args)
+            .env("JOB_COMPLETION_INDEX", index.to_string())
+            .output()
+            .expect("runs");
+        assert!(out.status.success(), "index {index}: {}", text(&out.stderr));
+    }
+    // an index past the completions is refused
+    let out = rigsim()
+        .args(&args)
+        .env("JOB_COMPLETION_INDEX", completions.to_string())
+        .output()
+        .expect("runs");
+    assert!(!out.status.success() && text(&out.stderr).contains("does not exist"));
+    run_ok(rigsim().args(["dataset", "merge"]).arg(&out_dir));
+    let reference = tmp.path().join("reference");
+    dataset(&spec_path, &reference, &["--jobs", "1"]);
+    assert_eq!(contents(&reference), without_shard_files(&out_dir));
+}
+
+/// The real-Slurm tier: `scripts/slurm-local` starts a single-node Slurm (installing
+/// Debian's slurm-wlm if it can) and runs this test again inside it, where the docs' batch
+/// script is submitted. Skipped, saying so, where Slurm is missing and cannot be
+/// installed.
+#[test]
+fn the_docs_batch_script_on_a_real_slurm_survives_a_cancelled_task() {
+    const NAME: &str = "the_docs_batch_script_on_a_real_slurm_survives_a_cancelled_task";
+    if std::env::var_os("RIGSIM_SLURM_INNER").is_some() {
+        return real_slurm_inner();
+    }
+    let exe = std::env::current_exe().expect("the test binary");
+    let t0 = Instant::now();
+    let out = Command::new(common::root().join("scripts/slurm-local"))
+        .arg(exe)
+        .args(["--exact", NAME, "--nocapture", "--test-threads=1"])
+        .env("RIGSIM_SLURM_INNER", "1")
+        .output()
+        .expect("scripts/slurm-local runs");
+    let (so, err) = (text(&out.stdout), text(&out.stderr));
+    if out.status.code() == Some(77) {
+        eprintln!("SKIPPED {NAME}: no Slurm here: {}", err.trim());
+        return;
+    }
+    assert!(out.status.success(), "on the local Slurm:\n{so}\n{err}");
+    assert!(
+        so.contains("1 passed"),
+        "the inner test did not run:\n{so}\n{err}"
+    );
+    for line in err.lines().filter(|l| l.starts_with("timing:")) {
+        eprintln!("{line}");
+    }
+    eprintln!(
+        "timing: the real-Slurm test took {:.1} s, cluster start and stop included",
+        t0.elapsed().as_secs_f64()
+    );
+}
+
+/// A Slurm command, which must succeed; its stdout.
+fn slurm(args: &[&str], envs: &[(&str, &std::ffi::OsStr)], cwd: &Path) -> String {
+    let mut c = Command::new(args[0]);
+    c.args(&args[1..]).current_dir(cwd);
+    for (k, v) in envs {
+        c.env(k, v);
+    }
+    text(&run_ok(&mut c).stdout)
+}
+
+/// Waits until no task of `job` is queued or running.
+fn wait_for_job(job: &str) {
+    let t0 = Instant::now();
+    loop {
+        let out = Command::new("squeue")
+            .args(["-h", "-j", job, "-o", "%i"])
+            .output()
+            .expect("squeue");
+        if out.status.success() && out.stdout.iter().all(|b| b.is_ascii_whitespace()) {
+            return;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(300),
+            "job {job} still queued after 300 s: {}",
+            text(&out.stdout)
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+/// The final state of every task of `job`, by array task ID (`None` for a plain job).
+fn job_states(job: &str) -> BTreeMap<Option<u32>, String> {
+    let out = text(&run_ok(Command::new("scontrol").args(["-o", "show", "job", job])).stdout);
+    out.lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            let field = |k: &str| {
+                l.split_whitespace()
+                    .find_map(|w| w.strip_prefix(k))
+                    .map(str::to_string)
+            };
+            let task = field("ArrayTaskId=").and_then(|t| t.parse().ok());
+            (task, field("JobState=").unwrap_or_default())
+        })
+        .collect()
+}
+
+fn rows_in(path: &Path) -> usize {
+    std::fs::read_to_string(path)
+        .map(|t| {
+            t.lines()
+                .skip(1)
+                .filter(|l| l.ends_with(|c: char| c.is_ascii_hexdigit()))
+                .count()
+        })
+        .unwrap_or(0)
+}
+
+fn real_slurm_inner() {
+    let tmp = temp_dir("dataset-slurm");
+    // items long enough that a cancel lands inside one (about half a second each)
+    let spec = write_spec(
+        tmp.path(),
+        "spec.toml",
+        &SPEC.replace("seconds = 1.0", "seconds = 6.0"),
+    );
+    let script = tmp.path().join("rigsim-dataset.sh");
+    let batch = slurm_batch_script();
+    assert!(
+        batch.contains("--array=1-4"),
+        "the test expects 4 tasks from 1:\n{batch}"
+    );
+    std::fs::write(&script, &batch).expect("script");
+    let bin_dir = Path::new(common::bin())
+        .parent()
+        .expect("the binary's folder");
+    let path = std::env::join_paths(std::iter::once(bin_dir.to_path_buf()).chain(
+        std::env::split_paths(&std::env::var_os("PATH").unwrap_or_default()),
+    ))
+    .expect("PATH");
+    let reference = tmp.path().join("reference");
+    dataset(&spec, &reference, &["--jobs", "1"]);
+    let t = Instant::now();
+    dataset(&spec, &tmp.path().join("jobs2"), &["--jobs", "2"]);
+    let jobs2_s = t.elapsed().as_secs_f64();
+
+    let sbatch = |extra: &[&str], out: &Path| -> String {
+        let mut args = vec!["sbatch", "--parsable"];
+        args.extend_from_slice(extra);
+        let s = script.to_string_lossy().into_owned();
+        args.push(&s);
+        let envs = [
+            ("SPEC", spec.as_os_str()),
+            ("OUT", out.as_os_str()),
+            ("PATH", path.as_os_str()),
+        ];
+        let id = slurm(&args, &envs, tmp.path());
+        id.trim().split(';').next().unwrap_or_default().to_string()
+    };
+    // the documented merge: a job that runs once the given job has succeeded
+    let merge_after = |job: &str, out: &Path| -> String {
+        let dep = format!("--dependency=afterok:{job}");
+        let args = [
+            "sbatch",
+            "--parsable",
+            &dep,
+            "--kill-on-invalid-dep=yes",
+            "--job-name=rigsim-merge",
+            "--output=%x_%j.out",
+            "--wrap",
+            "exec rigsim dataset merge \"$OUT\"",
+        ];
+        let envs = [("OUT", out.as_os_str()), ("PATH", path.as_os_str())];
+        let id = slurm(&args, &envs, tmp.path());
+        id.trim().split(';').next().unwrap_or_default().to_string()
+    };
+    let log = |job: &str, task: Option<u32>| -> String {
+        let name = match task {
+            Some(t) => format!("rigsim-dataset_{job}_{t}.out"),
+            None => format!("rigsim-merge_{job}.out"),
+        };
+        std::fs::read_to_string(tmp.path().join(&name)).unwrap_or_else(|e| panic!("{name}: {e}"))
+    };
+
+    // 1. the script as written: four tasks of 2 CPUs, one at a time on the 2-CPU node
+    let whole = tmp.path().join("whole");
+    let t = Instant::now();
+    let job = sbatch(&[], &whole);
+    let merge = merge_after(&job, &whole);
+    wait_for_job(&job);
+    let array_s = t.elapsed().as_secs_f64();
+    wait_for_job(&merge);
+    let states = job_states(&job);
+    assert_eq!(states.len(), 4, "{states:?}");
+    assert!(states.values().all(|s| s == "COMPLETED"), "{states:?}");
+    for id in 1..=4u32 {
+        let l = log(&job, Some(id));
+        let want = format!("shard {}/4 by SLURM_ARRAY_TASK_ID={id}", id % 4);
+        assert!(
+            l.contains(&want) && l.contains("2 written"),
+            "task {id}: {l}"
+        );
+    }
+    assert_eq!(
+        job_states(&merge)[&None],
+        "COMPLETED",
+        "{}",
+        log(&merge, None)
+    );
+    assert_eq!(
+        contents(&reference),
+        without_shard_files(&whole),
+        "the array's dataset differs from a --jobs 1 run"
+    );
+
+    // 2. one task per CPU (two at once on the node); task 2 runs shard 2 and is cancelled
+    // in the middle of its second item, once the first is journaled
+    let dir = tmp.path().join("cancelled");
+    let job = sbatch(&["--cpus-per-task=1"], &dir);
+    let journal = dir.join("journal.2-of-4.csv");
+    let t0 = Instant::now();
+    while rows_in(&journal) < 1 {
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "task 2 journaled nothing in 120 s"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    slurm(&["scancel", &format!("{job}_2")], &[], tmp.path());
+    wait_for_job(&job);
+    let states = job_states(&job);
+    assert_eq!(states[&Some(2)], "CANCELLED", "{states:?}");
+    for id in [1, 3, 4] {
+        assert_eq!(states[&Some(id)], "COMPLETED", "{states:?}");
+    }
+    assert!(
+        !dir.join("manifest.2-of-4.csv").exists(),
+        "task 2 finished its shard before the cancel landed: the items are too short"
+    );
+    let journaled = rows_in(&journal);
+    assert_eq!(journaled, 1, "task 2's journal");
+    let l = log(&job, Some(2));
+    assert!(l.contains("interrupted: 1 of 2 items complete"), "{l}");
+    let partial: Vec<String> = contents(&dir)
+        .into_keys()
+        .filter(|k| k.contains(".partial") || k.ends_with(".lock"))
+        .collect();
+    assert!(partial.is_empty(), "the cancelled task left {partial:?}");
+    // the merge says what to resubmit
+    let out = rigsim()
+        .args(["dataset", "merge"])
+        .arg(&dir)
+        .output()
+        .expect("runs");
+    let err = text(&out.stderr);
+    assert!(
+        !out.status.success()
+            && err.contains("resubmit the same batch script as `sbatch --array=2`"),
+        "{err}"
+    );
+    // resubmitted the documented way, then merged after it
+    let t = Instant::now();
+    let retry = sbatch(&["--cpus-per-task=1", "--array=2"], &dir);
+    let merge = merge_after(&retry, &dir);
+    wait_for_job(&retry);
+    let retry_s = t.elapsed().as_secs_f64();
+    wait_for_job(&merge);
+    assert_eq!(job_states(&retry)[&Some(2)], "COMPLETED");
+    let l = log(&retry, Some(2));
+    assert!(
+        l.contains("shard 2/4 by SLURM_ARRAY_TASK_ID=2, 4 shards from shards.json")
+            && l.contains("2 items: 1 already complete, 1 written"),
+        "{l}"
+    );
+    assert_eq!(
+        job_states(&merge)[&None],
+        "COMPLETED",
+        "{}",
+        log(&merge, None)
+    );
+    assert_eq!(
+        contents(&reference),
+        without_shard_files(&dir),
+        "the resubmitted dataset differs from a --jobs 1 run"
+    );
+    eprintln!(
+        "timing: 8 items of 6 s: the array of 4 (2 CPUs each, submit to last task) {array_s:.1} s, \
+         --jobs 2 on the same machine {jobs2_s:.1} s; the resubmitted task {retry_s:.1} s"
+    );
+}
