@@ -223,13 +223,26 @@ pub fn run(
     }
     // one process per shard: a second one (a task resubmitted while the first still runs)
     // waits here, then finds the first one's items complete
-    let _lock = ShardLock::acquire(dir, opts.shard, || {
+    let lock = ShardLock::acquire(dir, opts.shard, stop, || {
         eprintln!(
             "rigsim dataset: shard {} of {} is being run by another process; waiting for it",
             opts.shard,
             dir.display()
         )
     })?;
+    let Some(_lock) = lock else {
+        // stopped while another process ran the shard: nothing of it was looked at
+        return Ok(RunReport {
+            planned: plan
+                .items
+                .iter()
+                .filter(|it| opts.shard.holds(it.index))
+                .count(),
+            interrupted: true,
+            wall_s: start.elapsed().as_secs_f64(),
+            ..RunReport::default()
+        });
+    };
     let hdr = want.header.clone();
     let done = journaled(dir, &hdr)?;
 

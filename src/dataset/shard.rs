@@ -284,11 +284,13 @@ pub struct ShardLock {
 
 impl ShardLock {
     /// Takes the lock, waiting for another holder; `waiting` is called once if it must.
+    /// `None`: `stop` was requested while it waited.
     pub fn acquire(
         dir: &Path,
         shard: Shard,
+        stop: &crate::stop::Stop,
         waiting: impl Fn(),
-    ) -> Result<ShardLock, DatasetError> {
+    ) -> Result<Option<ShardLock>, DatasetError> {
         use std::os::unix::fs::MetadataExt;
         let path = lock_path(dir, shard);
         let mut told = false;
@@ -299,23 +301,31 @@ impl ShardLock {
                 .write(true)
                 .open(&path)
                 .map_err(|e| DatasetError::io(&path, e))?;
-            match file.try_lock() {
-                Ok(()) => {}
-                Err(std::fs::TryLockError::WouldBlock) => {
-                    if !told {
-                        waiting();
-                        told = true;
+            // polled, so that a stop request (scancel's SIGTERM) ends the wait
+            loop {
+                match file.try_lock() {
+                    Ok(()) => break,
+                    Err(std::fs::TryLockError::WouldBlock) => {
+                        if !told {
+                            waiting();
+                            told = true;
+                        }
+                        if stop.is_requested() {
+                            return Ok(None);
+                        }
+                        std::thread::sleep(std::time::Duration::from_millis(50));
                     }
-                    file.lock().map_err(|e| DatasetError::io(&path, e))?;
+                    Err(std::fs::TryLockError::Error(e)) => {
+                        return Err(DatasetError::io(&path, e));
+                    }
                 }
-                Err(std::fs::TryLockError::Error(e)) => return Err(DatasetError::io(&path, e)),
             }
             // the holder before us removes the file as it lets go: ours must still be the
             // one at the path, or we lock a file nobody else will see
             let held = file.metadata().map_err(|e| DatasetError::io(&path, e))?;
             match std::fs::metadata(&path) {
                 Ok(now) if now.ino() == held.ino() && now.dev() == held.dev() => {
-                    return Ok(ShardLock { path, _file: file });
+                    return Ok(Some(ShardLock { path, _file: file }));
                 }
                 Ok(_) => continue,
                 Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
@@ -530,15 +540,19 @@ mod tests {
     fn a_second_holder_of_a_shard_waits_and_the_lock_file_goes() {
         let tmp = tempfile::tempdir().expect("tmp");
         let s = shard(1, 4);
-        let first = ShardLock::acquire(tmp.path(), s, || panic!("free")).expect("first");
+        let stop = crate::stop::Stop::new();
+        let first = ShardLock::acquire(tmp.path(), s, &stop, || panic!("free"))
+            .expect("first")
+            .expect("not stopped");
         let waited = std::sync::atomic::AtomicBool::new(false);
         let got = std::sync::atomic::AtomicBool::new(false);
         std::thread::scope(|scope| {
             scope.spawn(|| {
-                let second = ShardLock::acquire(tmp.path(), s, || {
+                let second = ShardLock::acquire(tmp.path(), s, &stop, || {
                     waited.store(true, std::sync::atomic::Ordering::SeqCst)
                 })
-                .expect("second");
+                .expect("second")
+                .expect("not stopped");
                 got.store(true, std::sync::atomic::Ordering::SeqCst);
                 drop(second);
             });
@@ -557,8 +571,14 @@ mod tests {
                 "took a held lock"
             );
             // another shard is not held up
-            let other = ShardLock::acquire(tmp.path(), shard(2, 4), || panic!("free"));
+            let other = ShardLock::acquire(tmp.path(), shard(2, 4), &stop, || panic!("free"));
+            assert!(matches!(other, Ok(Some(_))));
             drop(other);
+            // a stop request ends a wait
+            let stopped = crate::stop::Stop::new();
+            stopped.request();
+            let r = ShardLock::acquire(tmp.path(), s, &stopped, || {});
+            assert!(matches!(r, Ok(None)), "a stopped wait must give up");
             drop(first);
         });
         assert!(got.load(std::sync::atomic::Ordering::SeqCst));
