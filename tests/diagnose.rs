@@ -444,3 +444,62 @@ fn a_bag_without_its_state_gets_the_same_verdict() {
         without.warnings
     );
 }
+
+/// Absurd rates and tachos are refused by name before any analysis: a sample rate of 0,
+/// below zero, of 1 Hz or 1e-300 Hz; a tacho of 0 pulses per revolution; two pulses per
+/// sample (a 96 kHz shaft, outside the rig's 1-60 Hz).
+#[test]
+fn absurd_rates_and_tachos_are_refused_by_name() {
+    for (k, fs) in [0.0, -48_000.0, 1.0, 1e-300].into_iter().enumerate() {
+        let p = dir().join(format!("rate{k}.mcap"));
+        let blocks: Vec<(u64, usize, f64)> = (0..60).map(|i| (i * 4800, 4800, fs)).collect();
+        // no tacho: the rate is refused before the speed is looked for
+        write_bag_with(&p, &blocks, true, false);
+        let e = diag_err(&p, None);
+        assert!(
+            e.contains("sample rate") && e.contains("1000 to 1000000"),
+            "{fs}: {e}"
+        );
+    }
+    let rec = |pulses_per_rev: u32, spacing: f64| {
+        let p = dir().join(format!("tacho{pulses_per_rev}-{spacing}.mcap"));
+        let mut w = BagWriter::create(&p, true).unwrap();
+        let ca = w
+            .add_topic::<AccelBlock>("/rig/accel", QosProfile::stream(10))
+            .unwrap();
+        let ct = w
+            .add_topic::<rigsim::msgs::TachoBlock>("/rig/tacho", QosProfile::stream(10))
+            .unwrap();
+        for i in 0..60u64 {
+            let first = i * 4800;
+            let t = first * 1_000_000_000 / 48_000;
+            let m = AccelBlock {
+                first_sample_index: first,
+                sample_rate_hz: 48_000.0,
+                unit: "m/s^2".into(),
+                samples: (0..4800)
+                    .map(|k| ((first + k) as f32 * 0.37).sin())
+                    .collect(),
+                ..Default::default()
+            };
+            w.write(ca, t, t, &m).unwrap();
+            let tacho = rigsim::msgs::TachoBlock {
+                first_sample_index: first,
+                sample_rate_hz: 48_000.0,
+                pulses_per_rev,
+                pulse_sample_positions: (0..)
+                    .map(|k| first as f64 + k as f64 * spacing)
+                    .take_while(|&x| x < (first + 4800) as f64)
+                    .collect(),
+                ..Default::default()
+            };
+            w.write(ct, t, t, &tacho).unwrap();
+        }
+        w.finish().unwrap();
+        p
+    };
+    let e = diag_err(&rec(0, 4800.0), None);
+    assert!(e.contains("0 pulses per revolution"), "{e}");
+    let e = diag_err(&rec(1, 0.5), None);
+    assert!(e.contains("outside the machine's speed range"), "{e}");
+}

@@ -63,6 +63,18 @@ pub enum InputError {
         revolutions: f64,
         speed_hz: f64,
     },
+    #[error(
+        "{what}: block at sample {index} says its sample rate is {found} Hz; an accelerometer's is 1000 to 1000000 Hz"
+    )]
+    SampleRate {
+        what: String,
+        index: u64,
+        found: f64,
+    },
+    #[error(
+        "{what}: the tacho block at sample {index} says 0 pulses per revolution; a tacho gives at least 1"
+    )]
+    PulsesPerRev { what: String, index: u64 },
     #[error("{what} cannot serve as a baseline: {problem}")]
     InvalidBaseline {
         what: String,
@@ -246,6 +258,14 @@ pub fn assemble_blocks(
         blocks.sort_by_key(|b| b.first_sample_index);
     }
     let fs = blocks[0].sample_rate_hz;
+    let (lo, hi) = crate::import::SAMPLE_RATE_RANGE_HZ;
+    if !(fs >= lo && fs <= hi) {
+        return Err(InputError::SampleRate {
+            what: what.into(),
+            index: blocks[0].first_sample_index,
+            found: fs,
+        });
+    }
     // split into gap-free runs; duplicates are dropped
     let mut runs: Vec<(usize, usize)> = Vec::new(); // [start, end) indices into blocks
     let mut gaps = Vec::new();
@@ -348,7 +368,16 @@ pub fn assemble_blocks(
     let orders = m.bearing_orders(bearing);
     // the speed comes from the tacho alone, as on a real rig: the pulses inside the stretch,
     // relative to its first sample
-    let ppr = rec.tacho.first().map_or(1, |t| t.pulses_per_rev.max(1));
+    let ppr = match rec.tacho.first() {
+        None => 1,
+        Some(t) if t.pulses_per_rev == 0 => {
+            return Err(InputError::PulsesPerRev {
+                what: what.into(),
+                index: t.first_sample_index,
+            });
+        }
+        Some(t) => t.pulses_per_rev,
+    };
     let end = first_index as f64 + samples.len() as f64;
     let mut pulses: Vec<f64> = rec
         .tacho
