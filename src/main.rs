@@ -706,7 +706,7 @@ fn run(cli: Cli) -> Result<()> {
                         b.saturating_sub(a) as f64 * 1e-9
                     ),
                     (Some(d), None) => format!("; nothing before the damage: {d}"),
-                    (None, _) => "; the input was complete".into(),
+                    (None, _) => r.ending(),
                 }
             );
             Ok(())

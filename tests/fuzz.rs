@@ -127,3 +127,83 @@ fn mutated_bags_are_read_to_their_damage_without_a_panic() {
     });
     assert!(result.is_ok(), "{result:?}");
 }
+
+#[test]
+fn bag_recover_survives_random_flips_and_cuts() {
+    let d = common::temp_dir("fuzzrecover");
+    let src = d.path().join("small.mcap");
+    // 0.5 s in 5 chunks
+    common::simulate(
+        &src,
+        &[
+            "--seconds",
+            "0.5",
+            "--set",
+            "daq.block_size=2400",
+            "--start-time-ns",
+            "1700000000000000000",
+        ],
+    );
+    let base = std::fs::read(&src).unwrap_or_default();
+    let (p, out) = (d.path().join("bad.mcap"), d.path().join("out.mcap"));
+    let all = rigsim::bag::recover::recover(&src, &out, true)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .messages;
+    assert_eq!(all, 21, "state, 10 accel and 10 tacho blocks");
+    let n = base.len();
+    // 1000 single-byte flips and 100 cuts, each recovered; an abort ends the test binary
+    let flips = (0..n, 1u8..=255).prop_map(|(at, x)| (Some((at, x)), None));
+    let cuts = (0..n).prop_map(|cut| (None, Some(cut)));
+    for (cases, strategy) in [(1000, flips.boxed()), (100, cuts.boxed())] {
+        let mut r = runner(cases);
+        let result = r.run(&strategy, |(flip, cut)| {
+            let mut v = base.clone();
+            if let Some((at, x)) = flip {
+                v[at] ^= x;
+            }
+            if let Some(cut) = cut {
+                v.truncate(cut);
+            }
+            std::fs::write(&p, &v).map_err(|e| TestCaseError::fail(e.to_string()))?;
+            match rigsim::bag::recover::recover(&p, &out, true) {
+                Ok(got) => {
+                    // what was recovered is a finished bag
+                    let rec = rigsim::bag::read_recording(&out)
+                        .map_err(|e| TestCaseError::fail(e.to_string()))?;
+                    prop_assert!(rec.truncated.is_none(), "{:?}", rec.truncated);
+                    // complete only if every message is there (a flip in the summary,
+                    // which recovery rebuilds, loses nothing)
+                    prop_assert!(
+                        !got.lossless() || got.messages == all,
+                        "a lossy input is never complete: {got:?}"
+                    );
+                }
+                Err(e) => prop_assert!(e.to_string().contains("bad.mcap"), "{e}"),
+            }
+            Ok(())
+        });
+        assert!(result.is_ok(), "{result:?}");
+    }
+}
+
+#[test]
+fn mutated_metadata_yaml_is_read_or_refused_by_name() {
+    let base = "rosbag2_bagfile_information:\n  version: 9\n  storage_identifier: mcap\n  \
+                relative_file_paths:\n    - b_0.mcap\n  duration:\n    nanoseconds: 5\n  \
+                topics_with_message_count:\n    - topic_metadata:\n        name: &n /rig/accel\n        \
+                type: rigsim_msgs/msg/AccelBlock\n      message_count: 50\n    - alias: *n\n  \
+                compression_format: ''\n  compression_mode: ''\n";
+    let dir = std::path::Path::new("/bags/b");
+    let mut r = runner(3000);
+    let result = r.run(&mutated(base.as_bytes().to_vec()), |bytes| {
+        let text = String::from_utf8_lossy(&bytes);
+        let t = std::time::Instant::now();
+        match rigsim::bag::source::folder_metadata(dir, &text) {
+            Ok(m) => prop_assert!(!m.files.is_empty()),
+            Err(e) => prop_assert!(e.to_string().contains("metadata.yaml"), "{e}"),
+        }
+        prop_assert!(t.elapsed() < std::time::Duration::from_secs(1));
+        Ok(())
+    });
+    assert!(result.is_ok(), "{result:?}");
+}

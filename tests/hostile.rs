@@ -459,3 +459,217 @@ fn the_demo_never_overwrites_a_recording() {
     let rec = read_recording(&bags.join("demo-2.mcap")).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(rec.accel.len(), 10, "{err}");
 }
+
+/// A copy of `src` with byte `at` xor-ed with `x`.
+fn flipped(src: &Path, dst: &Path, at: usize, x: u8) {
+    let mut b = std::fs::read(src).unwrap_or_default();
+    b[at] ^= x;
+    std::fs::write(dst, &b).unwrap_or_default();
+}
+
+#[test]
+fn bag_recover_survives_the_flips_that_aborted_it() {
+    let d = temp_dir("recover-flips");
+    let src = simulate(
+        &d.path().join("seed7.mcap"),
+        &[
+            "--seconds",
+            "3",
+            "--seed",
+            "7",
+            "--fault",
+            "inner-localized",
+            "--start-time-ns",
+            "1700000000000000000",
+        ],
+    );
+    let (bad, out) = (d.path().join("flip.mcap"), d.path().join("r.mcap"));
+    let len = std::fs::metadata(&src).map_or(0, |m| m.len() as usize);
+    // one byte in 60 places across the file (a fifth of such flips aborted the recovery in
+    // the chunk decompression, with a huge allocation)
+    let mut damaged = 0;
+    for k in 0..60 {
+        let at = 100 + k * (len - 200) / 60;
+        flipped(&src, &bad, at, 0xff);
+        let (code, err) = run_limited(
+            rigsim()
+                .args(["bag", "recover", "--force"])
+                .arg(&bad)
+                .arg(&out),
+            Duration::from_secs(20),
+        );
+        // an abort (SIGABRT) has no exit code, a panic exits 101
+        assert!(code == 0 || code == 1, "byte {at}: exit {code}: {err}");
+        assert!(!err.contains("panicked"), "byte {at}: {err}");
+        if code == 0 {
+            let rec = read_recording(&out).unwrap_or_else(|e| panic!("byte {at}: {e}"));
+            assert!(rec.truncated.is_none(), "byte {at}: {:?}", rec.truncated);
+            if err.contains("damaged chunk") {
+                damaged += 1;
+                assert!(!err.contains("was complete"), "byte {at}: {err}");
+            }
+        }
+    }
+    assert!(damaged > 10, "{damaged} flips found a damaged chunk");
+}
+
+#[test]
+fn recover_and_info_refuse_what_is_not_a_bag() {
+    let d = temp_dir("notbag");
+    let p = d.path().join("notes.mcap");
+    std::fs::write(&p, "these are notes, not a recording\n".repeat(20)).unwrap_or_default();
+    let out = d.path().join("r.mcap");
+    let (code, err) = run_limited(
+        rigsim().args(["bag", "recover"]).arg(&p).arg(&out),
+        Duration::from_secs(10),
+    );
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("not an MCAP file"), "{err}");
+    assert!(!out.exists(), "nothing is created for a non-bag");
+    let (code, err) = run_limited(
+        rigsim().args(["bag", "info"]).arg(&p),
+        Duration::from_secs(10),
+    );
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("not an MCAP file"), "{err}");
+}
+
+#[test]
+fn recover_never_writes_over_its_input_by_a_hard_link() {
+    let d = temp_dir("hardlink");
+    let src = d.path().join("in.mcap");
+    std::fs::copy(spall_bag(), &src).unwrap_or_default();
+    let before = std::fs::read(&src).unwrap_or_default();
+    let link = d.path().join("link.mcap");
+    std::fs::hard_link(&src, &link).unwrap_or_else(|e| panic!("{e}"));
+    let (code, err) = run_limited(
+        rigsim()
+            .args(["bag", "recover", "--force"])
+            .arg(&src)
+            .arg(&link),
+        Duration::from_secs(20),
+    );
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("the same file"), "{err}");
+    assert_eq!(
+        std::fs::read(&src).unwrap_or_default(),
+        before,
+        "input intact"
+    );
+}
+
+#[test]
+fn an_alias_bomb_in_metadata_yaml_is_refused_at_once() {
+    let d = temp_dir("yamlbomb");
+    let bag = d.path().join("b");
+    std::fs::create_dir_all(&bag).unwrap_or_default();
+    let mut text = String::from("a0: &a0 [lol, lol, lol, lol, lol, lol, lol, lol, lol]\n");
+    for k in 1..=9 {
+        let refs = vec![format!("*a{}", k - 1); 9].join(", ");
+        text += &format!("a{k}: &a{k} [{refs}]\n");
+    }
+    text += "rosbag2_bagfile_information:\n  version: 9\n  storage_identifier: mcap\n  \
+             relative_file_paths:\n    - b_0.mcap\n  compression_format: ''\n  \
+             compression_mode: ''\n  bomb: *a9\n";
+    std::fs::write(bag.join("metadata.yaml"), text).unwrap_or_default();
+    std::fs::copy(spall_bag(), bag.join("b_0.mcap")).unwrap_or_default();
+    for verb in ["info", "diagnose"] {
+        let mut cmd = rigsim();
+        if verb == "info" {
+            cmd.args(["bag", "info"]).arg(&bag);
+        } else {
+            cmd.arg("diagnose")
+                .arg(&bag)
+                .arg("--out")
+                .arg(d.path().join("out"));
+        }
+        let (code, err) = run_limited(&mut cmd, Duration::from_secs(10));
+        assert_eq!(code, 1, "{verb}: {err}");
+        assert!(
+            err.contains("metadata.yaml") && err.contains("aliases expanded"),
+            "{verb}: {err}"
+        );
+    }
+}
+
+#[test]
+fn the_messages_of_a_chunk_that_fails_its_crc_are_never_analysed() {
+    // the spall bag rewritten with uncompressed chunks of 0.1 s; the samples of a middle
+    // chunk then get impulses: its records still decode, its CRC fails
+    let rec = read_recording(spall_bag()).unwrap_or_else(|e| panic!("{e}"));
+    let p = dir().join("crc-impulses.mcap");
+    {
+        let f = std::fs::File::create(&p).unwrap_or_else(|e| panic!("{e}"));
+        let mut w = mcap::WriteOptions::new()
+            .profile("ros2")
+            .compression(None)
+            .chunk_size(None)
+            .create(std::io::BufWriter::new(f))
+            .unwrap_or_else(|e| panic!("{e}"));
+        let schema = |id: u16, name: &str| {
+            Some(std::sync::Arc::new(mcap::Schema {
+                id,
+                name: name.into(),
+                encoding: "ros2msg".into(),
+                data: std::borrow::Cow::Owned(Vec::new()),
+            }))
+        };
+        let channel = |id: u16, topic: &str, ty: &str| {
+            std::sync::Arc::new(mcap::Channel {
+                id,
+                topic: topic.into(),
+                schema: schema(id, ty),
+                message_encoding: "cdr".into(),
+                metadata: Default::default(),
+            })
+        };
+        let (ca, ct) = (
+            channel(1, "/rig/accel", "rigsim_msgs/msg/AccelBlock"),
+            channel(2, "/rig/tacho", "rigsim_msgs/msg/TachoBlock"),
+        );
+        let msg =
+            |ch: &std::sync::Arc<mcap::Channel<'static>>, t: u64, data: Vec<u8>| mcap::Message {
+                channel: ch.clone(),
+                sequence: 0,
+                log_time: t,
+                publish_time: t,
+                data: std::borrow::Cow::Owned(data),
+            };
+        for (a, t) in rec.accel.iter().zip(&rec.tacho) {
+            let ts = a.header.stamp.to_nanos() as u64;
+            let da = rigsim::msgs::to_cdr(a).unwrap_or_default();
+            let dt = rigsim::msgs::to_cdr(t).unwrap_or_default();
+            w.write(&msg(&ca, ts, da)).unwrap_or_else(|e| panic!("{e}"));
+            w.write(&msg(&ct, ts, dt)).unwrap_or_else(|e| panic!("{e}"));
+            w.flush().unwrap_or_else(|e| panic!("{e}"));
+        }
+        w.finish().unwrap_or_else(|e| panic!("{e}"));
+    }
+    let good = read_recording(&p).unwrap_or_else(|e| panic!("{e}"));
+    assert!(good.truncated.is_none(), "{:?}", good.truncated);
+    assert_eq!(good.accel.len(), rec.accel.len());
+    // block 20's samples get large impulses, in place (same length, the records decode)
+    let mut bytes = std::fs::read(&p).unwrap_or_default();
+    let block = rigsim::msgs::to_cdr(&rec.accel[20]).unwrap_or_default();
+    let at = bytes
+        .windows(64)
+        .position(|w| w == &block[block.len() - 64..])
+        .unwrap_or_else(|| panic!("block 20 not found"));
+    for k in (0..2000).step_by(200) {
+        bytes[at + 60 - 4 * k..at + 64 - 4 * k].copy_from_slice(&5000f32.to_le_bytes());
+    }
+    std::fs::write(&p, &bytes).unwrap_or_default();
+    let bad = read_recording(&p).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(bad.accel.len(), rec.accel.len() - 1, "block 20 dropped");
+    assert!(
+        bad.accel
+            .iter()
+            .all(|a| a.samples.iter().all(|v| v.abs() < 4000.0)),
+        "no impulse reached the analysis"
+    );
+    let t = bad.truncated.unwrap_or_default();
+    assert!(
+        t.contains("1 damaged chunk") && t.contains("2 messages dropped"),
+        "{t}"
+    );
+}

@@ -16,6 +16,9 @@ pub struct RawMessage<'a> {
 pub struct StreamEnd {
     /// what stopped the reading before the end: damage, a cut, a failed CRC
     pub damage: Option<String>,
+    /// what was dropped while the reading went on: damaged chunks (their messages counted,
+    /// none used)
+    pub skipped: Option<String>,
     /// the file ends with the MCAP magic (its writer finished it)
     pub ends_with_magic: bool,
 }

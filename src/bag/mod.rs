@@ -2,6 +2,7 @@
 //! recordings whose writer died; reading rosbag2's other layouts too (sqlite3 `.db3` files,
 //! bag folders with `metadata.yaml`, split or not).
 
+mod chunk;
 pub mod folder;
 pub mod mcap_file;
 pub mod message;

@@ -21,7 +21,8 @@ pub struct Recording {
     /// the states that followed it: each change of the running rig (timeline events, live
     /// parameters), with the sample it holds from (at most [`MAX_CHANGES`])
     pub changes: Vec<RigState>,
-    /// Set when the file ended early or was damaged: what stopped the reading.
+    /// Set when the file ended early or was damaged: what stopped the reading, and the
+    /// damaged chunks skipped on the way (their messages dropped, none kept).
     pub truncated: Option<String>,
     /// Set when reading stopped at [`ReadLimits::max_accel_s`] seconds of accel.
     pub capped: Option<f64>,
@@ -113,6 +114,13 @@ pub fn read_recording_with(path: &Path, limits: ReadLimits) -> Result<Recording,
     })?;
     if rec.truncated.is_none() && rec.capped.is_none() {
         rec.truncated = end.damage;
+    }
+    // damaged chunks: their messages were dropped (never used), which is said with the rest
+    if let Some(skipped) = end.skipped {
+        rec.truncated = Some(match rec.truncated.take() {
+            Some(t) => format!("{t}; and before it, {skipped}"),
+            None => skipped,
+        });
     }
     // the first sensor's topic is `<ns>/accel`; a bag of other origin: its first accel topic
     let primary = rec

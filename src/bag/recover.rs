@@ -3,11 +3,9 @@
 //! CRC-valid chunk is copied into a new, finished and indexed bag, with its channels, schemas
 //! and QoS metadata; a damaged chunk is skipped (and counted), the reading goes on after it.
 
-use super::mcap_file::{RECORD_LENGTH_LIMIT, open_regular};
+use super::mcap_file::{open_mcap, scan};
 use super::{BagError, BagWriter};
-use mcap::records::Record;
 use std::collections::BTreeMap;
-use std::io::Read;
 use std::path::Path;
 
 /// What a recovery kept.
@@ -20,45 +18,64 @@ pub struct Recovered {
     pub last_log_time_ns: Option<u64>,
     /// chunks that failed their CRC or did not decode, with their file offsets
     pub skipped_chunks: Vec<(u64, String)>,
+    /// messages of the skipped chunks (dropped)
+    pub skipped_messages: u64,
     /// messages dropped because the chunk defining their channel was lost
     pub orphaned_messages: u64,
-    /// why the input's reading stopped before its end (None: it was complete)
+    /// why the input's reading stopped before its end (None: it was read to its end)
     pub damage: Option<String>,
 }
 
-/// A schema and a channel as read from the input.
-#[derive(Clone)]
-struct ChannelDef {
-    schema_id: u16,
-    topic: String,
-    message_encoding: String,
-    metadata: BTreeMap<String, String>,
+impl Recovered {
+    /// Whether everything the input held was kept: read to its end, nothing skipped.
+    pub fn lossless(&self) -> bool {
+        self.damage.is_none() && self.skipped_chunks.is_empty() && self.orphaned_messages == 0
+    }
+
+    /// How the input ended, for the line that reports the recovery when it was read to its
+    /// end: complete only if nothing was dropped.
+    pub fn ending(&self) -> String {
+        if self.lossless() {
+            "; the input was complete".into()
+        } else {
+            format!(
+                "; the input was read to its end, but {} damaged chunk(s) ({} messages) and {} \
+                 orphaned messages were dropped",
+                self.skipped_chunks.len(),
+                self.skipped_messages,
+                self.orphaned_messages
+            )
+        }
+    }
+}
+
+/// Whether `a` and `b` name one file (the same device and inode: a hard link, a symlink or
+/// another spelling of the path).
+fn same_file(a: &Path, b: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (std::fs::metadata(a), std::fs::metadata(b)) {
+        (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
+        _ => false,
+    }
 }
 
 /// Copies every readable message of `input` into a new bag at `output` (never over an
-/// existing file unless `force`, and never over the input).
+/// existing file unless `force`, and never over the input, by whatever name).
 pub fn recover(input: &Path, output: &Path, force: bool) -> Result<Recovered, BagError> {
-    use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
-    let (mut file, _) = open_regular(input)?;
-    let open = |source| BagError::Open {
-        path: input.display().to_string(),
-        source,
-    };
-    if std::fs::canonicalize(input).ok() == std::fs::canonicalize(output).ok() {
+    if same_file(input, output) {
         return Err(BagError::Content {
             path: output.display().to_string(),
-            message: "is the input; recover into another file".into(),
+            message: format!(
+                "is the input {} (the same file: same device and inode); recover into \
+                 another file",
+                input.display()
+            ),
         });
     }
+    // the input must be an MCAP file before anything is created
+    open_mcap(input)?;
     let mut out = BagWriter::create(output, force)?;
-    let mut reader = LinearReader::new_with_options(
-        LinearReaderOptions::default()
-            .with_skip_end_magic(true)
-            .with_emit_chunks(true)
-            .with_record_length_limit(RECORD_LENGTH_LIMIT),
-    );
-    let mut schemas: BTreeMap<u16, (String, String, Vec<u8>)> = BTreeMap::new();
-    let mut defs: BTreeMap<u16, ChannelDef> = BTreeMap::new();
+    // input channel id -> output channel id
     let mut written: BTreeMap<u16, u16> = BTreeMap::new();
     let mut r = Recovered {
         messages: 0,
@@ -66,27 +83,18 @@ pub fn recover(input: &Path, output: &Path, force: bool) -> Result<Recovered, Ba
         first_log_time_ns: None,
         last_log_time_ns: None,
         skipped_chunks: Vec::new(),
+        skipped_messages: 0,
         orphaned_messages: 0,
         damage: None,
     };
-    let mut offset: u64 = 0;
-    let mut write_message = |out: &mut BagWriter,
-                             r: &mut Recovered,
-                             defs: &BTreeMap<u16, ChannelDef>,
-                             schemas: &BTreeMap<u16, (String, String, Vec<u8>)>,
-                             header: &mcap::records::MessageHeader,
-                             data: &[u8]|
-     -> Result<(), BagError> {
+    let s = scan(input, |defs, def, header, data| {
         let ch = match written.get(&header.channel_id) {
             Some(&c) => c,
             None => {
-                let Some(def) = defs.get(&header.channel_id) else {
-                    r.orphaned_messages += 1;
-                    return Ok(());
-                };
-                let schema = schemas
+                let schema = defs
+                    .schemas
                     .get(&def.schema_id)
-                    .map(|(n, e, d)| (n.as_str(), e.as_str(), &d[..]));
+                    .map(|s| (s.name.as_str(), s.encoding.as_str(), &s.data[..]));
                 let c =
                     out.add_channel_like(schema, &def.topic, &def.message_encoding, &def.metadata)?;
                 written.insert(header.channel_id, c);
@@ -96,95 +104,19 @@ pub fn recover(input: &Path, output: &Path, force: bool) -> Result<Recovered, Ba
         out.write_raw(ch, header.log_time, header.publish_time, data)?;
         r.first_log_time_ns.get_or_insert(header.log_time);
         r.last_log_time_ns = Some(header.log_time);
-        Ok(())
-    };
-    // the definitions and messages of one record, inside or outside a chunk
-    fn learn(
-        rec: &Record<'_>,
-        schemas: &mut BTreeMap<u16, (String, String, Vec<u8>)>,
-        defs: &mut BTreeMap<u16, ChannelDef>,
-    ) {
-        match rec {
-            Record::Schema { header, data } => {
-                schemas.insert(
-                    header.id,
-                    (header.name.clone(), header.encoding.clone(), data.to_vec()),
-                );
-            }
-            Record::Channel(c) => {
-                defs.insert(
-                    c.id,
-                    ChannelDef {
-                        schema_id: c.schema_id,
-                        topic: c.topic.clone(),
-                        message_encoding: c.message_encoding.clone(),
-                        metadata: c.metadata.clone(),
-                    },
-                );
-            }
-            _ => {}
-        }
-    }
-    while let Some(event) = reader.next_event() {
-        match event {
-            Ok(LinearReadEvent::ReadRequest(n)) => {
-                let buf = reader.insert(n);
-                let got = file.read(buf).map_err(open)?;
-                reader.notify_read(got);
-                offset += got as u64;
-            }
-            Ok(LinearReadEvent::Record { data, opcode }) => {
-                let rec = match mcap::parse_record(opcode, data) {
-                    Ok(rec) => rec,
-                    Err(e) => {
-                        r.damage = Some(format!("a record near byte {offset} does not parse: {e}"));
-                        break;
-                    }
-                };
-                match rec {
-                    Record::Chunk { header, data } => {
-                        // a chunk counts only whole: its records are kept once it has read
-                        // to its end with a valid CRC
-                        let mut records = Vec::new();
-                        let mut bad = None;
-                        match mcap::read::ChunkReader::new(header, &data) {
-                            Ok(chunk) => {
-                                for rec in chunk {
-                                    match rec {
-                                        Ok(rec) => records.push(rec.into_owned()),
-                                        Err(e) => {
-                                            bad = Some(e.to_string());
-                                            break;
-                                        }
-                                    }
-                                }
-                            }
-                            Err(e) => bad = Some(e.to_string()),
-                        }
-                        if let Some(why) = bad {
-                            r.skipped_chunks.push((offset, why));
-                            continue;
-                        }
-                        for rec in &records {
-                            learn(rec, &mut schemas, &mut defs);
-                            if let Record::Message { header, data } = rec {
-                                write_message(&mut out, &mut r, &defs, &schemas, header, data)?;
-                            }
-                        }
-                    }
-                    Record::Message { header, data } => {
-                        write_message(&mut out, &mut r, &defs, &schemas, &header, &data)?;
-                    }
-                    Record::DataEnd(_) => break,
-                    other => learn(&other, &mut schemas, &mut defs),
-                }
-            }
-            Err(e) => {
-                r.damage = Some(e.to_string());
-                break;
-            }
-        }
-    }
+        Ok(true)
+    })?;
+    r.skipped_messages = s.skipped_chunks.iter().map(|c| c.2).sum();
+    r.skipped_chunks = s
+        .skipped_chunks
+        .into_iter()
+        .map(|(at, why, n)| {
+            let s = if n == 1 { "" } else { "s" };
+            (at, format!("{why} ({n} message{s} dropped)"))
+        })
+        .collect();
+    r.orphaned_messages = s.orphaned_messages;
+    r.damage = s.damage;
     r.topics = written.len();
     r.messages = out.finish()?;
     Ok(r)

@@ -42,13 +42,12 @@ fn for_each_in_file(
     if n == 16 && &head == SQLITE_MAGIC {
         return super::sqlite::for_each_message(path, on_message);
     }
-    for_each_message(path, |m| {
-        let type_name = m.channel.schema.as_ref().map_or("", |s| s.name.as_str());
+    for_each_message(path, |topic, type_name, log_time_ns, data| {
         on_message(RawMessage {
-            topic: &m.channel.topic,
+            topic,
             type_name,
-            log_time_ns: m.log_time,
-            data: &m.data,
+            log_time_ns,
+            data,
         })
     })
 }
@@ -60,10 +59,67 @@ pub struct FolderMetadata {
     pub files: Vec<PathBuf>,
 }
 
+/// The most nodes a `metadata.yaml` may stand for with its aliases expanded. rosbag2 writes
+/// a few dozen per topic and file and no aliases; a document of nested aliases (nine levels
+/// of nine stand for 9^9 nodes) would take the loader minutes and gigabytes.
+pub const YAML_NODE_LIMIT: u64 = 1_000_000;
+
+/// Checks the YAML event stream of `text` before it is loaded: the number of nodes it
+/// stands for, each alias counted as the size of what it names, must stay within
+/// [`YAML_NODE_LIMIT`]. Takes time linear in the text.
+fn bounded_yaml(text: &str) -> Result<(), String> {
+    use yaml_rust2::parser::{Event, Parser};
+    let mut parser = Parser::new_from_str(text);
+    // the size of each anchor's node, and the open collections (anchor, size so far)
+    let mut anchors: std::collections::HashMap<usize, u64> = Default::default();
+    let mut open: Vec<(usize, u64)> = Vec::new();
+    let mut total: u64 = 0;
+    loop {
+        let (ev, _) = parser.next_token().map_err(|e| format!("not YAML: {e}"))?;
+        // a node of `size` done: into its collection (or the document)
+        let mut done = |size: u64, open: &mut Vec<(usize, u64)>| match open.last_mut() {
+            Some((_, s)) => *s = s.saturating_add(size),
+            None => total = total.saturating_add(size),
+        };
+        match ev {
+            Event::StreamEnd => break,
+            Event::Scalar(_, _, anchor, _) => {
+                if anchor > 0 {
+                    anchors.insert(anchor, 1);
+                }
+                done(1, &mut open);
+            }
+            Event::Alias(anchor) => done(anchors.get(&anchor).copied().unwrap_or(1), &mut open),
+            Event::SequenceStart(anchor, _) | Event::MappingStart(anchor, _) => {
+                open.push((anchor, 1))
+            }
+            Event::SequenceEnd | Event::MappingEnd => {
+                if let Some((anchor, size)) = open.pop() {
+                    if anchor > 0 {
+                        anchors.insert(anchor, size);
+                    }
+                    done(size, &mut open);
+                }
+            }
+            _ => {}
+        }
+        let inside: u64 = open.iter().fold(0, |a, (_, s)| a.saturating_add(*s));
+        if total.saturating_add(inside) > YAML_NODE_LIMIT {
+            return Err(format!(
+                "the YAML stands for more than {YAML_NODE_LIMIT} nodes with its aliases \
+                 expanded (rosbag2 writes no aliases): refused as an alias bomb or not a \
+                 rosbag2 metadata file"
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Parses `metadata.yaml` of the folder `dir`: its files, each inside the folder.
 pub fn folder_metadata(dir: &Path, text: &str) -> Result<FolderMetadata, BagError> {
     let meta_path = dir.join("metadata.yaml");
     let bad = |m: String| content(&meta_path, m);
+    bounded_yaml(text).map_err(bad)?;
     let docs =
         yaml_rust2::YamlLoader::load_from_str(text).map_err(|e| bad(format!("not YAML: {e}")))?;
     let info = docs
@@ -140,6 +196,9 @@ fn for_each_in_folder(
         })?;
     let meta = folder_metadata(dir, &text)?;
     let mut stopped = false;
+    // what was skipped in each file, the reading going on
+    let mut skipped: Vec<String> = Vec::new();
+    let joined = |skipped: &[String]| (!skipped.is_empty()).then(|| skipped.join("; "));
     for f in &meta.files {
         if !f.is_file() {
             return Ok(StreamEnd {
@@ -147,6 +206,7 @@ fn for_each_in_folder(
                     "{} is listed in metadata.yaml but missing: the bag is read up to it",
                     f.display()
                 )),
+                skipped: joined(&skipped),
                 ends_with_magic: true,
             });
         }
@@ -155,18 +215,26 @@ fn for_each_in_folder(
             stopped |= !go;
             go
         })?;
+        if let Some(s) = &end.skipped {
+            skipped.push(format!("{}: {s}", f.display()));
+        }
         if stopped {
-            return Ok(end);
+            return Ok(StreamEnd {
+                skipped: joined(&skipped),
+                ..end
+            });
         }
         if let Some(d) = end.damage {
             return Ok(StreamEnd {
                 damage: Some(format!("{}: {d}", f.display())),
+                skipped: joined(&skipped),
                 ends_with_magic: end.ends_with_magic,
             });
         }
     }
     Ok(StreamEnd {
         damage: None,
+        skipped: joined(&skipped),
         ends_with_magic: true,
     })
 }
@@ -190,6 +258,33 @@ mod tests {
                 PathBuf::from("/bags/b/b_1.mcap")
             ]
         );
+    }
+
+    #[test]
+    fn an_alias_bomb_is_refused_at_once() {
+        // nine levels of nine aliases: 9^9 nodes once expanded
+        let mut text = String::from("a0: &a0 [x, x, x, x, x, x, x, x, x]\n");
+        for k in 1..=9 {
+            let p = format!("*a{}", k - 1);
+            text += &format!("a{k}: &a{k} [{}]\n", vec![p; 9].join(", "));
+        }
+        text += META;
+        let t = std::time::Instant::now();
+        let e = folder_metadata(Path::new("/b"), &text)
+            .expect_err("refused")
+            .to_string();
+        assert!(
+            e.contains("aliases expanded") && e.contains("1000000"),
+            "{e}"
+        );
+        assert!(
+            t.elapsed() < std::time::Duration::from_secs(2),
+            "{:?}",
+            t.elapsed()
+        );
+        // a few aliases are fine
+        let few = format!("x: &x [1, 2]\ny: *x\n{META}");
+        assert!(folder_metadata(Path::new("/b"), &few).is_ok());
     }
 
     #[test]

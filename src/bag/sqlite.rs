@@ -65,6 +65,7 @@ pub fn for_each_message(
         .map_err(|e| err("its topics table cannot be read", e))?;
     let mut end = StreamEnd {
         damage: None,
+        skipped: None,
         ends_with_magic: true,
     };
     let mut stmt = db
