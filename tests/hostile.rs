@@ -559,6 +559,45 @@ fn recover_never_writes_over_its_input_by_a_hard_link() {
 }
 
 #[test]
+fn a_tacho_of_many_pulses_per_revolution_never_panics_the_figures() {
+    let src = spall_bag();
+    let rec = read_recording(src).unwrap_or_else(|e| panic!("{e}"));
+    for ppr in [1000u32, 5000] {
+        let p = dir().join(format!("ppr{ppr}.mcap"));
+        let mut w = BagWriter::create(&p, true).unwrap_or_else(|e| panic!("{e}"));
+        let cs = w.add_topic::<RigState>("/rig/state", QosProfile::latched());
+        let ca = w.add_topic::<AccelBlock>("/rig/accel", QosProfile::stream(10));
+        let ct = w.add_topic::<TachoBlock>("/rig/tacho", QosProfile::stream(10));
+        let (cs, ca, ct) = match (cs, ca, ct) {
+            (Ok(a), Ok(b), Ok(c)) => (a, b, c),
+            _ => panic!("topics"),
+        };
+        if let Some(st) = &rec.state {
+            w.write(cs, 0, 0, st).unwrap_or_else(|e| panic!("{e}"));
+        }
+        for (a, t) in rec.accel.iter().zip(&rec.tacho) {
+            let mut t = t.clone();
+            t.pulses_per_rev = ppr;
+            let ts = a.header.stamp.to_nanos() as u64;
+            w.write(ca, ts, ts, a).unwrap_or_else(|e| panic!("{e}"));
+            w.write(ct, ts, ts, &t).unwrap_or_else(|e| panic!("{e}"));
+        }
+        w.finish().unwrap_or_else(|e| panic!("{e}"));
+        // a verdict or a refusal, never a panic in the plotting
+        let (code, err) = run_limited(
+            rigsim()
+                .arg("diagnose")
+                .arg(&p)
+                .arg("--out")
+                .arg(dir().join(format!("ppr{ppr}-out"))),
+            Duration::from_secs(60),
+        );
+        assert!(code == 0 || code == 1, "{ppr}: {code} {err}");
+        assert!(!err.contains("panicked"), "{ppr}: {err}");
+    }
+}
+
+#[test]
 fn an_alias_bomb_in_metadata_yaml_is_refused_at_once() {
     let d = temp_dir("yamlbomb");
     let bag = d.path().join("b");

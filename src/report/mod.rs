@@ -205,8 +205,20 @@ pub struct Envelope<'a> {
 pub fn plot_envelope(path: &Path, a: Envelope, shaft_hz: f64) -> DrawResult {
     let root = BitMapBackend::new(path, (1000, 500)).into_drawing_area();
     root.fill(&WHITE)?;
-    let fmax = 4.0 * a.orders.bpfi.max(shaft_hz * 8.0);
-    let n = ((fmax / a.ses_df_hz) as usize).min(a.ses.len());
+    // four times the highest bearing frequency; a speed too low (or not finite) for that to
+    // span two bins shows the whole spectrum instead
+    let wanted = 4.0 * a.orders.bpfi.max(shaft_hz * 8.0);
+    let whole = a.ses_df_hz * a.ses.len() as f64;
+    let (fmax, n) = if a.ses_df_hz > 0.0 && wanted.is_finite() && wanted >= 2.0 * a.ses_df_hz {
+        (wanted, ((wanted / a.ses_df_hz) as usize).min(a.ses.len()))
+    } else {
+        (whole, a.ses.len())
+    };
+    if n < 2 || !(fmax.is_finite() && fmax > 0.0) {
+        // nothing to draw: an empty figure, not a panic
+        root.present()?;
+        return Ok(());
+    }
     // in the angle domain a frequency at the mean speed is an order times that speed
     let (sx, x_desc) = if a.in_orders && shaft_hz > 0.0 {
         (1.0 / shaft_hz, "shaft order (resampled to shaft angle)")
@@ -238,8 +250,13 @@ pub fn plot_envelope(path: &Path, a: Envelope, shaft_hz: f64) -> DrawResult {
         (o.bpfi, RED, "BPFI"),
         (2.0 * o.bsf, CYAN, "2xBSF"),
     ] {
+        // a frequency of zero (or one that is not finite) has no harmonics to mark, and a
+        // tiny one is marked at most 200 times
+        if !(f.is_finite() && f > 0.0) {
+            continue;
+        }
         let mut h = 1.0;
-        while h * f < fmax {
+        while h * f < fmax && h <= 200.0 {
             c.draw_series(LineSeries::new(
                 [(h * f * sx, 0.0), (h * f * sx, top * 1.1)],
                 col.mix(0.4),
@@ -299,4 +316,42 @@ pub fn plot_kurtogram(path: &Path, kg: &Kurtogram, fs: f64) -> DrawResult {
     c.draw_series(rects)?;
     root.present()?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_envelope_at_a_speed_below_one_bin_draws_without_a_panic() {
+        let d = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+        let ses: Vec<f64> = (0..4096).map(|k| 1.0 / (1.0 + k as f64)).collect();
+        let band = Band {
+            level: 1.0,
+            index: 0,
+            f_low_hz: 1000.0,
+            f_high_hz: 3000.0,
+            kurtosis: 1.0,
+        };
+        // a tacho of 2000 pulses per revolution read as one: the shaft at 1/2000 of its speed
+        for shaft_hz in [0.01, 0.0, 1e-300, f64::NAN, f64::INFINITY] {
+            let orders = BearingOrders {
+                ftf: 0.4 * shaft_hz,
+                bpfo: 3.6 * shaft_hz,
+                bpfi: 5.4 * shaft_hz,
+                bsf: 2.3 * shaft_hz,
+            };
+            let a = Envelope {
+                ses: &ses,
+                ses_df_hz: 1.0,
+                band: &band,
+                orders: &orders,
+                in_orders: true,
+            };
+            let p = d.path().join("ses.png");
+            let r = plot_envelope(&p, a, shaft_hz);
+            assert!(r.is_ok(), "{shaft_hz}: {r:?}");
+            assert!(p.is_file(), "{shaft_hz}: no figure");
+        }
+    }
 }
