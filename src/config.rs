@@ -177,6 +177,10 @@ pub const CRACK_TIP_MARGIN: f64 = 0.05;
 /// The speeds the model is valid for, Hz (see docs/model.md, "Varying speed").
 pub const SPEED_RANGE_HZ: (f64, f64) = (1.0, 60.0);
 
+/// The highest `daq.sample_rate_hz`: an accelerometer DAQ's range (the rigs record at 12 to
+/// 48 kHz); above it a second of signal is billions of integration steps.
+pub const MAX_SAMPLE_RATE_HZ: f64 = 200_000.0;
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BearingSection {
@@ -786,6 +790,16 @@ impl RigConfig {
         }
         let q = &self.daq;
         v.positive("daq.sample_rate_hz", q.sample_rate_hz);
+        if q.sample_rate_hz > MAX_SAMPLE_RATE_HZ {
+            v.fail(
+                "daq.sample_rate_hz",
+                q.sample_rate_hz,
+                &format!(
+                    "must be at most {MAX_SAMPLE_RATE_HZ} Hz (an accelerometer DAQ's range; \
+                     rigs record at 12 to 48 kHz)"
+                ),
+            );
+        }
         let top = self.highest_resonance_hz();
         if q.sample_rate_hz < 2.0 * top {
             v.fail(

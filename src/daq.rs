@@ -49,6 +49,10 @@ pub enum DaqError {
     )]
     ChangeInThePast { sample_index: u64, reached: u64 },
     #[error(
+        "stopped (SIGINT / SIGTERM) during the warm-up, before the first sample: nothing recorded"
+    )]
+    Stopped,
+    #[error(
         "daq.sample_rate_hz x daq.substeps = {rate} Hz gives an integration step of {dt:.3e} s; \
          the step must be below {max:.3e} s for the contact stiffness; raise daq.substeps"
     )]
@@ -192,7 +196,14 @@ impl Daq {
         // centred filter delivers output m half a filter length after input m * substeps),
         // measuring each channel's power over the last revolution before it
         let mut acc = vec![(0.0, 0usize); daq.channels.len()];
+        // a long warm-up (up to a minute of signal at many substeps) ends on a stop request
+        let stop = crate::stop::Stop::process();
+        let mut steps: u64 = 0;
         loop {
+            steps += 1;
+            if steps.is_multiple_of(4096) && stop.is_requested() {
+                return Err(DaqError::Stopped);
+            }
             for (ch, (sum, cnt)) in daq.channels.iter_mut().zip(acc.iter_mut()) {
                 while let Some(&(m, y)) = ch.ready.front() {
                     if m >= 0 {

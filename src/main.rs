@@ -341,7 +341,7 @@ fn now_ns() -> u64 {
 }
 
 fn install_stop() -> Result<Stop> {
-    let stop = Stop::new();
+    let stop = Stop::process();
     let s = stop.clone();
     ctrlc::set_handler(move || {
         if s.request() {

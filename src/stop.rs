@@ -27,9 +27,19 @@ struct Inner {
 #[derive(Debug, Clone, Default)]
 pub struct Stop(Arc<Inner>);
 
+/// The process's stop request (see [`Stop::process`]).
+static PROCESS: std::sync::OnceLock<Stop> = std::sync::OnceLock::new();
+
 impl Stop {
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// The process's stop request: the one the command line's SIGINT / SIGTERM handler sets.
+    /// Long set-up loops that are not handed a [`Stop`] (the model's warm-up) check it, so a
+    /// signal ends them too.
+    pub fn process() -> Stop {
+        PROCESS.get_or_init(Stop::new).clone()
     }
 
     /// Asks everything waiting on this to stop; returns true if it had been asked before.

@@ -631,6 +631,107 @@ fn an_alias_bomb_in_metadata_yaml_is_refused_at_once() {
     }
 }
 
+/// Sends SIGINT to `child` after `after`; returns how long it took to exit, and its stderr.
+fn interrupt(mut child: std::process::Child, after: Duration) -> (Duration, i32, String) {
+    std::thread::sleep(after);
+    let t = Instant::now();
+    let st = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status();
+    assert!(st.is_ok_and(|s| s.success()));
+    loop {
+        if let Ok(Some(status)) = child.try_wait() {
+            let mut err = String::new();
+            if let Some(mut s) = child.stderr.take() {
+                use std::io::Read;
+                let _ = s.read_to_string(&mut err);
+            }
+            return (t.elapsed(), status.code().unwrap_or(-1), err);
+        }
+        if t.elapsed() > Duration::from_secs(20) {
+            let _ = child.kill();
+            panic!("still running 20 s after SIGINT");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+#[test]
+fn sigint_ends_a_long_warm_up_at_once() {
+    let d = temp_dir("warmup");
+    let child = rigsim()
+        .args(["simulate", "--seconds", "1", "--set", "daq.warmup_s=60"])
+        .args(["--set", "daq.substeps=8", "--out"])
+        .arg(d.path().join("w.mcap"))
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let (took, code, err) = interrupt(child, Duration::from_millis(1500));
+    assert!(
+        took < Duration::from_secs(1),
+        "exit {took:?} after SIGINT: {err}"
+    );
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("warm-up"), "{err}");
+    // and a sample rate beyond a DAQ's range is refused by its rule
+    let (code, err) = run_limited(
+        rigsim().args([
+            "simulate",
+            "--set",
+            "daq.sample_rate_hz=1e9",
+            "--out",
+            "/nonexistent/x",
+        ]),
+        Duration::from_secs(10),
+    );
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("daq.sample_rate_hz") && err.contains("200000"),
+        "{err}"
+    );
+}
+
+#[test]
+fn sigint_ends_the_planning_of_a_large_dataset() {
+    let d = temp_dir("plan");
+    let spec = d.path().join("big.toml");
+    // 100 x 100 x 10 = 100 000 items: planning takes many seconds
+    let list = |n: usize, f: &dyn Fn(usize) -> String| (0..n).map(f).collect::<Vec<_>>().join(", ");
+    std::fs::write(
+        &spec,
+        format!(
+            "seconds = 1.0\n[grid]\nseed = [{}]\n\"rig.shaft_speed_hz\" = [{}]\n\
+             \"rig.load_torque_nm\" = [{}]\n",
+            list(100, &|k| k.to_string()),
+            list(100, &|k| format!("{}", 5.0 + k as f64 * 0.1)),
+            list(10, &|k| format!("{}", k as f64)),
+        ),
+    )
+    .unwrap_or_default();
+    for plan_only in [true, false] {
+        let mut cmd = rigsim();
+        cmd.arg("dataset").arg(&spec);
+        if plan_only {
+            cmd.arg("--plan");
+        } else {
+            cmd.arg("--out").arg(d.path().join("ds"));
+        }
+        let child = cmd
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap_or_else(|e| panic!("{e}"));
+        let (took, code, err) = interrupt(child, Duration::from_millis(700));
+        assert!(
+            took < Duration::from_secs(1),
+            "--plan {plan_only}: {took:?}: {err}"
+        );
+        assert_eq!(code, 1, "--plan {plan_only}: {err}");
+        assert!(err.contains("interrupted while planning"), "{err}");
+    }
+    assert!(!d.path().join("ds").exists(), "nothing written");
+}
+
 #[test]
 fn the_messages_of_a_chunk_that_fails_its_crc_are_never_analysed() {
     // the spall bag rewritten with uncompressed chunks of 0.1 s; the samples of a middle

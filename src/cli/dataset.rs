@@ -99,6 +99,8 @@ pub fn run_dataset(a: DatasetArgs, stop: impl FnOnce() -> Result<Stop>) -> Resul
     let Some(spec) = &a.spec else {
         bail!("pass a dataset SPEC (or `dataset merge DIR`)");
     };
+    // the handler is in place before the planning, which a stop request ends too
+    let stop = stop()?;
     let plan = load_plan(spec)?;
     let shard = shard_of(&a)?;
     if a.plan {
@@ -113,7 +115,6 @@ pub fn run_dataset(a: DatasetArgs, stop: impl FnOnce() -> Result<Stop>) -> Resul
             .map(|n| n.get())
             .unwrap_or(1)
     });
-    let stop = stop()?;
     let bar = ProgressBar::new(0);
     bar.set_style(
         ProgressStyle::with_template("{spinner} {msg} [{bar:30}] {elapsed_precise} eta {eta}")

@@ -88,9 +88,15 @@ pub fn write(
     stop: &Stop,
     progress: impl FnMut(f64),
 ) -> Result<Option<Written>, DatasetError> {
-    match format {
+    let r = match format {
         Format::Mcap => write_mcap(dir, item, start_time_ns, namespace, stop, progress),
         Format::Npy => write_npy(dir, item, start_time_ns, namespace, stop, progress),
+    };
+    match r {
+        // the model's warm-up ends on the stop request with an error: an interrupted item
+        // (left behind by neither writer, redone by the next run), not a failed one
+        Err(DatasetError::Item { .. }) if stop.is_requested() => Ok(None),
+        other => other,
     }
 }
 

@@ -60,6 +60,8 @@ pub enum DatasetError {
     Spec { key: String, message: String },
     #[error("dataset spec: {}", .0.join("; "))]
     Items(Vec<String>),
+    #[error("interrupted while planning ({done} of {total} items expanded): nothing was written")]
+    Interrupted { done: usize, total: usize },
     #[error("{path}: {message}")]
     Folder { path: String, message: String },
     #[error("{path}: {source}")]

@@ -290,7 +290,15 @@ impl Plan {
         let mut failed: Vec<(String, Vec<(usize, String)>)> = Vec::new();
         let mut failures = 0;
         let mut seen: BTreeMap<String, usize> = BTreeMap::new();
+        // a large plan takes a while: a stop request (SIGINT / SIGTERM) ends it
+        let stop = crate::stop::Stop::process();
         for index in 0..points {
+            if index.is_multiple_of(256) && stop.is_requested() {
+                return Err(DatasetError::Interrupted {
+                    done: index,
+                    total: points,
+                });
+            }
             // the grid's last axis varies fastest, then the draws of one grid point
             let mut rest = index / count;
             let mut values = vec![Value::Boolean(false); grid.len()];
