@@ -500,8 +500,46 @@ pub struct RigConfig {
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub sensor: Vec<SensorSection>,
     /// The run's timeline: `[[event]]` tables, each setting changeable keys at a time.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub event: Vec<EventSection>,
+    #[serde(default, skip_serializing_if = "Events::is_empty")]
+    pub event: Events,
+}
+
+/// The `[[event]]` list, shared by every configuration that carries it: the configuration in
+/// force after each change of a timeline holds the same list, and a clone is a reference,
+/// not a copy (n events are held once, not once per change: n^2).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Events(std::sync::Arc<Vec<EventSection>>);
+
+impl Events {
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+}
+
+impl std::ops::Deref for Events {
+    type Target = [EventSection];
+    fn deref(&self) -> &[EventSection] {
+        &self.0
+    }
+}
+
+impl From<Vec<EventSection>> for Events {
+    fn from(v: Vec<EventSection>) -> Self {
+        Events(std::sync::Arc::new(v))
+    }
+}
+
+// written and read as the plain list
+impl Serialize for Events {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        self.0.serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for Events {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        Vec::<EventSection>::deserialize(d).map(Events::from)
+    }
 }
 
 /// A timeline event: at `at_s` (simulated time, s) the keys of `set` take new values.

@@ -135,6 +135,34 @@ mod tests {
     }
 
     #[test]
+    fn every_change_shares_the_one_list_of_events() {
+        // 3000 events: each change's configuration holds the list, once for all
+        let list: Vec<String> = (0..3000)
+            .map(|k| {
+                format!(
+                    "{{at_s = {}, set = {{\"rig.shaft_speed_hz\" = {}}}}}",
+                    0.01 * (k + 1) as f64,
+                    10.0 + (k % 2) as f64
+                )
+            })
+            .collect();
+        let c = cfg(&[&format!("event=[{}]", list.join(", "))]).unwrap_or_else(|e| panic!("{e}"));
+        let t = std::time::Instant::now();
+        let ch = events(&c).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(ch.len(), 3000);
+        assert!(
+            ch.iter()
+                .all(|x| std::ptr::eq(x.config.event.as_ptr(), c.event.as_ptr())),
+            "a copy of the list per change: n^2 memory"
+        );
+        assert!(
+            t.elapsed() < std::time::Duration::from_secs(5),
+            "{:?}",
+            t.elapsed()
+        );
+    }
+
+    #[test]
     fn only_changeable_keys_in_time_order_with_valid_values() {
         let err = |over: &str| match cfg(&[over]) {
             Err(e) => e.to_string(),
