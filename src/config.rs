@@ -41,7 +41,7 @@ pub enum Preset {
 /// (`fault.kind`), the command line (`--fault`) and `RigState.fault_kind`; the physics of
 /// each lives in `rig::fault`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
-#[serde(rename_all = "kebab-case")]
+#[serde(rename_all = "kebab-case", try_from = "toml::Value")]
 #[value(rename_all = "kebab-case")]
 pub enum FaultKind {
     /// good bearings
@@ -59,6 +59,33 @@ pub enum FaultKind {
     /// a spall on one tooth's flank: contact is lost over part of the face width while the
     /// spalled stretch of the profile is in mesh
     ToothSpall,
+}
+
+/// A fault kind is read by its name; anything else is refused with the list of names
+/// (serde's own message for a number was "invalid type: unit variant").
+impl TryFrom<toml::Value> for FaultKind {
+    type Error = String;
+    fn try_from(v: toml::Value) -> Result<Self, String> {
+        use clap::ValueEnum;
+        let names = || {
+            FaultKind::value_variants()
+                .iter()
+                .map(|k| format!("\"{}\"", k.as_str()))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        match &v {
+            toml::Value::String(s) => FaultKind::value_variants()
+                .iter()
+                .find(|k| k.as_str() == s)
+                .copied()
+                .ok_or_else(|| format!("unknown fault kind `{s}`: one of {}", names())),
+            other => Err(format!(
+                "`{other}` is not a fault kind: give one of {} (a quoted name)",
+                names()
+            )),
+        }
+    }
 }
 
 impl FaultKind {
@@ -1429,7 +1456,24 @@ fn parse_override(ov: &str) -> Result<(String, toml::Value), ConfigError> {
     }
     let raw = raw.trim();
     let parsed = match toml::from_str::<toml::Table>(&format!("v = {raw}")) {
+        // one override is one key: a line break followed by `k = v` would be read as a
+        // second key and dropped without a word
+        Ok(t) if t.len() > 1 => {
+            let more: Vec<&str> = t.keys().filter(|k| *k != "v").map(|k| k.as_str()).collect();
+            return Err(ConfigError::Invalid {
+                field: format!("override `{}`", ov.escape_debug()),
+                value: format!("a second line setting {}", more.join(", ")),
+                allowed: "one --set is one KEY=VALUE; pass --set again for another key".into(),
+            });
+        }
         Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(raw.into())),
+        Err(_) if raw.contains(['\n', '\r']) => {
+            return Err(ConfigError::Invalid {
+                field: format!("override `{}`", ov.escape_debug()),
+                value: "a line break in a value that is not TOML".into(),
+                allowed: "one --set is one KEY=VALUE on one line (a bare word is a string)".into(),
+            });
+        }
         Err(_) => toml::Value::String(raw.to_string()),
     };
     Ok((key.to_string(), parsed))
@@ -1683,5 +1727,30 @@ mod tests {
             );
         }
         assert_eq!(FaultKind::InnerExtended.as_str(), "inner-extended");
+    }
+
+    #[test]
+    fn an_override_is_one_key_on_one_line_and_a_kind_a_name() {
+        let err = |ov: &str| match RigConfig::from_layers(None, &[ov.to_string()]) {
+            Ok(_) => panic!("{ov:?} was accepted"),
+            Err(e) => e.to_string(),
+        };
+        let e = err("seed=3\nrig.shaft_speed_hz=1000");
+        assert!(e.contains("rig") && e.contains("pass --set again"), "{e}");
+        let e = err("daq.frame_id=a\nb = [");
+        assert!(e.contains("line break"), "{e}");
+        // a value over lines that is one TOML value is still one override
+        let c = RigConfig::from_layers(None, &["rig.speed_profile_hz=[[0, 10],\n[1, 12]]".into()])
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(c.rig.speed_profile_hz.len(), 2);
+        let e = err("fault.kind=3");
+        assert!(
+            e.contains("`3` is not a fault kind") && e.contains("\"inner-localized\""),
+            "{e}"
+        );
+        let e = err("fault.kind=\"inner\"");
+        assert!(e.contains("unknown fault kind `inner`"), "{e}");
+        let e = err("daq.sample_rate_hz=1e9");
+        assert!(e.contains("at most 200000 Hz"), "{e}");
     }
 }

@@ -813,3 +813,51 @@ fn the_messages_of_a_chunk_that_fails_its_crc_are_never_analysed() {
         "{t}"
     );
 }
+
+#[test]
+fn the_messages_name_the_real_problem() {
+    let d = temp_dir("messages");
+    let spec = d.path().join("s.toml");
+    std::fs::write(&spec, "seconds = 0.1\n[grid]\nseed = [1, 2]\n").unwrap_or_default();
+    // --out naming a file
+    let file = d.path().join("afile");
+    std::fs::write(&file, "x").unwrap_or_default();
+    let (code, err) = run_limited(
+        rigsim().arg("dataset").arg(&spec).arg("--out").arg(&file),
+        Duration::from_secs(20),
+    );
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("is not a folder"), "{err}");
+    // merge of a dataset written whole
+    let ds = d.path().join("ds");
+    let (code, err) = run_limited(
+        rigsim()
+            .arg("dataset")
+            .arg(&spec)
+            .args(["--jobs", "1", "--out"])
+            .arg(&ds),
+        Duration::from_secs(60),
+    );
+    assert_eq!(code, 0, "{err}");
+    let (code, err) = run_limited(
+        rigsim().args(["dataset", "merge"]).arg(&ds),
+        Duration::from_secs(20),
+    );
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("not in shards"), "{err}");
+    // a number for a fault kind, and a second line in one --set
+    for (set, want) in [
+        ("fault.kind=3", "`3` is not a fault kind"),
+        ("seed=3\nrig.shaft_speed_hz=1000", "pass --set again"),
+    ] {
+        let (code, err) = run_limited(
+            rigsim()
+                .args(["simulate", "--seconds", "0.1", "--set", set, "--out"])
+                .arg(d.path().join("x.mcap")),
+            Duration::from_secs(20),
+        );
+        assert_eq!(code, 1, "{set:?}: {err}");
+        assert!(err.contains(want), "{set:?}: {err}");
+        assert!(!d.path().join("x.mcap").exists(), "{set:?}");
+    }
+}

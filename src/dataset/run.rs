@@ -140,6 +140,14 @@ fn remove_dataset(dir: &Path, old: &DatasetFile) -> Result<(), DatasetError> {
 /// Makes `dir` this plan's folder: new, or holding this plan already (a rerun, another
 /// shard), or, with `force`, holding another plan whose files are deleted first.
 fn prepare(dir: &Path, want: &DatasetFile, force: bool) -> Result<(), DatasetError> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(folder_err(
+            dir,
+            "exists and is not a folder: --out names the dataset's folder (new, or one \
+             this spec wrote)"
+                .into(),
+        ));
+    }
     std::fs::create_dir_all(dir).map_err(|e| DatasetError::io(dir, e))?;
     match read_dataset_file(dir)? {
         Some(old) if old.fingerprint == want.fingerprint => return Ok(()),
@@ -387,6 +395,13 @@ pub fn merge(dir: &Path) -> Result<MergeReport, DatasetError> {
         }
     }
     parts.sort();
+    if parts.is_empty() && dir.join("manifest.csv").is_file() {
+        return Err(merr(
+            "the dataset was written whole (not in shards): its manifest.csv is complete, \
+             there is nothing to merge"
+                .into(),
+        ));
+    }
     if parts.is_empty() {
         return Err(merr(
             "no shard manifests (manifest.<I>-of-<N>.csv): no shard has finished".into(),
