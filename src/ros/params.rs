@@ -50,12 +50,55 @@ fn to_toml(value: &ParameterValue) -> Result<toml::Value, String> {
     }
 }
 
-/// The configuration in force after `key = value`, or the rule it breaks.
+/// The longest string value a parameter takes, bytes: the rig's keys take numbers and short
+/// names.
+pub const MAX_VALUE_BYTES: usize = 1024;
+
+/// The longest reason a refusal carries, bytes. A reason quotes the value, so a 70 KB value
+/// made a 70 KB reply: the request arrived (RustDDS put its fragments together) and was
+/// refused, but the reply, over the 64 KB of one UDP datagram and so sent as fragments,
+/// never reached a stock Jazzy client (rclpy on Fast DDS), nor did any later reply to it.
+/// A reply well under a datagram (30 KB) arrived.
+pub const MAX_REASON_BYTES: usize = 2048;
+
+/// `reason`, cut to [`MAX_REASON_BYTES`] on a character boundary, saying so.
+fn bounded(reason: String) -> String {
+    if reason.len() <= MAX_REASON_BYTES {
+        return reason;
+    }
+    let mut end = MAX_REASON_BYTES - 64;
+    while !reason.is_char_boundary(end) {
+        end -= 1;
+    }
+    format!("{}... ({} bytes in all)", &reason[..end], reason.len())
+}
+
+/// The configuration in force after `key = value`, or the rule it breaks (a reason of at
+/// most [`MAX_REASON_BYTES`]).
 fn check(
     shared: &Mutex<RigConfig>,
     key: &str,
     value: &ParameterValue,
 ) -> Result<RigConfig, String> {
+    check_unbounded(shared, key, value).map_err(bounded)
+}
+
+fn check_unbounded(
+    shared: &Mutex<RigConfig>,
+    key: &str,
+    value: &ParameterValue,
+) -> Result<RigConfig, String> {
+    if let ParameterValue::String(s) = value
+        && s.len() > MAX_VALUE_BYTES
+    {
+        return Err(format!(
+            "{key}: a value of {} bytes: a parameter's value is at most {MAX_VALUE_BYTES} \
+             bytes (the rig's keys take numbers and short names)",
+            s.len()
+        ));
+    }
+    let key = bounded(key.to_string());
+    let key = key.as_str();
     let v = to_toml(value).map_err(|e| format!("{key}: {e}"))?;
     let cfg = shared
         .lock()
@@ -159,5 +202,36 @@ mod tests {
             .err()
             .unwrap_or_default();
         assert!(e.contains("not used"), "{e}");
+        // an oversized value is refused by its size, and no reason outgrows a datagram
+        let e = check(
+            &shared,
+            "fault.kind",
+            &ParameterValue::String("y".repeat(70_000)),
+        )
+        .err()
+        .unwrap_or_default();
+        assert!(
+            e.contains("70000 bytes") && e.contains("at most 1024"),
+            "{e}"
+        );
+        let e = check(
+            &shared,
+            "fault.kind",
+            &ParameterValue::String("é".repeat(500)),
+        )
+        .err()
+        .unwrap_or_default();
+        assert!(
+            e.len() <= MAX_REASON_BYTES && e.contains("unknown fault kind"),
+            "{e}"
+        );
+        let long_key = "é".repeat(50_000);
+        let e = check(&shared, &long_key, &ParameterValue::Double(1.0))
+            .err()
+            .unwrap_or_default();
+        assert!(
+            e.len() <= MAX_REASON_BYTES && e.contains("bytes in all"),
+            "{e}"
+        );
     }
 }
