@@ -861,3 +861,73 @@ fn the_messages_name_the_real_problem() {
         assert!(!d.path().join("x.mcap").exists(), "{set:?}");
     }
 }
+
+#[test]
+fn a_folder_bag_names_what_is_wrong_with_its_parts() {
+    let d = temp_dir("folderparts");
+    let meta = "rosbag2_bagfile_information:\n  version: 9\n  storage_identifier: mcap\n  \
+                relative_file_paths:\n    - b_0.mcap\n    - b_1.mcap\n  \
+                compression_format: ''\n  compression_mode: ''\n";
+    // a metadata.yaml that is a folder
+    let a = d.path().join("a");
+    std::fs::create_dir_all(a.join("metadata.yaml")).unwrap_or_default();
+    let (code, err) = run_limited(
+        rigsim().args(["bag", "info"]).arg(&a),
+        Duration::from_secs(10),
+    );
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("is not a regular file"), "{err}");
+    // a listed file that is a pipe
+    let b = d.path().join("b");
+    std::fs::create_dir_all(&b).unwrap_or_default();
+    std::fs::write(b.join("metadata.yaml"), meta).unwrap_or_default();
+    std::fs::copy(spall_bag(), b.join("b_0.mcap")).unwrap_or_default();
+    let st = Command::new("mkfifo").arg(b.join("b_1.mcap")).status();
+    assert!(st.is_ok_and(|s| s.success()));
+    let rec = read_recording(&b).unwrap_or_else(|e| panic!("{e}"));
+    let t = rec.truncated.unwrap_or_default();
+    assert!(
+        t.contains("b_1.mcap") && t.contains("not a regular file"),
+        "{t}"
+    );
+    assert_eq!(rec.accel.len(), 50, "the first file is read");
+}
+
+#[test]
+fn a_db3_with_a_hot_journal_says_so() {
+    let d = temp_dir("hotjournal");
+    let db = d.path().join("hot.db3");
+    // a writer that dies inside a transaction whose pages were already written
+    let script = format!(
+        "import os, sqlite3\n\
+         c = sqlite3.connect({db:?})\n\
+         c.execute('CREATE TABLE topics(id INTEGER PRIMARY KEY, name TEXT, type TEXT, \
+         serialization_format TEXT, offered_qos_profiles TEXT)')\n\
+         c.execute('CREATE TABLE messages(id INTEGER PRIMARY KEY, topic_id INTEGER, \
+         timestamp INTEGER, data BLOB)')\n\
+         [c.execute('INSERT INTO messages VALUES(?, 1, ?, ?)', (k, k, b'x' * 4000)) for k in range(200)]\n\
+         c.commit()\n\
+         c.execute('PRAGMA cache_size=1')\n\
+         c.execute('BEGIN')\n\
+         [c.execute('INSERT INTO messages VALUES(?, 1, ?, ?)', (k, k, b'y' * 4000)) for k in range(200, 400)]\n\
+         os._exit(0)\n",
+        db = db.display().to_string()
+    );
+    let st = Command::new(common::python())
+        .args(["-c", &script])
+        .status();
+    assert!(st.is_ok_and(|s| s.success()));
+    assert!(
+        d.path().join("hot.db3-journal").is_file(),
+        "no hot journal made"
+    );
+    let (code, err) = run_limited(
+        rigsim().args(["bag", "info"]).arg(&db),
+        Duration::from_secs(10),
+    );
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("hot journal") && err.contains("roll it back"),
+        "{err}"
+    );
+}

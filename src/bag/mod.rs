@@ -37,11 +37,37 @@ pub enum BagError {
         path: String,
         source: std::io::Error,
     },
-    #[error("MCAP error in {path}: {source}")]
+    #[error("MCAP error in {path}: {}", mcap_cause(source))]
     Mcap {
         path: String,
         source: mcap::McapError,
     },
     #[error("{path}: {message}")]
     Content { path: String, message: String },
+}
+
+/// An MCAP error in words: an I/O error by its own message ("No space left on device"),
+/// which mcap's says only as "I/O error from writing, or reading a compression stream".
+fn mcap_cause(e: &mcap::McapError) -> String {
+    match e {
+        mcap::McapError::Io(io) => format!("cannot write or read the file: {io}"),
+        other => other.to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn an_io_error_is_said_by_its_cause() {
+        let full = std::io::Error::from_raw_os_error(28);
+        let e = super::BagError::Mcap {
+            path: "b.mcap".into(),
+            source: mcap::McapError::Io(full),
+        };
+        let s = e.to_string();
+        assert!(
+            s.contains("b.mcap") && s.contains("No space left on device"),
+            "{s}"
+        );
+    }
 }

@@ -182,6 +182,13 @@ fn for_each_in_folder(
     on_message: &mut dyn FnMut(RawMessage<'_>) -> bool,
 ) -> Result<StreamEnd, BagError> {
     let meta_path = dir.join("metadata.yaml");
+    if meta_path.exists() && !meta_path.is_file() {
+        return Err(content(
+            &meta_path,
+            "is not a regular file (a folder, a device or a pipe): a rosbag2 bag's \
+             metadata.yaml is a file",
+        ));
+    }
     if !meta_path.is_file() {
         return Err(content(
             dir,
@@ -201,9 +208,14 @@ fn for_each_in_folder(
     let joined = |skipped: &[String]| (!skipped.is_empty()).then(|| skipped.join("; "));
     for f in &meta.files {
         if !f.is_file() {
+            let what = if f.exists() {
+                "is not a regular file (a folder, a device or a pipe)"
+            } else {
+                "is missing"
+            };
             return Ok(StreamEnd {
                 damage: Some(format!(
-                    "{} is listed in metadata.yaml but missing: the bag is read up to it",
+                    "{} is listed in metadata.yaml but {what}: the bag is read up to it",
                     f.display()
                 )),
                 skipped: joined(&skipped),

@@ -20,9 +20,26 @@ pub fn for_each_message(
     on_message: &mut dyn FnMut(RawMessage<'_>) -> bool,
 ) -> Result<StreamEnd, BagError> {
     let p = path.display().to_string();
+    // a writer that died inside a transaction leaves a hot journal, which sqlite must roll
+    // back (a write) before it reads: read-only, that reads "attempt to write a readonly
+    // database"
+    let journal = {
+        let mut j = path.as_os_str().to_owned();
+        j.push("-journal");
+        std::path::PathBuf::from(j)
+    };
     let err = |what: &str, e: rusqlite::Error| BagError::Content {
         path: p.clone(),
-        message: format!("{what}: {e}"),
+        message: match e.sqlite_error_code() {
+            Some(rusqlite::ErrorCode::ReadOnly) if journal.is_file() => format!(
+                "it has a hot journal ({}): its writer died inside a transaction, which \
+                 must be rolled back before the file reads, and rigsim opens bags \
+                 read-only; roll it back first (open a copy of the bag with its journal once \
+                 in `sqlite3 FILE .tables`)",
+                journal.display()
+            ),
+            _ => format!("{what}: {e}"),
+        },
     };
     let db = Connection::open_with_flags(
         path,
