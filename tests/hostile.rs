@@ -931,3 +931,56 @@ fn a_db3_with_a_hot_journal_says_so() {
         "{err}"
     );
 }
+
+#[test]
+fn live_diag_says_it_drops_blocks_of_an_impossible_sample_rate() {
+    common::require_private_network();
+    let d = temp_dir("rate0");
+    let rec = read_recording(spall_bag()).unwrap_or_else(|e| panic!("{e}"));
+    let p = d.path().join("rate0.mcap");
+    let mut w = BagWriter::create(&p, true).unwrap_or_else(|e| panic!("{e}"));
+    let ca = w.add_topic::<AccelBlock>("/rig/accel", QosProfile::stream(10));
+    let ct = w.add_topic::<TachoBlock>("/rig/tacho", QosProfile::stream(10));
+    let (ca, ct) = match (ca, ct) {
+        (Ok(a), Ok(b)) => (a, b),
+        _ => panic!("topics"),
+    };
+    for (a, t) in rec.accel.iter().zip(&rec.tacho).take(20) {
+        let (mut a, mut t) = (a.clone(), t.clone());
+        a.sample_rate_hz = 0.0;
+        t.sample_rate_hz = 0.0;
+        let ts = a.header.stamp.to_nanos() as u64;
+        w.write(ca, ts, ts, &a).unwrap_or_else(|e| panic!("{e}"));
+        w.write(ct, ts, ts, &t).unwrap_or_else(|e| panic!("{e}"));
+    }
+    w.finish().unwrap_or_else(|e| panic!("{e}"));
+    let mut diag = rigsim()
+        .args(["diag", "--idle-timeout", "2"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let (code, err) = run_limited(
+        rigsim()
+            .arg("replay")
+            .arg(&p)
+            .args(["--rate", "max", "--wait-for-subscriber", "10"]),
+        Duration::from_secs(30),
+    );
+    assert_eq!(code, 0, "replay: {err}");
+    let t = Instant::now();
+    while diag.try_wait().ok().flatten().is_none() {
+        assert!(t.elapsed() < Duration::from_secs(20), "diag still running");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let mut err = String::new();
+    if let Some(mut s) = diag.stderr.take() {
+        use std::io::Read;
+        let _ = s.read_to_string(&mut err);
+    }
+    assert!(
+        err.contains("blocks on accel are dropped") && err.contains("sample_rate_hz = 0"),
+        "{err}"
+    );
+    assert!(err.contains("tacho are dropped"), "{err}");
+}

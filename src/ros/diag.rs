@@ -151,6 +151,9 @@ impl OutputBag {
 /// One analysed sensor's subscription and publishers.
 struct SensorPorts {
     channel: usize,
+    accel_topic: String,
+    /// a block with an impossible sample rate was reported (once per topic)
+    bad_rate_said: bool,
     accel: ros2_client::Subscription<AccelBlock>,
     residual: ros2_client::Publisher<AccelBlock>,
     slice: ros2_client::Publisher<SpectralSlice>,
@@ -171,6 +174,30 @@ fn published<T: std::fmt::Debug>(
 
 /// What of the events goes to /rosout, and at which level (analyses are too frequent; the
 /// alarm and /diagnostics carry them).
+/// Why a block's sample rate cannot be analysed, or None for a rate a DAQ can have (finite,
+/// above 0, at most [`crate::config::MAX_SAMPLE_RATE_HZ`]).
+fn bad_rate(sample_rate_hz: f64) -> Option<String> {
+    let max = crate::config::MAX_SAMPLE_RATE_HZ;
+    (!(sample_rate_hz.is_finite() && sample_rate_hz > 0.0 && sample_rate_hz <= max)).then(|| {
+        format!(
+            "sample_rate_hz = {sample_rate_hz}: a sample rate is a finite number above 0 and at \
+             most {max} Hz"
+        )
+    })
+}
+
+/// The event that says, once, that blocks on `topic` are dropped for their sample rate.
+fn dropped_for_rate(topic: &str, why: String) -> RigEvent {
+    RigEvent {
+        sensor: None,
+        component: None,
+        event: DiagEvent::SensorsIgnored {
+            sensors: vec![topic.to_string()],
+            reason: format!("blocks on {topic} are dropped, never analysed: {why}"),
+        },
+    }
+}
+
 fn rosout_line(e: &RigEvent) -> Option<(ros2_client::ros2::LogLevel, String)> {
     use ros2_client::ros2::LogLevel::{Info, Warn};
     Some(match &e.event {
@@ -288,6 +315,8 @@ pub fn run(
             .map_err(DiagError::Wait)?;
         ports.push(SensorPorts {
             channel: s.channel,
+            accel_topic: s.accel_topic.clone(),
+            bad_rate_said: false,
             accel,
             residual: n
                 .create_publisher::<AccelBlock>(&t_res, None)
@@ -317,6 +346,7 @@ pub fn run(
 
     let mut last_alarm: Option<Instant> = None;
     let mut last_data: Option<Instant> = None;
+    let mut tacho_bad_rate_said = false;
     let result: Result<(), DiagError> = (|| {
         loop {
             if stop.is_requested() || opts.seconds.is_some_and(|s| core.received_s() >= s) {
@@ -337,11 +367,25 @@ pub fn run(
                 }
             }
             while let Ok(Some((t, _))) = s_tacho.take() {
+                if let Some(why) = bad_rate(t.sample_rate_hz) {
+                    if !tacho_bad_rate_said {
+                        tacho_bad_rate_said = true;
+                        said.push(dropped_for_rate(stream::TACHO, why));
+                    }
+                    continue;
+                }
                 core.on_tacho(&t);
             }
             for p in &mut ports {
                 while let Ok(Some((a, info))) = p.accel.take() {
                     last_data = Some(Instant::now());
+                    if let Some(why) = bad_rate(a.sample_rate_hz) {
+                        if !p.bad_rate_said {
+                            p.bad_rate_said = true;
+                            said.push(dropped_for_rate(&p.accel_topic, why));
+                        }
+                        continue;
+                    }
                     said.extend(core.on_accel(p.channel, info.publisher_gid(), &a));
                     said.extend(core.waiting_for_speed());
                 }
