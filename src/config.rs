@@ -598,6 +598,17 @@ impl Default for RigConfig {
     }
 }
 
+/// The embedded defaults as a TOML value, parsed once (a dataset's planning builds a
+/// configuration per item, each of which lays its layers over them, and parsing them took
+/// most of that time).
+fn default_value() -> Result<toml::Value, ConfigError> {
+    static PARSED: std::sync::OnceLock<Result<toml::Value, String>> = std::sync::OnceLock::new();
+    PARSED
+        .get_or_init(|| toml::from_str(DEFAULT_TOML).map_err(|e: toml::de::Error| e.to_string()))
+        .clone()
+        .map_err(|e| parse_err("<embedded defaults>", e))
+}
+
 fn parse_err(origin: &str, e: impl std::fmt::Display) -> ConfigError {
     ConfigError::Parse {
         origin: origin.to_string(),
@@ -642,8 +653,7 @@ impl RigConfig {
         file: Option<(&str, &str)>,
         keyed: &[(String, toml::Value, String)],
     ) -> Result<Self, ConfigError> {
-        let mut value: toml::Value =
-            toml::from_str(DEFAULT_TOML).map_err(|e| parse_err("<embedded defaults>", e))?;
+        let mut value = default_value()?;
         if let Some((origin, text)) = file {
             let user: toml::Value = toml::from_str(text).map_err(|e| parse_err(origin, e))?;
             // Catch unknown keys and wrong types against the file alone, so the message
@@ -1495,7 +1505,7 @@ fn nest(key: &str, value: toml::Value) -> toml::Value {
 /// Lays every `[[faults]]` table over the embedded `[fault]` defaults, so a further fault
 /// names only what differs from a default fault.
 fn fill_fault_list(value: &mut toml::Value) {
-    let Ok(defaults) = toml::from_str::<toml::Value>(DEFAULT_TOML) else {
+    let Ok(defaults) = default_value() else {
         return;
     };
     let Some(base) = defaults.get("fault") else {
@@ -1513,8 +1523,7 @@ fn fill_fault_list(value: &mut toml::Value) {
 }
 
 fn check_partial(origin: &str, v: &toml::Value) -> Result<(), ConfigError> {
-    let mut full: toml::Value =
-        toml::from_str(DEFAULT_TOML).map_err(|e| parse_err("<embedded defaults>", e))?;
+    let mut full = default_value()?;
     merge(&mut full, v.clone());
     fill_fault_list(&mut full);
     full.try_into::<RigConfig>()
