@@ -41,7 +41,7 @@ pub enum Preset {
 /// (`fault.kind`), the command line (`--fault`) and `RigState.fault_kind`; the physics of
 /// each lives in `rig::fault`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
-#[serde(rename_all = "kebab-case")]
+#[serde(rename_all = "kebab-case", try_from = "toml::Value")]
 #[value(rename_all = "kebab-case")]
 pub enum FaultKind {
     /// good bearings
@@ -62,6 +62,33 @@ pub enum FaultKind {
     /// a spall on one tooth's flank: contact is lost over part of the face width while the
     /// spalled stretch of the profile is in mesh
     ToothSpall,
+}
+
+/// A fault kind is read by its name; anything else is refused with the list of names
+/// (serde's own message for a number was "invalid type: unit variant").
+impl TryFrom<toml::Value> for FaultKind {
+    type Error = String;
+    fn try_from(v: toml::Value) -> Result<Self, String> {
+        use clap::ValueEnum;
+        let names = || {
+            FaultKind::value_variants()
+                .iter()
+                .map(|k| format!("\"{}\"", k.as_str()))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        match &v {
+            toml::Value::String(s) => FaultKind::value_variants()
+                .iter()
+                .find(|k| k.as_str() == s)
+                .copied()
+                .ok_or_else(|| format!("unknown fault kind `{s}`: one of {}", names())),
+            other => Err(format!(
+                "`{other}` is not a fault kind: give one of {} (a quoted name)",
+                names()
+            )),
+        }
+    }
 }
 
 impl FaultKind {
@@ -180,6 +207,10 @@ pub const CRACK_TIP_MARGIN: f64 = 0.05;
 
 /// The speeds the model is valid for, Hz (see docs/model.md, "Varying speed").
 pub const SPEED_RANGE_HZ: (f64, f64) = (1.0, 60.0);
+
+/// The highest `daq.sample_rate_hz`: an accelerometer DAQ's range (the rigs record at 12 to
+/// 48 kHz); above it a second of signal is billions of integration steps.
+pub const MAX_SAMPLE_RATE_HZ: f64 = 200_000.0;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -500,12 +531,50 @@ pub struct RigConfig {
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub sensor: Vec<SensorSection>,
     /// The run's timeline: `[[event]]` tables, each setting changeable keys at a time.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub event: Vec<EventSection>,
+    #[serde(default, skip_serializing_if = "Events::is_empty")]
+    pub event: Events,
     /// The machine's own vibration at every sensor (absent: none; see
     /// [`crate::background`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub background: Option<crate::background::BackgroundSection>,
+}
+
+/// The `[[event]]` list, shared by every configuration that carries it: the configuration in
+/// force after each change of a timeline holds the same list, and a clone is a reference,
+/// not a copy (n events are held once, not once per change: n^2).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Events(std::sync::Arc<Vec<EventSection>>);
+
+impl Events {
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+}
+
+impl std::ops::Deref for Events {
+    type Target = [EventSection];
+    fn deref(&self) -> &[EventSection] {
+        &self.0
+    }
+}
+
+impl From<Vec<EventSection>> for Events {
+    fn from(v: Vec<EventSection>) -> Self {
+        Events(std::sync::Arc::new(v))
+    }
+}
+
+// written and read as the plain list
+impl Serialize for Events {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        self.0.serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for Events {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        Vec::<EventSection>::deserialize(d).map(Events::from)
+    }
 }
 
 /// A timeline event: at `at_s` (simulated time, s) the keys of `set` take new values.
@@ -535,6 +604,17 @@ impl Default for RigConfig {
         // The embedded file is checked by a unit test; failing here is a build defect.
         toml::from_str(DEFAULT_TOML).expect("embedded default config parses")
     }
+}
+
+/// The embedded defaults as a TOML value, parsed once (a dataset's planning builds a
+/// configuration per item, each of which lays its layers over them, and parsing them took
+/// most of that time).
+fn default_value() -> Result<toml::Value, ConfigError> {
+    static PARSED: std::sync::OnceLock<Result<toml::Value, String>> = std::sync::OnceLock::new();
+    PARSED
+        .get_or_init(|| toml::from_str(DEFAULT_TOML).map_err(|e: toml::de::Error| e.to_string()))
+        .clone()
+        .map_err(|e| parse_err("<embedded defaults>", e))
 }
 
 fn parse_err(origin: &str, e: impl std::fmt::Display) -> ConfigError {
@@ -581,8 +661,7 @@ impl RigConfig {
         file: Option<(&str, &str)>,
         keyed: &[(String, toml::Value, String)],
     ) -> Result<Self, ConfigError> {
-        let mut value: toml::Value =
-            toml::from_str(DEFAULT_TOML).map_err(|e| parse_err("<embedded defaults>", e))?;
+        let mut value = default_value()?;
         if let Some((origin, text)) = file {
             let user: toml::Value = toml::from_str(text).map_err(|e| parse_err(origin, e))?;
             // Catch unknown keys and wrong types against the file alone, so the message
@@ -794,6 +873,16 @@ impl RigConfig {
         }
         let q = &self.daq;
         v.positive("daq.sample_rate_hz", q.sample_rate_hz);
+        if q.sample_rate_hz > MAX_SAMPLE_RATE_HZ {
+            v.fail(
+                "daq.sample_rate_hz",
+                q.sample_rate_hz,
+                &format!(
+                    "must be at most {MAX_SAMPLE_RATE_HZ} Hz (an accelerometer DAQ's range; \
+                     rigs record at 12 to 48 kHz)"
+                ),
+            );
+        }
         let top = self.highest_resonance_hz();
         if q.sample_rate_hz < 2.0 * top {
             v.fail(
@@ -1394,7 +1483,24 @@ fn parse_override(ov: &str) -> Result<(String, toml::Value), ConfigError> {
     }
     let raw = raw.trim();
     let parsed = match toml::from_str::<toml::Table>(&format!("v = {raw}")) {
+        // one override is one key: a line break followed by `k = v` would be read as a
+        // second key and dropped without a word
+        Ok(t) if t.len() > 1 => {
+            let more: Vec<&str> = t.keys().filter(|k| *k != "v").map(|k| k.as_str()).collect();
+            return Err(ConfigError::Invalid {
+                field: format!("override `{}`", ov.escape_debug()),
+                value: format!("a second line setting {}", more.join(", ")),
+                allowed: "one --set is one KEY=VALUE; pass --set again for another key".into(),
+            });
+        }
         Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(raw.into())),
+        Err(_) if raw.contains(['\n', '\r']) => {
+            return Err(ConfigError::Invalid {
+                field: format!("override `{}`", ov.escape_debug()),
+                value: "a line break in a value that is not TOML".into(),
+                allowed: "one --set is one KEY=VALUE on one line (a bare word is a string)".into(),
+            });
+        }
         Err(_) => toml::Value::String(raw.to_string()),
     };
     Ok((key.to_string(), parsed))
@@ -1416,7 +1522,7 @@ fn nest(key: &str, value: toml::Value) -> toml::Value {
 /// Lays every `[[faults]]` table over the embedded `[fault]` defaults, so a further fault
 /// names only what differs from a default fault.
 fn fill_fault_list(value: &mut toml::Value) {
-    let Ok(defaults) = toml::from_str::<toml::Value>(DEFAULT_TOML) else {
+    let Ok(defaults) = default_value() else {
         return;
     };
     let Some(base) = defaults.get("fault") else {
@@ -1434,8 +1540,7 @@ fn fill_fault_list(value: &mut toml::Value) {
 }
 
 fn check_partial(origin: &str, v: &toml::Value) -> Result<(), ConfigError> {
-    let mut full: toml::Value =
-        toml::from_str(DEFAULT_TOML).map_err(|e| parse_err("<embedded defaults>", e))?;
+    let mut full = default_value()?;
     merge(&mut full, v.clone());
     fill_fault_list(&mut full);
     full.try_into::<RigConfig>()
@@ -1648,5 +1753,30 @@ mod tests {
             );
         }
         assert_eq!(FaultKind::InnerExtended.as_str(), "inner-extended");
+    }
+
+    #[test]
+    fn an_override_is_one_key_on_one_line_and_a_kind_a_name() {
+        let err = |ov: &str| match RigConfig::from_layers(None, &[ov.to_string()]) {
+            Ok(_) => panic!("{ov:?} was accepted"),
+            Err(e) => e.to_string(),
+        };
+        let e = err("seed=3\nrig.shaft_speed_hz=1000");
+        assert!(e.contains("rig") && e.contains("pass --set again"), "{e}");
+        let e = err("daq.frame_id=a\nb = [");
+        assert!(e.contains("line break"), "{e}");
+        // a value over lines that is one TOML value is still one override
+        let c = RigConfig::from_layers(None, &["rig.speed_profile_hz=[[0, 10],\n[1, 12]]".into()])
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(c.rig.speed_profile_hz.len(), 2);
+        let e = err("fault.kind=3");
+        assert!(
+            e.contains("`3` is not a fault kind") && e.contains("\"inner-localized\""),
+            "{e}"
+        );
+        let e = err("fault.kind=\"inner\"");
+        assert!(e.contains("unknown fault kind `inner`"), "{e}");
+        let e = err("daq.sample_rate_hz=1e9");
+        assert!(e.contains("at most 200000 Hz"), "{e}");
     }
 }

@@ -351,7 +351,7 @@ fn now_ns() -> u64 {
 }
 
 fn install_stop() -> Result<Stop> {
-    let stop = Stop::new();
+    let stop = Stop::process();
     let s = stop.clone();
     ctrlc::set_handler(move || {
         if s.request() {
@@ -727,7 +727,7 @@ fn run(cli: Cli) -> Result<()> {
                         b.saturating_sub(a) as f64 * 1e-9
                     ),
                     (Some(d), None) => format!("; nothing before the damage: {d}"),
-                    (None, _) => "; the input was complete".into(),
+                    (None, _) => r.ending(),
                 }
             );
             Ok(())

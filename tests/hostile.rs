@@ -459,3 +459,528 @@ fn the_demo_never_overwrites_a_recording() {
     let rec = read_recording(&bags.join("demo-2.mcap")).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(rec.accel.len(), 10, "{err}");
 }
+
+/// A copy of `src` with byte `at` xor-ed with `x`.
+fn flipped(src: &Path, dst: &Path, at: usize, x: u8) {
+    let mut b = std::fs::read(src).unwrap_or_default();
+    b[at] ^= x;
+    std::fs::write(dst, &b).unwrap_or_default();
+}
+
+#[test]
+fn bag_recover_survives_the_flips_that_aborted_it() {
+    let d = temp_dir("recover-flips");
+    let src = simulate(
+        &d.path().join("seed7.mcap"),
+        &[
+            "--seconds",
+            "3",
+            "--seed",
+            "7",
+            "--fault",
+            "inner-localized",
+            "--start-time-ns",
+            "1700000000000000000",
+        ],
+    );
+    let (bad, out) = (d.path().join("flip.mcap"), d.path().join("r.mcap"));
+    let len = std::fs::metadata(&src).map_or(0, |m| m.len() as usize);
+    // one byte in 60 places across the file (a fifth of such flips aborted the recovery in
+    // the chunk decompression, with a huge allocation)
+    let mut damaged = 0;
+    for k in 0..60 {
+        let at = 100 + k * (len - 200) / 60;
+        flipped(&src, &bad, at, 0xff);
+        let (code, err) = run_limited(
+            rigsim()
+                .args(["bag", "recover", "--force"])
+                .arg(&bad)
+                .arg(&out),
+            Duration::from_secs(20),
+        );
+        // an abort (SIGABRT) has no exit code, a panic exits 101
+        assert!(code == 0 || code == 1, "byte {at}: exit {code}: {err}");
+        assert!(!err.contains("panicked"), "byte {at}: {err}");
+        if code == 0 {
+            let rec = read_recording(&out).unwrap_or_else(|e| panic!("byte {at}: {e}"));
+            assert!(rec.truncated.is_none(), "byte {at}: {:?}", rec.truncated);
+            if err.contains("damaged chunk") {
+                damaged += 1;
+                assert!(!err.contains("was complete"), "byte {at}: {err}");
+            }
+        }
+    }
+    assert!(damaged > 10, "{damaged} flips found a damaged chunk");
+}
+
+#[test]
+fn recover_and_info_refuse_what_is_not_a_bag() {
+    let d = temp_dir("notbag");
+    let p = d.path().join("notes.mcap");
+    std::fs::write(&p, "these are notes, not a recording\n".repeat(20)).unwrap_or_default();
+    let out = d.path().join("r.mcap");
+    let (code, err) = run_limited(
+        rigsim().args(["bag", "recover"]).arg(&p).arg(&out),
+        Duration::from_secs(10),
+    );
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("not an MCAP file"), "{err}");
+    assert!(!out.exists(), "nothing is created for a non-bag");
+    let (code, err) = run_limited(
+        rigsim().args(["bag", "info"]).arg(&p),
+        Duration::from_secs(10),
+    );
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("not an MCAP file"), "{err}");
+}
+
+#[test]
+fn recover_never_writes_over_its_input_by_a_hard_link() {
+    let d = temp_dir("hardlink");
+    let src = d.path().join("in.mcap");
+    std::fs::copy(spall_bag(), &src).unwrap_or_default();
+    let before = std::fs::read(&src).unwrap_or_default();
+    let link = d.path().join("link.mcap");
+    std::fs::hard_link(&src, &link).unwrap_or_else(|e| panic!("{e}"));
+    let (code, err) = run_limited(
+        rigsim()
+            .args(["bag", "recover", "--force"])
+            .arg(&src)
+            .arg(&link),
+        Duration::from_secs(20),
+    );
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("the same file"), "{err}");
+    assert_eq!(
+        std::fs::read(&src).unwrap_or_default(),
+        before,
+        "input intact"
+    );
+}
+
+#[test]
+fn a_tacho_of_many_pulses_per_revolution_never_panics_the_figures() {
+    let src = spall_bag();
+    let rec = read_recording(src).unwrap_or_else(|e| panic!("{e}"));
+    for ppr in [1000u32, 5000] {
+        let p = dir().join(format!("ppr{ppr}.mcap"));
+        let mut w = BagWriter::create(&p, true).unwrap_or_else(|e| panic!("{e}"));
+        let cs = w.add_topic::<RigState>("/rig/state", QosProfile::latched());
+        let ca = w.add_topic::<AccelBlock>("/rig/accel", QosProfile::stream(10));
+        let ct = w.add_topic::<TachoBlock>("/rig/tacho", QosProfile::stream(10));
+        let (cs, ca, ct) = match (cs, ca, ct) {
+            (Ok(a), Ok(b), Ok(c)) => (a, b, c),
+            _ => panic!("topics"),
+        };
+        if let Some(st) = &rec.state {
+            w.write(cs, 0, 0, st).unwrap_or_else(|e| panic!("{e}"));
+        }
+        for (a, t) in rec.accel.iter().zip(&rec.tacho) {
+            let mut t = t.clone();
+            t.pulses_per_rev = ppr;
+            let ts = a.header.stamp.to_nanos() as u64;
+            w.write(ca, ts, ts, a).unwrap_or_else(|e| panic!("{e}"));
+            w.write(ct, ts, ts, &t).unwrap_or_else(|e| panic!("{e}"));
+        }
+        w.finish().unwrap_or_else(|e| panic!("{e}"));
+        // a verdict or a refusal, never a panic in the plotting
+        let (code, err) = run_limited(
+            rigsim()
+                .arg("diagnose")
+                .arg(&p)
+                .arg("--out")
+                .arg(dir().join(format!("ppr{ppr}-out"))),
+            Duration::from_secs(60),
+        );
+        assert!(code == 0 || code == 1, "{ppr}: {code} {err}");
+        assert!(!err.contains("panicked"), "{ppr}: {err}");
+    }
+}
+
+#[test]
+fn an_alias_bomb_in_metadata_yaml_is_refused_at_once() {
+    let d = temp_dir("yamlbomb");
+    let bag = d.path().join("b");
+    std::fs::create_dir_all(&bag).unwrap_or_default();
+    let mut text = String::from("a0: &a0 [lol, lol, lol, lol, lol, lol, lol, lol, lol]\n");
+    for k in 1..=9 {
+        let refs = vec![format!("*a{}", k - 1); 9].join(", ");
+        text += &format!("a{k}: &a{k} [{refs}]\n");
+    }
+    text += "rosbag2_bagfile_information:\n  version: 9\n  storage_identifier: mcap\n  \
+             relative_file_paths:\n    - b_0.mcap\n  compression_format: ''\n  \
+             compression_mode: ''\n  bomb: *a9\n";
+    std::fs::write(bag.join("metadata.yaml"), text).unwrap_or_default();
+    std::fs::copy(spall_bag(), bag.join("b_0.mcap")).unwrap_or_default();
+    for verb in ["info", "diagnose"] {
+        let mut cmd = rigsim();
+        if verb == "info" {
+            cmd.args(["bag", "info"]).arg(&bag);
+        } else {
+            cmd.arg("diagnose")
+                .arg(&bag)
+                .arg("--out")
+                .arg(d.path().join("out"));
+        }
+        let (code, err) = run_limited(&mut cmd, Duration::from_secs(10));
+        assert_eq!(code, 1, "{verb}: {err}");
+        assert!(
+            err.contains("metadata.yaml") && err.contains("aliases expanded"),
+            "{verb}: {err}"
+        );
+    }
+}
+
+/// Sends SIGINT to `child` after `after`; returns how long it took to exit, and its stderr.
+fn interrupt(mut child: std::process::Child, after: Duration) -> (Duration, i32, String) {
+    std::thread::sleep(after);
+    let t = Instant::now();
+    let st = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status();
+    assert!(st.is_ok_and(|s| s.success()));
+    loop {
+        if let Ok(Some(status)) = child.try_wait() {
+            let mut err = String::new();
+            if let Some(mut s) = child.stderr.take() {
+                use std::io::Read;
+                let _ = s.read_to_string(&mut err);
+            }
+            return (t.elapsed(), status.code().unwrap_or(-1), err);
+        }
+        if t.elapsed() > Duration::from_secs(20) {
+            let _ = child.kill();
+            panic!("still running 20 s after SIGINT");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+#[test]
+fn sigint_ends_a_long_warm_up_at_once() {
+    let d = temp_dir("warmup");
+    let child = rigsim()
+        .args(["simulate", "--seconds", "1", "--set", "daq.warmup_s=60"])
+        .args(["--set", "daq.substeps=8", "--out"])
+        .arg(d.path().join("w.mcap"))
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let (took, code, err) = interrupt(child, Duration::from_millis(1500));
+    assert!(
+        took < Duration::from_secs(1),
+        "exit {took:?} after SIGINT: {err}"
+    );
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("warm-up"), "{err}");
+    // and a sample rate beyond a DAQ's range is refused by its rule
+    let (code, err) = run_limited(
+        rigsim().args([
+            "simulate",
+            "--set",
+            "daq.sample_rate_hz=1e9",
+            "--out",
+            "/nonexistent/x",
+        ]),
+        Duration::from_secs(10),
+    );
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("daq.sample_rate_hz") && err.contains("200000"),
+        "{err}"
+    );
+}
+
+#[test]
+fn sigint_ends_the_planning_of_a_large_dataset() {
+    let d = temp_dir("plan");
+    let spec = d.path().join("big.toml");
+    // 100 x 100 x 10 = 100 000 items: planning takes many seconds
+    let list = |n: usize, f: &dyn Fn(usize) -> String| (0..n).map(f).collect::<Vec<_>>().join(", ");
+    std::fs::write(
+        &spec,
+        format!(
+            "seconds = 1.0\n[grid]\nseed = [{}]\n\"rig.shaft_speed_hz\" = [{}]\n\
+             \"rig.load_torque_nm\" = [{}]\n",
+            list(100, &|k| k.to_string()),
+            list(100, &|k| format!("{}", 5.0 + k as f64 * 0.1)),
+            list(10, &|k| format!("{}", k as f64)),
+        ),
+    )
+    .unwrap_or_default();
+    for plan_only in [true, false] {
+        let mut cmd = rigsim();
+        cmd.arg("dataset").arg(&spec);
+        if plan_only {
+            cmd.arg("--plan");
+        } else {
+            cmd.arg("--out").arg(d.path().join("ds"));
+        }
+        let child = cmd
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap_or_else(|e| panic!("{e}"));
+        let (took, code, err) = interrupt(child, Duration::from_millis(700));
+        assert!(
+            took < Duration::from_secs(1),
+            "--plan {plan_only}: {took:?}: {err}"
+        );
+        assert_eq!(code, 1, "--plan {plan_only}: {err}");
+        assert!(err.contains("interrupted while planning"), "{err}");
+    }
+    assert!(!d.path().join("ds").exists(), "nothing written");
+}
+
+#[test]
+fn the_messages_of_a_chunk_that_fails_its_crc_are_never_analysed() {
+    // the spall bag rewritten with uncompressed chunks of 0.1 s; the samples of a middle
+    // chunk then get impulses: its records still decode, its CRC fails
+    let rec = read_recording(spall_bag()).unwrap_or_else(|e| panic!("{e}"));
+    let p = dir().join("crc-impulses.mcap");
+    {
+        let f = std::fs::File::create(&p).unwrap_or_else(|e| panic!("{e}"));
+        let mut w = mcap::WriteOptions::new()
+            .profile("ros2")
+            .compression(None)
+            .chunk_size(None)
+            .create(std::io::BufWriter::new(f))
+            .unwrap_or_else(|e| panic!("{e}"));
+        let schema = |id: u16, name: &str| {
+            Some(std::sync::Arc::new(mcap::Schema {
+                id,
+                name: name.into(),
+                encoding: "ros2msg".into(),
+                data: std::borrow::Cow::Owned(Vec::new()),
+            }))
+        };
+        let channel = |id: u16, topic: &str, ty: &str| {
+            std::sync::Arc::new(mcap::Channel {
+                id,
+                topic: topic.into(),
+                schema: schema(id, ty),
+                message_encoding: "cdr".into(),
+                metadata: Default::default(),
+            })
+        };
+        let (ca, ct) = (
+            channel(1, "/rig/accel", "rigsim_msgs/msg/AccelBlock"),
+            channel(2, "/rig/tacho", "rigsim_msgs/msg/TachoBlock"),
+        );
+        let msg =
+            |ch: &std::sync::Arc<mcap::Channel<'static>>, t: u64, data: Vec<u8>| mcap::Message {
+                channel: ch.clone(),
+                sequence: 0,
+                log_time: t,
+                publish_time: t,
+                data: std::borrow::Cow::Owned(data),
+            };
+        for (a, t) in rec.accel.iter().zip(&rec.tacho) {
+            let ts = a.header.stamp.to_nanos() as u64;
+            let da = rigsim::msgs::to_cdr(a).unwrap_or_default();
+            let dt = rigsim::msgs::to_cdr(t).unwrap_or_default();
+            w.write(&msg(&ca, ts, da)).unwrap_or_else(|e| panic!("{e}"));
+            w.write(&msg(&ct, ts, dt)).unwrap_or_else(|e| panic!("{e}"));
+            w.flush().unwrap_or_else(|e| panic!("{e}"));
+        }
+        w.finish().unwrap_or_else(|e| panic!("{e}"));
+    }
+    let good = read_recording(&p).unwrap_or_else(|e| panic!("{e}"));
+    assert!(good.truncated.is_none(), "{:?}", good.truncated);
+    assert_eq!(good.accel.len(), rec.accel.len());
+    // block 20's samples get large impulses, in place (same length, the records decode)
+    let mut bytes = std::fs::read(&p).unwrap_or_default();
+    let block = rigsim::msgs::to_cdr(&rec.accel[20]).unwrap_or_default();
+    let at = bytes
+        .windows(64)
+        .position(|w| w == &block[block.len() - 64..])
+        .unwrap_or_else(|| panic!("block 20 not found"));
+    for k in (0..2000).step_by(200) {
+        bytes[at + 60 - 4 * k..at + 64 - 4 * k].copy_from_slice(&5000f32.to_le_bytes());
+    }
+    std::fs::write(&p, &bytes).unwrap_or_default();
+    let bad = read_recording(&p).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(bad.accel.len(), rec.accel.len() - 1, "block 20 dropped");
+    assert!(
+        bad.accel
+            .iter()
+            .all(|a| a.samples.iter().all(|v| v.abs() < 4000.0)),
+        "no impulse reached the analysis"
+    );
+    let t = bad.truncated.unwrap_or_default();
+    assert!(
+        t.contains("1 damaged chunk") && t.contains("2 messages dropped"),
+        "{t}"
+    );
+}
+
+#[test]
+fn the_messages_name_the_real_problem() {
+    let d = temp_dir("messages");
+    let spec = d.path().join("s.toml");
+    std::fs::write(&spec, "seconds = 0.1\n[grid]\nseed = [1, 2]\n").unwrap_or_default();
+    // --out naming a file
+    let file = d.path().join("afile");
+    std::fs::write(&file, "x").unwrap_or_default();
+    let (code, err) = run_limited(
+        rigsim().arg("dataset").arg(&spec).arg("--out").arg(&file),
+        Duration::from_secs(20),
+    );
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("is not a folder"), "{err}");
+    // merge of a dataset written whole
+    let ds = d.path().join("ds");
+    let (code, err) = run_limited(
+        rigsim()
+            .arg("dataset")
+            .arg(&spec)
+            .args(["--jobs", "1", "--out"])
+            .arg(&ds),
+        Duration::from_secs(60),
+    );
+    assert_eq!(code, 0, "{err}");
+    let (code, err) = run_limited(
+        rigsim().args(["dataset", "merge"]).arg(&ds),
+        Duration::from_secs(20),
+    );
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("not in shards"), "{err}");
+    // a number for a fault kind, and a second line in one --set
+    for (set, want) in [
+        ("fault.kind=3", "`3` is not a fault kind"),
+        ("seed=3\nrig.shaft_speed_hz=1000", "pass --set again"),
+    ] {
+        let (code, err) = run_limited(
+            rigsim()
+                .args(["simulate", "--seconds", "0.1", "--set", set, "--out"])
+                .arg(d.path().join("x.mcap")),
+            Duration::from_secs(20),
+        );
+        assert_eq!(code, 1, "{set:?}: {err}");
+        assert!(err.contains(want), "{set:?}: {err}");
+        assert!(!d.path().join("x.mcap").exists(), "{set:?}");
+    }
+}
+
+#[test]
+fn a_folder_bag_names_what_is_wrong_with_its_parts() {
+    let d = temp_dir("folderparts");
+    let meta = "rosbag2_bagfile_information:\n  version: 9\n  storage_identifier: mcap\n  \
+                relative_file_paths:\n    - b_0.mcap\n    - b_1.mcap\n  \
+                compression_format: ''\n  compression_mode: ''\n";
+    // a metadata.yaml that is a folder
+    let a = d.path().join("a");
+    std::fs::create_dir_all(a.join("metadata.yaml")).unwrap_or_default();
+    let (code, err) = run_limited(
+        rigsim().args(["bag", "info"]).arg(&a),
+        Duration::from_secs(10),
+    );
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("is not a regular file"), "{err}");
+    // a listed file that is a pipe
+    let b = d.path().join("b");
+    std::fs::create_dir_all(&b).unwrap_or_default();
+    std::fs::write(b.join("metadata.yaml"), meta).unwrap_or_default();
+    std::fs::copy(spall_bag(), b.join("b_0.mcap")).unwrap_or_default();
+    let st = Command::new("mkfifo").arg(b.join("b_1.mcap")).status();
+    assert!(st.is_ok_and(|s| s.success()));
+    let rec = read_recording(&b).unwrap_or_else(|e| panic!("{e}"));
+    let t = rec.truncated.unwrap_or_default();
+    assert!(
+        t.contains("b_1.mcap") && t.contains("not a regular file"),
+        "{t}"
+    );
+    assert_eq!(rec.accel.len(), 50, "the first file is read");
+}
+
+#[test]
+fn a_db3_with_a_hot_journal_says_so() {
+    let d = temp_dir("hotjournal");
+    let db = d.path().join("hot.db3");
+    // a writer that dies inside a transaction whose pages were already written
+    let script = format!(
+        "import os, sqlite3\n\
+         c = sqlite3.connect({db:?})\n\
+         c.execute('CREATE TABLE topics(id INTEGER PRIMARY KEY, name TEXT, type TEXT, \
+         serialization_format TEXT, offered_qos_profiles TEXT)')\n\
+         c.execute('CREATE TABLE messages(id INTEGER PRIMARY KEY, topic_id INTEGER, \
+         timestamp INTEGER, data BLOB)')\n\
+         [c.execute('INSERT INTO messages VALUES(?, 1, ?, ?)', (k, k, b'x' * 4000)) for k in range(200)]\n\
+         c.commit()\n\
+         c.execute('PRAGMA cache_size=1')\n\
+         c.execute('BEGIN')\n\
+         [c.execute('INSERT INTO messages VALUES(?, 1, ?, ?)', (k, k, b'y' * 4000)) for k in range(200, 400)]\n\
+         os._exit(0)\n",
+        db = db.display().to_string()
+    );
+    let st = Command::new(common::python())
+        .args(["-c", &script])
+        .status();
+    assert!(st.is_ok_and(|s| s.success()));
+    assert!(
+        d.path().join("hot.db3-journal").is_file(),
+        "no hot journal made"
+    );
+    let (code, err) = run_limited(
+        rigsim().args(["bag", "info"]).arg(&db),
+        Duration::from_secs(10),
+    );
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("hot journal") && err.contains("roll it back"),
+        "{err}"
+    );
+}
+
+#[test]
+fn live_diag_says_it_drops_blocks_of_an_impossible_sample_rate() {
+    common::require_private_network();
+    let d = temp_dir("rate0");
+    let rec = read_recording(spall_bag()).unwrap_or_else(|e| panic!("{e}"));
+    let p = d.path().join("rate0.mcap");
+    let mut w = BagWriter::create(&p, true).unwrap_or_else(|e| panic!("{e}"));
+    let ca = w.add_topic::<AccelBlock>("/rig/accel", QosProfile::stream(10));
+    let ct = w.add_topic::<TachoBlock>("/rig/tacho", QosProfile::stream(10));
+    let (ca, ct) = match (ca, ct) {
+        (Ok(a), Ok(b)) => (a, b),
+        _ => panic!("topics"),
+    };
+    for (a, t) in rec.accel.iter().zip(&rec.tacho).take(20) {
+        let (mut a, mut t) = (a.clone(), t.clone());
+        a.sample_rate_hz = 0.0;
+        t.sample_rate_hz = 0.0;
+        let ts = a.header.stamp.to_nanos() as u64;
+        w.write(ca, ts, ts, &a).unwrap_or_else(|e| panic!("{e}"));
+        w.write(ct, ts, ts, &t).unwrap_or_else(|e| panic!("{e}"));
+    }
+    w.finish().unwrap_or_else(|e| panic!("{e}"));
+    let mut diag = rigsim()
+        .args(["diag", "--idle-timeout", "2"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let (code, err) = run_limited(
+        rigsim()
+            .arg("replay")
+            .arg(&p)
+            .args(["--rate", "max", "--wait-for-subscriber", "10"]),
+        Duration::from_secs(30),
+    );
+    assert_eq!(code, 0, "replay: {err}");
+    let t = Instant::now();
+    while diag.try_wait().ok().flatten().is_none() {
+        assert!(t.elapsed() < Duration::from_secs(20), "diag still running");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let mut err = String::new();
+    if let Some(mut s) = diag.stderr.take() {
+        use std::io::Read;
+        let _ = s.read_to_string(&mut err);
+    }
+    assert!(
+        err.contains("blocks on accel are dropped") && err.contains("sample_rate_hz = 0"),
+        "{err}"
+    );
+    assert!(err.contains("tacho are dropped"), "{err}");
+}
