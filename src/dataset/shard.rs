@@ -231,6 +231,10 @@ pub fn read_layout(dir: &Path) -> Result<Option<Layout>, DatasetError> {
 /// The folder's [`Layout`] if the folder holds the dataset of this `fingerprint` (a record
 /// of another dataset, which the run refuses or `--force` deletes, does not count).
 pub fn recorded(dir: &Path, fingerprint: &str) -> Result<Option<Layout>, DatasetError> {
+    // a folder not made yet records nothing; what else is at the path, the run says
+    if !dir.is_dir() {
+        return Ok(None);
+    }
     match super::run::read_dataset_file(dir)? {
         Some(ds) if ds.fingerprint == fingerprint => read_layout(dir),
         _ => Ok(None),

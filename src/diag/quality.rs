@@ -14,6 +14,17 @@ pub const STUCK_S: f64 = 0.01;
 pub const CLIPPED_MIN_COUNT: usize = 10;
 pub const CLIPPED_MIN_FRACTION: f64 = 1e-4;
 
+/// The largest magnitude an accelerometer's signal can have, m/s²: 100,000 g, a shock
+/// sensor's range; beyond it the numbers are not an acceleration.
+pub const MAX_PLAUSIBLE_M_S2: f64 = 1e6;
+/// The smallest rms, m/s²: a nano-g, below any accelerometer's noise floor (denormal or
+/// zero-scaled data lands here).
+pub const MIN_PLAUSIBLE_RMS_M_S2: f64 = 1e-9;
+/// A stretch of at least this many samples that takes at most [`FEW_VALUES`] distinct
+/// values is a digital or railed signal (a square wave, an alternating +-1), not a sensor's.
+pub const FEW_VALUES_MIN_SAMPLES: usize = 1000;
+pub const FEW_VALUES: usize = 4;
+
 /// What is wrong with a stretch, with the stream index of where.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Problem {
@@ -29,6 +40,9 @@ pub enum Problem {
     Clipped {
         level: f64,
         count: usize,
+    },
+    Implausible {
+        what: String,
     },
 }
 
@@ -52,6 +66,7 @@ impl std::fmt::Display for Problem {
                 "the signal is clipped: {count} times it holds its extreme magnitude {level} \
                  for two samples"
             ),
+            Problem::Implausible { what } => write!(f, "not an accelerometer's signal: {what}"),
         }
     }
 }
@@ -85,6 +100,41 @@ pub fn assess(x: &[f64], first_index: u64, sample_rate_hz: f64) -> Option<Proble
         }
     }
     let top = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    if top > MAX_PLAUSIBLE_M_S2 {
+        return Some(Problem::Implausible {
+            what: format!(
+                "its magnitude reaches {top:e} m/s^2, beyond an accelerometer's {MAX_PLAUSIBLE_M_S2:e} (100,000 g); check the unit and the scale"
+            ),
+        });
+    }
+    let rms = (x.iter().map(|v| v * v).sum::<f64>() / x.len().max(1) as f64).sqrt();
+    if !x.is_empty() && rms < MIN_PLAUSIBLE_RMS_M_S2 {
+        return Some(Problem::Implausible {
+            what: format!(
+                "its rms is {rms:e} m/s^2, below any accelerometer's noise floor ({MIN_PLAUSIBLE_RMS_M_S2:e}); check the unit and the scale"
+            ),
+        });
+    }
+    if x.len() >= FEW_VALUES_MIN_SAMPLES {
+        let mut values: Vec<f64> = Vec::with_capacity(FEW_VALUES + 1);
+        for &v in x {
+            if !values.contains(&v) {
+                values.push(v);
+                if values.len() > FEW_VALUES {
+                    break;
+                }
+            }
+        }
+        if values.len() <= FEW_VALUES {
+            return Some(Problem::Implausible {
+                what: format!(
+                    "{} samples take only {} distinct values ({values:?}): a digital or railed signal",
+                    x.len(),
+                    values.len()
+                ),
+            });
+        }
+    }
     let count = x
         .windows(2)
         .filter(|w| w[0].abs() == top && w[1] == w[0])
@@ -137,6 +187,27 @@ mod tests {
         let mut short = x.clone();
         short[5..400].iter_mut().for_each(|v| *v = 0.25);
         assert_eq!(assess(&short, 0, 48_000.0), None);
+        // implausible: 1e30 m/s^2, denormal samples, an alternating +-1
+        let mut huge = x.clone();
+        huge[7] = 1e30;
+        assert!(matches!(
+            assess(&huge, 0, 48_000.0),
+            Some(Problem::Implausible { .. })
+        ));
+        let tiny: Vec<f64> = x.iter().map(|v| v * 1e-310).collect();
+        assert!(matches!(
+            assess(&tiny, 0, 48_000.0),
+            Some(Problem::Implausible { .. })
+        ));
+        let alternating: Vec<f64> = (0..48_000)
+            .map(|k| if k % 2 == 0 { 1.0 } else { -1.0 })
+            .collect();
+        match assess(&alternating, 0, 48_000.0) {
+            Some(p @ Problem::Implausible { .. }) => {
+                assert!(p.to_string().contains("2 distinct"), "{p}")
+            }
+            other => panic!("{other:?}"),
+        }
         let clipped: Vec<f64> = x.iter().map(|v| v.clamp(-1.2, 1.2)).collect();
         // a pure tone in f32 repeats its peak value, but never on consecutive samples
         let tone: Vec<f64> = (0..144_000)
