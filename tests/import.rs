@@ -240,6 +240,7 @@ fn bad_recordings_are_refused_with_the_problem_named_and_nothing_written() {
             .map(|s| s.to_string())
             .collect()
     };
+    let words = |s: &str| -> Vec<String> { s.split_whitespace().map(String::from).collect() };
     let run = |input: &Path, args: Vec<String>| {
         let a: Vec<&str> = args.iter().map(String::as_str).collect();
         import_err(&c, input, &a)
@@ -303,49 +304,19 @@ fn bad_recordings_are_refused_with_the_problem_named_and_nothing_written() {
         }
         w.finalize().unwrap_or_else(|e| panic!("{e}"));
     }
-    let e = run(
-        &wav,
-        vec![
-            "--channel".into(),
-            "ch0=de".into(),
-            "--speed-rpm".into(),
-            "1500".into(),
-        ],
-    );
+    let e = run(&wav, words("--channel ch0=de --speed-rpm 1500"));
     assert!(e.contains("24"), "{e}");
     // no sample rate for a CSV; a speed outside the machine's range; a rate out of range
-    let e = run(
-        &csv,
-        vec![
-            "--channel".into(),
-            "acc_de".into(),
-            "--speed-rpm".into(),
-            "1500".into(),
-        ],
-    );
+    let e = run(&csv, words("--channel acc_de --speed-rpm 1500"));
     assert!(e.contains("--sample-rate-hz"), "{e}");
     let e = run(
         &csv,
-        vec![
-            "--channel".into(),
-            "acc_de".into(),
-            "--sample-rate-hz".into(),
-            "12000".into(),
-            "--speed-rpm".into(),
-            "6000".into(),
-        ],
+        words("--channel acc_de --sample-rate-hz 12000 --speed-rpm 6000"),
     );
     assert!(e.contains("6000") && e.contains("speed_range_hz"), "{e}");
     let e = run(
         &csv,
-        vec![
-            "--channel".into(),
-            "acc_de".into(),
-            "--sample-rate-hz".into(),
-            "-5".into(),
-            "--speed-rpm".into(),
-            "1500".into(),
-        ],
+        words("--channel acc_de --sample-rate-hz -5 --speed-rpm 1500"),
     );
     assert!(e.contains("-5"), "{e}");
     // a tacho channel without pulses
@@ -356,14 +327,7 @@ fn bad_recordings_are_refused_with_the_problem_named_and_nothing_written() {
     );
     let e = run(
         &flat,
-        vec![
-            "--channel".into(),
-            "acc_de".into(),
-            "--sample-rate-hz".into(),
-            "12000".into(),
-            "--tacho-channel".into(),
-            "tacho".into(),
-        ],
+        words("--channel acc_de --sample-rate-hz 12000 --tacho-channel tacho"),
     );
     assert!(e.contains("tacho") && e.contains("flat"), "{e}");
     // a partial machine description names the missing field
