@@ -151,6 +151,17 @@ fn write_bag(path: &Path, blocks: &[(u64, usize, f64)], with_state: bool) {
 }
 
 fn write_bag_with(path: &Path, blocks: &[(u64, usize, f64)], with_state: bool, with_tacho: bool) {
+    write_bag_tacho(path, blocks, with_state, with_tacho.then_some((1, None)));
+}
+
+/// A bag of `blocks`; `tacho`: its pulses per revolution and pulse spacing in samples
+/// (None: a pulse per revolution at 10 Hz).
+fn write_bag_tacho(
+    path: &Path,
+    blocks: &[(u64, usize, f64)],
+    with_state: bool,
+    tacho: Option<(u32, Option<f64>)>,
+) {
     let mut w = BagWriter::create(path, true).unwrap();
     let ca = w
         .add_topic::<AccelBlock>("/rig/accel", QosProfile::stream(10))
@@ -177,13 +188,13 @@ fn write_bag_with(path: &Path, blocks: &[(u64, usize, f64)], with_state: bool, w
             ..Default::default()
         };
         w.write(ca, t, t, &m).unwrap();
-        if with_tacho {
-            let rev = fs / 10.0;
+        if let Some((pulses_per_rev, spacing)) = tacho {
+            let rev = spacing.unwrap_or(fs / 10.0);
             let k0 = (first as f64 / rev).ceil() as u64;
             let tacho = rigsim::msgs::TachoBlock {
                 first_sample_index: first,
                 sample_rate_hz: fs,
-                pulses_per_rev: 1,
+                pulses_per_rev,
                 pulse_sample_positions: (k0..)
                     .map(|k| k as f64 * rev)
                     .take_while(|&p| p < (first + n as u64) as f64)
@@ -463,39 +474,8 @@ fn absurd_rates_and_tachos_are_refused_by_name() {
     }
     let rec = |pulses_per_rev: u32, spacing: f64| {
         let p = dir().join(format!("tacho{pulses_per_rev}-{spacing}.mcap"));
-        let mut w = BagWriter::create(&p, true).unwrap();
-        let ca = w
-            .add_topic::<AccelBlock>("/rig/accel", QosProfile::stream(10))
-            .unwrap();
-        let ct = w
-            .add_topic::<rigsim::msgs::TachoBlock>("/rig/tacho", QosProfile::stream(10))
-            .unwrap();
-        for i in 0..60u64 {
-            let first = i * 4800;
-            let t = first * 1_000_000_000 / 48_000;
-            let m = AccelBlock {
-                first_sample_index: first,
-                sample_rate_hz: 48_000.0,
-                unit: "m/s^2".into(),
-                samples: (0..4800)
-                    .map(|k| ((first + k) as f32 * 0.37).sin())
-                    .collect(),
-                ..Default::default()
-            };
-            w.write(ca, t, t, &m).unwrap();
-            let tacho = rigsim::msgs::TachoBlock {
-                first_sample_index: first,
-                sample_rate_hz: 48_000.0,
-                pulses_per_rev,
-                pulse_sample_positions: (0..)
-                    .map(|k| first as f64 + k as f64 * spacing)
-                    .take_while(|&x| x < (first + 4800) as f64)
-                    .collect(),
-                ..Default::default()
-            };
-            w.write(ct, t, t, &tacho).unwrap();
-        }
-        w.finish().unwrap();
+        let blocks: Vec<(u64, usize, f64)> = (0..60).map(|i| (i * 4800, 4800, 48_000.0)).collect();
+        write_bag_tacho(&p, &blocks, false, Some((pulses_per_rev, Some(spacing))));
         p
     };
     let e = diag_err(&rec(0, 4800.0), None);
