@@ -71,6 +71,11 @@ pub enum DiagEvent {
         sensors: Vec<String>,
         reason: String,
     },
+    /// the rig's state carries a machine description that cannot be used: the machine
+    /// known before stands (said once per state)
+    MachineRejected {
+        reason: String,
+    },
 }
 
 impl From<Continuity> for DiagEvent {
@@ -158,14 +163,17 @@ pub enum BaselineError {
 }
 
 /// The machine a state describes: its description, else its simulator configuration's;
-/// None when it holds neither (the caller keeps what it had).
-pub fn machine_of_state(st: &RigState) -> Option<Machine> {
+/// None when it holds neither (the caller keeps what it had), and an error naming why when
+/// its description cannot be used.
+pub fn machine_of_state(st: &RigState) -> Result<Option<Machine>, String> {
     if !st.machine_toml.is_empty() {
-        return Machine::from_toml(&st.machine_toml).ok();
+        return Machine::from_toml(&st.machine_toml)
+            .map(Some)
+            .map_err(|e| e.to_string());
     }
-    toml::from_str::<RigConfig>(&st.config_toml)
+    Ok(toml::from_str::<RigConfig>(&st.config_toml)
         .ok()
-        .map(|c| Machine::of_config(&c))
+        .map(|c| Machine::of_config(&c)))
 }
 
 impl Baseline {
@@ -277,8 +285,10 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
             && st.shaft_speed_hz > 0.0)
             .then_some(st.shaft_speed_hz);
         match machine_of_state(st) {
-            Some(m) => self.on_machine(&m),
-            None => self.bearing = st.fault_bearing,
+            Ok(Some(m)) => self.on_machine(&m),
+            Ok(None) => self.bearing = st.fault_bearing,
+            // the rig's node says so (LiveRig::on_state); the machine known before stands
+            Err(_) => {}
         }
     }
 

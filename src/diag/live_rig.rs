@@ -165,8 +165,17 @@ impl<S: Clone + Eq + std::hash::Hash> LiveRig<S> {
         for c in &mut self.channels {
             c.diag.on_state(st);
         }
-        let Some(machine) = super::live::machine_of_state(st) else {
-            return (Vec::new(), events);
+        let machine = match super::live::machine_of_state(st) {
+            Ok(Some(m)) => m,
+            Ok(None) => return (Vec::new(), events),
+            Err(reason) => {
+                events.push(RigEvent {
+                    sensor: None,
+                    component: None,
+                    event: DiagEvent::MachineRejected { reason },
+                });
+                return (Vec::new(), events);
+            }
         };
         self.state_seen = true;
         self.machine = Some(machine.clone());
@@ -735,5 +744,29 @@ mod tests {
         assert!(feed(&mut missing, &rec).is_empty());
         // said once, however often the state comes
         assert!(missing.on_state(&rec.state).1.is_empty());
+    }
+
+    /// A state whose machine description cannot be used is said, and the machine known
+    /// before stands: the default sensor keeps being analysed as bearing 1's.
+    #[test]
+    fn a_broken_machine_description_is_said_not_taken() {
+        let mut r = rig(None);
+        let st = crate::msgs::RigState {
+            machine_toml: "name = \"m\"\n[[shaft]]\n".into(),
+            ..Default::default()
+        };
+        let (new, events) = r.on_state(&st);
+        assert!(new.is_empty());
+        match events.as_slice() {
+            [
+                RigEvent {
+                    event: DiagEvent::MachineRejected { reason },
+                    ..
+                },
+            ] => assert!(reason.contains("machine description"), "{reason}"),
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(r.streams().len(), 1);
+        assert_eq!(r.streams()[0].name, "bearing1");
     }
 }
