@@ -87,7 +87,10 @@ pub fn stamp_ns(anchor_ns: u64, index: u64, sample_rate_hz: f64) -> u64 {
 }
 
 /// What a run really is: the labels of a recording. `RigState` and a dataset's manifest are
-/// both made from this, so they cannot disagree.
+/// both made from this, so they cannot disagree. `RigState` carries the configuration in
+/// force ([`ground_truth`]); a manifest row says what the recording holds
+/// ([`recording_truth`]): the two differ only for a fault that never starts within the
+/// recording, which the manifest labels `none`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GroundTruth {
     /// `none` or a [`crate::config::FaultKind`] name
@@ -134,6 +137,46 @@ pub fn ground_truth(cfg: &RigConfig) -> GroundTruth {
         sample_rate_hz: cfg.daq.sample_rate_hz,
         seed: cfg.seed,
     }
+}
+
+/// The labels of a recording `seconds` long: the fault the recording really holds. The
+/// first configuration in force (the start's, then each `[[event]]` change's) whose fault's
+/// onset falls before the end of its stretch and of the recording gives the fault labels,
+/// with that onset (a fault an event switches on starts at the event). A fault whose onset
+/// is at or past the recording's end, however large, is absent from it: the labels are
+/// `none` (its size 0, no onset sample; `fault_onset_s` stays the configured onset). Speed,
+/// load, rate and seed are the start's.
+pub fn recording_truth(cfg: &RigConfig, seconds: f64) -> GroundTruth {
+    let fs = cfg.daq.sample_rate_hz;
+    // the recording's samples, as the writer counts them: every n with n / fs < seconds
+    let end = first_sample_at_f64(seconds, fs);
+    let changes = crate::timeline::events(cfg).unwrap_or_default();
+    let stretches =
+        std::iter::once((0u64, cfg)).chain(changes.iter().map(|c| (c.sample_index, &c.config)));
+    let starts: Vec<u64> = changes.iter().map(|c| c.sample_index).collect();
+    for (k, (_, c)) in stretches.enumerate() {
+        let stop = starts.get(k).map_or(end, |&s| (s as f64).min(end));
+        let onset = c.fault.onset_s * fs;
+        // compared as floats: an onset of 1e308 s must not saturate a sample index
+        if c.fault.kind.is_fault()
+            && onset.is_finite()
+            && first_sample_at_f64(c.fault.onset_s, fs) < stop
+        {
+            let mut g = ground_truth(c);
+            let start = ground_truth(cfg);
+            g.shaft_speed_hz = start.shaft_speed_hz;
+            g.load_torque_nm = start.load_torque_nm;
+            return g;
+        }
+    }
+    let mut healthy = cfg.clone();
+    healthy.fault.kind = FaultKind::None;
+    ground_truth(&healthy)
+}
+
+/// [`crate::timeline::first_sample_at`] without the conversion to an integer.
+fn first_sample_at_f64(t_s: f64, fs: f64) -> f64 {
+    (t_s * fs - 1e-9).ceil().max(0.0)
 }
 
 /// A profile's value at `t_s` (the constant where the profile does not hold).
@@ -270,6 +313,53 @@ mod tests {
         cfg.fault.kind = crate::config::FaultKind::ToothCrack;
         cfg.fault.gear = crate::config::GearSide::Gear;
         assert_eq!(ground_truth(&cfg).fault_component, "gear");
+    }
+
+    #[test]
+    fn a_recording_is_labelled_with_the_fault_it_holds() {
+        let mut cfg = RigConfig::default();
+        cfg.daq.sample_rate_hz = 48_000.0;
+        cfg.fault.kind = crate::config::FaultKind::OuterLocalized;
+        cfg.fault.onset_s = 1.0;
+        let g = recording_truth(&cfg, 2.0);
+        assert_eq!(
+            (g.fault_kind, g.fault_onset_sample_index),
+            ("outer-localized", Some(48_000))
+        );
+        // an onset at or past the end: the recording holds no fault
+        for onset_s in [2.0, 5.0, 1e308] {
+            cfg.fault.onset_s = onset_s;
+            let g = recording_truth(&cfg, 2.0);
+            assert_eq!(
+                (g.fault_kind, g.fault_component.as_str()),
+                ("none", "none"),
+                "{onset_s}"
+            );
+            assert_eq!((g.fault_onset_sample_index, g.fault_size_m), (None, 0.0));
+        }
+        // a fault an event switches on is labelled with the event's onset
+        let over = |layers: &[&str]| -> RigConfig {
+            let mut l: Vec<String> = layers.iter().map(|s| s.to_string()).collect();
+            l.push("daq.sample_rate_hz=48000.0".into());
+            RigConfig::from_layers(None, &l).expect("a valid timeline")
+        };
+        let cfg = over(&["event=[{at_s = 1.5, set = {\"fault.kind\" = \"inner-extended\"}}]"]);
+        let g = recording_truth(&cfg, 3.0);
+        assert_eq!(g.fault_kind, "inner-extended");
+        assert_eq!(
+            (g.fault_onset_s, g.fault_onset_sample_index),
+            (1.5, Some(72_000))
+        );
+        assert_eq!(g.fault_component, format!("bearing{}", cfg.fault.bearing));
+        // ... unless the event comes after the end
+        assert_eq!(recording_truth(&cfg, 1.5).fault_kind, "none");
+        // a fault switched off by an event before its onset never shows
+        let cfg = over(&[
+            "event=[{at_s = 1.0, set = {\"fault.kind\" = \"none\"}}]",
+            "fault.kind=\"outer-localized\"",
+            "fault.onset_s=2.0",
+        ]);
+        assert_eq!(recording_truth(&cfg, 3.0).fault_kind, "none");
     }
 
     #[test]

@@ -1101,3 +1101,80 @@ fn real_slurm_inner() {
          --jobs 2 on the same machine {jobs2_s:.1} s; the resubmitted task {retry_s:.1} s"
     );
 }
+
+/// An onset at or past an item's end (1e308 s included) is labelled as no fault, a fault an
+/// `[[event]]` switches on is labelled with the event's onset, and `merge` refuses a shard
+/// manifest whose labels differ from the plan although every file is intact.
+#[test]
+fn labels_say_what_the_recording_holds_and_merge_checks_them() {
+    let tmp = temp_dir("dataset-onsets");
+    let spec = write_spec(
+        tmp.path(),
+        "spec.toml",
+        "seconds = 0.5\nseed = 7\n[base]\n\"fault.kind\" = \"outer-localized\"\n\
+         [grid]\n\"fault.onset_s\" = [0.1, 0.5, 2.0, 1e308]\n",
+    );
+    let dir = tmp.path().join("ds");
+    dataset(&spec, &dir, &["--shard", "0/2"]);
+    dataset(&spec, &dir, &["--shard", "1/2"]);
+    run_ok(rigsim().args(["dataset", "merge"]).arg(&dir));
+    let rows = manifest(&dir, "manifest.csv");
+    let got: Vec<(&str, &str, &str)> = rows
+        .iter()
+        .map(|r| {
+            (
+                r["fault_kind"].as_str(),
+                r["fault_component"].as_str(),
+                r["fault_onset_sample_index"].as_str(),
+            )
+        })
+        .collect();
+    let fs: f64 = rows[0]["sample_rate_hz"].parse().expect("a rate");
+    let first = format!("{}", (0.1 * fs).ceil());
+    assert_eq!(
+        got,
+        [
+            ("outer-localized", "bearing1", first.as_str()),
+            ("none", "none", ""),
+            ("none", "none", ""),
+            ("none", "none", "")
+        ]
+    );
+    // a shard manifest relabelled by hand: the files are intact, the labels are not the plan's
+    let part = dir.join("manifest.1-of-2.csv");
+    let t = std::fs::read_to_string(&part).expect("part");
+    let t2 = t.replacen(",none,none,", ",inner-localized,bearing1,", 1);
+    assert_ne!(t, t2, "a row to relabel");
+    std::fs::write(&part, t2).expect("write");
+    let out = rigsim()
+        .args(["dataset", "merge"])
+        .arg(&dir)
+        .output()
+        .expect("runs");
+    let err = text(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains("1 rows' swept values or labels differ from the plan")
+            && err.contains("manifest.1-of-2.csv"),
+        "{err}"
+    );
+
+    // a fault an event switches on
+    let spec = write_spec(
+        tmp.path(),
+        "event.toml",
+        "seconds = 0.5\nseed = 7\n[base]\n\"fault.kind\" = \"none\"\n\
+         [[base.event]]\nat_s = 0.2\nset = {\"fault.kind\" = \"inner-extended\"}\n\
+         [grid]\nseed = [1]\n",
+    );
+    let dir = tmp.path().join("ev");
+    dataset(&spec, &dir, &[]);
+    let r = &manifest(&dir, "manifest.csv")[0];
+    assert_eq!(r["fault_kind"], "inner-extended");
+    assert_eq!(r["fault_component"], "bearing1");
+    assert_eq!(r["fault_onset_s"], "0.2");
+    assert_eq!(
+        r["fault_onset_sample_index"],
+        format!("{}", (0.2 * fs).ceil())
+    );
+}

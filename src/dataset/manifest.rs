@@ -4,7 +4,7 @@
 
 use super::DatasetError;
 use super::spec::{Item, cell};
-use crate::stream::ground_truth;
+use crate::stream::recording_truth;
 use std::fs::{File, OpenOptions};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -53,7 +53,7 @@ pub fn header(axes: &[String]) -> Vec<String> {
 }
 
 pub fn row(item: &Item, format: &str, w: &Written) -> Vec<String> {
-    let g = ground_truth(&item.cfg);
+    let g = recording_truth(&item.cfg, item.seconds);
     let mut r = vec![item.id.clone(), w.file.clone()];
     r.extend(item.values.iter().map(cell));
     let sensors: Vec<String> = item.cfg.sensors().into_iter().map(|s| s.name).collect();
@@ -103,6 +103,30 @@ fn changes(cfg: &crate::config::RigConfig) -> String {
                 .join("; ")
         })
         .unwrap_or_default()
+}
+
+/// The columns a row's file decides (the rest come from the plan alone).
+const FROM_FILE: [&str; 4] = ["file", "sample_count", "file_bytes", "file_sha256"];
+
+/// A digest of a row's planned cells (id, swept values, labels): every column but those of
+/// [`FROM_FILE`]. The dataset description keeps it per item, so that `merge` can tell a
+/// shard manifest whose labels differ from the plan.
+pub fn planned_digest(header: &[String], r: &[String]) -> String {
+    use sha2::{Digest, Sha256};
+    let mut h = Sha256::new();
+    for (name, cell) in header.iter().zip(r) {
+        if !FROM_FILE.contains(&name.as_str()) {
+            h.update(name.as_bytes());
+            h.update([0x1f]);
+            h.update(cell.as_bytes());
+            h.update([0x1e]);
+        }
+    }
+    h.finalize()
+        .iter()
+        .take(8)
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }
 
 /// A row's id, file, size and hash (the columns resume and merge check).

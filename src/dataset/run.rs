@@ -29,6 +29,10 @@ pub struct PlannedItem {
     pub id: String,
     pub seconds: f64,
     pub values: Vec<String>,
+    /// [`manifest::planned_digest`] of the item's row: what `merge` checks a shard's labels
+    /// against (absent in descriptions written before it)
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub labels: Option<String>,
 }
 
 pub const DATASET_FILE: &str = "dataset.json";
@@ -82,11 +86,18 @@ fn folder_err(dir: &Path, message: String) -> DatasetError {
 }
 
 fn describe(plan: &Plan, format: Format) -> DatasetFile {
+    let header = header(&plan.axes);
+    // the file's columns are left out of the digest, so any values do here
+    let no_file = manifest::Written {
+        file: String::new(),
+        bytes: 0,
+        sha256: String::new(),
+        sample_count: 0,
+    };
     DatasetFile {
         rigsim: env!("CARGO_PKG_VERSION").to_string(),
         format: format.as_str().to_string(),
         fingerprint: plan.fingerprint(format.as_str()),
-        header: header(&plan.axes),
         items: plan
             .items
             .iter()
@@ -95,8 +106,13 @@ fn describe(plan: &Plan, format: Format) -> DatasetFile {
                 id: it.id.clone(),
                 seconds: it.seconds,
                 values: it.values.iter().map(cell).collect(),
+                labels: Some(manifest::planned_digest(
+                    &header,
+                    &row(it, format.as_str(), &no_file),
+                )),
             })
             .collect(),
+        header,
     }
 }
 
@@ -536,6 +552,25 @@ pub fn merge(dir: &Path) -> Result<MergeReport, DatasetError> {
              redo them): {}",
             damaged.len(),
             list(&damaged)
+        ));
+    }
+    let relabelled: Vec<String> = found
+        .iter()
+        .filter(|(id, (r, _))| {
+            planned.get(id.as_str()).is_some_and(|it| {
+                it.labels
+                    .as_ref()
+                    .is_some_and(|d| *d != manifest::planned_digest(&ds.header, r))
+            })
+        })
+        .map(|(id, (_, p))| format!("{id} (in {})", file_name(p)))
+        .collect();
+    if !relabelled.is_empty() {
+        problems.push(format!(
+            "{} rows' swept values or labels differ from the plan (every column but the file's \
+             must be what the plan gives; rerun that shard to redo them): {}",
+            relabelled.len(),
+            list(&relabelled)
         ));
     }
     if !problems.is_empty() {
