@@ -116,11 +116,12 @@ enum Command {
 enum BagCommand {
     /// Topics, types, message counts and the recorded rig state of a bag.
     Info { bag: PathBuf },
-    /// Rebuild a finished, indexed bag from one whose writer died (every complete chunk).
+    /// Rebuild a finished, indexed bag from one whose writer died (every complete chunk); of
+    /// a folder, every split file and the folder's metadata.yaml.
     Recover {
-        /// the damaged bag
+        /// the damaged bag, or a bag folder (its split files NAME_K.mcap)
         input: PathBuf,
-        /// the new bag
+        /// the new bag (a new folder for a folder)
         output: PathBuf,
         /// overwrite OUTPUT if it exists
         #[arg(long)]
@@ -706,7 +707,13 @@ fn run(cli: Cli) -> Result<()> {
                     force,
                 },
         } => {
-            let r = rigsim::bag::recover::recover(&input, &output, force)?;
+            // a folder (split files; its metadata.yaml lost with a killed writer) is
+            // recovered file by file, and its metadata rebuilt
+            let r = if input.is_dir() {
+                rigsim::bag::recover::recover_folder(&input, &output, force)?
+            } else {
+                rigsim::bag::recover::recover(&input, &output, force)?
+            };
             for (at, why) in &r.skipped_chunks {
                 eprintln!("skipped the damaged chunk near byte {at}: {why}");
             }

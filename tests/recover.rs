@@ -129,3 +129,98 @@ fn sigkill_during_sim_record_loses_at_most_the_bound() {
     eprintln!("worst loss over 10 SIGKILL trials of sim --record: {worst:.3} s");
     rosbags_opens(&fixed);
 }
+
+/// A `--folder` recording killed mid-run has split files and no `metadata.yaml`: `bag
+/// recover` rebuilds every file and the folder's metadata, which rigsim and rosbags read,
+/// with the signal contiguous from sample 0 across the files.
+#[test]
+fn sigkill_during_a_split_folder_recording_is_recovered_with_its_metadata() {
+    let d = temp_dir("kill-folder");
+    let dir = d.path().join("run");
+    let mut child = rigsim()
+        .args([
+            "simulate",
+            "--seconds",
+            "600",
+            "--split-seconds",
+            "1",
+            "--out",
+        ])
+        .arg(&dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{e}"));
+    // killed once the third file has begun
+    let t = std::time::Instant::now();
+    while !dir.join("run_2.mcap").exists() {
+        assert!(t.elapsed() < Duration::from_secs(30), "no third split file");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    child.kill().unwrap_or_else(|e| panic!("SIGKILL: {e}"));
+    let _ = child.wait();
+    assert!(!dir.join("metadata.yaml").exists(), "the writer was killed");
+    let before: Vec<(PathBuf, Vec<u8>)> = {
+        let mut v: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .filter_map(|e| e.ok())
+            .map(|e| (e.path(), std::fs::read(e.path()).unwrap_or_default()))
+            .collect();
+        v.sort();
+        v
+    };
+    let fixed = d.path().join("fixed");
+    let out = run_ok(rigsim().args(["bag", "recover"]).arg(&dir).arg(&fixed));
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(
+        err.contains("recovered ") && err.contains("no metadata.yaml"),
+        "{err}"
+    );
+    // the input is untouched
+    for (p, b) in &before {
+        assert_eq!(&std::fs::read(p).unwrap_or_default(), b, "{}", p.display());
+    }
+    let meta = std::fs::read_to_string(fixed.join("metadata.yaml")).expect("a metadata.yaml");
+    assert!(
+        meta.contains("fixed_0.mcap") && meta.contains("fixed_2.mcap"),
+        "{meta}"
+    );
+    let rec = read_recording(&fixed).unwrap_or_else(|e| panic!("{e}"));
+    assert!(rec.truncated.is_none(), "{:?}", rec.truncated);
+    assert!(rec.accel.len() >= 20, "{} blocks", rec.accel.len());
+    for (k, a) in rec.accel.iter().enumerate() {
+        assert_eq!(a.first_sample_index, k as u64 * 4800);
+    }
+    assert_eq!(rec.accel.len(), rec.tacho.len());
+    // rosbags reads the rebuilt folder through its metadata, with every message
+    let script = "import sys\nfrom pathlib import Path\nfrom rosbags.highlevel import AnyReader\n\
+                  with AnyReader([Path(sys.argv[1])]) as r:\n    \
+                  print(sum(1 for _ in r.messages()))\n";
+    let out = run_ok(Command::new(python()).arg("-c").arg(script).arg(&fixed));
+    let n: u64 = String::from_utf8_lossy(&out.stdout)
+        .trim()
+        .parse()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let counted = meta
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("message_count: "))
+        .and_then(|v| v.parse::<u64>().ok());
+    assert_eq!(Some(n), counted, "{meta}");
+    // again: refused without --force, and never into the input
+    let again = rigsim()
+        .args(["bag", "recover"])
+        .arg(&dir)
+        .arg(&fixed)
+        .output()
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(!again.status.success());
+    let into = rigsim()
+        .args(["bag", "recover", "--force"])
+        .arg(&dir)
+        .arg(dir.join("inner"))
+        .output()
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(!into.status.success());
+    assert!(!dir.join("inner").exists());
+}

@@ -28,13 +28,6 @@ struct TopicSpec {
     count: u64,
 }
 
-struct FileStat {
-    name: String,
-    first_ns: Option<u64>,
-    last_ns: u64,
-    count: u64,
-}
-
 pub struct FolderWriter {
     dir: PathBuf,
     base: String,
@@ -214,63 +207,92 @@ impl FolderWriter {
         Ok(self.messages())
     }
 
-    /// rosbag2's metadata, version 8 (type hashes, ros_distro; the QoS profiles as one YAML
-    /// string, which every rosbag2 from Humble on reads).
     fn metadata_yaml(&self) -> String {
-        let start = self
-            .files
+        let topics: Vec<TopicMeta> = self
+            .topics
             .iter()
-            .filter_map(|f| f.first_ns)
-            .min()
-            .unwrap_or(0);
-        let end = self.files.iter().map(|f| f.last_ns).max().unwrap_or(0);
-        let quoted = |s: &str| {
-            format!(
-                "\"{}\"",
-                s.replace('\\', "\\\\")
-                    .replace('"', "\\\"")
-                    .replace('\n', "\\n")
-            )
-        };
-        let mut y = String::from(
-            "rosbag2_bagfile_information:\n  version: 8\n  storage_identifier: mcap\n",
-        );
-        y += &format!(
-            "  duration:\n    nanoseconds: {}\n",
-            end.saturating_sub(start)
-        );
-        y += &format!("  starting_time:\n    nanoseconds_since_epoch: {start}\n");
-        y += &format!(
-            "  message_count: {}\n  topics_with_message_count:\n",
-            self.messages()
-        );
-        for t in &self.topics {
-            y += &format!(
-                "    - topic_metadata:\n        name: {}\n        type: {}\n        serialization_format: cdr\n        offered_qos_profiles: {}\n        type_description_hash: {}\n      message_count: {}\n",
-                quoted(&t.topic),
-                t.type_name,
-                quoted(&t.qos_yaml),
-                t.hash,
-                t.count
-            );
-        }
-        y += "  compression_format: \"\"\n  compression_mode: \"\"\n  relative_file_paths:\n";
-        for f in &self.files {
-            y += &format!("    - {}\n", f.name);
-        }
-        y += "  files:\n";
-        for f in &self.files {
-            let s = f.first_ns.unwrap_or(start);
-            y += &format!(
-                "    - path: {}\n      starting_time:\n        nanoseconds_since_epoch: {s}\n      duration:\n        nanoseconds: {}\n      message_count: {}\n",
-                f.name,
-                f.last_ns.saturating_sub(s),
-                f.count
-            );
-        }
-        y += &format!("  custom_data: ~\n  ros_distro: {}\n", super::ROS_DISTRO);
-        y
+            .map(|t| TopicMeta {
+                topic: t.topic.clone(),
+                type_name: t.type_name.to_string(),
+                qos_yaml: t.qos_yaml.clone(),
+                hash: t.hash.clone(),
+                count: t.count,
+            })
+            .collect();
+        metadata_yaml(&topics, &self.files)
     }
+}
+
+/// A topic as `metadata.yaml` lists it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TopicMeta {
+    pub topic: String,
+    pub type_name: String,
+    pub qos_yaml: String,
+    pub hash: String,
+    pub count: u64,
+}
+
+/// One file of a folder as `metadata.yaml` lists it (log times in ns).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FileStat {
+    pub name: String,
+    pub first_ns: Option<u64>,
+    pub last_ns: u64,
+    pub count: u64,
+}
+
+/// rosbag2's metadata, version 8 (type hashes, ros_distro; the QoS profiles as one YAML
+/// string, which every rosbag2 from Humble on reads).
+pub fn metadata_yaml(topics: &[TopicMeta], files: &[FileStat]) -> String {
+    let messages: u64 = files.iter().map(|f| f.count).sum();
+    let start = files.iter().filter_map(|f| f.first_ns).min().unwrap_or(0);
+    let end = files.iter().map(|f| f.last_ns).max().unwrap_or(0);
+    let quoted = |s: &str| {
+        format!(
+            "\"{}\"",
+            s.replace('\\', "\\\\")
+                .replace('"', "\\\"")
+                .replace('\n', "\\n")
+        )
+    };
+    let mut y =
+        String::from("rosbag2_bagfile_information:\n  version: 8\n  storage_identifier: mcap\n");
+    y += &format!(
+        "  duration:\n    nanoseconds: {}\n",
+        end.saturating_sub(start)
+    );
+    y += &format!("  starting_time:\n    nanoseconds_since_epoch: {start}\n");
+    y += &format!(
+        "  message_count: {}\n  topics_with_message_count:\n",
+        messages
+    );
+    for t in topics {
+        y += &format!(
+            "    - topic_metadata:\n        name: {}\n        type: {}\n        serialization_format: cdr\n        offered_qos_profiles: {}\n        type_description_hash: {}\n      message_count: {}\n",
+            quoted(&t.topic),
+            t.type_name,
+            quoted(&t.qos_yaml),
+            t.hash,
+            t.count
+        );
+    }
+    y += "  compression_format: \"\"\n  compression_mode: \"\"\n  relative_file_paths:\n";
+    for f in files {
+        y += &format!("    - {}\n", f.name);
+    }
+    y += "  files:\n";
+    for f in files {
+        let s = f.first_ns.unwrap_or(start);
+        y += &format!(
+            "    - path: {}\n      starting_time:\n        nanoseconds_since_epoch: {s}\n      duration:\n        nanoseconds: {}\n      message_count: {}\n",
+            f.name,
+            f.last_ns.saturating_sub(s),
+            f.count
+        );
+    }
+    y += &format!("  custom_data: ~\n  ros_distro: {}\n", super::ROS_DISTRO);
+    y
 }
 
 fn add(bag: &mut BagWriter, t: &TopicSpec) -> Result<u16, BagError> {

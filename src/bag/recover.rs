@@ -3,6 +3,7 @@
 //! CRC-valid chunk is copied into a new, finished and indexed bag, with its channels, schemas
 //! and QoS metadata; a damaged chunk is skipped (and counted), the reading goes on after it.
 
+use super::folder::{FileStat, TopicMeta, metadata_yaml};
 use super::mcap_file::{open_mcap, scan};
 use super::{BagError, BagWriter};
 use std::collections::BTreeMap;
@@ -24,6 +25,8 @@ pub struct Recovered {
     pub orphaned_messages: u64,
     /// why the input's reading stopped before its end (None: it was read to its end)
     pub damage: Option<String>,
+    /// the topics kept, as a folder's `metadata.yaml` lists them
+    pub topic_list: Vec<TopicMeta>,
 }
 
 impl Recovered {
@@ -86,7 +89,10 @@ pub fn recover(input: &Path, output: &Path, force: bool) -> Result<Recovered, Ba
         skipped_messages: 0,
         orphaned_messages: 0,
         damage: None,
+        topic_list: Vec::new(),
     };
+    // output channel id -> its topic's index in r.topic_list
+    let mut listed: BTreeMap<u16, usize> = BTreeMap::new();
     let s = scan(input, |defs, def, header, data| {
         let ch = match written.get(&header.channel_id) {
             Some(&c) => c,
@@ -98,10 +104,29 @@ pub fn recover(input: &Path, output: &Path, force: bool) -> Result<Recovered, Ba
                 let c =
                     out.add_channel_like(schema, &def.topic, &def.message_encoding, &def.metadata)?;
                 written.insert(header.channel_id, c);
+                let meta = |k: &str| def.metadata.get(k).cloned().unwrap_or_default();
+                let type_name = schema.map_or_else(String::new, |s| s.0.to_string());
+                let k = match r.topic_list.iter().position(|t| t.topic == def.topic) {
+                    Some(k) => k,
+                    None => {
+                        r.topic_list.push(TopicMeta {
+                            topic: def.topic.clone(),
+                            type_name,
+                            qos_yaml: meta("offered_qos_profiles"),
+                            hash: meta("topic_type_hash"),
+                            count: 0,
+                        });
+                        r.topic_list.len() - 1
+                    }
+                };
+                listed.insert(c, k);
                 c
             }
         };
         out.write_raw(ch, header.log_time, header.publish_time, data)?;
+        if let Some(t) = listed.get(&ch).and_then(|&k| r.topic_list.get_mut(k)) {
+            t.count += 1;
+        }
         r.first_log_time_ns.get_or_insert(header.log_time);
         r.last_log_time_ns = Some(header.log_time);
         Ok(true)
@@ -120,6 +145,196 @@ pub fn recover(input: &Path, output: &Path, force: bool) -> Result<Recovered, Ba
     r.topics = written.len();
     r.messages = out.finish()?;
     Ok(r)
+}
+
+/// The split files `<name>_<k>.mcap` of the folder `dir` named `name`, in the order of k.
+fn split_files(dir: &Path, name: &str) -> Result<Vec<(u64, std::path::PathBuf)>, BagError> {
+    let io = |source| BagError::Open {
+        path: dir.display().to_string(),
+        source,
+    };
+    let mut found = Vec::new();
+    for e in std::fs::read_dir(dir).map_err(io)? {
+        let e = e.map_err(io)?;
+        let file = e.file_name();
+        let Some(f) = file.to_str() else { continue };
+        let k = f
+            .strip_prefix(name)
+            .and_then(|r| r.strip_prefix('_'))
+            .and_then(|r| r.strip_suffix(".mcap"))
+            .filter(|k| !k.is_empty() && k.bytes().all(|b| b.is_ascii_digit()))
+            .and_then(|k| k.parse::<u64>().ok());
+        if let Some(k) = k {
+            found.push((k, e.path()));
+        }
+    }
+    found.sort();
+    Ok(found)
+}
+
+/// Recovers a rosbag2 folder whose writer died before its `metadata.yaml` (or whose
+/// metadata is lost): every split file `<name>_<k>.mcap` the folder holds is recovered, in
+/// the order of k, into the folder `output` (named `<out>_<k>.mcap` there, renumbered from
+/// 0; a file with no readable message is left out), and its `metadata.yaml` is rebuilt from
+/// what was kept. `input` is never written to.
+pub fn recover_folder(input: &Path, output: &Path, force: bool) -> Result<Recovered, BagError> {
+    let content = |path: &Path, message: String| BagError::Content {
+        path: path.display().to_string(),
+        message,
+    };
+    let name = input
+        .canonicalize()
+        .ok()
+        .and_then(|p| p.file_name().and_then(|n| n.to_str()).map(str::to_string))
+        .ok_or_else(|| content(input, "a bag folder needs a name".into()))?;
+    let files = split_files(input, &name)?;
+    if files.is_empty() {
+        return Err(content(
+            input,
+            format!(
+                "holds no split file {name}_<k>.mcap: not a rigsim or rosbag2 folder to \
+                 recover"
+            ),
+        ));
+    }
+    // where the output would be, although it may not exist yet
+    let out_abs = output.file_name().and_then(|n| {
+        let parent = output.parent().filter(|p| !p.as_os_str().is_empty());
+        let parent = match parent {
+            Some(p) => p.canonicalize().ok(),
+            None => std::env::current_dir().ok(),
+        };
+        parent.map(|p| p.join(n))
+    });
+    let inside = match (out_abs, input.canonicalize()) {
+        (Some(o), Ok(i)) => o.starts_with(&i),
+        _ => false,
+    };
+    if same_file(input, output) || inside {
+        return Err(content(
+            output,
+            format!(
+                "is the input folder {} or inside it; recover into another folder",
+                input.display()
+            ),
+        ));
+    }
+    let out_name = output
+        .file_name()
+        .and_then(|n| n.to_str())
+        .filter(|n| !n.is_empty())
+        .ok_or_else(|| content(output, "a bag folder needs a name".into()))?
+        .to_string();
+    if output.exists() {
+        if !force {
+            return Err(BagError::Exists {
+                path: output.display().to_string(),
+            });
+        }
+        if !output.is_dir() {
+            return Err(content(output, "exists and is not a folder".into()));
+        }
+        // --force empties it of earlier bag files only
+        let mut old = split_files(output, &out_name)?;
+        old.push((0, output.join("metadata.yaml")));
+        for (_, p) in old.into_iter().filter(|(_, p)| p.exists()) {
+            std::fs::remove_file(&p).map_err(|source| BagError::Create {
+                path: p.display().to_string(),
+                source,
+            })?;
+        }
+    }
+    std::fs::create_dir_all(output).map_err(|source| BagError::Create {
+        path: output.display().to_string(),
+        source,
+    })?;
+    let mut all = Recovered {
+        messages: 0,
+        topics: 0,
+        first_log_time_ns: None,
+        last_log_time_ns: None,
+        skipped_chunks: Vec::new(),
+        skipped_messages: 0,
+        orphaned_messages: 0,
+        damage: None,
+        topic_list: Vec::new(),
+    };
+    let mut stats: Vec<FileStat> = Vec::new();
+    let mut damage: Vec<String> = Vec::new();
+    // a gap in the numbering is a lost file
+    let lost: Vec<String> = (0..files.last().map_or(0, |f| f.0))
+        .filter(|k| !files.iter().any(|f| f.0 == *k))
+        .map(|k| format!("{name}_{k}.mcap"))
+        .collect();
+    if !input.join("metadata.yaml").is_file() {
+        damage.push(format!(
+            "the folder has no metadata.yaml (its writer did not finish); rebuilt from its {} \
+             split files",
+            files.len()
+        ));
+    }
+    if !lost.is_empty() {
+        damage.push(format!("the split files {} are missing", lost.join(", ")));
+    }
+    for (_, path) in &files {
+        let shown = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let file = format!("{out_name}_{}.mcap", stats.len());
+        let target = output.join(&file);
+        let r = match recover(path, &target, true) {
+            Ok(r) => r,
+            Err(e) => {
+                // a file that is not a bag at all (empty, cut inside its header) holds nothing
+                let _ = std::fs::remove_file(&target);
+                damage.push(format!("{shown}: {e}"));
+                continue;
+            }
+        };
+        all.skipped_messages += r.skipped_messages;
+        all.orphaned_messages += r.orphaned_messages;
+        all.skipped_chunks.extend(
+            r.skipped_chunks
+                .iter()
+                .map(|(at, why)| (*at, format!("{shown}: {why}"))),
+        );
+        if let Some(d) = &r.damage {
+            damage.push(format!("{shown}: {d}"));
+        }
+        if r.messages == 0 {
+            let _ = std::fs::remove_file(&target);
+            continue;
+        }
+        all.messages += r.messages;
+        all.first_log_time_ns = all
+            .first_log_time_ns
+            .min(r.first_log_time_ns)
+            .or(all.first_log_time_ns.or(r.first_log_time_ns));
+        all.last_log_time_ns = all.last_log_time_ns.max(r.last_log_time_ns);
+        for t in r.topic_list {
+            match all.topic_list.iter_mut().find(|a| a.topic == t.topic) {
+                Some(a) => a.count += t.count,
+                None => all.topic_list.push(t),
+            }
+        }
+        stats.push(FileStat {
+            name: file,
+            first_ns: r.first_log_time_ns,
+            last_ns: r.last_log_time_ns.unwrap_or(0),
+            count: r.messages,
+        });
+    }
+    all.topics = all.topic_list.len();
+    all.damage = (!damage.is_empty()).then(|| damage.join("; "));
+    let p = output.join("metadata.yaml");
+    std::fs::write(&p, metadata_yaml(&all.topic_list, &stats)).map_err(|source| {
+        BagError::Create {
+            path: p.display().to_string(),
+            source,
+        }
+    })?;
+    Ok(all)
 }
 
 #[cfg(test)]
