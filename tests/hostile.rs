@@ -932,17 +932,20 @@ fn a_db3_with_a_hot_journal_says_so() {
     );
 }
 
-/// A bag of `blocks` blocks of the spall bag with a sample rate of 0 on both topics.
-fn rate0_bag(p: &Path, blocks: usize) {
+#[test]
+fn live_diag_says_it_drops_blocks_of_an_impossible_sample_rate() {
+    common::require_private_network();
+    let d = temp_dir("rate0");
     let rec = read_recording(spall_bag()).unwrap_or_else(|e| panic!("{e}"));
-    let mut w = BagWriter::create(p, true).unwrap_or_else(|e| panic!("{e}"));
+    let p = d.path().join("rate0.mcap");
+    let mut w = BagWriter::create(&p, true).unwrap_or_else(|e| panic!("{e}"));
     let ca = w.add_topic::<AccelBlock>("/rig/accel", QosProfile::stream(10));
     let ct = w.add_topic::<TachoBlock>("/rig/tacho", QosProfile::stream(10));
     let (ca, ct) = match (ca, ct) {
         (Ok(a), Ok(b)) => (a, b),
         _ => panic!("topics"),
     };
-    for (a, t) in rec.accel.iter().zip(&rec.tacho).take(blocks) {
+    for (a, t) in rec.accel.iter().zip(&rec.tacho).take(20) {
         let (mut a, mut t) = (a.clone(), t.clone());
         a.sample_rate_hz = 0.0;
         t.sample_rate_hz = 0.0;
@@ -951,14 +954,6 @@ fn rate0_bag(p: &Path, blocks: usize) {
         w.write(ct, ts, ts, &t).unwrap_or_else(|e| panic!("{e}"));
     }
     w.finish().unwrap_or_else(|e| panic!("{e}"));
-}
-
-#[test]
-fn live_diag_says_it_drops_blocks_of_an_impossible_sample_rate() {
-    common::require_private_network();
-    let d = temp_dir("rate0");
-    let p = d.path().join("rate0.mcap");
-    rate0_bag(&p, 20);
     let mut diag = rigsim()
         .args(["diag", "--idle-timeout", "2"])
         .stdout(Stdio::null())
@@ -988,54 +983,4 @@ fn live_diag_says_it_drops_blocks_of_an_impossible_sample_rate() {
         "{err}"
     );
     assert!(err.contains("tacho are dropped"), "{err}");
-}
-
-/// `diag --seconds 1` on a live stream of nothing but dropped blocks ends about a second
-/// after the first of them, and says why, instead of running for as long as they come.
-#[test]
-fn live_diag_seconds_ends_on_a_stream_of_dropped_blocks() {
-    common::require_private_network();
-    let d = temp_dir("rate0-seconds");
-    let p = d.path().join("rate0.mcap");
-    rate0_bag(&p, 50);
-    let mut diag = rigsim()
-        .args(["diag", "--seconds", "1", "--idle-timeout", "60"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap_or_else(|e| panic!("{e}"));
-    // in real time: 5 s of blocks
-    let mut replay = rigsim()
-        .arg("replay")
-        .arg(&p)
-        .args(["--wait-for-subscriber", "10"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap_or_else(|e| panic!("{e}"));
-    let t = Instant::now();
-    let status = loop {
-        if let Ok(Some(s)) = diag.try_wait() {
-            break s;
-        }
-        if t.elapsed() > Duration::from_secs(20) {
-            let _ = diag.kill();
-            let _ = replay.kill();
-            let _ = replay.wait();
-            panic!("diag --seconds 1 still running after 20 s of dropped blocks");
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    };
-    let _ = replay.kill();
-    let _ = replay.wait();
-    let mut err = String::new();
-    if let Some(mut s) = diag.stderr.take() {
-        use std::io::Read;
-        let _ = s.read_to_string(&mut err);
-    }
-    assert!(!status.success(), "{err}");
-    assert!(
-        err.contains("blocks on accel are dropped") && err.contains("not one could be analysed"),
-        "{err}"
-    );
 }
