@@ -955,16 +955,21 @@ fn live_diag_says_it_drops_blocks_of_an_impossible_sample_rate() {
     }
     w.finish().unwrap_or_else(|e| panic!("{e}"));
     let mut diag = rigsim()
-        .args(["diag", "--idle-timeout", "2"])
+        // a domain of its own: the other live tests of this file publish normal blocks
+        .args(["diag", "--idle-timeout", "2", "--domain-id", "71"])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap_or_else(|e| panic!("{e}"));
     let (code, err) = run_limited(
-        rigsim()
-            .arg("replay")
-            .arg(&p)
-            .args(["--rate", "max", "--wait-for-subscriber", "10"]),
+        rigsim().arg("replay").arg(&p).args([
+            "--rate",
+            "max",
+            "--wait-for-subscriber",
+            "10",
+            "--domain-id",
+            "71",
+        ]),
         Duration::from_secs(30),
     );
     assert_eq!(code, 0, "replay: {err}");
