@@ -183,16 +183,13 @@ fn a_csv_recording_is_imported_and_diagnosed_with_its_speed_from_either_source()
     }
 }
 
-/// A declared speed is overridden by --speed-hz, and a recording without any speed
-/// estimates it from its shaft harmonics (tested in the library) or says it has none.
-#[test]
-fn the_speed_can_be_given_on_the_command_line() {
-    let c = case("speedhz");
+/// The synthetic spall through a CSV at a declared 1500 rpm: the bag.
+fn imported_spall(c: &Case) -> PathBuf {
     let (x, _) = outer_spall();
     let csv = c.root.join("rec.csv");
     write_csv(&csv, &[("acc_de", &x)]);
     let bag = c.root.join("b.mcap");
-    run_ok(import_cmd(&c, &csv, &bag).args([
+    run_ok(import_cmd(c, &csv, &bag).args([
         "--channel",
         "acc_de",
         "--sample-rate-hz",
@@ -200,6 +197,15 @@ fn the_speed_can_be_given_on_the_command_line() {
         "--speed-rpm",
         "1500",
     ]));
+    bag
+}
+
+/// A declared speed is overridden by --speed-hz, and a recording without any speed
+/// estimates it from its shaft harmonics (tested in the library) or says it has none.
+#[test]
+fn the_speed_can_be_given_on_the_command_line() {
+    let c = case("speedhz");
+    let bag = imported_spall(&c);
     let out = c.root.join("d");
     run_ok(
         rigsim()
@@ -379,18 +385,7 @@ fn a_96_khz_npy_recording_is_diagnosed() {
 fn an_imported_bag_replays_into_the_live_diagnosis() {
     common::require_private_network();
     let c = case("replay");
-    let (x, _) = outer_spall();
-    let csv = c.root.join("rec.csv");
-    write_csv(&csv, &[("acc_de", &x)]);
-    let bag = c.root.join("b.mcap");
-    run_ok(import_cmd(&c, &csv, &bag).args([
-        "--channel",
-        "acc_de",
-        "--sample-rate-hz",
-        "12000",
-        "--speed-rpm",
-        "1500",
-    ]));
+    let bag = imported_spall(&c);
     let out = c.root.join("diag.jsonl");
     let script = format!(
         "{b} diag --idle-timeout 3 > {o} & D=$!; sleep 0.5; {b} replay {bag} --rate 4; wait $D",

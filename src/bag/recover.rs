@@ -10,7 +10,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 /// What a recovery kept.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Recovered {
     pub messages: u64,
     pub topics: usize,
@@ -80,17 +80,7 @@ pub fn recover(input: &Path, output: &Path, force: bool) -> Result<Recovered, Ba
     let mut out = BagWriter::create(output, force)?;
     // input channel id -> output channel id
     let mut written: BTreeMap<u16, u16> = BTreeMap::new();
-    let mut r = Recovered {
-        messages: 0,
-        topics: 0,
-        first_log_time_ns: None,
-        last_log_time_ns: None,
-        skipped_chunks: Vec::new(),
-        skipped_messages: 0,
-        orphaned_messages: 0,
-        damage: None,
-        topic_list: Vec::new(),
-    };
+    let mut r = Recovered::default();
     // output channel id -> its topic's index in r.topic_list
     let mut listed: BTreeMap<u16, usize> = BTreeMap::new();
     let s = scan(input, |defs, def, header, data| {
@@ -248,17 +238,7 @@ pub fn recover_folder(input: &Path, output: &Path, force: bool) -> Result<Recove
         path: output.display().to_string(),
         source,
     })?;
-    let mut all = Recovered {
-        messages: 0,
-        topics: 0,
-        first_log_time_ns: None,
-        last_log_time_ns: None,
-        skipped_chunks: Vec::new(),
-        skipped_messages: 0,
-        orphaned_messages: 0,
-        damage: None,
-        topic_list: Vec::new(),
-    };
+    let mut all = Recovered::default();
     let mut stats: Vec<FileStat> = Vec::new();
     let mut damage: Vec<String> = Vec::new();
     // a gap in the numbering is a lost file

@@ -104,6 +104,13 @@ pub struct MachineContext {
 /// The `cause` of the state `rigsim import` writes.
 pub const IMPORT_CAUSE: &str = "import";
 
+/// The speed an imported recording's state declares (None for a simulator's, whose
+/// set point is ground truth, not a measurement).
+pub fn declared_speed_hz(st: &crate::msgs::RigState) -> Option<f64> {
+    (st.cause == IMPORT_CAUSE && st.shaft_speed_hz.is_finite() && st.shaft_speed_hz > 0.0)
+        .then_some(st.shaft_speed_hz)
+}
+
 /// The machine of a recording: `given` (`--machine`), else its state's description, else
 /// the one its state's simulator configuration implies; without a state, the UNSW rig is
 /// assumed and said so. A state whose description or configuration cannot be used is an
@@ -113,13 +120,7 @@ pub fn machine_of(
     what: &str,
     given: Option<&Machine>,
 ) -> Result<MachineContext, InputError> {
-    let declared = rec
-        .state
-        .as_ref()
-        .filter(|s| {
-            s.cause == IMPORT_CAUSE && s.shaft_speed_hz > 0.0 && s.shaft_speed_hz.is_finite()
-        })
-        .map(|s| s.shaft_speed_hz);
+    let declared = rec.state.as_ref().and_then(declared_speed_hz);
     let ctx = |machine, warning| MachineContext {
         machine,
         declared_speed_hz: declared,

@@ -280,10 +280,7 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
     /// bearing; the speed only where an imported recording declared it (a simulator's
     /// set point is never used: its speed comes from the tacho).
     pub fn on_state(&mut self, st: &RigState) {
-        self.declared_speed_hz = (st.cause == super::input::IMPORT_CAUSE
-            && st.shaft_speed_hz.is_finite()
-            && st.shaft_speed_hz > 0.0)
-            .then_some(st.shaft_speed_hz);
+        self.declared_speed_hz = super::input::declared_speed_hz(st);
         match machine_of_state(st) {
             Ok(Some(m)) => self.on_machine(&m),
             Ok(None) => self.bearing = st.fault_bearing,
