@@ -2,7 +2,7 @@
 //! gradual entry and exit, and extended inner-race faults with a rough, bucket-shaped cavity.
 //!
 //! A new fault type: a variant of [`FaultKind`](crate::config::FaultKind) with its parameters
-//! in the `[fault]` section (config.rs and default_config.toml), and here its shape, its
+//! in the `[fault]` section (`config/fault.rs` and `default_config.toml`), and here its shape, its
 //! depth profile ([`BearingFault::depth`]), how it is built from the config
 //! ([`BearingFault::from_config`]) and its ground-truth size ([`FaultSize::of`]).
 

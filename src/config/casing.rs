@@ -1,0 +1,45 @@
+//! `[[casing]]`: the gearbox casing's modes.
+
+use super::validate::Validator;
+use super::*;
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CasingMode {
+    pub frequency_hz: f64,
+    pub damping_ratio: f64,
+    pub modal_mass_kg: f64,
+    /// Casing motion under the input-shaft and the output-shaft pedestals.
+    pub shape: [f64; 2],
+}
+
+impl RigConfig {
+    pub(super) fn check_casing(&self, v: &mut Validator) {
+        if self.rig.preset == Preset::Gearbox && self.casing.len() != 2 {
+            v.fail(
+                "casing",
+                format!("{} modes", self.casing.len()),
+                "the gearbox model has exactly two casing modes ([[casing]] twice)",
+            );
+        }
+        for (i, c) in self.casing.iter().enumerate() {
+            v.positive(&format!("casing[{i}].frequency_hz"), c.frequency_hz);
+            v.range(
+                &format!("casing[{i}].damping_ratio"),
+                c.damping_ratio,
+                0.0,
+                1.0,
+            );
+            v.positive(&format!("casing[{i}].modal_mass_kg"), c.modal_mass_kg);
+        }
+    }
+
+    /// The highest resonance the model is built to carry (sprung mass, casing modes).
+    pub fn highest_resonance_hz(&self) -> f64 {
+        self.casing
+            .iter()
+            .map(|c| c.frequency_hz)
+            .fold(self.bearing.resonance_frequency_hz, f64::max)
+    }
+}
