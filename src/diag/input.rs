@@ -3,9 +3,11 @@
 
 use super::Signal;
 use super::quality::{Problem, assess};
+use super::speed::{Prepared, SpeedReport, SpeedSource};
 use crate::bag::Recording;
 use crate::config::RigConfig;
 use crate::machine::{Machine, MachineError};
+use crate::msgs::AccelBlock;
 
 #[derive(Debug, thiserror::Error)]
 pub enum InputError {
@@ -224,13 +226,64 @@ pub fn assemble(
 /// shaft harmonics; it must lie in the machine's speed range.
 pub fn assemble_blocks(
     rec: &Recording,
-    accel: &[crate::msgs::AccelBlock],
+    accel: &[AccelBlock],
     what: &str,
     min_samples_at: impl Fn(f64) -> usize,
     machine: &MachineContext,
     sensor: Option<&str>,
     speed: SpeedOptions,
 ) -> Result<Assembled, InputError> {
+    let mut warnings = Vec::new();
+    let (blocks, fs) = ordered_blocks(rec, accel, what, &mut warnings)?;
+    let need = min_samples_at(fs);
+    let (samples, first_index) = longest_run(blocks, fs, what, need, &mut warnings)?;
+    let (samples, first_index, problem) =
+        finite_stretch(samples, first_index, fs, need, what, &mut warnings);
+    if let Some(c) = rec.capped {
+        warnings.push(format!(
+            "{what}: longer than {c} s; the first {c} s were read (the analysis holds at most that)"
+        ));
+    }
+    let m = &machine.machine;
+    let bearing = sensor.map_or(0, |n| m.sensor_bearing(n));
+    let orders = m.bearing_orders(bearing);
+    let (pulses, ppr) = tacho_pulses(rec, first_index, samples.len(), what)?;
+    let p = prepare_speed(
+        rec,
+        machine,
+        samples,
+        &pulses,
+        fs,
+        ppr,
+        speed,
+        what,
+        &mut warnings,
+    )?;
+    check_speed(&p, m, what, &mut warnings)?;
+    Ok(Assembled {
+        signal: Signal {
+            samples: p.samples,
+            sample_rate_hz: p.sample_rate_hz,
+            shaft_speed_hz: p.shaft_speed_hz,
+            band_top_hz: p.band_top_hz,
+            orders,
+            gears: m.gears(),
+        },
+        first_sample_index: first_index,
+        warnings,
+        truth: rec.state.as_ref().map(|s| s.fault_kind.clone()),
+        problem,
+        speed: p.report,
+    })
+}
+
+/// The blocks in stream order and their sample rate, which must be an accelerometer's.
+fn ordered_blocks<'a>(
+    rec: &Recording,
+    accel: &'a [AccelBlock],
+    what: &str,
+    warnings: &mut Vec<String>,
+) -> Result<(Vec<&'a AccelBlock>, f64), InputError> {
     if accel.is_empty() {
         return Err(InputError::NoAccel {
             what: what.into(),
@@ -242,13 +295,12 @@ pub fn assemble_blocks(
                 .join(", "),
         });
     }
-    let mut warnings = Vec::new();
     if let Some(t) = &rec.truncated {
         warnings.push(format!(
             "{what} ends early or is damaged ({t}); analysed what could be read"
         ));
     }
-    let mut blocks: Vec<&crate::msgs::AccelBlock> = accel.iter().collect();
+    let mut blocks: Vec<&AccelBlock> = accel.iter().collect();
     let in_order = blocks
         .windows(2)
         .all(|w| w[0].first_sample_index <= w[1].first_sample_index);
@@ -267,12 +319,23 @@ pub fn assemble_blocks(
             found: fs,
         });
     }
-    // split into gap-free runs; duplicates are dropped
+    Ok((blocks, fs))
+}
+
+/// The samples of the longest gap-free run of blocks (duplicates dropped), and the stream
+/// index of its first sample; at least `need` samples.
+fn longest_run(
+    blocks: Vec<&AccelBlock>,
+    fs: f64,
+    what: &str,
+    need: usize,
+    warnings: &mut Vec<String>,
+) -> Result<(Vec<f64>, u64), InputError> {
     let mut runs: Vec<(usize, usize)> = Vec::new(); // [start, end) indices into blocks
     let mut gaps = Vec::new();
     let mut start = 0;
     let mut dup = 0;
-    let mut kept: Vec<&crate::msgs::AccelBlock> = Vec::new();
+    let mut kept: Vec<&AccelBlock> = Vec::new();
     for b in blocks {
         if b.sample_rate_hz != fs {
             return Err(InputError::RateChange {
@@ -317,7 +380,6 @@ pub fn assemble_blocks(
         .max_by_key(|r| len(r))
         .copied()
         .unwrap_or((0, 0));
-    let need = min_samples_at(fs);
     let have = len(&best);
     if have < need {
         return Err(InputError::TooShort {
@@ -338,13 +400,23 @@ pub fn assemble_blocks(
             kept[best.0].first_sample_index
         ));
     }
-    let mut samples: Vec<f64> = kept[best.0..best.1]
+    let samples = kept[best.0..best.1]
         .iter()
         .flat_map(|b| b.samples.iter().map(|&v| v as f64))
         .collect();
-    let mut first_index = kept[best.0].first_sample_index;
-    // non-finite samples split the stream like gaps; a stuck or clipped sensor cannot be
-    // diagnosed at all
+    Ok((samples, kept[best.0].first_sample_index))
+}
+
+/// Non-finite samples split the stream like gaps (the longest finite stretch is kept when
+/// it is long enough); a stuck or clipped sensor cannot be diagnosed at all: the problem.
+fn finite_stretch(
+    mut samples: Vec<f64>,
+    mut first_index: u64,
+    fs: f64,
+    need: usize,
+    what: &str,
+    warnings: &mut Vec<String>,
+) -> (Vec<f64>, u64, Option<Problem>) {
     let mut problem = assess(&samples, first_index, fs);
     if let Some(p @ Problem::NonFinite { .. }) = &problem {
         let (a, b) = longest_finite(&samples);
@@ -359,16 +431,17 @@ pub fn assemble_blocks(
             problem = assess(&samples, first_index, fs);
         }
     }
-    if let Some(c) = rec.capped {
-        warnings.push(format!(
-            "{what}: longer than {c} s; the first {c} s were read (the analysis holds at most that)"
-        ));
-    }
-    let m = &machine.machine;
-    let bearing = sensor.map_or(0, |n| m.sensor_bearing(n));
-    let orders = m.bearing_orders(bearing);
-    // the speed comes from the tacho alone, as on a real rig: the pulses inside the stretch,
-    // relative to its first sample
+    (samples, first_index, problem)
+}
+
+/// The tacho's pulses inside the stretch, relative to its first sample, and its pulses per
+/// revolution: the speed comes from the tacho alone, as on a real rig.
+fn tacho_pulses(
+    rec: &Recording,
+    first_index: u64,
+    len: usize,
+    what: &str,
+) -> Result<(Vec<f64>, u32), InputError> {
     let ppr = match rec.tacho.first() {
         None => 1,
         Some(t) if t.pulses_per_rev == 0 => {
@@ -379,7 +452,7 @@ pub fn assemble_blocks(
         }
         Some(t) => t.pulses_per_rev,
     };
-    let end = first_index as f64 + samples.len() as f64;
+    let end = first_index as f64 + len as f64;
     let mut pulses: Vec<f64> = rec
         .tacho
         .iter()
@@ -389,44 +462,68 @@ pub fn assemble_blocks(
         .collect();
     pulses.sort_by(f64::total_cmp);
     pulses.dedup();
+    Ok((pulses, ppr))
+}
+
+/// The signal at its speed: `--speed-hz`, else the tacho's (resampled to angle where the
+/// speed varies), else the declared speed, else for an import the spectrum's estimate.
+#[allow(clippy::too_many_arguments)]
+fn prepare_speed(
+    rec: &Recording,
+    machine: &MachineContext,
+    samples: Vec<f64>,
+    pulses: &[f64],
+    fs: f64,
+    ppr: u32,
+    speed: SpeedOptions,
+    what: &str,
+    warnings: &mut Vec<String>,
+) -> Result<Prepared, InputError> {
+    let m = &machine.machine;
     let resampler = crate::dsp::order::OrderResampler::new();
-    let constant = |samples, hz, source| super::speed::Prepared {
+    let constant = |samples, hz, source| Prepared {
         samples,
         sample_rate_hz: fs,
         shaft_speed_hz: hz,
         band_top_hz: None,
-        report: super::speed::SpeedReport::constant(hz, source),
+        report: SpeedReport::constant(hz, source),
         fallback: None,
     };
-    use super::speed::SpeedSource;
-    let p = match speed.given_hz {
-        Some(hz) => constant(samples, hz, SpeedSource::Given),
-        None => match super::speed::prepare(samples, &pulses, fs, ppr, &resampler) {
-            Ok(p) => p,
-            Err(samples) => match machine.declared_speed_hz {
-                Some(hz) => constant(samples, hz, SpeedSource::Declared),
-                None if rec.state.as_ref().is_some_and(|s| s.cause == IMPORT_CAUSE) => {
-                    let mut plans = crate::dsp::Plans::new();
-                    let Some(hz) = super::speed::estimate_from_spectrum(
-                        &mut plans,
-                        &samples,
-                        fs,
-                        m.speed_range_hz,
-                    ) else {
-                        return Err(InputError::NoSpeed { what: what.into() });
-                    };
-                    warnings.push(format!(
-                        "{what}: no tacho and no declared speed: the speed {hz:.2} Hz was estimated from the spectrum's shaft harmonics inside {}-{} Hz; give --speed-hz if it is wrong",
-                        m.speed_range_hz[0], m.speed_range_hz[1]
-                    ));
-                    constant(samples, hz, SpeedSource::Estimated)
-                }
-                None => return Err(InputError::NoSpeed { what: what.into() }),
-            },
-        },
+    if let Some(hz) = speed.given_hz {
+        return Ok(constant(samples, hz, SpeedSource::Given));
+    }
+    let samples = match super::speed::prepare(samples, pulses, fs, ppr, &resampler) {
+        Ok(p) => return Ok(p),
+        Err(samples) => samples,
     };
-    // a few revolutions at least: the shaft-rate statistics and the ball passes' lines
-    // need them, and a stretch shorter than that is a tacho read wrong
+    if let Some(hz) = machine.declared_speed_hz {
+        return Ok(constant(samples, hz, SpeedSource::Declared));
+    }
+    let imported = rec.state.as_ref().is_some_and(|s| s.cause == IMPORT_CAUSE);
+    if !imported {
+        return Err(InputError::NoSpeed { what: what.into() });
+    }
+    let mut plans = crate::dsp::Plans::new();
+    let Some(hz) = super::speed::estimate_from_spectrum(&mut plans, &samples, fs, m.speed_range_hz)
+    else {
+        return Err(InputError::NoSpeed { what: what.into() });
+    };
+    warnings.push(format!(
+        "{what}: no tacho and no declared speed: the speed {hz:.2} Hz was estimated from the spectrum's shaft harmonics inside {}-{} Hz; give --speed-hz if it is wrong",
+        m.speed_range_hz[0], m.speed_range_hz[1]
+    ));
+    Ok(constant(samples, hz, SpeedSource::Estimated))
+}
+
+/// A few revolutions at least (the shaft-rate statistics and the ball passes' lines need
+/// them, and a stretch shorter than that is a tacho read wrong), at a speed inside the
+/// machine's range.
+fn check_speed(
+    p: &Prepared,
+    m: &Machine,
+    what: &str,
+    warnings: &mut Vec<String>,
+) -> Result<(), InputError> {
     let revolutions = p.samples.len() as f64 * p.report.mean_hz / p.sample_rate_hz;
     if revolutions < MIN_REVOLUTIONS {
         return Err(InputError::TooFewRevolutions {
@@ -452,21 +549,7 @@ pub fn assemble_blocks(
             p.report.min_hz, p.report.max_hz
         ));
     }
-    Ok(Assembled {
-        signal: Signal {
-            samples: p.samples,
-            sample_rate_hz: p.sample_rate_hz,
-            shaft_speed_hz: p.shaft_speed_hz,
-            band_top_hz: p.band_top_hz,
-            orders,
-            gears: m.gears(),
-        },
-        first_sample_index: first_index,
-        warnings,
-        truth: rec.state.as_ref().map(|s| s.fault_kind.clone()),
-        problem,
-        speed: p.report,
-    })
+    Ok(())
 }
 
 /// Checks that a baseline was recorded at the same operating point.
