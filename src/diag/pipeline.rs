@@ -11,8 +11,8 @@ use crate::dsp::{DspError, Plans};
 use crate::machine::Machine;
 use crate::msgs::AccelBlock;
 use crate::report::{
-    DrawResult, Envelope, Slices, plot_envelope, plot_kurtogram, plot_scf_map, plot_separation,
-    plot_slices,
+    DrawResult, Envelope, Family, KurtogramView, Slices, plot_envelope, plot_kurtogram,
+    plot_scf_map, plot_separation, plot_slices,
 };
 
 fn slices(a: &Analysis) -> Slices<'_> {
@@ -153,17 +153,8 @@ impl Summary {
             f.shaft_hz, f.bpfi_hz, f.bpfo_hz, f.bsf_hz, f.ftf_hz
         );
         if let Some(i) = &self.indicators {
-            s += &format!(
-                "envelope (band {:.0}-{:.0} Hz): BPFI {:.1}x, BPFO {:.1}x, 2xBSF {:.1}x median; residual kurtosis {:.2} (10 ms windows); shaft-speed coherence 0.5-5 kHz {:.3} ({:.1}x floor)\n",
-                i.envelope_band_hz[0],
-                i.envelope_band_hz[1],
-                i.ses_ratio_bpfi,
-                i.ses_ratio_bpfo,
-                i.ses_ratio_2bsf,
-                i.residual_local_kurtosis,
-                i.coherence_at_shaft,
-                i.coherence_ratio
-            );
+            let [lines, rest] = envelope_note(i);
+            s += &format!("{lines}; {rest}\n");
         }
         if let Some(c) = &self.comparison_with_baseline {
             s += &format!(
@@ -183,6 +174,25 @@ impl Summary {
         }
         s
     }
+}
+
+/// What the verdict read in the envelope and the residual, as summary.txt and the
+/// envelope figure say it: the band and its lines, then the impulsiveness and coherence.
+fn envelope_note(i: &Indicators) -> [String; 2] {
+    [
+        format!(
+            "envelope (band {:.0}-{:.0} Hz): BPFI {:.1}x, BPFO {:.1}x, 2xBSF {:.1}x median",
+            i.envelope_band_hz[0],
+            i.envelope_band_hz[1],
+            i.ses_ratio_bpfi,
+            i.ses_ratio_bpfo,
+            i.ses_ratio_2bsf
+        ),
+        format!(
+            "residual kurtosis {:.2} (10 ms windows); shaft-speed coherence 0.5-5 kHz {:.3} ({:.1}x floor)",
+            i.residual_local_kurtosis, i.coherence_at_shaft, i.coherence_ratio
+        ),
+    ]
 }
 
 /// Writes the JSON and the text summary into `dir`.
@@ -557,7 +567,8 @@ pub fn diagnose_with(
             b.as_ref().map(|b| compare(a, b, asm.signal.sample_rate_hz));
         progress("figures");
         let mut warnings = std::mem::take(&mut summary.warnings);
-        summary.figures = figures(out, asm, a, b.as_ref(), &mut warnings);
+        let first = summary.sensors.first().map(|c| (c.name.clone(), c.verdict));
+        summary.figures = figures(out, asm, a, b.as_ref(), first, &mut warnings);
         summary.warnings = warnings;
     }
     write_summary(out, &summary).map_err(|source| DiagnoseError::Write {
@@ -626,6 +637,7 @@ fn figures(
     asm: &input::Assembled,
     a: &Analysis,
     b: Option<&Analysis>,
+    sensor: Option<(String, Verdict)>,
     warnings: &mut Vec<String>,
 ) -> Vec<String> {
     let fs = asm.signal.sample_rate_hz;
@@ -648,6 +660,13 @@ fn figures(
             shaft,
         );
         let slices_fig = plot_slices(&out.join("slices.png"), slices(a), b.map(slices));
+        let (name, verdict) = sensor.unwrap_or_else(|| ("the first sensor".into(), Verdict::Good));
+        let family = match verdict {
+            Verdict::InnerLocalized | Verdict::InnerExtended => Some(Family::Inner),
+            Verdict::OuterLocalized => Some(Family::Outer),
+            Verdict::BallLocalized => Some(Family::Ball),
+            _ => None,
+        };
         let envelope = plot_envelope(
             &out.join("envelope.png"),
             Envelope {
@@ -656,10 +675,23 @@ fn figures(
                 band: &a.envelope_band,
                 orders: &a.orders,
                 in_orders: angle_domain,
+                family,
+                title: format!("sensor {name}: {verdict}"),
+                note: envelope_note(&a.indicators),
             },
             shaft,
         );
-        let kurtogram = plot_kurtogram(&out.join("kurtogram.png"), &a.kurtogram, fs);
+        let kurtogram = plot_kurtogram(
+            &out.join("kurtogram.png"),
+            KurtogramView {
+                kurtogram: &a.kurtogram,
+                sample_rate_hz: fs,
+                // the cells the analysis chose its bands among (`analyzer::envelope_bands`)
+                passband_hz: (crate::daq::ANTI_ALIAS_PASSBAND * fs)
+                    .min(asm.signal.band_top_hz.unwrap_or(f64::INFINITY)),
+                envelope_band_hz: a.indicators.envelope_band_hz,
+            },
+        );
         (map.join(), [separation, slices_fig, envelope, kurtogram])
     });
     let map_figure: Result<DrawResult, String> = match map {
