@@ -76,7 +76,7 @@ fn tooth_faults_are_found_and_a_good_rig_is_good() {
 
 #[test]
 fn a_crack_beside_an_outer_spall_is_reported_as_unchecked_not_as_good() {
-    // The known limit (README, Known limits): beside an outer spall the spall's slipping
+    // The known limit (docs/limits.md): beside an outer spall the spall's slipping
     // impacts outweigh a 2 mm crack's event in the synchronous average (FM4 2-3 on the
     // tuning seeds, 11-19 alone), so the crack is not found. What must not happen is the
     // gear passing as checked: the summary names it under "masked", with the reason.

@@ -4,16 +4,15 @@
 //! 7501 was not used to choose anything. The statements that do not hold on the default rig
 //! (below 5 kHz, the maximum near 3 kHz, the presence at 15 kHz) are in the record.
 
-use rigsim::config::RigConfig;
+mod common;
+use rigsim::config::FaultKind;
 use rigsim::diag::paper::{PaperMeasures, simulate_rigs};
 use rigsim::dsp::Plans;
 
 /// The statements on 10 s of the default rig's three rigs at `seed`.
 fn measured(seed: u64) -> PaperMeasures {
-    let cfg = RigConfig {
-        seed,
-        ..RigConfig::default()
-    };
+    // the default rig; simulate_rigs sets each of the three rigs' fault
+    let cfg = common::config(FaultKind::None, seed);
     let rigs = simulate_rigs(&cfg, 10.0).unwrap_or_else(|e| panic!("{e}"));
     rigs.measure(&mut Plans::new())
         .unwrap_or_else(|e| panic!("{e}"))
