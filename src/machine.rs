@@ -31,7 +31,6 @@
 //! ```
 
 use crate::config::{Preset, RigConfig, SensorLocation};
-use crate::diag::GearTeeth;
 use crate::rig::{BearingGeometry, BearingOrders};
 use serde::{Deserialize, Serialize};
 
@@ -617,6 +616,35 @@ impl MachineBearing {
                 Ok(o)
             }
         }
+    }
+}
+
+/// Tooth counts of the pinion (on the tacho's shaft) and the gear.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct GearTeeth {
+    pub pinion: u32,
+    pub gear: u32,
+}
+
+impl GearTeeth {
+    /// The UNSW rig's 32:32 spur pair: assumed for a recording without a rig state.
+    pub const UNSW: GearTeeth = GearTeeth {
+        pinion: 32,
+        gear: 32,
+    };
+
+    /// The gears of a configuration (None on the bearing bench).
+    pub fn of(cfg: &crate::config::RigConfig) -> Option<GearTeeth> {
+        (cfg.rig.preset == crate::config::Preset::Gearbox).then_some(GearTeeth {
+            pinion: cfg.gear.pinion_teeth,
+            gear: cfg.gear.gear_teeth,
+        })
+    }
+
+    /// True when the two shafts turn at different speeds, so that a tooth fault's shaft
+    /// can be told from the synchronous averages.
+    pub fn shafts_differ(&self) -> bool {
+        self.pinion != self.gear
     }
 }
 

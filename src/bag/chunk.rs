@@ -3,7 +3,9 @@
 //! an allocation), its CRC checked, and only then its records handed out. A chunk that fails
 //! is damaged as a whole: its messages are counted, none is used.
 
-use super::mcap_file::RECORD_LENGTH_LIMIT;
+/// Records longer than this are refused as damaged (rigsim's chunks hold about one second,
+/// well under 1 MiB; a corrupt length field must not become an allocation).
+pub const RECORD_LENGTH_LIMIT: usize = 256 << 20;
 use mcap::records::{Record, op};
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 

@@ -10,9 +10,7 @@ use mcap::records::{MessageHeader, Record, op};
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// Records longer than this are refused as damaged (rigsim's chunks hold about one second,
-/// well under 1 MiB; a corrupt length field must not become an allocation).
-pub const RECORD_LENGTH_LIMIT: usize = 256 << 20;
+pub use super::chunk::RECORD_LENGTH_LIMIT;
 
 /// Opens a bag that must be a regular file (a device or a pipe could be endless).
 pub(crate) fn open_regular(path: &Path) -> Result<(std::fs::File, std::fs::Metadata), BagError> {

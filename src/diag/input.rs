@@ -103,8 +103,7 @@ pub struct MachineContext {
     pub warning: Option<String>,
 }
 
-/// The `cause` of the state `rigsim import` writes.
-pub const IMPORT_CAUSE: &str = "import";
+pub use crate::msgs::IMPORT_CAUSE;
 
 /// The speed an imported recording's state declares (None for a simulator's, whose
 /// set point is ground truth, not a measurement).
@@ -311,7 +310,7 @@ fn ordered_blocks<'a>(
         blocks.sort_by_key(|b| b.first_sample_index);
     }
     let fs = blocks[0].sample_rate_hz;
-    let (lo, hi) = crate::import::SAMPLE_RATE_RANGE_HZ;
+    let (lo, hi) = crate::msgs::SAMPLE_RATE_RANGE_HZ;
     if !(fs >= lo && fs <= hi) {
         return Err(InputError::SampleRate {
             what: what.into(),

@@ -26,8 +26,8 @@ pub const STANDARD_GRAVITY_M_S2: f64 = 9.806_65;
 /// The largest input read (a float64 channel of 30 min at 100 kHz is 1.4 GB).
 pub const MAX_INPUT_BYTES: u64 = 2 << 30;
 
-/// Sample rates accepted, Hz: an accelerometer's, from a slow logger's to an ultrasonic one.
-pub const SAMPLE_RATE_RANGE_HZ: (f64, f64) = (1_000.0, 1_000_000.0);
+/// Sample rates accepted, Hz (one home: the accel block's).
+pub use crate::msgs::SAMPLE_RATE_RANGE_HZ;
 
 /// The unit of the file's samples.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -375,7 +375,7 @@ pub fn import(opts: &ImportOptions) -> Result<Imported, ImportError> {
         },
         shaft_speed_hz: declared_hz.unwrap_or(0.0),
         config_toml: toml::to_string(&record).unwrap_or_default(),
-        cause: crate::diag::input::IMPORT_CAUSE.into(),
+        cause: crate::msgs::IMPORT_CAUSE.into(),
         machine_toml: machine.to_toml(),
         ..RigState::default()
     };

@@ -73,6 +73,13 @@ pub struct TachoBlock {
     pub pulse_sample_positions: Vec<f64>,
 }
 
+/// The `cause` of the state `rigsim import` writes.
+pub const IMPORT_CAUSE: &str = "import";
+
+/// The sample rates an accel block may carry, Hz: an accelerometer's, from a slow logger's
+/// to an ultrasonic one.
+pub const SAMPLE_RATE_RANGE_HZ: (f64, f64) = (1_000.0, 1_000_000.0);
+
 /// rigsim_msgs/RigState
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 pub struct RigState {
