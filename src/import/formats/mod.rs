@@ -11,12 +11,8 @@ mod npy;
 mod wav;
 
 use csv_text::parse_csv;
-#[cfg(test)]
-use mat::HDF5_SIGNATURE;
 use mat::parse_mat;
 use npy::{parse_npy, parse_npz};
-#[cfg(test)]
-use std::io::Cursor;
 use std::io::Read;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
@@ -394,6 +390,12 @@ fn check_finite(file: &str, name: &str, data: &[f64]) -> Result<(), FormatError>
     }
     Ok(())
 }
+
+// what the tests build their input files with
+#[cfg(test)]
+use mat::HDF5_SIGNATURE;
+#[cfg(test)]
+use std::io::Cursor;
 
 #[cfg(test)]
 mod tests {
