@@ -3,11 +3,11 @@
 
 use super::manifest::{self, Journal, header, journal_path, manifest_path, row, row_file};
 use super::shard::{self, Layout, ShardLock};
-use super::spec::{Plan, cell};
+use super::spec::{Item, Plan, cell};
 use super::{DatasetError, Format, Shard, item};
 use crate::stop::Stop;
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::mpsc;
@@ -254,14 +254,15 @@ pub fn run(
             dir.display()
         )
     })?;
+    let mine: Vec<_> = plan
+        .items
+        .iter()
+        .filter(|it| opts.shard.holds(it.index))
+        .collect();
     let Some(_lock) = lock else {
         // stopped while another process ran the shard: nothing of it was looked at
         return Ok(RunReport {
-            planned: plan
-                .items
-                .iter()
-                .filter(|it| opts.shard.holds(it.index))
-                .count(),
+            planned: mine.len(),
             interrupted: true,
             wall_s: start.elapsed().as_secs_f64(),
             ..RunReport::default()
@@ -269,16 +270,69 @@ pub fn run(
     };
     let hdr = want.header.clone();
     let done = journaled(dir, &hdr)?;
-
-    let mine: Vec<_> = plan
-        .items
+    let (rows, todo, redo) = sort_out(dir, &mine, &done);
+    let signal_total_s: f64 = mine.iter().map(|it| it.seconds).sum();
+    let skipped_s: f64 = mine
         .iter()
-        .filter(|it| opts.shard.holds(it.index))
-        .collect();
+        .filter(|it| rows.contains_key(&it.index))
+        .map(|it| it.seconds)
+        .sum();
+    let mut tally = Tally {
+        journal: Journal::open(&journal_path(dir, opts.shard), &hdr)?,
+        report: RunReport {
+            planned: mine.len(),
+            skipped: rows.len(),
+            ..RunReport::default()
+        },
+        rows,
+        redo,
+        first_error: None,
+    };
+    write_pending(
+        plan,
+        opts,
+        stop,
+        &todo,
+        &mut tally,
+        &|items_done, simulated_s| {
+            progress(Progress {
+                items_done,
+                items_total: mine.len(),
+                signal_done_s: skipped_s + simulated_s,
+                signal_total_s,
+            })
+        },
+    );
+    let Tally {
+        journal,
+        rows,
+        mut report,
+        first_error,
+        ..
+    } = tally;
+    if let Some(e) = first_error {
+        return Err(e);
+    }
+    report.interrupted |= stop.is_requested() && rows.len() < mine.len();
+    report.wall_s = start.elapsed().as_secs_f64();
+    if rows.len() == mine.len() {
+        report.manifest = Some(close_shard(dir, opts.shard, &hdr, &rows, journal)?);
+    }
+    Ok(report)
+}
+
+/// Sorts the shard's items by what the folder holds of them: the rows of those complete
+/// and verified, the items still to write, and of those the indices that had a damaged,
+/// partial or unjournaled file (to be redone).
+fn sort_out<'p>(
+    dir: &Path,
+    mine: &[&'p Item],
+    done: &BTreeMap<String, Vec<String>>,
+) -> (BTreeMap<usize, Vec<String>>, Vec<&'p Item>, BTreeSet<usize>) {
     let mut rows: BTreeMap<usize, Vec<String>> = BTreeMap::new();
     let mut todo = Vec::new();
-    let mut redo = std::collections::BTreeSet::new();
-    for it in &mine {
+    let mut redo = BTreeSet::new();
+    for it in mine {
         let ok = done.get(&it.id).and_then(|r| {
             let f = row_file(r)?;
             item::verify(dir, f.file, f.bytes, f.sha256).then_some(r)
@@ -298,127 +352,162 @@ pub fn run(
             }
         }
     }
-    let mut report = RunReport {
-        planned: mine.len(),
-        skipped: rows.len(),
-        ..RunReport::default()
-    };
-    let signal_total_s: f64 = mine.iter().map(|it| it.seconds).sum();
-    let skipped_s: f64 = mine
-        .iter()
-        .filter(|it| rows.contains_key(&it.index))
-        .map(|it| it.seconds)
-        .sum();
+    (rows, todo, redo)
+}
 
-    let mut journal = Journal::open(&journal_path(dir, opts.shard), &hdr)?;
+/// What a shard's run has booked so far, as the workers' results arrive.
+struct Tally {
+    journal: Journal,
+    /// the shard's complete rows by item index
+    rows: BTreeMap<usize, Vec<String>>,
+    /// items that had a file before this run
+    redo: BTreeSet<usize>,
+    report: RunReport,
+    /// the first row the journal could not take (the run stops on it)
+    first_error: Option<DatasetError>,
+}
+
+impl Tally {
+    /// Books one item's result; false when its row could not be journaled.
+    fn book(
+        &mut self,
+        plan: &Plan,
+        it: &Item,
+        format: Format,
+        result: Result<Option<manifest::Written>, DatasetError>,
+        stop: &Stop,
+    ) -> bool {
+        match result {
+            Ok(Some(w)) => {
+                let r = row(it, format.as_str(), &w);
+                // the row counts only once it is on disk
+                if let Err(e) = self.journal.append(&r) {
+                    stop.request();
+                    self.first_error.get_or_insert(e);
+                    return false;
+                }
+                self.report.written += 1;
+                self.report.signal_s += it.seconds;
+                if self.redo.contains(&it.index) {
+                    self.report.redone += 1;
+                }
+                self.rows.insert(it.index, r);
+            }
+            Ok(None) => self.report.interrupted = true,
+            Err(e) => self.report.failed.push(failure(plan, it, &e)),
+        }
+        true
+    }
+}
+
+/// The failed item by its id and its swept values, and what went wrong.
+fn failure(plan: &Plan, it: &Item, e: &DatasetError) -> (String, String) {
+    let why = match e {
+        DatasetError::Item { message, .. } => message.clone(),
+        other => other.to_string(),
+    };
+    let at = super::spec::describe(&plan.axes, &it.values);
+    let who = match at.is_empty() {
+        true => it.id.clone(),
+        false => format!("{} ({at})", it.id),
+    };
+    (who, why)
+}
+
+/// Writes `todo` on up to `opts.jobs` threads, booking each result in `tally` as it
+/// arrives; `show` gets the items complete and the simulated seconds written, after each
+/// result and every 200 ms.
+fn write_pending(
+    plan: &Plan,
+    opts: &RunOptions,
+    stop: &Stop,
+    todo: &[&Item],
+    tally: &mut Tally,
+    show: &dyn Fn(usize, f64),
+) {
     let next = AtomicUsize::new(0);
     // simulated microseconds written so far, over all workers
     let simulated_us = AtomicU64::new(0);
     let jobs = opts.jobs.clamp(1, todo.len().max(1));
     let (tx, rx) = mpsc::channel();
-    let mut first_error = None;
     std::thread::scope(|scope| {
         for _ in 0..jobs {
             let tx = tx.clone();
-            let (next, simulated_us, todo) = (&next, &simulated_us, &todo);
-            scope.spawn(move || {
-                loop {
-                    let k = next.fetch_add(1, Ordering::SeqCst);
-                    if k >= todo.len() || stop.is_requested() {
-                        break;
-                    }
-                    let it = todo[k];
-                    let mut last_s = 0.0;
-                    let r = item::write(
-                        dir,
-                        it,
-                        opts.format,
-                        plan.start_time_ns,
-                        &plan.namespace,
-                        stop,
-                        |t| {
-                            let d = ((t - last_s) * 1e6).max(0.0) as u64;
-                            last_s = t;
-                            simulated_us.fetch_add(d, Ordering::Relaxed);
-                        },
-                    );
-                    if tx.send((it.index, r)).is_err() {
-                        break;
-                    }
-                }
-            });
+            let (next, simulated_us) = (&next, &simulated_us);
+            scope.spawn(move || write_queue(plan, opts, stop, todo, next, simulated_us, &tx));
         }
         drop(tx);
-        let by_index: BTreeMap<usize, &super::spec::Item> =
-            todo.iter().map(|it| (it.index, *it)).collect();
-        let show = |n: usize| {
-            progress(Progress {
-                items_done: n,
-                items_total: mine.len(),
-                signal_done_s: skipped_s + simulated_us.load(Ordering::Relaxed) as f64 * 1e-6,
-                signal_total_s,
-            })
-        };
-        show(rows.len());
+        let by_index: BTreeMap<usize, &Item> = todo.iter().map(|it| (it.index, *it)).collect();
+        let show_done = |n: usize| show(n, simulated_us.load(Ordering::Relaxed) as f64 * 1e-6);
+        show_done(tally.rows.len());
         loop {
             match rx.recv_timeout(Duration::from_millis(200)) {
                 Ok((index, result)) => {
-                    let it = by_index[&index];
-                    match result {
-                        Ok(Some(w)) => {
-                            let r = row(it, opts.format.as_str(), &w);
-                            // the row counts only once it is on disk
-                            if let Err(e) = journal.append(&r) {
-                                stop.request();
-                                first_error.get_or_insert(e);
-                                continue;
-                            }
-                            report.written += 1;
-                            report.signal_s += it.seconds;
-                            if redo.contains(&index) {
-                                report.redone += 1;
-                            }
-                            rows.insert(index, r);
-                        }
-                        Ok(None) => report.interrupted = true,
-                        Err(e) => {
-                            // the item by its id and its swept values, and what went wrong
-                            let why = match &e {
-                                DatasetError::Item { message, .. } => message.clone(),
-                                other => other.to_string(),
-                            };
-                            let at = super::spec::describe(&plan.axes, &it.values);
-                            let who = match at.is_empty() {
-                                true => it.id.clone(),
-                                false => format!("{} ({at})", it.id),
-                            };
-                            report.failed.push((who, why));
-                        }
+                    if tally.book(plan, by_index[&index], opts.format, result, stop) {
+                        show_done(tally.rows.len());
                     }
-                    show(rows.len());
                 }
-                Err(mpsc::RecvTimeoutError::Timeout) => show(rows.len()),
+                Err(mpsc::RecvTimeoutError::Timeout) => show_done(tally.rows.len()),
                 Err(mpsc::RecvTimeoutError::Disconnected) => break,
             }
         }
     });
-    if let Some(e) = first_error {
-        return Err(e);
+}
+
+/// One worker: takes the next unclaimed item of `todo` and writes it, until none is left,
+/// a stop is requested or nobody listens for results.
+fn write_queue(
+    plan: &Plan,
+    opts: &RunOptions,
+    stop: &Stop,
+    todo: &[&Item],
+    next: &AtomicUsize,
+    simulated_us: &AtomicU64,
+    tx: &mpsc::Sender<(usize, Result<Option<manifest::Written>, DatasetError>)>,
+) {
+    loop {
+        let k = next.fetch_add(1, Ordering::SeqCst);
+        if k >= todo.len() || stop.is_requested() {
+            break;
+        }
+        let it = todo[k];
+        let mut last_s = 0.0;
+        let r = item::write(
+            &opts.dir,
+            it,
+            opts.format,
+            plan.start_time_ns,
+            &plan.namespace,
+            stop,
+            |t| {
+                let d = ((t - last_s) * 1e6).max(0.0) as u64;
+                last_s = t;
+                simulated_us.fetch_add(d, Ordering::Relaxed);
+            },
+        );
+        if tx.send((it.index, r)).is_err() {
+            break;
+        }
     }
-    report.interrupted |= stop.is_requested() && rows.len() < mine.len();
-    report.wall_s = start.elapsed().as_secs_f64();
-    if rows.len() == mine.len() {
-        let path = manifest_path(dir, opts.shard);
-        let ordered: Vec<&Vec<String>> = rows.values().collect();
-        manifest::write_csv(&path, &hdr, &ordered)?;
-        // its rows are all in the manifest now; the folder's bytes no longer depend on the
-        // order the jobs finished in
-        drop(journal);
-        let j = journal_path(dir, opts.shard);
-        std::fs::remove_file(&j).map_err(|e| DatasetError::io(&j, e))?;
-        report.manifest = Some(path);
-    }
-    Ok(report)
+}
+
+/// Writes the complete shard's manifest and removes its journal; returns the manifest.
+fn close_shard(
+    dir: &Path,
+    shard: Shard,
+    hdr: &[String],
+    rows: &BTreeMap<usize, Vec<String>>,
+    journal: Journal,
+) -> Result<PathBuf, DatasetError> {
+    let path = manifest_path(dir, shard);
+    let ordered: Vec<&Vec<String>> = rows.values().collect();
+    manifest::write_csv(&path, hdr, &ordered)?;
+    // its rows are all in the manifest now; the folder's bytes no longer depend on the
+    // order the jobs finished in
+    drop(journal);
+    let j = journal_path(dir, shard);
+    std::fs::remove_file(&j).map_err(|e| DatasetError::io(&j, e))?;
+    Ok(path)
 }
 
 /// What `merge` did.
@@ -438,16 +527,7 @@ pub fn merge(dir: &Path) -> Result<MergeReport, DatasetError> {
     };
     let ds = read_dataset_file(dir)?
         .ok_or_else(|| merr(format!("no {DATASET_FILE}: not a rigsim dataset folder")))?;
-    let mut parts = Vec::new();
-    for e in std::fs::read_dir(dir).map_err(|e| DatasetError::io(dir, e))? {
-        let e = e.map_err(|e| DatasetError::io(dir, e))?;
-        let name = e.file_name();
-        let Some(name) = name.to_str() else { continue };
-        if name.starts_with("manifest.") && name.ends_with(".csv") && name.contains("-of-") {
-            parts.push(e.path());
-        }
-    }
-    parts.sort();
+    let parts = shard_manifests(dir)?;
     if parts.is_empty() && dir.join("manifest.csv").is_file() {
         return Err(merr(
             "the dataset was written whole (not in shards): its manifest.csv is complete, \
@@ -460,119 +540,30 @@ pub fn merge(dir: &Path) -> Result<MergeReport, DatasetError> {
             "no shard manifests (manifest.<I>-of-<N>.csv): no shard has finished".into(),
         ));
     }
-    let mut found: BTreeMap<String, (Vec<String>, PathBuf)> = BTreeMap::new();
-    let mut duplicated = Vec::new();
-    for p in &parts {
-        for r in manifest::read_rows(p, &ds.header)? {
-            let id = r[0].clone();
-            if let Some((_, first)) = found.get(&id) {
-                duplicated.push(format!(
-                    "{id} (in {} and {})",
-                    file_name(first),
-                    file_name(p)
-                ));
-                continue;
-            }
-            found.insert(id, (r, p.clone()));
-        }
-    }
-    // the shard count, when every part agrees on it (to say which shard lacks an item)
-    let counts: std::collections::BTreeSet<usize> = parts
-        .iter()
-        .filter_map(|p| {
-            let n = file_name(p);
-            n.strip_suffix(".csv")?.rsplit_once("-of-")?.1.parse().ok()
-        })
-        .collect();
+    let (found, duplicated) = gather_rows(&parts, &ds.header)?;
     let layout = shard::read_layout(dir)?;
     let shard_count = match &layout {
         Some(l) => Some(l.count),
-        None => (counts.len() == 1)
-            .then(|| counts.iter().next().copied())
-            .flatten(),
+        None => agreed_shard_count(&parts),
     };
     let planned: BTreeMap<&str, &PlannedItem> =
         ds.items.iter().map(|it| (it.id.as_str(), it)).collect();
-    let missing: Vec<String> = ds
-        .items
-        .iter()
-        .filter(|it| !found.contains_key(&it.id))
-        .map(|it| match shard_count {
-            Some(n) => format!("{} (item {}, shard {}/{n})", it.id, it.index, it.index % n),
-            None => format!("{} (item {})", it.id, it.index),
-        })
-        .collect();
-    let stray: Vec<&String> = found
-        .keys()
-        .filter(|id| !planned.contains_key(id.as_str()))
-        .collect();
-    let mut problems = Vec::new();
-    if !missing.is_empty() {
-        let mut p = format!(
-            "{} planned items are missing: {}",
-            missing.len(),
-            list(&missing)
-        );
-        if let Some(n) = shard_count {
-            let shards: std::collections::BTreeSet<usize> = ds
-                .items
-                .iter()
-                .filter(|it| !found.contains_key(&it.id))
-                .map(|it| it.index % n)
-                .collect();
-            p.push_str(&redo_advice(&shards, n, layout.as_ref()));
-        }
-        problems.push(p);
-    }
-    if !duplicated.is_empty() {
-        problems.push(format!(
-            "{} items are in more than one part: {}",
-            duplicated.len(),
-            list(&duplicated)
-        ));
-    }
-    if !stray.is_empty() {
-        let s: Vec<String> = stray.iter().map(|s| s.to_string()).collect();
-        problems.push(format!(
-            "{} rows are of no planned item: {}",
-            s.len(),
-            list(&s)
-        ));
-    }
-    let damaged: Vec<String> = found
-        .values()
-        .filter_map(|(r, _)| {
-            let f = row_file(r)?;
-            (!item::verify(dir, f.file, f.bytes, f.sha256)).then(|| f.file.to_string())
-        })
-        .collect();
-    if !damaged.is_empty() {
-        problems.push(format!(
-            "{} files are missing or differ from their manifest row (rerun that shard to \
-             redo them): {}",
-            damaged.len(),
-            list(&damaged)
-        ));
-    }
-    let relabelled: Vec<String> = found
-        .iter()
-        .filter(|(id, (r, _))| {
-            planned.get(id.as_str()).is_some_and(|it| {
-                it.labels
-                    .as_ref()
-                    .is_some_and(|d| *d != manifest::planned_digest(&ds.header, r))
-            })
-        })
-        .map(|(id, (_, p))| format!("{id} (in {})", file_name(p)))
-        .collect();
-    if !relabelled.is_empty() {
-        problems.push(format!(
-            "{} rows' swept values or labels differ from the plan (every column but the file's \
-             must be what the plan gives; rerun that shard to redo them): {}",
-            relabelled.len(),
-            list(&relabelled)
-        ));
-    }
+    let problems: Vec<String> = [
+        missing_items(&ds, &found, shard_count, layout.as_ref()),
+        (!duplicated.is_empty()).then(|| {
+            format!(
+                "{} items are in more than one part: {}",
+                duplicated.len(),
+                list(&duplicated)
+            )
+        }),
+        stray_rows(&found, &planned),
+        damaged_files(dir, &found),
+        relabelled_rows(&ds.header, &found, &planned),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
     if !problems.is_empty() {
         return Err(merr(problems.join("; ")));
     }
@@ -586,12 +577,159 @@ pub fn merge(dir: &Path) -> Result<MergeReport, DatasetError> {
     })
 }
 
-/// How to run the shards that lack items again, in the forms a user resubmits.
-fn redo_advice(
-    shards: &std::collections::BTreeSet<usize>,
-    n: usize,
+/// The shards' manifests in `dir` (`manifest.<I>-of-<N>.csv`), sorted by name.
+fn shard_manifests(dir: &Path) -> Result<Vec<PathBuf>, DatasetError> {
+    let mut parts = Vec::new();
+    for e in std::fs::read_dir(dir).map_err(|e| DatasetError::io(dir, e))? {
+        let e = e.map_err(|e| DatasetError::io(dir, e))?;
+        let name = e.file_name();
+        let Some(name) = name.to_str() else { continue };
+        if name.starts_with("manifest.") && name.ends_with(".csv") && name.contains("-of-") {
+            parts.push(e.path());
+        }
+    }
+    parts.sort();
+    Ok(parts)
+}
+
+/// Each merged row by item id, with the part it was first found in.
+type Found = BTreeMap<String, (Vec<String>, PathBuf)>;
+
+/// The rows of all parts by id, and the ids found again in a later part (with both parts).
+fn gather_rows(parts: &[PathBuf], header: &[String]) -> Result<(Found, Vec<String>), DatasetError> {
+    let mut found = Found::new();
+    let mut duplicated = Vec::new();
+    for p in parts {
+        for r in manifest::read_rows(p, header)? {
+            let id = r[0].clone();
+            if let Some((_, first)) = found.get(&id) {
+                duplicated.push(format!(
+                    "{id} (in {} and {})",
+                    file_name(first),
+                    file_name(p)
+                ));
+                continue;
+            }
+            found.insert(id, (r, p.clone()));
+        }
+    }
+    Ok((found, duplicated))
+}
+
+/// The shard count, when every part's name agrees on it (to say which shard lacks an item).
+fn agreed_shard_count(parts: &[PathBuf]) -> Option<usize> {
+    let counts: BTreeSet<usize> = parts
+        .iter()
+        .filter_map(|p| {
+            let n = file_name(p);
+            n.strip_suffix(".csv")?.rsplit_once("-of-")?.1.parse().ok()
+        })
+        .collect();
+    (counts.len() == 1)
+        .then(|| counts.iter().next().copied())
+        .flatten()
+}
+
+/// The planned items no part holds, with the shards to run again when the count is known.
+fn missing_items(
+    ds: &DatasetFile,
+    found: &Found,
+    shard_count: Option<usize>,
     layout: Option<&Layout>,
-) -> String {
+) -> Option<String> {
+    let missing: Vec<String> = ds
+        .items
+        .iter()
+        .filter(|it| !found.contains_key(&it.id))
+        .map(|it| match shard_count {
+            Some(n) => format!("{} (item {}, shard {}/{n})", it.id, it.index, it.index % n),
+            None => format!("{} (item {})", it.id, it.index),
+        })
+        .collect();
+    if missing.is_empty() {
+        return None;
+    }
+    let mut p = format!(
+        "{} planned items are missing: {}",
+        missing.len(),
+        list(&missing)
+    );
+    if let Some(n) = shard_count {
+        let shards: BTreeSet<usize> = ds
+            .items
+            .iter()
+            .filter(|it| !found.contains_key(&it.id))
+            .map(|it| it.index % n)
+            .collect();
+        p.push_str(&redo_advice(&shards, n, layout));
+    }
+    Some(p)
+}
+
+/// The rows whose id is of no planned item.
+fn stray_rows(found: &Found, planned: &BTreeMap<&str, &PlannedItem>) -> Option<String> {
+    let stray: Vec<String> = found
+        .keys()
+        .filter(|id| !planned.contains_key(id.as_str()))
+        .map(|s| s.to_string())
+        .collect();
+    (!stray.is_empty()).then(|| {
+        format!(
+            "{} rows are of no planned item: {}",
+            stray.len(),
+            list(&stray)
+        )
+    })
+}
+
+/// The rows whose file is missing or not the bytes the row names.
+fn damaged_files(dir: &Path, found: &Found) -> Option<String> {
+    let damaged: Vec<String> = found
+        .values()
+        .filter_map(|(r, _)| {
+            let f = row_file(r)?;
+            (!item::verify(dir, f.file, f.bytes, f.sha256)).then(|| f.file.to_string())
+        })
+        .collect();
+    (!damaged.is_empty()).then(|| {
+        format!(
+            "{} files are missing or differ from their manifest row (rerun that shard to \
+             redo them): {}",
+            damaged.len(),
+            list(&damaged)
+        )
+    })
+}
+
+/// The rows whose swept values or labels are not the plan's (by the planned digest).
+fn relabelled_rows(
+    header: &[String],
+    found: &Found,
+    planned: &BTreeMap<&str, &PlannedItem>,
+) -> Option<String> {
+    let relabelled: Vec<String> = found
+        .iter()
+        .filter(|(id, (r, _))| {
+            planned.get(id.as_str()).is_some_and(|it| {
+                it.labels
+                    .as_ref()
+                    .is_some_and(|d| *d != manifest::planned_digest(header, r))
+            })
+        })
+        .map(|(id, (_, p))| format!("{id} (in {})", file_name(p)))
+        .collect();
+    (!relabelled.is_empty()).then(|| {
+        format!(
+            "{} rows' swept values or labels differ from the plan (every column but the file's \
+             must be what the plan gives; rerun that shard to redo them): {}",
+            relabelled.len(),
+            list(&relabelled)
+        )
+    })
+}
+
+/// How to run the shards that lack items again, in the forms a user resubmits.
+fn redo_advice(shards: &BTreeSet<usize>, n: usize, layout: Option<&Layout>) -> String {
     let named: Vec<String> = shards.iter().map(|s| format!("{s}/{n}")).collect();
     // a Slurm task T runs shard T mod n: the IDs of the first array if the folder knows it
     let ids: Vec<String> = shards
