@@ -199,96 +199,20 @@ impl Plan {
         text: &str,
         base_config: Option<(&str, &str)>,
     ) -> Result<Plan, DatasetError> {
-        let spec: SpecFile = toml::from_str(text).map_err(|e| DatasetError::Spec {
-            key: origin.to_string(),
-            message: e.to_string().trim_end().to_string(),
-        })?;
-        if spec.config.is_some() != base_config.is_some() {
-            return Err(DatasetError::Spec {
-                key: "config".into(),
-                message: "the base configuration file was not read".into(),
-            });
-        }
-        crate::stream::check_namespace(&spec.namespace).map_err(|e| DatasetError::Spec {
-            key: "namespace".into(),
-            message: e.to_string(),
-        })?;
+        let spec = read_spec(origin, text, base_config)?;
         let base: Vec<(String, Value, String)> = spec
             .base
             .iter()
             .map(|(k, v)| (k.clone(), v.clone(), format!("{origin} [base] `{k}`")))
             .collect();
-
-        let grid = flatten("", &spec.grid, &|_| false);
-        for (k, v) in &grid {
-            match v.as_array() {
-                Some(a) if !a.is_empty() => {}
-                _ => {
-                    return Err(DatasetError::Spec {
-                        key: format!("grid.\"{k}\""),
-                        message: "a grid axis is a non-empty list of values".into(),
-                    });
-                }
-            }
-        }
-        let mut count = None;
-        let mut draws = Vec::new();
-        for (k, v) in flatten("", &spec.random, &is_distribution) {
-            if k == "count" {
-                count =
-                    Some(
-                        v.as_integer()
-                            .filter(|&c| c > 0)
-                            .ok_or_else(|| DatasetError::Spec {
-                                key: "random.count".into(),
-                                message: format!("{v}: the number of draws, an integer >= 1"),
-                            })? as usize,
-                    );
-                continue;
-            }
-            let t = v.as_table().ok_or_else(|| DatasetError::Spec {
-                key: format!("random.\"{k}\""),
-                message: format!("must be one of {DRAWS}"),
-            })?;
-            let d = Draw::parse(&k, t)?;
-            draws.push((k, d));
-        }
-        let count = match (count, draws.is_empty()) {
-            (None, false) => {
-                return Err(DatasetError::Spec {
-                    key: "random.count".into(),
-                    message: "a random design needs `count`, the number of draws".into(),
-                });
-            }
-            (c, _) => c.unwrap_or(1),
-        };
-        let mut axes: Vec<String> = grid.iter().map(|(k, _)| k.clone()).collect();
-        for (k, _) in &draws {
-            if axes.contains(k) {
-                return Err(DatasetError::Spec {
-                    key: k.clone(),
-                    message: "is both a grid axis and a random one".into(),
-                });
-            }
-            axes.push(k.clone());
-        }
-
-        let points: usize = grid
-            .iter()
-            .map(|(_, v)| v.as_array().map_or(1, Vec::len))
-            .try_fold(1usize, |acc, n| acc.checked_mul(n))
-            .and_then(|p| p.checked_mul(count))
-            .filter(|&n| n <= MAX_ITEMS)
-            .ok_or_else(|| DatasetError::Spec {
-                key: "grid".into(),
-                message: format!("the spec expands to more than {MAX_ITEMS} items"),
-            })?;
+        let grid = grid_axes(&spec.grid)?;
+        let (count, draws) = random_design(&spec.random)?;
+        let axes = swept_axes(&grid, &draws)?;
+        let points = item_count(&grid, count)?;
 
         let mut items = Vec::with_capacity(points);
         let mut errors = Vec::new();
-        // item failures by message: one message for many items is said once
-        let mut failed: Vec<(String, Vec<(usize, String)>)> = Vec::new();
-        let mut failures = 0;
+        let mut failed = Failures::default();
         let mut seen: BTreeMap<String, usize> = BTreeMap::new();
         // a large plan takes a while: a stop request (SIGINT / SIGTERM) ends it
         let stop = crate::stop::Stop::process();
@@ -299,17 +223,7 @@ impl Plan {
                     total: points,
                 });
             }
-            // the grid's last axis varies fastest, then the draws of one grid point
-            let mut rest = index / count;
-            let mut values = vec![Value::Boolean(false); grid.len()];
-            for (slot, (_, v)) in values.iter_mut().zip(&grid).rev() {
-                let a = v.as_array().map(Vec::as_slice).unwrap_or(&[]);
-                *slot = a[rest % a.len()].clone();
-                rest /= a.len();
-            }
-            let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
-            rng.set_stream(index as u64);
-            values.extend(draws.iter().map(|(_, d)| d.sample(&mut rng)));
+            let values = point_values(index, count, &grid, &draws, spec.seed);
             match build_item(origin, index, &axes, values, &spec, &base, base_config) {
                 Ok(item) => {
                     if let Some(&first) = seen.get(&item.id) {
@@ -322,40 +236,13 @@ impl Plan {
                     seen.insert(item.id.clone(), index);
                     items.push(item);
                 }
-                Err((what, message)) => {
-                    failures += 1;
-                    match failed.iter_mut().find(|(m, _)| *m == message) {
-                        Some((_, at)) => at.push((index, what)),
-                        None => failed.push((message, vec![(index, what)])),
-                    }
-                }
+                Err((what, message)) => failed.add(index, what, message),
             }
-            if errors.len() >= 10 || failed.len() >= 10 || failures >= 1000 {
+            if errors.len() >= 10 || failed.by_message.len() >= 10 || failed.count >= 1000 {
                 break;
             }
         }
-        for (message, at) in &failed {
-            let named: Vec<String> = at
-                .iter()
-                .take(3)
-                .map(|(i, what)| match what.is_empty() {
-                    true => i.to_string(),
-                    false => format!("{i} ({what})"),
-                })
-                .collect();
-            let more = match at.len() {
-                n if n > 3 => format!(" and {} more", n - 3),
-                _ => String::new(),
-            };
-            let which = if at.len() == points && points > 1 {
-                format!("every item ({points})")
-            } else if at.len() == 1 {
-                format!("item {}", named[0])
-            } else {
-                format!("items {}{more}", named.join(", "))
-            };
-            errors.push(format!("{which}: {message}"));
-        }
+        errors.extend(failed.messages(points));
         if !errors.is_empty() {
             return Err(DatasetError::Items(errors));
         }
@@ -390,6 +277,181 @@ pub(crate) fn describe(axes: &[String], values: &[Value]) -> String {
         .map(|(k, v)| format!("{k}={v}"))
         .collect::<Vec<_>>()
         .join(", ")
+}
+
+/// Parses the spec and checks what does not depend on the items: that the caller read
+/// the base configuration it names, and the namespace.
+fn read_spec(
+    origin: &str,
+    text: &str,
+    base_config: Option<(&str, &str)>,
+) -> Result<SpecFile, DatasetError> {
+    let spec: SpecFile = toml::from_str(text).map_err(|e| DatasetError::Spec {
+        key: origin.to_string(),
+        message: e.to_string().trim_end().to_string(),
+    })?;
+    if spec.config.is_some() != base_config.is_some() {
+        return Err(DatasetError::Spec {
+            key: "config".into(),
+            message: "the base configuration file was not read".into(),
+        });
+    }
+    crate::stream::check_namespace(&spec.namespace).map_err(|e| DatasetError::Spec {
+        key: "namespace".into(),
+        message: e.to_string(),
+    })?;
+    Ok(spec)
+}
+
+/// The grid's axes by dotted key, each a non-empty list of values.
+fn grid_axes(grid: &toml::Table) -> Result<Vec<(String, Value)>, DatasetError> {
+    let grid = flatten("", grid, &|_| false);
+    for (k, v) in &grid {
+        match v.as_array() {
+            Some(a) if !a.is_empty() => {}
+            _ => {
+                return Err(DatasetError::Spec {
+                    key: format!("grid.\"{k}\""),
+                    message: "a grid axis is a non-empty list of values".into(),
+                });
+            }
+        }
+    }
+    Ok(grid)
+}
+
+/// The random design: the draws per grid point (1 without a design) and each axis's
+/// distribution.
+fn random_design(random: &toml::Table) -> Result<(usize, Vec<(String, Draw)>), DatasetError> {
+    let mut count = None;
+    let mut draws = Vec::new();
+    for (k, v) in flatten("", random, &is_distribution) {
+        if k == "count" {
+            count = Some(
+                v.as_integer()
+                    .filter(|&c| c > 0)
+                    .ok_or_else(|| DatasetError::Spec {
+                        key: "random.count".into(),
+                        message: format!("{v}: the number of draws, an integer >= 1"),
+                    })? as usize,
+            );
+            continue;
+        }
+        let t = v.as_table().ok_or_else(|| DatasetError::Spec {
+            key: format!("random.\"{k}\""),
+            message: format!("must be one of {DRAWS}"),
+        })?;
+        let d = Draw::parse(&k, t)?;
+        draws.push((k, d));
+    }
+    let count = match (count, draws.is_empty()) {
+        (None, false) => {
+            return Err(DatasetError::Spec {
+                key: "random.count".into(),
+                message: "a random design needs `count`, the number of draws".into(),
+            });
+        }
+        (c, _) => c.unwrap_or(1),
+    };
+    Ok((count, draws))
+}
+
+/// The swept keys, the grid's then the draws', none in both.
+fn swept_axes(
+    grid: &[(String, Value)],
+    draws: &[(String, Draw)],
+) -> Result<Vec<String>, DatasetError> {
+    let mut axes: Vec<String> = grid.iter().map(|(k, _)| k.clone()).collect();
+    for (k, _) in draws {
+        if axes.contains(k) {
+            return Err(DatasetError::Spec {
+                key: k.clone(),
+                message: "is both a grid axis and a random one".into(),
+            });
+        }
+        axes.push(k.clone());
+    }
+    Ok(axes)
+}
+
+/// Grid points times draws, at most [`MAX_ITEMS`].
+fn item_count(grid: &[(String, Value)], count: usize) -> Result<usize, DatasetError> {
+    grid.iter()
+        .map(|(_, v)| v.as_array().map_or(1, Vec::len))
+        .try_fold(1usize, |acc, n| acc.checked_mul(n))
+        .and_then(|p| p.checked_mul(count))
+        .filter(|&n| n <= MAX_ITEMS)
+        .ok_or_else(|| DatasetError::Spec {
+            key: "grid".into(),
+            message: format!("the spec expands to more than {MAX_ITEMS} items"),
+        })
+}
+
+/// Item `index`'s swept values: the grid's last axis varies fastest, then the draws of
+/// one grid point, each item's draws from its own stream of the spec's seed.
+fn point_values(
+    index: usize,
+    count: usize,
+    grid: &[(String, Value)],
+    draws: &[(String, Draw)],
+    seed: u64,
+) -> Vec<Value> {
+    let mut rest = index / count;
+    let mut values = vec![Value::Boolean(false); grid.len()];
+    for (slot, (_, v)) in values.iter_mut().zip(grid).rev() {
+        let a = v.as_array().map(Vec::as_slice).unwrap_or(&[]);
+        *slot = a[rest % a.len()].clone();
+        rest /= a.len();
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(index as u64);
+    values.extend(draws.iter().map(|(_, d)| d.sample(&mut rng)));
+    values
+}
+
+/// Items that could not be built, by message: one message for many items is said once.
+#[derive(Default)]
+struct Failures {
+    by_message: Vec<(String, Vec<(usize, String)>)>,
+    count: usize,
+}
+
+impl Failures {
+    fn add(&mut self, index: usize, what: String, message: String) {
+        self.count += 1;
+        match self.by_message.iter_mut().find(|(m, _)| *m == message) {
+            Some((_, at)) => at.push((index, what)),
+            None => self.by_message.push((message, vec![(index, what)])),
+        }
+    }
+
+    /// One line per message, naming the first few items it is of (of `points` planned).
+    fn messages(&self, points: usize) -> Vec<String> {
+        let mut errors = Vec::new();
+        for (message, at) in &self.by_message {
+            let named: Vec<String> = at
+                .iter()
+                .take(3)
+                .map(|(i, what)| match what.is_empty() {
+                    true => i.to_string(),
+                    false => format!("{i} ({what})"),
+                })
+                .collect();
+            let more = match at.len() {
+                n if n > 3 => format!(" and {} more", n - 3),
+                _ => String::new(),
+            };
+            let which = if at.len() == points && points > 1 {
+                format!("every item ({points})")
+            } else if at.len() == 1 {
+                format!("item {}", named[0])
+            } else {
+                format!("items {}{more}", named.join(", "))
+            };
+            errors.push(format!("{which}: {message}"));
+        }
+        errors
+    }
 }
 
 fn build_item(
