@@ -164,6 +164,15 @@ impl Machine {
 
     /// Every rule; the first broken one is the error.
     pub fn validate(&self) -> Result<(), MachineError> {
+        self.check_speed_range()?;
+        self.check_shafts()?;
+        self.check_gear_pair()?;
+        self.check_bearings()?;
+        self.check_sensors()
+    }
+
+    /// The speed range is a positive interval in Hz.
+    fn check_speed_range(&self) -> Result<(), MachineError> {
         let [lo, hi] = self.speed_range_hz;
         if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && hi > lo) {
             return Err(field(
@@ -172,6 +181,12 @@ impl Machine {
                 "must be [low, high] in Hz with 0 < low < high",
             ));
         }
+        Ok(())
+    }
+
+    /// At least one shaft, the first the reference (ratio 1); each with a positive ratio,
+    /// its own name and a plausible tooth count.
+    fn check_shafts(&self) -> Result<(), MachineError> {
         let Some(reference) = self.shafts.first() else {
             return Err(field(
                 "shaft",
@@ -212,6 +227,12 @@ impl Machine {
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// None or one gear pair, whose ratios agree with their teeth and whose first shaft is
+    /// the reference.
+    fn check_gear_pair(&self) -> Result<(), MachineError> {
         let geared: Vec<&Shaft> = self
             .shafts
             .iter()
@@ -252,6 +273,12 @@ impl Machine {
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// At least one bearing, each with its own name, on a described shaft, with orders that
+    /// can be worked out.
+    fn check_bearings(&self) -> Result<(), MachineError> {
         if self.bearings.is_empty() {
             return Err(field("bearing", "[]", "at least one [[bearing]] to watch"));
         }
@@ -284,6 +311,12 @@ impl Machine {
                 other => other,
             })?;
         }
+        Ok(())
+    }
+
+    /// Each sensor with a valid name of its own, a described bearing if it names one, and
+    /// no empty channel pattern.
+    fn check_sensors(&self) -> Result<(), MachineError> {
         for (k, s) in self.sensors.iter().enumerate() {
             if !crate::config::is_sensor_name(&s.name) {
                 return Err(field(
@@ -483,81 +516,100 @@ fn check_name(what: &str, name: &str) -> Result<(), MachineError> {
     }
 }
 
+/// The catalogue's defect-order fields, in the order of [`BearingOrders`]' fields.
+const ORDER_NAMES: [&str; 4] = ["ftf_order", "bpfo_order", "bpfi_order", "ball_spin_order"];
+
 impl MachineBearing {
     /// The orders as multiples of its own shaft's speed: from the geometry, the catalogue
     /// orders, or both when they agree. Errors name the field (without the bearing).
     pub fn own_orders(&self) -> Result<BearingOrders, MachineError> {
+        match (self.geometry_orders()?, self.catalogue_orders()?) {
+            (None, None) => Err(field(
+                "balls",
+                "missing",
+                "give the geometry (balls, ball_diameter_m, pitch_diameter_m, contact_angle_deg) or the four defect orders",
+            )),
+            (Some(g), None) => Ok(g),
+            (None, Some(o)) => Ok(o),
+            (Some(g), Some(o)) => orders_agree(&g, &o).map(|()| o),
+        }
+    }
+
+    /// The orders from the geometry, when any of it is given (then all but the contact
+    /// angle must be, each in its range); `None` without a geometry.
+    fn geometry_orders(&self) -> Result<Option<BearingOrders>, MachineError> {
         let geo = [
             self.balls.map(|_| ()),
             self.ball_diameter_m.map(|_| ()),
             self.pitch_diameter_m.map(|_| ()),
         ];
+        let any_geo = geo.iter().any(Option::is_some) || self.contact_angle_deg.is_some();
+        if !any_geo {
+            return Ok(None);
+        }
+        let (Some(z), Some(d), Some(p)) = (self.balls, self.ball_diameter_m, self.pitch_diameter_m)
+        else {
+            let missing = [
+                ("balls", geo[0]),
+                ("ball_diameter_m", geo[1]),
+                ("pitch_diameter_m", geo[2]),
+            ]
+            .iter()
+            .filter(|(_, v)| v.is_none())
+            .map(|(n, _)| *n)
+            .collect::<Vec<_>>()
+            .join(", ");
+            return Err(field(
+                missing,
+                "missing",
+                "a geometry needs balls, ball_diameter_m and pitch_diameter_m (contact_angle_deg defaults to 0)",
+            ));
+        };
+        let a = self.contact_angle_deg.unwrap_or(0.0);
+        if !(3..=64).contains(&z) {
+            return Err(field("balls", z, "must be 3 to 64"));
+        }
+        if !(d.is_finite() && d > 0.0 && d < 1.0) {
+            return Err(field(
+                "ball_diameter_m",
+                d,
+                "must be a diameter in metres, 0 to 1",
+            ));
+        }
+        if !(p.is_finite() && p > d && p < 10.0) {
+            return Err(field(
+                "pitch_diameter_m",
+                p,
+                "must be in metres and larger than the ball diameter",
+            ));
+        }
+        if !(a.is_finite() && (0.0..60.0).contains(&a)) {
+            return Err(field("contact_angle_deg", a, "must be 0 to 60 degrees"));
+        }
+        Ok(Some(
+            BearingGeometry {
+                balls: z,
+                ball_diameter_m: d,
+                pitch_diameter_m: p,
+                contact_angle_rad: a.to_radians(),
+            }
+            .orders(),
+        ))
+    }
+
+    /// The catalogue's four defect orders, all or none of them given; `None` when none is.
+    fn catalogue_orders(&self) -> Result<Option<BearingOrders>, MachineError> {
         let ord = [
             self.ftf_order,
             self.bpfo_order,
             self.bpfi_order,
             self.ball_spin_order,
         ];
-        let any_geo = geo.iter().any(Option::is_some) || self.contact_angle_deg.is_some();
-        let from_geo = if any_geo {
-            let (Some(z), Some(d), Some(p)) =
-                (self.balls, self.ball_diameter_m, self.pitch_diameter_m)
-            else {
-                let missing = [
-                    ("balls", geo[0]),
-                    ("ball_diameter_m", geo[1]),
-                    ("pitch_diameter_m", geo[2]),
-                ]
-                .iter()
-                .filter(|(_, v)| v.is_none())
-                .map(|(n, _)| *n)
-                .collect::<Vec<_>>()
-                .join(", ");
-                return Err(field(
-                    missing,
-                    "missing",
-                    "a geometry needs balls, ball_diameter_m and pitch_diameter_m (contact_angle_deg defaults to 0)",
-                ));
-            };
-            let a = self.contact_angle_deg.unwrap_or(0.0);
-            if !(3..=64).contains(&z) {
-                return Err(field("balls", z, "must be 3 to 64"));
-            }
-            if !(d.is_finite() && d > 0.0 && d < 1.0) {
-                return Err(field(
-                    "ball_diameter_m",
-                    d,
-                    "must be a diameter in metres, 0 to 1",
-                ));
-            }
-            if !(p.is_finite() && p > d && p < 10.0) {
-                return Err(field(
-                    "pitch_diameter_m",
-                    p,
-                    "must be in metres and larger than the ball diameter",
-                ));
-            }
-            if !(a.is_finite() && (0.0..60.0).contains(&a)) {
-                return Err(field("contact_angle_deg", a, "must be 0 to 60 degrees"));
-            }
-            Some(
-                BearingGeometry {
-                    balls: z,
-                    ball_diameter_m: d,
-                    pitch_diameter_m: p,
-                    contact_angle_rad: a.to_radians(),
-                }
-                .orders(),
-            )
-        } else {
-            None
-        };
-        let names = ["ftf_order", "bpfo_order", "bpfi_order", "ball_spin_order"];
         let given = ord.iter().filter(|o| o.is_some()).count();
-        let from_orders = match given {
-            0 => None,
+        match given {
+            0 => Ok(None),
             4 => {
-                for (n, o) in names.iter().zip(ord) {
+                for (n, o) in ORDER_NAMES.iter().zip(ord) {
                     let o = o.unwrap_or(0.0);
                     if !(o.is_finite() && o > 0.0 && o < 100.0) {
                         return Err(field(
@@ -567,57 +619,51 @@ impl MachineBearing {
                         ));
                     }
                 }
-                Some(BearingOrders {
+                Ok(Some(BearingOrders {
                     ftf: ord[0].unwrap_or(0.0),
                     bpfo: ord[1].unwrap_or(0.0),
                     bpfi: ord[2].unwrap_or(0.0),
                     bsf: ord[3].unwrap_or(0.0),
-                })
+                }))
             }
             _ => {
-                let missing = names
+                let missing = ORDER_NAMES
                     .iter()
                     .zip(ord)
                     .filter(|(_, o)| o.is_none())
                     .map(|(n, _)| *n)
                     .collect::<Vec<_>>()
                     .join(", ");
-                return Err(field(
+                Err(field(
                     missing,
                     "missing",
                     "defect orders need all four: ftf_order, bpfo_order, bpfi_order, ball_spin_order",
-                ));
-            }
-        };
-        match (from_geo, from_orders) {
-            (None, None) => Err(field(
-                "balls",
-                "missing",
-                "give the geometry (balls, ball_diameter_m, pitch_diameter_m, contact_angle_deg) or the four defect orders",
-            )),
-            (Some(g), None) => Ok(g),
-            (None, Some(o)) => Ok(o),
-            (Some(g), Some(o)) => {
-                for (n, (a, b)) in names.iter().zip([
-                    (g.ftf, o.ftf),
-                    (g.bpfo, o.bpfo),
-                    (g.bpfi, o.bpfi),
-                    (g.bsf, o.bsf),
-                ]) {
-                    if (a - b).abs() > ORDERS_AGREE * a {
-                        return Err(field(
-                            *n,
-                            b,
-                            format!(
-                                "the geometry gives {a:.4}: the two disagree by more than 1 % (is a \"BSF\" column twice the ball spin?)"
-                            ),
-                        ));
-                    }
-                }
-                Ok(o)
+                ))
             }
         }
     }
+}
+
+/// Geometry orders `g` and catalogue orders `o` given both: each pair within
+/// [`ORDERS_AGREE`], else the first that is not names the catalogue field.
+fn orders_agree(g: &BearingOrders, o: &BearingOrders) -> Result<(), MachineError> {
+    for (n, (a, b)) in ORDER_NAMES.iter().zip([
+        (g.ftf, o.ftf),
+        (g.bpfo, o.bpfo),
+        (g.bpfi, o.bpfi),
+        (g.bsf, o.bsf),
+    ]) {
+        if (a - b).abs() > ORDERS_AGREE * a {
+            return Err(field(
+                *n,
+                b,
+                format!(
+                    "the geometry gives {a:.4}: the two disagree by more than 1 % (is a \"BSF\" column twice the ball spin?)"
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]
