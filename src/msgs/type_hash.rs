@@ -176,8 +176,10 @@ fn json_description(type_name: &str, fields: &[Field]) -> String {
         .iter()
         .map(|f| {
             format!(
-                "{{\"name\": \"{}\", \"type\": {{\"type_id\": {}, \"capacity\": {}, \
-                 \"string_capacity\": {}, \"nested_type_name\": \"{}\"}}}}",
+                concat!(
+                    "{{\"name\": \"{}\", \"type\": {{\"type_id\": {}, \"capacity\": {}, ",
+                    "\"string_capacity\": {}, \"nested_type_name\": \"{}\"}}}}",
+                ),
                 f.name, f.type_id, f.capacity, f.string_capacity, f.nested_type_name
             )
         })
