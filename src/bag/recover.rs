@@ -7,7 +7,7 @@ use super::folder::{FileStat, TopicMeta, metadata_yaml};
 use super::mcap_file::{open_mcap, scan};
 use super::{BagError, BagWriter};
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// What a recovery kept.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -138,7 +138,7 @@ pub fn recover(input: &Path, output: &Path, force: bool) -> Result<Recovered, Ba
 }
 
 /// The split files `<name>_<k>.mcap` of the folder `dir` named `name`, in the order of k.
-fn split_files(dir: &Path, name: &str) -> Result<Vec<(u64, std::path::PathBuf)>, BagError> {
+fn split_files(dir: &Path, name: &str) -> Result<Vec<(u64, PathBuf)>, BagError> {
     let io = |source| BagError::Open {
         path: dir.display().to_string(),
         source,
@@ -168,18 +168,14 @@ fn split_files(dir: &Path, name: &str) -> Result<Vec<(u64, std::path::PathBuf)>,
 /// 0; a file with no readable message is left out), and its `metadata.yaml` is rebuilt from
 /// what was kept. `input` is never written to.
 pub fn recover_folder(input: &Path, output: &Path, force: bool) -> Result<Recovered, BagError> {
-    let content = |path: &Path, message: String| BagError::Content {
-        path: path.display().to_string(),
-        message,
-    };
     let name = input
         .canonicalize()
         .ok()
         .and_then(|p| p.file_name().and_then(|n| n.to_str()).map(str::to_string))
-        .ok_or_else(|| content(input, "a bag folder needs a name".into()))?;
+        .ok_or_else(|| content_err(input, "a bag folder needs a name".into()))?;
     let files = split_files(input, &name)?;
     if files.is_empty() {
-        return Err(content(
+        return Err(content_err(
             input,
             format!(
                 "holds no split file {name}_<k>.mcap: not a rigsim or rosbag2 folder to \
@@ -187,75 +183,17 @@ pub fn recover_folder(input: &Path, output: &Path, force: bool) -> Result<Recove
             ),
         ));
     }
-    // where the output would be, although it may not exist yet
-    let out_abs = output.file_name().and_then(|n| {
-        let parent = output.parent().filter(|p| !p.as_os_str().is_empty());
-        let parent = match parent {
-            Some(p) => p.canonicalize().ok(),
-            None => std::env::current_dir().ok(),
-        };
-        parent.map(|p| p.join(n))
-    });
-    let inside = match (out_abs, input.canonicalize()) {
-        (Some(o), Ok(i)) => o.starts_with(&i),
-        _ => false,
-    };
-    if same_file(input, output) || inside {
-        return Err(content(
-            output,
-            format!(
-                "is the input folder {} or inside it; recover into another folder",
-                input.display()
-            ),
-        ));
-    }
+    check_outside(input, output)?;
     let out_name = output
         .file_name()
         .and_then(|n| n.to_str())
         .filter(|n| !n.is_empty())
-        .ok_or_else(|| content(output, "a bag folder needs a name".into()))?
+        .ok_or_else(|| content_err(output, "a bag folder needs a name".into()))?
         .to_string();
-    if output.exists() {
-        if !force {
-            return Err(BagError::Exists {
-                path: output.display().to_string(),
-            });
-        }
-        if !output.is_dir() {
-            return Err(content(output, "exists and is not a folder".into()));
-        }
-        // --force empties it of earlier bag files only
-        let mut old = split_files(output, &out_name)?;
-        old.push((0, output.join("metadata.yaml")));
-        for (_, p) in old.into_iter().filter(|(_, p)| p.exists()) {
-            std::fs::remove_file(&p).map_err(|source| BagError::Create {
-                path: p.display().to_string(),
-                source,
-            })?;
-        }
-    }
-    std::fs::create_dir_all(output).map_err(|source| BagError::Create {
-        path: output.display().to_string(),
-        source,
-    })?;
+    prepare_output(output, &out_name, force)?;
     let mut all = Recovered::default();
     let mut stats: Vec<FileStat> = Vec::new();
-    let mut damage: Vec<String> = Vec::new();
-    // a gap in the numbering is a lost file
-    let lost: Vec<String> = (0..files.last().map_or(0, |f| f.0))
-        .filter(|k| !files.iter().any(|f| f.0 == *k))
-        .map(|k| format!("{name}_{k}.mcap"))
-        .collect();
-    if !input.join("metadata.yaml").is_file() {
-        damage.push(format!(
-            "the folder has no metadata.yaml (its writer did not finish); rebuilt from its {} \
-             split files",
-            files.len()
-        ));
-    }
-    if !lost.is_empty() {
-        damage.push(format!("the split files {} are missing", lost.join(", ")));
-    }
+    let mut damage = folder_damage(input, &name, &files);
     for (_, path) in &files {
         let shown = path
             .file_name()
@@ -272,31 +210,10 @@ pub fn recover_folder(input: &Path, output: &Path, force: bool) -> Result<Recove
                 continue;
             }
         };
-        all.skipped_messages += r.skipped_messages;
-        all.orphaned_messages += r.orphaned_messages;
-        all.skipped_chunks.extend(
-            r.skipped_chunks
-                .iter()
-                .map(|(at, why)| (*at, format!("{shown}: {why}"))),
-        );
-        if let Some(d) = &r.damage {
-            damage.push(format!("{shown}: {d}"));
-        }
+        all.add_losses(&r, &shown, &mut damage);
         if r.messages == 0 {
             let _ = std::fs::remove_file(&target);
             continue;
-        }
-        all.messages += r.messages;
-        all.first_log_time_ns = all
-            .first_log_time_ns
-            .min(r.first_log_time_ns)
-            .or(all.first_log_time_ns.or(r.first_log_time_ns));
-        all.last_log_time_ns = all.last_log_time_ns.max(r.last_log_time_ns);
-        for t in r.topic_list {
-            match all.topic_list.iter_mut().find(|a| a.topic == t.topic) {
-                Some(a) => a.count += t.count,
-                None => all.topic_list.push(t),
-            }
         }
         stats.push(FileStat {
             name: file,
@@ -304,6 +221,7 @@ pub fn recover_folder(input: &Path, output: &Path, force: bool) -> Result<Recove
             last_ns: r.last_log_time_ns.unwrap_or(0),
             count: r.messages,
         });
+        all.add_messages(r);
     }
     all.topics = all.topic_list.len();
     all.damage = (!damage.is_empty()).then(|| damage.join("; "));
@@ -315,6 +233,122 @@ pub fn recover_folder(input: &Path, output: &Path, force: bool) -> Result<Recove
         }
     })?;
     Ok(all)
+}
+
+/// A problem with what a path holds.
+fn content_err(path: &Path, message: String) -> BagError {
+    BagError::Content {
+        path: path.display().to_string(),
+        message,
+    }
+}
+
+/// Refuses an output that is the input folder or lies inside it (where the output would
+/// be, although it may not exist yet).
+fn check_outside(input: &Path, output: &Path) -> Result<(), BagError> {
+    let out_abs = output.file_name().and_then(|n| {
+        let parent = output.parent().filter(|p| !p.as_os_str().is_empty());
+        let parent = match parent {
+            Some(p) => p.canonicalize().ok(),
+            None => std::env::current_dir().ok(),
+        };
+        parent.map(|p| p.join(n))
+    });
+    let inside = match (out_abs, input.canonicalize()) {
+        (Some(o), Ok(i)) => o.starts_with(&i),
+        _ => false,
+    };
+    if same_file(input, output) || inside {
+        return Err(content_err(
+            output,
+            format!(
+                "is the input folder {} or inside it; recover into another folder",
+                input.display()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Makes the output folder: new, or with `force` an existing folder emptied of earlier bag
+/// files named `out_name` (and nothing else).
+fn prepare_output(output: &Path, out_name: &str, force: bool) -> Result<(), BagError> {
+    if output.exists() {
+        if !force {
+            return Err(BagError::Exists {
+                path: output.display().to_string(),
+            });
+        }
+        if !output.is_dir() {
+            return Err(content_err(output, "exists and is not a folder".into()));
+        }
+        // --force empties it of earlier bag files only
+        let mut old = split_files(output, out_name)?;
+        old.push((0, output.join("metadata.yaml")));
+        for (_, p) in old.into_iter().filter(|(_, p)| p.exists()) {
+            std::fs::remove_file(&p).map_err(|source| BagError::Create {
+                path: p.display().to_string(),
+                source,
+            })?;
+        }
+    }
+    std::fs::create_dir_all(output).map_err(|source| BagError::Create {
+        path: output.display().to_string(),
+        source,
+    })
+}
+
+/// What the folder itself lost: its metadata, and the split files missing from the
+/// numbering (a gap is a lost file).
+fn folder_damage(input: &Path, name: &str, files: &[(u64, PathBuf)]) -> Vec<String> {
+    let mut damage = Vec::new();
+    let lost: Vec<String> = (0..files.last().map_or(0, |f| f.0))
+        .filter(|k| !files.iter().any(|f| f.0 == *k))
+        .map(|k| format!("{name}_{k}.mcap"))
+        .collect();
+    if !input.join("metadata.yaml").is_file() {
+        damage.push(format!(
+            "the folder has no metadata.yaml (its writer did not finish); rebuilt from its {} \
+             split files",
+            files.len()
+        ));
+    }
+    if !lost.is_empty() {
+        damage.push(format!("the split files {} are missing", lost.join(", ")));
+    }
+    damage
+}
+
+impl Recovered {
+    /// Adds what recovering split file `shown` dropped (its chunks named by the file).
+    fn add_losses(&mut self, r: &Recovered, shown: &str, damage: &mut Vec<String>) {
+        self.skipped_messages += r.skipped_messages;
+        self.orphaned_messages += r.orphaned_messages;
+        self.skipped_chunks.extend(
+            r.skipped_chunks
+                .iter()
+                .map(|(at, why)| (*at, format!("{shown}: {why}"))),
+        );
+        if let Some(d) = &r.damage {
+            damage.push(format!("{shown}: {d}"));
+        }
+    }
+
+    /// Adds a kept split file's messages: their count, time span and topics.
+    fn add_messages(&mut self, r: Recovered) {
+        self.messages += r.messages;
+        self.first_log_time_ns = self
+            .first_log_time_ns
+            .min(r.first_log_time_ns)
+            .or(self.first_log_time_ns.or(r.first_log_time_ns));
+        self.last_log_time_ns = self.last_log_time_ns.max(r.last_log_time_ns);
+        for t in r.topic_list {
+            match self.topic_list.iter_mut().find(|a| a.topic == t.topic) {
+                Some(a) => a.count += t.count,
+                None => self.topic_list.push(t),
+            }
+        }
+    }
 }
 
 #[cfg(test)]
