@@ -19,67 +19,13 @@ pub fn for_each_message(
     path: &Path,
     on_message: &mut dyn FnMut(RawMessage<'_>) -> bool,
 ) -> Result<StreamEnd, BagError> {
-    let p = path.display().to_string();
-    // a writer that died inside a transaction leaves a hot journal, which sqlite must roll
-    // back (a write) before it reads: read-only, that reads "attempt to write a readonly
-    // database"
-    let journal = {
-        let mut j = path.as_os_str().to_owned();
-        j.push("-journal");
-        std::path::PathBuf::from(j)
-    };
-    let err = |what: &str, e: rusqlite::Error| BagError::Content {
-        path: p.clone(),
-        message: match e.sqlite_error_code() {
-            Some(rusqlite::ErrorCode::ReadOnly) if journal.is_file() => format!(
-                "it has a hot journal ({}): its writer died inside a transaction, which \
-                 must be rolled back before the file reads, and rigsim opens bags \
-                 read-only; roll it back first (open a copy of the bag with its journal once \
-                 in `sqlite3 FILE .tables`)",
-                journal.display()
-            ),
-            _ => format!("{what}: {e}"),
-        },
-    };
+    let err = |what: &str, e: rusqlite::Error| sqlite_err(path, what, e);
     let db = Connection::open_with_flags(
         path,
         OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX,
     )
     .map_err(|e| err("not a readable sqlite3 file", e))?;
-    let tables: Vec<String> = db
-        .prepare("SELECT name FROM sqlite_master WHERE type = 'table'")
-        .and_then(|mut s| {
-            s.query_map([], |r| r.get::<_, String>(0))?
-                .collect::<Result<Vec<_>, _>>()
-        })
-        .map_err(|e| err("the database cannot be read (damaged?)", e))?;
-    if !["topics", "messages"]
-        .iter()
-        .all(|t| tables.iter().any(|n| n == t))
-    {
-        return Err(BagError::Content {
-            path: p.clone(),
-            message: "an sqlite3 file without the `topics` and `messages` tables is not a \
-                      rosbag2 bag"
-                .into(),
-        });
-    }
-    let topics: BTreeMap<i64, Topic> = db
-        .prepare("SELECT id, name, type, serialization_format FROM topics")
-        .and_then(|mut s| {
-            s.query_map([], |r| {
-                Ok((
-                    r.get::<_, i64>(0)?,
-                    Topic {
-                        name: r.get(1)?,
-                        type_name: r.get(2)?,
-                        cdr: r.get::<_, String>(3)? == "cdr",
-                    },
-                ))
-            })?
-            .collect::<Result<BTreeMap<_, _>, _>>()
-        })
-        .map_err(|e| err("its topics table cannot be read", e))?;
+    let topics = read_topics(&db, path)?;
     let mut end = StreamEnd {
         damage: None,
         skipped: None,
@@ -134,6 +80,69 @@ pub fn for_each_message(
         }
     }
     Ok(end)
+}
+
+/// Why the bag at `path` does not read: `what` failed with `e`, or a hot journal is in the way.
+fn sqlite_err(path: &Path, what: &str, e: rusqlite::Error) -> BagError {
+    // a writer that died inside a transaction leaves a hot journal, which sqlite must roll
+    // back (a write) before it reads: read-only, that reads "attempt to write a readonly
+    // database"
+    let journal = {
+        let mut j = path.as_os_str().to_owned();
+        j.push("-journal");
+        std::path::PathBuf::from(j)
+    };
+    BagError::Content {
+        path: path.display().to_string(),
+        message: match e.sqlite_error_code() {
+            Some(rusqlite::ErrorCode::ReadOnly) if journal.is_file() => format!(
+                "it has a hot journal ({}): its writer died inside a transaction, which \
+                 must be rolled back before the file reads, and rigsim opens bags \
+                 read-only; roll it back first (open a copy of the bag with its journal once \
+                 in `sqlite3 FILE .tables`)",
+                journal.display()
+            ),
+            _ => format!("{what}: {e}"),
+        },
+    }
+}
+
+/// The bag's topics by id, once the file is known to have a rosbag2 bag's tables.
+fn read_topics(db: &Connection, path: &Path) -> Result<BTreeMap<i64, Topic>, BagError> {
+    let err = |what: &str, e: rusqlite::Error| sqlite_err(path, what, e);
+    let tables: Vec<String> = db
+        .prepare("SELECT name FROM sqlite_master WHERE type = 'table'")
+        .and_then(|mut s| {
+            s.query_map([], |r| r.get::<_, String>(0))?
+                .collect::<Result<Vec<_>, _>>()
+        })
+        .map_err(|e| err("the database cannot be read (damaged?)", e))?;
+    if !["topics", "messages"]
+        .iter()
+        .all(|t| tables.iter().any(|n| n == t))
+    {
+        return Err(BagError::Content {
+            path: path.display().to_string(),
+            message: "an sqlite3 file without the `topics` and `messages` tables is not a \
+                      rosbag2 bag"
+                .into(),
+        });
+    }
+    db.prepare("SELECT id, name, type, serialization_format FROM topics")
+        .and_then(|mut s| {
+            s.query_map([], |r| {
+                Ok((
+                    r.get::<_, i64>(0)?,
+                    Topic {
+                        name: r.get(1)?,
+                        type_name: r.get(2)?,
+                        cdr: r.get::<_, String>(3)? == "cdr",
+                    },
+                ))
+            })?
+            .collect::<Result<BTreeMap<_, _>, _>>()
+        })
+        .map_err(|e| err("its topics table cannot be read", e))
 }
 
 #[cfg(test)]
