@@ -183,85 +183,16 @@ fn analyse(plans: &mut Plans, sig: &Signal, th: &Thresholds) -> Result<Analysis,
     let raw_shaft = slice(plans, raw, fs, shaft, nfft)?;
     let residual_alpha0 = slice(plans, res, fs, 0.0, nfft)?;
     let residual_shaft = slice(plans, res, fs, shaft, nfft)?;
-    // the estimator floor: cyclic coherence at alphas that are no harmonic of the shaft nor
-    // a bearing frequency (irrational multiples of the shaft speed). Both are averaged over
-    // 0.5-5 kHz, where an extended fault's cyclostationarity lies (the paper's figure 11d);
-    // the band above only dilutes it.
-    let (lo, hi) = (500.0, 5000.0f64.min(0.45 * fs));
-    let coh = band_mean_coherence(&residual_shaft, lo, hi);
-    let mut floor = 0.0;
-    for m in [0.618_034, std::f64::consts::SQRT_2, std::f64::consts::E] {
-        floor += band_mean_coherence(&slice(plans, res, fs, shaft * m, nfft)?, lo, hi) / 3.0;
-    }
-    // the kurtogram's transforms span the whole stretch: on its newest fast length (under
-    // 6.3 % shorter) they run on radix kernels instead of Bluestein's, and its bands are cut
-    // exactly. The envelope spectrum keeps the whole stretch: its ratios read one bin at a
-    // line, whose height depends on where the bins fall
-    let fast = fast_len(res.len(), 3 << (KURTOGRAM_LEVELS + 1)).unwrap_or(res.len());
-    let res_fast = &res[res.len() - fast..];
-    let kg = kurtogram(plans, res_fast, fs, KURTOGRAM_LEVELS)?;
+    let (coh, floor) = shaft_coherence(plans, res, fs, shaft, &residual_shaft)?;
     let orders = sig.orders.at(shaft);
-    // envelope band: the kurtogram's (wide enough to carry BPFI with its sidebands), unless
-    // it finds nothing impulsive (then the band above the gear-dominated range). Only bands
-    // inside the anti-alias passband count: above it the signal is the filter's transition
-    // band, where a few of the largest impacts can out-kurtose the resonance band without
-    // its ball-pass periodicity. On the angle path that passband is the one at the fastest
-    // revolution: above it an order carries signal only while the shaft turns slowly, an
-    // on-off the kurtogram would read as impulsiveness (a good rig's run-up reached 50-80).
-    let passband = crate::daq::ANTI_ALIAS_PASSBAND * fs;
-    let limit = sig.band_top_hz.unwrap_or(f64::INFINITY);
-    let top = passband.min(limit);
-    let wide = Band {
-        level: 0.0,
-        index: 0,
-        f_low_hz: 5_000.0f64.min(0.2 * fs).min(0.5 * limit),
-        f_high_hz: (0.46 * fs).min(limit),
-        kurtosis: 0.0,
-    };
-    // the envelope is read in a few bands, and the one whose fault line stands highest is
-    // kept: the kurtogram's most impulsive band can hold the impacts of another source
-    // or miss the resonance a fault excites best (a 48 kHz inner-race record's best band,
-    // 10.5-12 kHz, shows BPFI at 7.5x its median, a band below it 30x)
-    let mut bands = envelope_bands(&kg, top, orders.bpfi);
-    bands.push(wide);
-    let ranges: Vec<(f64, f64)> = bands.iter().map(|b| (b.f_low_hz, b.f_high_hz)).collect();
-    let tol = 0.015; // slip smears the lines by 1-2 %
-    let lines = |ses: &[f64], df: f64| {
-        let r = |f: f64| ses_ratio(ses, df, f, tol);
-        EnvelopeLines {
-            bpfi: r(orders.bpfi),
-            bpfi_sidebands: 0.5 * (r(orders.bpfi - shaft) + r(orders.bpfi + shaft)),
-            bpfo: r(orders.bpfo),
-            bsf2: r(2.0 * orders.bsf),
-            bsf2_sidebands: 0.5
-                * (r(2.0 * orders.bsf - orders.ftf) + r(2.0 * orders.bsf + orders.ftf)),
-            ftf: r(orders.ftf),
-            shaft: ses_ratio(ses, df, shaft, 0.005),
-        }
-    };
-    // the bands are ranked on the stretch's last power-of-two samples, at most 2^17 (2.7 s
-    // at 48 kHz: 0.37 Hz bins, a fifth of the 1.5 % a line is looked for in at 10 Hz), and
-    // only the band kept is read on the whole stretch
-    let k_best = if bands.len() > 1 {
-        let pow2 = (1usize << res.len().ilog2()).min(1 << 17);
-        let tail = &res[res.len() - pow2..];
-        let df_tail = fs / pow2 as f64;
-        banded_squared_envelope_spectra(plans, tail, fs, &ranges)
-            .iter()
-            .map(|s| lines(s, df_tail).strongest())
-            .enumerate()
-            .fold(
-                (0, f64::NEG_INFINITY),
-                |b, (k, v)| if v > b.1 { (k, v) } else { b },
-            )
-            .0
-    } else {
-        0
-    };
-    let band = bands[k_best];
-    let ses = banded_squared_envelope_spectrum(plans, res, fs, band.f_low_hz, band.f_high_hz);
-    let df = fs / res.len() as f64;
-    let l = lines(&ses, df);
+    let Envelope {
+        kurtogram: kg,
+        band,
+        ses,
+        df_hz: df,
+        lines: l,
+    } = envelope(plans, res, sig, &orders)?;
+    let tol = LINE_TOLERANCE;
     let lk = local_kurtosis(res, (0.01 * fs) as usize);
     let ind = Indicators {
         residual_local_kurtosis: lk,
@@ -297,7 +228,158 @@ fn analyse(plans: &mut Plans, sig: &Signal, th: &Thresholds) -> Result<Analysis,
     findings.extend(decide_gear(&ind, sig.gears, inner_race, th));
     let gear_found = findings.iter().any(|f| f.fault == Verdict::GearTooth);
     let gear_masked = masked_gears(&ind, bearing, gear_found, th);
-    let (verdict, reason) = match findings.iter().max_by_key(|f| f.fault.severity()) {
+    let (verdict, reason) = channel_verdict(&findings, &gear_masked, bearing, bearing_reason, &ind);
+    Ok(Analysis {
+        verdict,
+        reason,
+        findings,
+        gear_masked,
+        indicators: ind,
+        orders,
+        separation: sep,
+        raw_alpha0,
+        raw_shaft,
+        residual_alpha0,
+        residual_shaft,
+        ses,
+        ses_df_hz: df,
+        kurtogram: kg,
+        envelope_band: band,
+    })
+}
+
+/// The residual's cyclic coherence at the shaft speed and the estimator's floor: the
+/// coherence at alphas that are no harmonic of the shaft nor a bearing frequency
+/// (irrational multiples of the shaft speed). Both are averaged over 0.5-5 kHz, where an
+/// extended fault's cyclostationarity lies (the paper's figure 11d); the band above only
+/// dilutes it.
+fn shaft_coherence(
+    plans: &mut Plans,
+    res: &[f64],
+    fs: f64,
+    shaft: f64,
+    residual_shaft: &Slice,
+) -> Result<(f64, f64), DspError> {
+    let nfft = slice_nfft(fs);
+    let (lo, hi) = (500.0, 5000.0f64.min(0.45 * fs));
+    let coh = band_mean_coherence(residual_shaft, lo, hi);
+    let mut floor = 0.0;
+    for m in [0.618_034, std::f64::consts::SQRT_2, std::f64::consts::E] {
+        floor += band_mean_coherence(&slice(plans, res, fs, shaft * m, nfft)?, lo, hi) / 3.0;
+    }
+    Ok((coh, floor))
+}
+
+/// Where a bearing line is looked for, as a fraction of its frequency: slip smears the
+/// lines by 1-2 %.
+const LINE_TOLERANCE: f64 = 0.015;
+
+/// The envelope as the verdict reads it: the kurtogram, the band kept, its squared
+/// envelope spectrum (bins of `df_hz`) and the bearing lines in it.
+struct Envelope {
+    kurtogram: crate::dsp::kurtogram::Kurtogram,
+    band: Band,
+    ses: Vec<f64>,
+    df_hz: f64,
+    lines: EnvelopeLines,
+}
+
+fn envelope(
+    plans: &mut Plans,
+    res: &[f64],
+    sig: &Signal,
+    orders: &crate::rig::BearingOrders,
+) -> Result<Envelope, DspError> {
+    let fs = sig.sample_rate_hz;
+    let shaft = sig.shaft_speed_hz;
+    // the kurtogram's transforms span the whole stretch: on its newest fast length (under
+    // 6.3 % shorter) they run on radix kernels instead of Bluestein's, and its bands are cut
+    // exactly. The envelope spectrum keeps the whole stretch: its ratios read one bin at a
+    // line, whose height depends on where the bins fall
+    let fast = fast_len(res.len(), 3 << (KURTOGRAM_LEVELS + 1)).unwrap_or(res.len());
+    let res_fast = &res[res.len() - fast..];
+    let kg = kurtogram(plans, res_fast, fs, KURTOGRAM_LEVELS)?;
+    // envelope band: the kurtogram's (wide enough to carry BPFI with its sidebands), unless
+    // it finds nothing impulsive (then the band above the gear-dominated range). Only bands
+    // inside the anti-alias passband count: above it the signal is the filter's transition
+    // band, where a few of the largest impacts can out-kurtose the resonance band without
+    // its ball-pass periodicity. On the angle path that passband is the one at the fastest
+    // revolution: above it an order carries signal only while the shaft turns slowly, an
+    // on-off the kurtogram would read as impulsiveness (a good rig's run-up reached 50-80).
+    let passband = crate::daq::ANTI_ALIAS_PASSBAND * fs;
+    let limit = sig.band_top_hz.unwrap_or(f64::INFINITY);
+    let top = passband.min(limit);
+    let wide = Band {
+        level: 0.0,
+        index: 0,
+        f_low_hz: 5_000.0f64.min(0.2 * fs).min(0.5 * limit),
+        f_high_hz: (0.46 * fs).min(limit),
+        kurtosis: 0.0,
+    };
+    // the envelope is read in a few bands, and the one whose fault line stands highest is
+    // kept: the kurtogram's most impulsive band can hold the impacts of another source
+    // or miss the resonance a fault excites best (a 48 kHz inner-race record's best band,
+    // 10.5-12 kHz, shows BPFI at 7.5x its median, a band below it 30x)
+    let mut bands = envelope_bands(&kg, top, orders.bpfi);
+    bands.push(wide);
+    let ranges: Vec<(f64, f64)> = bands.iter().map(|b| (b.f_low_hz, b.f_high_hz)).collect();
+    let tol = LINE_TOLERANCE;
+    let lines = |ses: &[f64], df: f64| {
+        let r = |f: f64| ses_ratio(ses, df, f, tol);
+        EnvelopeLines {
+            bpfi: r(orders.bpfi),
+            bpfi_sidebands: 0.5 * (r(orders.bpfi - shaft) + r(orders.bpfi + shaft)),
+            bpfo: r(orders.bpfo),
+            bsf2: r(2.0 * orders.bsf),
+            bsf2_sidebands: 0.5
+                * (r(2.0 * orders.bsf - orders.ftf) + r(2.0 * orders.bsf + orders.ftf)),
+            ftf: r(orders.ftf),
+            shaft: ses_ratio(ses, df, shaft, 0.005),
+        }
+    };
+    // the bands are ranked on the stretch's last power-of-two samples, at most 2^17 (2.7 s
+    // at 48 kHz: 0.37 Hz bins, a fifth of the 1.5 % a line is looked for in at 10 Hz), and
+    // only the band kept is read on the whole stretch
+    let k_best = if bands.len() > 1 {
+        let pow2 = (1usize << res.len().ilog2()).min(1 << 17);
+        let tail = &res[res.len() - pow2..];
+        let df_tail = fs / pow2 as f64;
+        banded_squared_envelope_spectra(plans, tail, fs, &ranges)
+            .iter()
+            .map(|s| lines(s, df_tail).strongest())
+            .enumerate()
+            .fold(
+                (0, f64::NEG_INFINITY),
+                |b, (k, v)| if v > b.1 { (k, v) } else { b },
+            )
+            .0
+    } else {
+        0
+    };
+    let band = bands[k_best];
+    let ses = banded_squared_envelope_spectrum(plans, res, fs, band.f_low_hz, band.f_high_hz);
+    let df = fs / res.len() as f64;
+    let lines = lines(&ses, df);
+    Ok(Envelope {
+        kurtogram: kg,
+        band,
+        ses,
+        df_hz: df,
+        lines,
+    })
+}
+
+/// The channel's verdict and its reason: the most severe finding's, with the others and the
+/// masked gears said after it; without findings, good (or abnormal, which names no
+/// component) with the bearing rules' and the gear's reason.
+fn channel_verdict(
+    findings: &[LocalFinding],
+    gear_masked: &[MaskedGear],
+    bearing: Verdict,
+    bearing_reason: String,
+    ind: &Indicators,
+) -> (Verdict, String) {
+    match findings.iter().max_by_key(|f| f.fault.severity()) {
         Some(top) => {
             let others: Vec<String> = findings
                 .iter()
@@ -309,7 +391,7 @@ fn analyse(plans: &mut Plans, sig: &Signal, th: &Thresholds) -> Result<Analysis,
                 reason += "; ";
                 reason += &o;
             }
-            for m in &gear_masked {
+            for m in gear_masked {
                 reason += &format!("; {m}");
             }
             (top.fault, reason)
@@ -329,24 +411,7 @@ fn analyse(plans: &mut Plans, sig: &Signal, th: &Thresholds) -> Result<Analysis,
             };
             (v, bearing_reason + &gear)
         }
-    };
-    Ok(Analysis {
-        verdict,
-        reason,
-        findings,
-        gear_masked,
-        indicators: ind,
-        orders,
-        separation: sep,
-        raw_alpha0,
-        raw_shaft,
-        residual_alpha0,
-        residual_shaft,
-        ses,
-        ses_df_hz: df,
-        kurtogram: kg,
-        envelope_band: band,
-    })
+    }
 }
 
 /// The gear indicators of each shaft's synchronous average (None without gears; the
