@@ -439,27 +439,7 @@ impl<S: Clone + Eq + std::hash::Hash> LiveRig<S> {
             }
             None if !invalid.is_empty() => (self.monitor.feed_invalid(&invalid.join("; ")), None),
             None => {
-                let first = compared.first()?;
-                let analysed = || {
-                    with.iter()
-                        .filter_map(|c| Some((c, c.latest.as_ref()?.analysed.as_ref()?)))
-                };
-                // an abnormality on any channel, else good
-                let (verdict, reason, i) =
-                    match analysed().find(|(_, a)| a.verdict == Verdict::Abnormal) {
-                        Some((c, a)) => (
-                            Verdict::Abnormal,
-                            format!("sensor {}: {}", c.stream.name, a.reason),
-                            a.indicators.clone(),
-                        ),
-                        None => (
-                            Verdict::Good,
-                            analysed()
-                                .next()
-                                .map_or(String::new(), |(_, a)| a.reason.clone()),
-                            first.indicators.clone(),
-                        ),
-                    };
+                let (verdict, reason, i) = without_findings(&with, compared.first()?);
                 (self.monitor.feed_verdict(verdict, &i, &reason), None)
             }
         };
@@ -490,24 +470,54 @@ impl<S: Clone + Eq + std::hash::Hash> LiveRig<S> {
         }
         let diagnostics = DiagnosticArray {
             header: alarm.header.clone(),
-            status: self
-                .channels
-                .iter()
-                .filter_map(|c| {
-                    let l = c.latest.as_ref()?;
-                    let mut st = l.status.clone();
-                    if is_stale(l) {
-                        st.level = DiagnosticStatus::STALE;
-                        st.message = format!(
-                            "stale: no window since t = {:.1} s (newest {newest_t:.1} s); last: {}",
-                            l.t_end_s, st.message
-                        );
-                    }
-                    Some(st)
-                })
-                .collect(),
+            status: self.statuses(newest_t, &is_stale),
         };
         Some((alarm, diagnostics, st.changed, findings))
+    }
+
+    /// Every channel's newest status; a stale one's says so.
+    fn statuses(&self, newest_t: f64, is_stale: &dyn Fn(&Latest) -> bool) -> Vec<DiagnosticStatus> {
+        self.channels
+            .iter()
+            .filter_map(|c| {
+                let l = c.latest.as_ref()?;
+                let mut st = l.status.clone();
+                if is_stale(l) {
+                    st.level = DiagnosticStatus::STALE;
+                    st.message = format!(
+                        "stale: no window since t = {:.1} s (newest {newest_t:.1} s); last: {}",
+                        l.t_end_s, st.message
+                    );
+                }
+                Some(st)
+            })
+            .collect()
+    }
+}
+
+/// The rig's verdict when no channel found a fault: an abnormality on any channel, else
+/// good, with its reason and indicators.
+fn without_findings<S>(
+    with: &[&Channel<S>],
+    first: &ChannelAnalysis<'_>,
+) -> (Verdict, String, Indicators) {
+    let analysed = || {
+        with.iter()
+            .filter_map(|c| Some((c, c.latest.as_ref()?.analysed.as_ref()?)))
+    };
+    match analysed().find(|(_, a)| a.verdict == Verdict::Abnormal) {
+        Some((c, a)) => (
+            Verdict::Abnormal,
+            format!("sensor {}: {}", c.stream.name, a.reason),
+            a.indicators.clone(),
+        ),
+        None => (
+            Verdict::Good,
+            analysed()
+                .next()
+                .map_or(String::new(), |(_, a)| a.reason.clone()),
+            first.indicators.clone(),
+        ),
     }
 }
 
