@@ -2,8 +2,9 @@
 //! check that a recording on disk is still the one the journal describes.
 
 use super::manifest::{Written, partial_name};
-use super::spec::{Item, hex};
+use super::spec::{Item, Plan, hex};
 use super::{DatasetError, Format};
+use crate::config::RigConfig;
 use crate::daq::Daq;
 use crate::offline::{SimulateOptions, block_count, simulate_to_bag};
 use crate::stop::Stop;
@@ -78,19 +79,20 @@ fn sync(path: &Path) -> Result<(), DatasetError> {
         .map_err(|e| DatasetError::io(path, e))
 }
 
-/// Writes `item` into `dir`. `Ok(None)`: stopped before the end (nothing left behind).
+/// Writes `item` of `plan`, with its configuration `cfg`, into `dir`. `Ok(None)`: stopped
+/// before the end (nothing left behind).
 pub fn write(
     dir: &Path,
-    item: &Item,
+    plan: &Plan,
+    (item, cfg): (&Item, &RigConfig),
     format: Format,
-    start_time_ns: u64,
-    namespace: &str,
     stop: &Stop,
     progress: impl FnMut(f64),
 ) -> Result<Option<Written>, DatasetError> {
+    let (start_time_ns, namespace) = (plan.start_time_ns, plan.namespace.as_str());
     let r = match format {
-        Format::Mcap => write_mcap(dir, item, start_time_ns, namespace, stop, progress),
-        Format::Npy => write_npy(dir, item, start_time_ns, namespace, stop, progress),
+        Format::Mcap => write_mcap(dir, item, cfg, start_time_ns, namespace, stop, progress),
+        Format::Npy => write_npy(dir, item, cfg, start_time_ns, namespace, stop, progress),
     };
     match r {
         // the model's warm-up ends on the stop request with an error: an interrupted item
@@ -110,6 +112,7 @@ fn item_err(item: &Item, e: impl std::fmt::Display) -> DatasetError {
 fn write_mcap(
     dir: &Path,
     item: &Item,
+    cfg: &RigConfig,
     start_time_ns: u64,
     namespace: &str,
     stop: &Stop,
@@ -126,7 +129,7 @@ fn write_mcap(
         anchor_ns: start_time_ns,
         folder: None,
     };
-    let summary = simulate_to_bag(&item.cfg, &opts, stop, progress);
+    let summary = simulate_to_bag(cfg, &opts, stop, progress);
     let summary = match summary {
         Ok(s) if !s.interrupted => s,
         Ok(_) => {
@@ -163,12 +166,12 @@ fn npy_writer(path: &Path) -> Result<NpyFile, DatasetError> {
 fn write_npy(
     dir: &Path,
     item: &Item,
+    cfg: &RigConfig,
     start_time_ns: u64,
     namespace: &str,
     stop: &Stop,
     mut progress: impl FnMut(f64),
 ) -> Result<Option<Written>, DatasetError> {
-    let cfg = &item.cfg;
     let final_dir = dir.join(&item.id);
     let tmp = partial_name(&final_dir);
     if tmp.exists() {

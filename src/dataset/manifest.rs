@@ -4,7 +4,6 @@
 
 use super::DatasetError;
 use super::spec::{Item, cell};
-use crate::stream::recording_truth;
 use std::fs::{File, OpenOptions};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -53,13 +52,12 @@ pub fn header(axes: &[String]) -> Vec<String> {
 }
 
 pub fn row(item: &Item, format: &str, w: &Written) -> Vec<String> {
-    let g = recording_truth(&item.cfg, item.seconds);
+    let g = &item.labels.truth;
     let mut r = vec![item.id.clone(), w.file.clone()];
     r.extend(item.values.iter().map(cell));
-    let sensors: Vec<String> = item.cfg.sensors().into_iter().map(|s| s.name).collect();
     r.extend([
         g.fault_kind.to_string(),
-        g.fault_component,
+        g.fault_component.clone(),
         g.fault_bearing.to_string(),
         g.fault_size_m.to_string(),
         g.fault_depth_m.to_string(),
@@ -75,34 +73,14 @@ pub fn row(item: &Item, format: &str, w: &Written) -> Vec<String> {
         w.sample_count.to_string(),
         item.seconds.to_string(),
         g.seed.to_string(),
-        sensors.join(" "),
-        changes(&item.cfg),
+        item.labels.sensors.clone(),
+        item.labels.changes.clone(),
         item.config_sha256.clone(),
         format.to_string(),
         w.bytes.to_string(),
         w.sha256.clone(),
     ]);
     r
-}
-
-/// The item's timeline as one cell: `sample:key=value` per change, changes separated by
-/// `; ` (the labels above hold from sample 0 to the first change); empty without events.
-fn changes(cfg: &crate::config::RigConfig) -> String {
-    crate::timeline::events(cfg)
-        .map(|ch| {
-            ch.iter()
-                .map(|c| {
-                    let set: Vec<String> = c
-                        .set
-                        .iter()
-                        .map(|(k, v)| format!("{k}={}", cell(v)))
-                        .collect();
-                    format!("{}:{}", c.sample_index, set.join(" "))
-                })
-                .collect::<Vec<_>>()
-                .join("; ")
-        })
-        .unwrap_or_default()
 }
 
 /// The columns a row's file decides (the rest come from the plan alone).
@@ -299,6 +277,7 @@ fn record(cells: &[String]) -> Vec<u8> {
 
 #[cfg(test)]
 mod tests {
+    use super::super::spec::changes;
     use super::*;
 
     #[test]

@@ -485,19 +485,13 @@ fn write_queue(
         }
         let it = todo[k];
         let mut last_s = 0.0;
-        let r = item::write(
-            &opts.dir,
-            it,
-            opts.format,
-            plan.start_time_ns,
-            &plan.namespace,
-            stop,
-            |t| {
+        let r = plan.config(it).and_then(|cfg| {
+            item::write(&opts.dir, plan, (it, &cfg), opts.format, stop, |t| {
                 let d = ((t - last_s) * 1e6).max(0.0) as u64;
                 last_s = t;
                 simulated_us.fetch_add(d, Ordering::Relaxed);
-            },
-        );
+            })
+        });
         if tx.send((it.index, r)).is_err() {
             break;
         }

@@ -152,9 +152,54 @@ pub struct Item {
     /// the swept values, in the order of [`Plan::axes`]
     pub values: Vec<Value>,
     pub seconds: f64,
-    pub cfg: RigConfig,
     /// sha256 of the item's configuration as TOML (the text its `RigState` carries)
     pub config_sha256: String,
+    /// what the manifest's label columns say of it
+    pub labels: Labels,
+}
+
+/// An item's labels, taken from its configuration when the plan is made. The plan keeps
+/// these, not the configurations (a million of those took 1.5 GB):
+/// [`Plan::config`] builds an item's configuration again when it is written.
+#[derive(Debug, Clone)]
+pub struct Labels {
+    /// the fault the recording really holds
+    pub truth: crate::stream::GroundTruth,
+    /// the sensors' names, space-separated
+    pub sensors: String,
+    /// the item's timeline: `sample:key=value` per change, changes separated by `; `
+    pub changes: String,
+}
+
+impl Labels {
+    fn of(cfg: &RigConfig, seconds: f64) -> Labels {
+        let sensors: Vec<String> = cfg.sensors().into_iter().map(|s| s.name).collect();
+        Labels {
+            truth: crate::stream::recording_truth(cfg, seconds),
+            sensors: sensors.join(" "),
+            changes: changes(cfg),
+        }
+    }
+}
+
+/// The configuration's timeline as one cell (empty without events; the labels hold from
+/// sample 0 to the first change).
+pub(crate) fn changes(cfg: &RigConfig) -> String {
+    crate::timeline::events(cfg)
+        .map(|ch| {
+            ch.iter()
+                .map(|c| {
+                    let set: Vec<String> = c
+                        .set
+                        .iter()
+                        .map(|(k, v)| format!("{k}={}", cell(v)))
+                        .collect();
+                    format!("{}:{}", c.sample_index, set.join(" "))
+                })
+                .collect::<Vec<_>>()
+                .join("; ")
+        })
+        .unwrap_or_default()
 }
 
 /// The items of a spec, checked.
@@ -165,6 +210,11 @@ pub struct Plan {
     pub items: Vec<Item>,
     pub start_time_ns: u64,
     pub namespace: String,
+    /// what an item's configuration is built from: the spec's origin, its `[base]` layers
+    /// and the base configuration file (origin and text)
+    origin: String,
+    base: Vec<(String, Value, String)>,
+    base_config: Option<(String, String)>,
 }
 
 use crate::config::flatten_keys as flatten;
@@ -251,6 +301,22 @@ impl Plan {
             items,
             start_time_ns: spec.start_time_ns,
             namespace: spec.namespace,
+            origin: origin.to_string(),
+            base,
+            base_config: base_config.map(|(o, t)| (o.to_string(), t.to_string())),
+        })
+    }
+
+    /// The configuration of `item`, built from the same layers as when it was planned.
+    pub fn config(&self, item: &Item) -> Result<RigConfig, DatasetError> {
+        let (layers, _) = item_layers(&self.origin, &self.axes, &item.values, &self.base);
+        let base_config = self
+            .base_config
+            .as_ref()
+            .map(|(o, t)| (o.as_str(), t.as_str()));
+        RigConfig::from_keyed(base_config, &layers).map_err(|e| DatasetError::Item {
+            id: item.id.clone(),
+            message: e.to_string(),
         })
     }
 
@@ -464,18 +530,8 @@ fn build_item(
     base_config: Option<(&str, &str)>,
 ) -> Result<Item, (String, String)> {
     let what = describe(axes, &values);
-    let mut layers = base.to_vec();
-    let mut seconds = spec.seconds;
-    for (k, v) in axes.iter().zip(&values) {
-        if k == SECONDS_KEY {
-            seconds = v
-                .as_float()
-                .or_else(|| v.as_integer().map(|i| i as f64))
-                .unwrap_or(f64::NAN);
-        } else {
-            layers.push((k.clone(), v.clone(), format!("{origin} `{k}` = {v}")));
-        }
-    }
+    let (layers, seconds) = item_layers(origin, axes, &values, base);
+    let seconds = seconds.unwrap_or(spec.seconds);
     if !(seconds.is_finite() && seconds > 0.0 && seconds <= 86_400.0) {
         return Err((
             what,
@@ -500,9 +556,33 @@ fn build_item(
         id,
         values,
         seconds,
-        cfg,
         config_sha256,
+        labels: Labels::of(&cfg, seconds),
     })
+}
+
+/// An item's configuration layers (the `[base]` ones, then one per swept key) and the
+/// seconds its `seconds` axis sets, if it has one.
+fn item_layers(
+    origin: &str,
+    axes: &[String],
+    values: &[Value],
+    base: &[(String, Value, String)],
+) -> (Vec<(String, Value, String)>, Option<f64>) {
+    let mut layers = base.to_vec();
+    let mut seconds = None;
+    for (k, v) in axes.iter().zip(values) {
+        if k == SECONDS_KEY {
+            seconds = Some(
+                v.as_float()
+                    .or_else(|| v.as_integer().map(|i| i as f64))
+                    .unwrap_or(f64::NAN),
+            );
+        } else {
+            layers.push((k.clone(), v.clone(), format!("{origin} `{k}` = {v}")));
+        }
+    }
+    (layers, seconds)
 }
 
 #[cfg(test)]
@@ -532,8 +612,10 @@ mod tests {
         assert_eq!(cells[0], r#"fault.kind="none", seed=1"#);
         assert_eq!(cells[1], r#"fault.kind="none", seed=2"#);
         assert_eq!(cells[7], r#"fault.kind="inner-extended", seed=2"#);
-        assert_eq!(p.items[7].cfg.seed, 2);
-        assert_eq!(p.items[7].cfg.fault.kind.as_str(), "inner-extended");
+        let c7 = p.config(&p.items[7]).expect("builds again");
+        assert_eq!(c7.seed, 2);
+        assert_eq!(c7.fault.kind.as_str(), "inner-extended");
+        assert_eq!(p.items[7].labels.truth.fault_kind, "inner-extended");
         // ids differ and do not depend on the position in the plan
         let again = plan(
             r#"
@@ -553,7 +635,7 @@ mod tests {
             plan("[grid]\n\"fault.kind\" = [\"none\"]\n[base]\n\"daq.snr_db\" = 12.0").expect("ok");
         assert_eq!(a.axes, b.axes);
         assert_eq!(a.items[0].id, b.items[0].id);
-        assert_eq!(a.items[0].cfg.daq.snr_db, 12.0);
+        assert_eq!(a.config(&a.items[0]).expect("builds").daq.snr_db, 12.0);
     }
 
     #[test]
@@ -572,15 +654,18 @@ mod tests {
         assert_eq!(a.items.len(), 10);
         for (x, y) in a.items.iter().zip(&b.items) {
             assert_eq!(x.id, y.id);
-            let w = x.cfg.fault.spall_width_m;
+            let cfg = a.config(x).expect("builds again");
+            let w = cfg.fault.spall_width_m;
             assert!((0.5e-3..=2e-3).contains(&w), "{w}");
-            assert!(x.cfg.seed <= 1000);
+            assert!(cfg.seed <= 1000);
+            // the labels are the rebuilt configuration's
+            assert_eq!(x.labels.truth.fault_size_m, w);
         }
         // draws differ between items, and another spec seed gives other draws
         let widths: std::collections::BTreeSet<u64> = a
             .items
             .iter()
-            .map(|i| i.cfg.fault.spall_width_m.to_bits())
+            .map(|i| i.labels.truth.fault_size_m.to_bits())
             .collect();
         assert_eq!(widths.len(), 10);
         let c = plan(&text.replace("seed = 7", "seed = 8")).expect("valid");
