@@ -932,20 +932,17 @@ fn a_db3_with_a_hot_journal_says_so() {
     );
 }
 
-#[test]
-fn live_diag_says_it_drops_blocks_of_an_impossible_sample_rate() {
-    common::require_private_network();
-    let d = temp_dir("rate0");
+/// A bag of `blocks` blocks of the spall bag with a sample rate of 0 on both topics.
+fn rate0_bag(p: &Path, blocks: usize) {
     let rec = read_recording(spall_bag()).unwrap_or_else(|e| panic!("{e}"));
-    let p = d.path().join("rate0.mcap");
-    let mut w = BagWriter::create(&p, true).unwrap_or_else(|e| panic!("{e}"));
+    let mut w = BagWriter::create(p, true).unwrap_or_else(|e| panic!("{e}"));
     let ca = w.add_topic::<AccelBlock>("/rig/accel", QosProfile::stream(10));
     let ct = w.add_topic::<TachoBlock>("/rig/tacho", QosProfile::stream(10));
     let (ca, ct) = match (ca, ct) {
         (Ok(a), Ok(b)) => (a, b),
         _ => panic!("topics"),
     };
-    for (a, t) in rec.accel.iter().zip(&rec.tacho).take(20) {
+    for (a, t) in rec.accel.iter().zip(&rec.tacho).take(blocks) {
         let (mut a, mut t) = (a.clone(), t.clone());
         a.sample_rate_hz = 0.0;
         t.sample_rate_hz = 0.0;
@@ -954,6 +951,14 @@ fn live_diag_says_it_drops_blocks_of_an_impossible_sample_rate() {
         w.write(ct, ts, ts, &t).unwrap_or_else(|e| panic!("{e}"));
     }
     w.finish().unwrap_or_else(|e| panic!("{e}"));
+}
+
+#[test]
+fn live_diag_says_it_drops_blocks_of_an_impossible_sample_rate() {
+    common::require_private_network();
+    let d = temp_dir("rate0");
+    let p = d.path().join("rate0.mcap");
+    rate0_bag(&p, 20);
     let mut diag = rigsim()
         // a domain of its own: the other live tests of this file publish normal blocks
         .args(["diag", "--idle-timeout", "2", "--domain-id", "71"])
@@ -988,4 +993,69 @@ fn live_diag_says_it_drops_blocks_of_an_impossible_sample_rate() {
         "{err}"
     );
     assert!(err.contains("tacho are dropped"), "{err}");
+}
+
+/// `diag --seconds 1` on a live stream of nothing but dropped blocks ends about a second
+/// after the first of them, and says why, instead of running for as long as they come.
+#[test]
+fn live_diag_seconds_ends_on_a_stream_of_dropped_blocks() {
+    common::require_private_network();
+    let d = temp_dir("rate0-seconds");
+    let p = d.path().join("rate0.mcap");
+    rate0_bag(&p, 20);
+    let mut diag = rigsim()
+        // a domain of its own, as above
+        .args([
+            "diag",
+            "--seconds",
+            "1",
+            "--idle-timeout",
+            "60",
+            "--domain-id",
+            "72",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{e}"));
+    // blocks for as long as the test runs: the bag again and again
+    let mut replay = rigsim()
+        .arg("replay")
+        .arg(&p)
+        .args(["--rate", "max", "--loop", "--wait-for-subscriber", "10"])
+        .args(["--domain-id", "72"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let t = Instant::now();
+    let status = loop {
+        if let Ok(Some(s)) = diag.try_wait() {
+            break s;
+        }
+        if t.elapsed() > Duration::from_secs(20) {
+            let _ = diag.kill();
+            let _ = replay.kill();
+            let _ = replay.wait();
+            let mut err = String::new();
+            if let Some(mut s) = diag.stderr.take() {
+                use std::io::Read;
+                let _ = s.read_to_string(&mut err);
+            }
+            panic!("diag --seconds 1 still running after 20 s of dropped blocks: {err}");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let _ = replay.kill();
+    let _ = replay.wait();
+    let mut err = String::new();
+    if let Some(mut s) = diag.stderr.take() {
+        use std::io::Read;
+        let _ = s.read_to_string(&mut err);
+    }
+    assert!(!status.success(), "{err}");
+    assert!(
+        err.contains("are dropped") && err.contains("not one could be analysed"),
+        "{err}"
+    );
 }

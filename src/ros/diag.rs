@@ -77,6 +77,11 @@ pub enum DiagError {
     Wait(std::io::Error),
     #[error(transparent)]
     Record(#[from] crate::bag::BagError),
+    #[error(
+        "{0:.1} s of blocks arrived and not one could be analysed (every block was dropped, \
+         as said above): --seconds counts analysable signal, so the run ends here"
+    )]
+    NothingAnalysable(f64),
 }
 
 /// The bag of what the node publishes, one channel per output topic (the sensors'
@@ -347,10 +352,19 @@ pub fn run(
     let mut last_alarm: Option<Instant> = None;
     let mut last_data: Option<Instant> = None;
     let mut tacho_bad_rate_said = false;
+    // when the first dropped block came, while nothing analysable has: a stream of nothing
+    // but dropped blocks ends after --seconds of them (wall time: their rate is unknown)
+    let mut dropped_since: Option<Instant> = None;
     let result: Result<(), DiagError> = (|| {
         loop {
             if stop.is_requested() || opts.seconds.is_some_and(|s| core.received_s() >= s) {
                 break;
+            }
+            if let (Some(s), Some(t)) = (opts.seconds, dropped_since)
+                && core.received_samples() == 0
+                && t.elapsed().as_secs_f64() >= s
+            {
+                return Err(DiagError::NothingAnalysable(t.elapsed().as_secs_f64()));
             }
             match poll.poll(&mut wake, Some(Duration::from_millis(100))) {
                 Ok(()) => {}
@@ -368,6 +382,7 @@ pub fn run(
             }
             while let Ok(Some((t, _))) = s_tacho.take() {
                 if let Some(why) = bad_rate(t.sample_rate_hz) {
+                    dropped_since.get_or_insert_with(Instant::now);
                     if !tacho_bad_rate_said {
                         tacho_bad_rate_said = true;
                         said.push(dropped_for_rate(stream::TACHO, why));
@@ -380,6 +395,7 @@ pub fn run(
                 while let Ok(Some((a, info))) = p.accel.take() {
                     last_data = Some(Instant::now());
                     if let Some(why) = bad_rate(a.sample_rate_hz) {
+                        dropped_since.get_or_insert_with(Instant::now);
                         if !p.bad_rate_said {
                             p.bad_rate_said = true;
                             said.push(dropped_for_rate(&p.accel_topic, why));
