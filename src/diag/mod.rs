@@ -28,6 +28,7 @@ pub mod monitor;
 pub mod paper;
 pub mod pipeline;
 pub mod quality;
+pub mod size;
 pub mod speed;
 mod verdict;
 

@@ -13,6 +13,7 @@ pub mod noise;
 pub mod order;
 mod plan;
 pub mod scf;
+pub mod spall_size;
 pub mod spectrum;
 pub mod stats;
 pub mod tsa;

@@ -1,0 +1,129 @@
+//! How big a localized bearing fault is: its entry-exit separation
+//! ([`entry_exit`](crate::dsp::spall_size::entry_exit)) times the ball-race relative speed,
+//! pure. See docs/spall-size.md.
+
+use super::Verdict;
+use crate::dsp::Plans;
+use crate::dsp::spall_size::{EntryExit, PairParams, entry_exit};
+use crate::rig::BearingGeometry;
+use serde::Serialize;
+
+/// The model's share of the interval, relative, both sides: where in its smooth entry
+/// ramp the ball's step shows is not known (the simulated entry ramps over a fifth of the
+/// width).
+pub const MODEL_FRACTION: f64 = 0.05;
+/// ... and above the estimate: on the tuning seeds (3601, 3602) the estimate ran
+/// 0.01-0.09 mm under the width, alike at every width and speed (the ball meets the far
+/// edge before its centre reaches it); see docs/spall-size.md.
+pub const MODEL_UNDER_M: f64 = 0.12e-3;
+
+/// A finding's size, as `summary.json` and /diagnostics report it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SpallSize {
+    /// the spall's width along the race (a ball's: along its surface); None when it
+    /// cannot be resolved, then `reason` says why
+    pub size_m: Option<f64>,
+    /// where the width lies (95 % statistical, sampling and model)
+    pub size_interval_m: Option<[f64; 2]>,
+    /// the entry-exit separation it comes from
+    pub separation_s: Option<f64>,
+    /// exits averaged
+    pub events: usize,
+    pub reason: Option<String>,
+}
+
+impl SpallSize {
+    pub fn unresolved(reason: impl Into<String>) -> Self {
+        SpallSize {
+            size_m: None,
+            size_interval_m: None,
+            separation_s: None,
+            events: 0,
+            reason: Some(reason.into()),
+        }
+    }
+
+    /// "0.82 mm (0.71-0.95 mm)" or "not resolved: REASON".
+    pub fn describe(&self) -> String {
+        match (self.size_m, self.size_interval_m) {
+            (Some(s), Some([lo, hi])) => format!(
+                "{:.2} mm ({:.2}-{:.2} mm, {} events)",
+                s * 1e3,
+                lo * 1e3,
+                hi * 1e3,
+                self.events
+            ),
+            _ => format!(
+                "not resolved: {}",
+                self.reason.as_deref().unwrap_or("no estimate")
+            ),
+        }
+    }
+}
+
+/// The ball-race relative speed at the contact and the fault period, for fault `v` on a
+/// bearing of geometry `g` whose shaft turns at `shaft_hz`: in one period the race (for a
+/// ball spall: the ball's surface) moves one ball pitch past the contact. None for a fault
+/// without a single entry and exit.
+pub fn contact_speed(v: Verdict, g: &BearingGeometry, shaft_hz: f64) -> Option<(f64, f64)> {
+    let o = g.orders().at(shaft_hz);
+    let pitch = |r: f64| 2.0 * std::f64::consts::PI * r / g.balls as f64;
+    let (speed, f) = match v {
+        Verdict::OuterLocalized => (pitch(g.outer_race_radius_m()) * o.bpfo, o.bpfo),
+        Verdict::InnerLocalized => (pitch(g.inner_race_radius_m()) * o.bpfi, o.bpfi),
+        // the ball's surface spins past each race at pi d BSF, and strikes at 2 x BSF
+        Verdict::BallLocalized => (
+            std::f64::consts::PI * g.ball_diameter_m * o.bsf,
+            2.0 * o.bsf,
+        ),
+        _ => return None,
+    };
+    (speed > 0.0 && f > 0.0).then_some((speed, 1.0 / f))
+}
+
+/// The size of fault `v` from the residual `x` (at `fs_hz`) of the channel that shows it,
+/// on a bearing of geometry `geom` (None: only its orders are known, so no speed).
+pub fn estimate(
+    plans: &mut Plans,
+    x: &[f64],
+    fs_hz: f64,
+    shaft_hz: f64,
+    v: Verdict,
+    geom: Option<&BearingGeometry>,
+) -> SpallSize {
+    if v == Verdict::InnerExtended {
+        return SpallSize::unresolved(
+            "an extended fault: no single entry and exit to time (its rough floor strikes all along)",
+        );
+    }
+    let Some(g) = geom else {
+        return SpallSize::unresolved(
+            "the bearing's geometry is not known (only its orders): no ball-race speed",
+        );
+    };
+    let Some((speed, period_s)) = contact_speed(v, g, shaft_hz) else {
+        return SpallSize::unresolved(format!("a {v} finding has no spall to size"));
+    };
+    let p = PairParams::for_rate(fs_hz);
+    match entry_exit(plans, x, fs_hz, period_s, &p) {
+        Ok(e) => from_pair(&e, speed),
+        Err(e) => SpallSize::unresolved(e.to_string()),
+    }
+}
+
+/// The width of a separation `e` at the relative speed `speed_m_s`, with the model's
+/// share added to the interval.
+pub fn from_pair(e: &EntryExit, speed_m_s: f64) -> SpallSize {
+    let w = e.separation_s * speed_m_s;
+    let m = MODEL_FRACTION * w;
+    SpallSize {
+        size_m: Some(w),
+        size_interval_m: Some([
+            (e.interval_s[0] * speed_m_s - m).max(0.0),
+            e.interval_s[1] * speed_m_s + m + MODEL_UNDER_M,
+        ]),
+        separation_s: Some(e.separation_s),
+        events: e.events,
+        reason: None,
+    }
+}
