@@ -51,6 +51,10 @@ pub struct Finding {
     pub sensor: String,
     pub reason: String,
     pub indicators: Evidence,
+    /// a localized bearing fault's width (`size_m`, `size_interval_m`; null with
+    /// `size_reason` where it cannot be resolved): see [`size`](super::size)
+    #[serde(flatten)]
+    pub size: super::size::SpallSize,
 }
 
 /// How strongly a channel shows a bearing fault of kind `v`. A spall's impacts are sharp
@@ -161,6 +165,7 @@ pub fn localize(channels: &[ChannelAnalysis<'_>], bearing_names: &[String]) -> V
             sensor: c.sensor.to_string(),
             reason: f.reason.clone(),
             indicators,
+            size: super::size::SpallSize::unresolved("not estimated"),
         });
     }
     out.sort_by_key(|f| std::cmp::Reverse(f.fault.severity()));
@@ -253,6 +258,7 @@ mod tests {
                 coherence_ratio: 1.0,
                 strength: 11.0,
             },
+            size: crate::diag::size::SpallSize::unresolved("not estimated"),
         }
     }
 

@@ -120,6 +120,9 @@ impl Summary {
                 "finding: {} {} (sensor {})\n",
                 f.component, f.fault, f.sensor
             );
+            if f.fault.is_bearing() {
+                s += &format!("  spall size: {}\n", f.size.describe());
+            }
         }
         for m in &self.masked {
             s += &format!(
@@ -442,7 +445,22 @@ pub fn diagnose_with(
         .iter()
         .map(|b| b.name.clone())
         .collect();
-    let findings = localize(&compared, &names);
+    let mut findings = localize(&compared, &names);
+    let residual_of = |sensor: &str| {
+        let k = chans.iter().position(|c| c.name == sensor)?;
+        let (a, sig) = (analyses[k].as_ref()?, &assembled[k].as_ref()?.signal);
+        Some(super::size::Residual {
+            samples: &a.separation.residual[a.separation.valid_from..],
+            sample_rate_hz: sig.sample_rate_hz,
+            shaft_speed_hz: sig.shaft_speed_hz,
+        })
+    };
+    super::size::size_findings(
+        &mut Plans::new(),
+        &mut findings,
+        &machine.machine,
+        residual_of,
+    );
     let masked = masked(&compared, &findings, &th);
     let sensors: Vec<SensorSummary> = chans
         .iter()
@@ -557,7 +575,13 @@ pub fn diagnose_with(
             b.as_ref().map(|b| compare(a, b, asm.signal.sample_rate_hz));
         progress("figures");
         let mut warnings = std::mem::take(&mut summary.warnings);
-        summary.figures = figures(out, asm, a, b.as_ref(), &mut warnings);
+        // the figure's sensor's bearing finding's size, on the envelope figure
+        let size = summary
+            .findings
+            .iter()
+            .find(|f| f.sensor == summary.sensor && f.fault.is_bearing())
+            .map(|f| format!("spall {}", f.size.describe()));
+        summary.figures = figures(out, asm, a, b.as_ref(), size.as_deref(), &mut warnings);
         summary.warnings = warnings;
     }
     write_summary(out, &summary).map_err(|source| DiagnoseError::Write {
@@ -626,6 +650,7 @@ fn figures(
     asm: &input::Assembled,
     a: &Analysis,
     b: Option<&Analysis>,
+    size: Option<&str>,
     warnings: &mut Vec<String>,
 ) -> Vec<String> {
     let fs = asm.signal.sample_rate_hz;
@@ -656,6 +681,7 @@ fn figures(
                 band: &a.envelope_band,
                 orders: &a.orders,
                 in_orders: angle_domain,
+                note: size,
             },
             shaft,
         );

@@ -3,8 +3,10 @@
 //! pure. See docs/spall-size.md.
 
 use super::Verdict;
+use super::findings::Finding;
 use crate::dsp::Plans;
 use crate::dsp::spall_size::{EntryExit, PairParams, entry_exit};
+use crate::machine::Machine;
 use crate::rig::BearingGeometry;
 use serde::Serialize;
 
@@ -26,9 +28,13 @@ pub struct SpallSize {
     /// where the width lies (95 % statistical, sampling and model)
     pub size_interval_m: Option<[f64; 2]>,
     /// the entry-exit separation it comes from
+    #[serde(rename = "size_separation_s")]
     pub separation_s: Option<f64>,
     /// exits averaged
+    #[serde(rename = "size_events")]
     pub events: usize,
+    /// why there is no size (null with one)
+    #[serde(rename = "size_reason")]
     pub reason: Option<String>,
 }
 
@@ -125,5 +131,56 @@ pub fn from_pair(e: &EntryExit, speed_m_s: f64) -> SpallSize {
         separation_s: Some(e.separation_s),
         events: e.events,
         reason: None,
+    }
+}
+
+/// Bearing `k`'s geometry and its shaft's speed ratio to the reference shaft; None when
+/// the machine gives only its orders.
+pub fn geometry_of(m: &Machine, k: usize) -> Option<(BearingGeometry, f64)> {
+    let b = m.bearings.get(k)?;
+    let ratio = m
+        .shafts
+        .iter()
+        .find(|s| s.name == b.shaft)
+        .map_or(1.0, |s| s.speed_ratio);
+    let g = BearingGeometry {
+        balls: b.balls?,
+        ball_diameter_m: b.ball_diameter_m?,
+        pitch_diameter_m: b.pitch_diameter_m?,
+        contact_angle_rad: b.contact_angle_deg.unwrap_or(0.0).to_radians(),
+    };
+    Some((g, ratio))
+}
+
+/// What sizing a finding needs of its sensor's analysis.
+pub struct Residual<'a> {
+    pub samples: &'a [f64],
+    pub sample_rate_hz: f64,
+    /// the reference shaft's
+    pub shaft_speed_hz: f64,
+}
+
+/// Sizes every finding of `machine` from the residual of its sensor (`residual_of` its
+/// name); a gear's finding gets no size.
+pub fn size_findings<'a>(
+    plans: &mut Plans,
+    findings: &mut [Finding],
+    machine: &Machine,
+    residual_of: impl Fn(&str) -> Option<Residual<'a>>,
+) {
+    for f in findings.iter_mut() {
+        f.size = if !f.fault.is_bearing() {
+            SpallSize::unresolved("a tooth fault: no bearing spall to size")
+        } else if let Some(r) = residual_of(&f.sensor) {
+            let k = machine
+                .bearing_index(&f.component)
+                .unwrap_or_else(|| machine.sensor_bearing(&f.sensor));
+            let g = geometry_of(machine, k);
+            let shaft = r.shaft_speed_hz * g.as_ref().map_or(1.0, |g| g.1);
+            let geom = g.as_ref().map(|g| &g.0);
+            estimate(plans, r.samples, r.sample_rate_hz, shaft, f.fault, geom)
+        } else {
+            SpallSize::unresolved("its sensor's analysis is not at hand")
+        };
     }
 }

@@ -200,6 +200,8 @@ pub struct Envelope<'a> {
     pub orders: &'a BearingOrders,
     /// the signal was resampled to shaft angle: the axis is in shaft orders
     pub in_orders: bool,
+    /// a line added to the caption (the bearing finding's spall size)
+    pub note: Option<&'a str>,
 }
 
 pub fn plot_envelope(path: &Path, a: Envelope, shaft_hz: f64) -> DrawResult {
@@ -229,8 +231,10 @@ pub fn plot_envelope(path: &Path, a: Envelope, shaft_hz: f64) -> DrawResult {
     let mut c = ChartBuilder::on(&root)
         .caption(
             format!(
-                "squared envelope spectrum of the residual, band {:.0}-{:.0} Hz",
-                a.band.f_low_hz, a.band.f_high_hz
+                "squared envelope spectrum of the residual, band {:.0}-{:.0} Hz{}",
+                a.band.f_low_hz,
+                a.band.f_high_hz,
+                a.note.map_or(String::new(), |n| format!("; {n}"))
             ),
             ("sans-serif", 18),
         )
@@ -347,6 +351,7 @@ mod tests {
                 band: &band,
                 orders: &orders,
                 in_orders: true,
+                note: Some("spall not resolved: a test"),
             };
             let p = d.path().join("ses.png");
             let r = plot_envelope(&p, a, shaft_hz);
