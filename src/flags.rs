@@ -66,6 +66,17 @@ pub fn speed_hz(s: &str) -> Result<f64, String> {
     }
 }
 
+/// `--size-limit-mm`: a spall width in mm, positive and finite, at most 100 (a bearing's
+/// race is not much longer).
+pub fn size_limit_mm(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 && v <= 100.0 => Ok(v),
+        _ => Err(format!(
+            "`{s}`: a spall width in mm, above 0 and at most 100"
+        )),
+    }
+}
+
 pub fn seconds(s: &str) -> Result<f64, String> {
     match s.parse::<f64>() {
         Ok(v) if v.is_finite() && v > 0.0 && v <= MAX_SECONDS => Ok(v),

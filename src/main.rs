@@ -279,6 +279,10 @@ struct DiagArgs {
     #[arg(long, value_name = "N", default_value_t = 0,
           value_parser = clap::value_parser!(u8).range(0..=19))]
     analysis_nice: u8,
+    /// Warn once a localized spall's size interval reaches L mm; /diagnostics then carries
+    /// the time until the size trend reaches it (docs/spall-size.md).
+    #[arg(long, value_name = "L", value_parser = flags::size_limit_mm)]
+    size_limit_mm: Option<f64>,
 }
 
 #[derive(Args)]
@@ -594,6 +598,7 @@ fn run(cli: Cli) -> Result<()> {
                 force: a.force,
                 sensor: a.sensor.clone(),
                 analysis_nice: a.analysis_nice,
+                size_limit_mm: a.size_limit_mm,
             };
             let received = rigsim::ros::diag::run(&opts, &stop, |e| {
                 if let Ok(line) = serde_json::to_string(e) {

@@ -76,6 +76,11 @@ pub enum DiagEvent {
     MachineRejected {
         reason: String,
     },
+    /// a localized spall's size interval reached `--size-limit-mm` (said once)
+    SizeLimit {
+        t_s: f64,
+        message: String,
+    },
 }
 
 impl From<Continuity> for DiagEvent {
@@ -102,6 +107,8 @@ pub struct LiveOptions {
     pub healthy_s: Option<f64>,
     /// `hardware_id` prefix of /diagnostics (the namespace)
     pub hardware_prefix: String,
+    /// warn once a localized spall's size interval reaches this width, m
+    pub size_limit_m: Option<f64>,
 }
 
 impl LiveOptions {
@@ -111,6 +118,7 @@ impl LiveOptions {
             hysteresis: 2,
             healthy_s: None,
             hardware_prefix: "/rig".into(),
+            size_limit_m: None,
         })
     }
 }
@@ -237,6 +245,8 @@ pub struct LiveDiagnosis<S> {
     pulses_per_rev: u32,
     /// one resampler, prepared once
     order: crate::dsp::order::OrderResampler,
+    /// the spall's size over the windows
+    size_trend: super::size_trend::SizeTrend,
 }
 
 impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
@@ -259,6 +269,11 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
             pulses: Default::default(),
             pulses_per_rev: 1,
             order: crate::dsp::order::OrderResampler::new(),
+            size_trend: super::size_trend::SizeTrend::new(
+                opts.size_limit_m,
+                opts.window.window_s(),
+                opts.window.hop_s(),
+            ),
             opts,
         }
     }
@@ -447,6 +462,77 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
             diagnostics,
             alarm_changed: st.changed,
         }
+    }
+
+    /// The spall size key/values of analysis `a` (of a signal at `rate` Hz, the shaft at
+    /// `shaft` Hz) of the window ending at `t_end`: the window's estimate, and the trend
+    /// over the windows. Returns the limit warning when this window gives it.
+    fn size_values(
+        &mut self,
+        a: &Analysis,
+        (rate, shaft): (f64, f64),
+        t_end: f64,
+        values: &mut Vec<KeyValue>,
+    ) -> Option<String> {
+        if !matches!(
+            a.verdict,
+            Verdict::InnerLocalized | Verdict::OuterLocalized | Verdict::BallLocalized
+        ) {
+            return None;
+        }
+        let g = super::size::geometry_of(&self.machine, self.bearing as usize);
+        let res = &a.separation.residual[a.separation.valid_from..];
+        let window_s = res.len() as f64 / rate;
+        let s = super::size::estimate(
+            self.analyzer.plans(),
+            res,
+            rate,
+            shaft * g.as_ref().map_or(1.0, |g| g.1),
+            a.verdict,
+            g.as_ref().map(|g| &g.0),
+        );
+        let mm = |v: f64| format!("{:.3}", v * 1e3);
+        let kv = |key: &str, value: String| KeyValue {
+            key: key.into(),
+            value,
+        };
+        match (s.size_m, s.size_interval_m) {
+            (Some(w), Some([lo, hi])) => {
+                values.push(kv("spall_size_mm", mm(w)));
+                values.push(kv("spall_size_low_mm", mm(lo)));
+                values.push(kv("spall_size_high_mm", mm(hi)));
+            }
+            _ => {
+                values.push(kv("spall_size_mm", "none".into()));
+                values.push(kv(
+                    "spall_size_reason",
+                    s.reason.clone().unwrap_or_default(),
+                ));
+            }
+        }
+        let u = self.size_trend.push(t_end, window_s, &s);
+        if let Some(t) = u.trend {
+            let per_h = |v: f64| format!("{:.3}", v * 1e3 * 3600.0);
+            values.push(kv("spall_growth_mm_per_h", per_h(t.rate_m_per_s)));
+            values.push(kv(
+                "spall_growth_low_mm_per_h",
+                per_h(t.rate_interval_m_per_s[0]),
+            ));
+            values.push(kv(
+                "spall_growth_high_mm_per_h",
+                per_h(t.rate_interval_m_per_s[1]),
+            ));
+            values.push(kv("spall_size_trend_mm", mm(t.size_now_m)));
+            if let Some(l) = self.opts.size_limit_m {
+                values.push(kv("spall_size_limit_mm", mm(l)));
+                values.push(kv(
+                    "spall_time_to_limit_s",
+                    t.time_to_limit_s
+                        .map_or("never (not growing)".into(), |v| format!("{v:.1}")),
+                ));
+            }
+        }
+        u.warning
     }
 
     fn analyse(&mut self, w: Window, shaft: f64) -> Result<Outputs, DspError> {
@@ -641,11 +727,24 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
                 values.push(kv(k, format!("{v:.2}")));
             }
         }
-        let (mut alarm, diagnostics) = self.alarm_messages(
+        let size_warning = self.size_values(&a, (rate, shaft), t_end, &mut values);
+        if let Some(m) = &size_warning {
+            events.push(DiagEvent::SizeLimit {
+                t_s: t_end,
+                message: m.clone(),
+            });
+        }
+        let (mut alarm, mut diagnostics) = self.alarm_messages(
             &alarm_state,
             (w.first_sample_index, window_samples as usize),
             values,
         );
+        if self.size_trend.warned() {
+            for st in &mut diagnostics.status {
+                st.level = st.level.max(DiagnosticStatus::WARN);
+                st.message += "; WARN: the spall's size interval reached the size limit";
+            }
+        }
         alarm.message = format!(
             "{}; shaft {shaft:.2} Hz from the {speed_source}, {} path",
             alarm.message,

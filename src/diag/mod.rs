@@ -29,6 +29,7 @@ pub mod paper;
 pub mod pipeline;
 pub mod quality;
 pub mod size;
+pub mod size_trend;
 pub mod speed;
 mod verdict;
 

@@ -42,6 +42,8 @@ pub struct DiagOptions {
     /// is the part that may wait: a node that falls behind skips to the newest window,
     /// while a simulator beside it on the machine has deadlines.
     pub analysis_nice: u8,
+    /// warn once a localized spall's size interval reaches this width, mm
+    pub size_limit_mm: Option<f64>,
 }
 
 impl Default for DiagOptions {
@@ -59,6 +61,7 @@ impl Default for DiagOptions {
             force: false,
             sensor: None,
             analysis_nice: 0,
+            size_limit_mm: None,
         }
     }
 }
@@ -67,6 +70,8 @@ impl Default for DiagOptions {
 pub enum DiagError {
     #[error(transparent)]
     Window(#[from] WindowError),
+    #[error("size limit {0} mm: a spall width must be finite and above 0 mm")]
+    SizeLimit(f64),
     #[error(transparent)]
     Baseline(#[from] BaselineError),
     #[error(transparent)]
@@ -236,6 +241,12 @@ pub fn run(
     live_opts.hysteresis = opts.hysteresis;
     live_opts.healthy_s = opts.healthy_s;
     live_opts.hardware_prefix = opts.ros.namespace.clone();
+    live_opts.size_limit_m = match opts.size_limit_mm {
+        Some(l) if !(l.is_finite() && l > 0.0) => {
+            return Err(DiagError::SizeLimit(l));
+        }
+        l => l.map(|mm| mm * 1e-3),
+    };
     let baseline = match &opts.baseline_bag {
         Some(p) => {
             let b = Baseline::from_bag(p, &mut Analyzer::new(Thresholds::default()))?;
