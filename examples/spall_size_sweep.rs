@@ -1,6 +1,6 @@
 //! The spall-size estimate against the simulated truth: `cargo run --release --example
-//! spall_size_sweep [-- SEED...]` simulates inner- and outer-race spalls of 0.6-3 mm at
-//! 6-20 Hz (48 kHz, 3 s each, in process), diagnoses each as `diagnose` does and prints one
+//! spall_size_sweep [-- [--seconds=S] SEED...]` simulates inner- and outer-race spalls of
+//! 0.6-3 mm at 6-20 Hz (48 kHz, 3 s each by default, in process), diagnoses each as `diagnose` does and prints one
 //! row per case and the share within 20 % (or 0.1 mm) and inside the interval
 //! (docs/spall-size.md keeps the record).
 
@@ -18,7 +18,15 @@ fn main() {
 
 fn real_main() -> Result<(), Box<dyn std::error::Error>> {
     let mut seeds: Vec<u64> = Vec::new();
+    let mut seconds = 3.0;
     for a in std::env::args().skip(1) {
+        if let Some(v) = a.strip_prefix("--seconds=") {
+            seconds = match v.parse::<f64>() {
+                Ok(s) if (2.0..=30.0).contains(&s) => s,
+                _ => return Err(format!("--seconds `{v}`: a number from 2 to 30").into()),
+            };
+            continue;
+        }
         seeds.push(
             a.parse()
                 .map_err(|_| format!("seed `{a}`: a whole number"))?,
@@ -40,7 +48,7 @@ fn real_main() -> Result<(), Box<dyn std::error::Error>> {
                     cfg.fault.kind = kind;
                     cfg.fault.spall_width_m = width_mm * 1e-3;
                     cfg.rig.shaft_speed_hz = shaft;
-                    let s = estimate(&cfg, 3.0)?;
+                    let s = estimate(&cfg, seconds)?;
                     n += 1;
                     let truth = width_mm * 1e-3;
                     let row = match (s.size_m, s.size_interval_m) {
