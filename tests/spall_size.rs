@@ -243,3 +243,49 @@ fn a_bad_size_limit_is_refused_by_name() {
         assert!(!err.contains("panicked"), "{bad}: {err}");
     }
 }
+
+#[test]
+fn the_diag_node_publishes_the_size_in_diagnostics() {
+    // the nodes over DDS, in a private network namespace: a 1.2 mm outer-race spall, the
+    // size key/values of every recorded /diagnostics status within the issue's 20 %
+    let d = common::temp_dir("size-node");
+    let (out, rec) = (d.path().join("ev.jsonl"), d.path().join("d.mcap"));
+    let script = format!(
+        "{b} diag --idle-timeout 4 --size-limit-mm 2.5 --record {r} --force > {o} & D=$!; \
+         {b} sim --seconds 10 --rate 2 --seed 5401 --fault outer-localized \
+         --set fault.spall_width_m=1.2e-3 --wait-for-subscriber 5 >/dev/null 2>&1; wait $D",
+        b = common::bin(),
+        o = out.display(),
+        r = rec.display()
+    );
+    let (ok, _, err) = common::in_netns(&script);
+    assert!(ok, "{err}");
+    let buf = std::fs::read(&rec).unwrap_or_else(|e| panic!("{e}"));
+    let mut sized = 0;
+    for m in mcap::MessageStream::new(&buf).unwrap_or_else(|e| panic!("{e}")) {
+        let m = m.unwrap_or_else(|e| panic!("{e}"));
+        if m.channel.topic != "/diagnostics" {
+            continue;
+        }
+        let a: rigsim::msgs::DiagnosticArray =
+            rigsim::msgs::from_cdr(&m.data).unwrap_or_else(|e| panic!("{e}"));
+        for st in &a.status {
+            let get = |k: &str| {
+                st.values
+                    .iter()
+                    .find(|v| v.key == k)
+                    .and_then(|v| v.value.parse::<f64>().ok())
+            };
+            if let (Some(w), Some(lo), Some(hi)) = (
+                get("spall_size_mm"),
+                get("spall_size_low_mm"),
+                get("spall_size_high_mm"),
+            ) {
+                sized += 1;
+                assert!((w - 1.2).abs() <= 0.24, "{w} mm ({lo}-{hi})");
+                assert!(lo < w && w < hi, "{w} mm ({lo}-{hi})");
+            }
+        }
+    }
+    assert!(sized >= 1, "no sized /diagnostics: {err}");
+}
