@@ -73,8 +73,14 @@ impl SizeTrend {
     /// Adds the estimate `s` of the window of `window_s` ending at `t_end_s` (a window
     /// without a size adds nothing).
     pub fn push(&mut self, t_end_s: f64, window_s: f64, s: &SpallSize) -> TrendUpdate {
+        let t = t_end_s - 0.5 * window_s;
+        // a stream that starts again (its time back to the start) starts a new line
+        if self.points.back().is_some_and(|p| p.0 > t) {
+            self.points.clear();
+            self.warned = false;
+        }
         if let Some(w) = s.size_m.filter(|w| w.is_finite()) {
-            self.points.push_back((t_end_s - 0.5 * window_s, w));
+            self.points.push_back((t, w));
             if self.points.len() > KEPT {
                 self.points.pop_front();
             }
@@ -208,7 +214,12 @@ mod tests {
             let u = tr.push(k as f64, 5.0, &SpallSize::unresolved("too little signal"));
             assert!(u.trend.is_none() && u.warning.is_none());
         }
-        for k in 30..60 {
+        // a restarted stream forgets the line before it (growing 20 um/s, under the limit)
+        for k in 5..30 {
+            let u = tr.push(k as f64, 5.0, &sized(1e-3 + 2e-5 * k as f64));
+            assert!(u.warning.is_none());
+        }
+        for k in 3..60 {
             let w = 1e-3 + if k % 2 == 0 { 1e-5 } else { -1e-5 };
             let u = tr.push(k as f64, 5.0, &sized(w));
             assert!(u.warning.is_none());
