@@ -28,6 +28,8 @@ pub mod monitor;
 pub mod paper;
 pub mod pipeline;
 pub mod quality;
+pub mod size;
+pub mod size_trend;
 pub mod speed;
 mod verdict;
 

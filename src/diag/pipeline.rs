@@ -120,6 +120,9 @@ impl Summary {
                 "finding: {} {} (sensor {})\n",
                 f.component, f.fault, f.sensor
             );
+            if f.fault.is_bearing() {
+                s += &format!("  spall size: {}\n", f.size.describe());
+            }
         }
         for m in &self.masked {
             s += &format!(
@@ -452,7 +455,22 @@ pub fn diagnose_with(
         .iter()
         .map(|b| b.name.clone())
         .collect();
-    let findings = localize(&compared, &names);
+    let mut findings = localize(&compared, &names);
+    let residual_of = |sensor: &str| {
+        let k = chans.iter().position(|c| c.name == sensor)?;
+        let (a, sig) = (analyses[k].as_ref()?, &assembled[k].as_ref()?.signal);
+        Some(super::size::Residual {
+            samples: &a.separation.residual[a.separation.valid_from..],
+            sample_rate_hz: sig.sample_rate_hz,
+            shaft_speed_hz: sig.shaft_speed_hz,
+        })
+    };
+    super::size::size_findings(
+        &mut Plans::new(),
+        &mut findings,
+        &machine.machine,
+        residual_of,
+    );
     let masked = masked(&compared, &findings, &th);
     let sensors: Vec<SensorSummary> = chans
         .iter()
@@ -568,7 +586,21 @@ pub fn diagnose_with(
         progress("figures");
         let mut warnings = std::mem::take(&mut summary.warnings);
         let first = summary.sensors.first().map(|c| (c.name.clone(), c.verdict));
-        summary.figures = figures(out, asm, a, b.as_ref(), first, &mut warnings);
+        // the figure's sensor's bearing finding's size, on the envelope figure
+        let size = summary
+            .findings
+            .iter()
+            .find(|f| f.sensor == summary.sensor && f.fault.is_bearing())
+            .map(|f| format!("spall {}", f.size.describe()));
+        summary.figures = figures(
+            out,
+            asm,
+            a,
+            b.as_ref(),
+            first,
+            size.as_deref(),
+            &mut warnings,
+        );
         summary.warnings = warnings;
     }
     write_summary(out, &summary).map_err(|source| DiagnoseError::Write {
@@ -638,6 +670,7 @@ fn figures(
     a: &Analysis,
     b: Option<&Analysis>,
     sensor: Option<(String, Verdict)>,
+    size: Option<&str>,
     warnings: &mut Vec<String>,
 ) -> Vec<String> {
     let fs = asm.signal.sample_rate_hz;
@@ -678,6 +711,7 @@ fn figures(
                 family,
                 title: format!("sensor {name}: {verdict}"),
                 note: envelope_note(&a.indicators),
+                size,
             },
             shaft,
         );

@@ -217,6 +217,8 @@ pub struct Envelope<'a> {
     pub title: String,
     /// the band and values the verdict used, as summary.txt says them
     pub note: [String; 2],
+    /// a line more under the note (the bearing finding's spall size)
+    pub size: Option<&'a str>,
 }
 
 /// One family of lines to mark: name, colour, its frequency, Hz, how many harmonics, and
@@ -280,7 +282,7 @@ fn envelope_lines(a: &Envelope, shaft_hz: f64) -> Vec<Lines> {
 }
 
 pub fn plot_envelope(path: &Path, a: Envelope, shaft_hz: f64) -> DrawResult {
-    let root = BitMapBackend::new(path, (1100, 560)).into_drawing_area();
+    let root = BitMapBackend::new(path, (1100, 580)).into_drawing_area();
     root.fill(&WHITE)?;
     let lines = envelope_lines(&a, shaft_hz);
     // the marked harmonics and their sidebands, with room; a speed too low (or not finite)
@@ -306,16 +308,16 @@ pub fn plot_envelope(path: &Path, a: Envelope, shaft_hz: f64) -> DrawResult {
     } else {
         (1.0, "frequency (Hz)")
     };
-    let (head, body) = root.split_vertically(70);
+    let (head, body) = root.split_vertically(88);
     let (plot, legend) = body.split_horizontally(880);
     head.draw(&Text::new(
         format!("squared envelope spectrum of the residual, {}", a.title),
         (12, 6),
         ("sans-serif", 20),
     ))?;
-    for (k, line) in a.note.iter().enumerate() {
+    for (k, line) in a.note.iter().map(String::as_str).chain(a.size).enumerate() {
         head.draw(&Text::new(
-            line.clone(),
+            line.to_string(),
             (12, 32 + 18 * k as i32),
             ("sans-serif", 14),
         ))?;
@@ -582,6 +584,7 @@ mod tests {
                 family: [None, Some(Family::Inner)][(shaft_hz == 0.0) as usize],
                 title: "sensor bearing1: good".into(),
                 note: ["envelope".into(), "residual".into()],
+                size: Some("spall not resolved: a test"),
             };
             let p = d.path().join("ses.png");
             let r = plot_envelope(&p, a, shaft_hz);
