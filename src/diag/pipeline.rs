@@ -320,48 +320,9 @@ pub fn diagnose_with(
     let speed = input::SpeedOptions {
         given_hz: opts.speed_hz,
     };
-    let mut chans = channels(&rec, &machine.machine);
-    if let Some(want) = &opts.sensor {
-        let names: Vec<String> = chans.iter().map(|c| c.name.clone()).collect();
-        chans.retain(|c| &c.name == want);
-        if chans.is_empty() {
-            return Err(DiagnoseError::NoSensor {
-                what,
-                sensor: want.clone(),
-                sensors: names.join(", "),
-            });
-        }
-    }
-    // the first sensor decides whether the bag can be read at all (its errors are the
-    // bag's); a further sensor that cannot be assembled is reported, not fatal
-    let mut assembled = Vec::with_capacity(chans.len());
+    let chans = chosen_channels(&rec, &machine.machine, opts.sensor.as_deref(), &what)?;
     let mut warnings: Vec<String> = machine.warning.iter().cloned().collect();
-    for (k, c) in chans.iter().enumerate() {
-        let label = if chans.len() > 1 || k > 0 {
-            format!("{what} ({})", c.name)
-        } else {
-            what.clone()
-        };
-        match input::assemble_blocks(
-            &rec,
-            c.blocks,
-            &label,
-            min_samples,
-            &machine,
-            Some(&c.name),
-            speed,
-        ) {
-            Ok(a) => {
-                warnings.extend(a.warnings.iter().cloned());
-                assembled.push(Some(a));
-            }
-            Err(e) if k == 0 => return Err(e.into()),
-            Err(e) => {
-                warnings.push(format!("sensor {} not analysed: {e}", c.name));
-                assembled.push(None);
-            }
-        }
-    }
+    let assembled = assemble_channels(&rec, &chans, &machine, speed, &what, &mut warnings)?;
     let Some(Some(asm)) = assembled.first() else {
         return Err(DiagnoseError::NoSensor {
             what,
@@ -372,83 +333,17 @@ pub fn diagnose_with(
     let base = match baseline {
         Some(p) => {
             progress("reading the baseline");
-            let r = read_recording_with(p, LIMITS)?;
-            let b = input::assemble(&r, &p.display().to_string(), min_samples)?;
-            if let Some(problem) = b.problem {
-                return Err(InputError::InvalidBaseline {
-                    what: p.display().to_string(),
-                    problem,
-                }
-                .into());
-            }
-            input::check_baseline(&asm.signal, &b.signal)?;
-            warnings.extend(b.warnings.iter().cloned());
-            Some(b)
+            Some(read_baseline(p, asm, &mut warnings)?)
         }
         None => None,
     };
     progress("separating (DRS), spectral correlation, kurtogram, envelope, gear averages");
-    // every analysable sensor, then the baseline (compared only if the first sensor is
-    // analysed), two at a time where the machine has the cores
-    let mut jobs: Vec<&Signal> = Vec::new();
-    let mut problems: Vec<Option<String>> = Vec::with_capacity(chans.len());
-    for a in &assembled {
-        match a {
-            Some(a) if a.problem.is_none() => {
-                jobs.push(&a.signal);
-                problems.push(None);
-            }
-            Some(a) => problems.push(a.problem.as_ref().map(|p| p.to_string())),
-            None => problems.push(Some("its stream could not be assembled".into())),
-        }
-    }
-    let first_analysed = problems.first().is_some_and(|p| p.is_none());
-    let with_base = base.as_ref().filter(|_| first_analysed);
-    if let Some(b) = with_base {
-        jobs.push(&b.signal);
-    }
-    let mut results = analyse_all(th, &jobs).into_iter();
-    let mut analyses: Vec<Option<Analysis>> = Vec::with_capacity(chans.len());
-    for (c, p) in chans.iter().zip(&problems) {
-        if p.is_some() {
-            analyses.push(None);
-            continue;
-        }
-        let label = format!("{what} ({})", c.name);
-        let r = results.next().unwrap_or_else(|| Err(lost(&label)));
-        analyses.push(Some(r.map_err(|source| DiagnoseError::Dsp {
-            what: label,
-            source,
-        })?));
-    }
-    let b = match with_base {
-        Some(_) => Some(
-            results
-                .next()
-                .unwrap_or_else(|| Err(lost("the baseline")))
-                .map_err(|source| DiagnoseError::Dsp {
-                    what: "the baseline".into(),
-                    source,
-                })?,
-        ),
-        None => None,
-    };
-    let compared: Vec<ChannelAnalysis<'_>> = chans
-        .iter()
-        .zip(&analyses)
-        .filter_map(|(c, a)| {
-            a.as_ref().map(|analysis| ChannelAnalysis {
-                sensor: &c.name,
-                bearing: c
-                    .location
-                    .as_deref()
-                    .and_then(|b| machine.machine.bearing_index(b)),
-                findings: &analysis.findings,
-                indicators: &analysis.indicators,
-                masked: &analysis.gear_masked,
-            })
-        })
-        .collect();
+    let Analysed {
+        analyses,
+        problems,
+        baseline: b,
+    } = analyse_channels(th, &chans, &assembled, base.as_ref(), &what)?;
+    let compared = compared_channels(&chans, &analyses, &machine.machine);
     let names: Vec<String> = machine
         .machine
         .bearings
@@ -456,86 +351,18 @@ pub fn diagnose_with(
         .map(|b| b.name.clone())
         .collect();
     let mut findings = localize(&compared, &names);
-    let residual_of = |sensor: &str| {
-        let k = chans.iter().position(|c| c.name == sensor)?;
-        let (a, sig) = (analyses[k].as_ref()?, &assembled[k].as_ref()?.signal);
-        Some(super::size::Residual {
-            samples: &a.separation.residual[a.separation.valid_from..],
-            sample_rate_hz: sig.sample_rate_hz,
-            shaft_speed_hz: sig.shaft_speed_hz,
-        })
-    };
-    super::size::size_findings(
-        &mut Plans::new(),
+    size_findings(
         &mut findings,
         &machine.machine,
-        residual_of,
+        &chans,
+        &analyses,
+        &assembled,
     );
     let masked = masked(&compared, &findings, &th);
-    let sensors: Vec<SensorSummary> = chans
-        .iter()
-        .zip(&analyses)
-        .zip(&problems)
-        .map(|((c, a), p)| SensorSummary {
-            name: c.name.clone(),
-            topic: c.topic.clone(),
-            location: c.location.clone(),
-            verdict: a.as_ref().map_or(Verdict::InvalidData, |a| a.verdict),
-            confidence: a
-                .as_ref()
-                .map(|a| super::confidence(a.verdict, &a.indicators, &th)),
-            reason: match (a, p) {
-                (Some(a), _) => a.reason.clone(),
-                (None, p) => format!(
-                    "the data cannot be diagnosed: {}",
-                    p.clone().unwrap_or_default()
-                ),
-            },
-            indicators: a.as_ref().map(|a| a.indicators.clone()),
-        })
-        .collect();
-    let (verdict, reason) = match findings.first() {
-        Some(f) => {
-            let mut r = format!(
-                "{} on {} (sensor {}): {}",
-                f.fault, f.component, f.sensor, f.reason
-            );
-            for g in &findings[1..] {
-                r += &format!(
-                    "; also {} on {} (sensor {})",
-                    g.fault, g.component, g.sensor
-                );
-            }
-            for m in &masked {
-                r += &format!("; {m}");
-            }
-            (f.fault, r)
-        }
-        None if compared.is_empty() => (Verdict::InvalidData, sensors[0].reason.clone()),
-        None => match sensors.iter().find(|c| c.verdict == Verdict::Abnormal) {
-            Some(c) => (
-                Verdict::Abnormal,
-                format!("sensor {}: {}", c.name, c.reason),
-            ),
-            None => (Verdict::Good, sensors[0].reason.clone()),
-        },
-    };
+    let sensors = sensor_summaries(&chans, &analyses, &problems, &th);
+    let (verdict, reason) = rig_verdict(&findings, &masked, compared.is_empty(), &sensors);
     let o_first = asm.signal.orders.at(asm.signal.shaft_speed_hz);
-    // how sure: the deciding sensor's confidence in the recording's verdict
-    let decider = findings.first().map(|f| f.sensor.clone()).or_else(|| {
-        sensors
-            .iter()
-            .find(|c| c.verdict == verdict)
-            .map(|c| c.name.clone())
-    });
-    let confidence = decider.and_then(|name| {
-        let i = sensors
-            .iter()
-            .find(|c| c.name == name)?
-            .indicators
-            .as_ref()?;
-        Some(super::confidence(verdict, i, &th))
-    });
+    let confidence = rig_confidence(verdict, &findings, &sensors, &th);
     let mut summary = Summary {
         verdict,
         confidence,
@@ -584,30 +411,315 @@ pub fn diagnose_with(
         summary.comparison_with_baseline =
             b.as_ref().map(|b| compare(a, b, asm.signal.sample_rate_hz));
         progress("figures");
-        let mut warnings = std::mem::take(&mut summary.warnings);
-        let first = summary.sensors.first().map(|c| (c.name.clone(), c.verdict));
-        // the figure's sensor's bearing finding's size, on the envelope figure
-        let size = summary
-            .findings
-            .iter()
-            .find(|f| f.sensor == summary.sensor && f.fault.is_bearing())
-            .map(|f| format!("spall {}", f.size.describe()));
-        summary.figures = figures(
-            out,
-            asm,
-            a,
-            b.as_ref(),
-            first,
-            size.as_deref(),
-            &mut warnings,
-        );
-        summary.warnings = warnings;
+        first_sensor_figures(out, &mut summary, asm, a, b.as_ref());
     }
     write_summary(out, &summary).map_err(|source| DiagnoseError::Write {
         dir: out.display().to_string(),
         source,
     })?;
     Ok(summary)
+}
+
+/// The analysed channels as the comparison across sensors takes them.
+fn compared_channels<'a>(
+    chans: &'a [Channel<'_>],
+    analyses: &'a [Option<Analysis>],
+    machine: &Machine,
+) -> Vec<ChannelAnalysis<'a>> {
+    chans
+        .iter()
+        .zip(analyses)
+        .filter_map(|(c, a)| {
+            a.as_ref().map(|analysis| ChannelAnalysis {
+                sensor: &c.name,
+                bearing: c.location.as_deref().and_then(|b| machine.bearing_index(b)),
+                findings: &analysis.findings,
+                indicators: &analysis.indicators,
+                masked: &analysis.gear_masked,
+            })
+        })
+        .collect()
+}
+
+/// Each localized bearing finding's spall size, from its sensor's residual.
+fn size_findings(
+    findings: &mut [Finding],
+    machine: &Machine,
+    chans: &[Channel<'_>],
+    analyses: &[Option<Analysis>],
+    assembled: &[Option<input::Assembled>],
+) {
+    let residual_of = |sensor: &str| {
+        let k = chans.iter().position(|c| c.name == sensor)?;
+        let (a, sig) = (analyses[k].as_ref()?, &assembled[k].as_ref()?.signal);
+        Some(super::size::Residual {
+            samples: &a.separation.residual[a.separation.valid_from..],
+            sample_rate_hz: sig.sample_rate_hz,
+            shaft_speed_hz: sig.shaft_speed_hz,
+        })
+    };
+    super::size::size_findings(&mut Plans::new(), findings, machine, residual_of);
+}
+
+/// The first sensor's figures into `out`, listed in the summary (a figure that cannot be
+/// drawn is a warning); the envelope's carries the sensor's verdict and its spall's size.
+fn first_sensor_figures(
+    out: &Path,
+    summary: &mut Summary,
+    asm: &input::Assembled,
+    a: &Analysis,
+    b: Option<&Analysis>,
+) {
+    let mut warnings = std::mem::take(&mut summary.warnings);
+    let first = summary.sensors.first().map(|c| (c.name.clone(), c.verdict));
+    let size = summary
+        .findings
+        .iter()
+        .find(|f| f.sensor == summary.sensor && f.fault.is_bearing())
+        .map(|f| format!("spall {}", f.size.describe()));
+    summary.figures = figures(out, asm, a, b, first, size.as_deref(), &mut warnings);
+    summary.warnings = warnings;
+}
+
+/// The recording's channels, or only the one `sensor` names (an error naming the others
+/// if it has none of that name).
+fn chosen_channels<'a>(
+    rec: &'a Recording,
+    machine: &Machine,
+    sensor: Option<&str>,
+    what: &str,
+) -> Result<Vec<Channel<'a>>, DiagnoseError> {
+    let mut chans = channels(rec, machine);
+    if let Some(want) = sensor {
+        let names: Vec<String> = chans.iter().map(|c| c.name.clone()).collect();
+        chans.retain(|c| c.name == want);
+        if chans.is_empty() {
+            return Err(DiagnoseError::NoSensor {
+                what: what.to_string(),
+                sensor: want.to_string(),
+                sensors: names.join(", "),
+            });
+        }
+    }
+    Ok(chans)
+}
+
+/// Each channel's signal. The first sensor decides whether the bag can be read at all (its
+/// errors are the bag's); a further sensor that cannot be assembled is reported, not fatal.
+fn assemble_channels(
+    rec: &Recording,
+    chans: &[Channel<'_>],
+    machine: &input::MachineContext,
+    speed: input::SpeedOptions,
+    what: &str,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<Option<input::Assembled>>, DiagnoseError> {
+    let mut assembled = Vec::with_capacity(chans.len());
+    for (k, c) in chans.iter().enumerate() {
+        let label = if chans.len() > 1 || k > 0 {
+            format!("{what} ({})", c.name)
+        } else {
+            what.to_string()
+        };
+        match input::assemble_blocks(
+            rec,
+            c.blocks,
+            &label,
+            min_samples,
+            machine,
+            Some(&c.name),
+            speed,
+        ) {
+            Ok(a) => {
+                warnings.extend(a.warnings.iter().cloned());
+                assembled.push(Some(a));
+            }
+            Err(e) if k == 0 => return Err(e.into()),
+            Err(e) => {
+                warnings.push(format!("sensor {} not analysed: {e}", c.name));
+                assembled.push(None);
+            }
+        }
+    }
+    Ok(assembled)
+}
+
+/// The baseline bag's signal, diagnosable and at the same operating point as `asm`.
+fn read_baseline(
+    p: &Path,
+    asm: &input::Assembled,
+    warnings: &mut Vec<String>,
+) -> Result<input::Assembled, DiagnoseError> {
+    let r = read_recording_with(p, LIMITS)?;
+    let b = input::assemble(&r, &p.display().to_string(), min_samples)?;
+    if let Some(problem) = b.problem {
+        return Err(InputError::InvalidBaseline {
+            what: p.display().to_string(),
+            problem,
+        }
+        .into());
+    }
+    input::check_baseline(&asm.signal, &b.signal)?;
+    warnings.extend(b.warnings.iter().cloned());
+    Ok(b)
+}
+
+/// Every channel's analysis (None with the reason in `problems` where its data cannot be
+/// diagnosed), and the baseline's when the first channel has one.
+struct Analysed {
+    analyses: Vec<Option<Analysis>>,
+    problems: Vec<Option<String>>,
+    baseline: Option<Analysis>,
+}
+
+/// Every analysable sensor, then the baseline (compared only if the first sensor is
+/// analysed), two at a time where the machine has the cores.
+fn analyse_channels(
+    th: Thresholds,
+    chans: &[Channel<'_>],
+    assembled: &[Option<input::Assembled>],
+    base: Option<&input::Assembled>,
+    what: &str,
+) -> Result<Analysed, DiagnoseError> {
+    let mut jobs: Vec<&Signal> = Vec::new();
+    let mut problems: Vec<Option<String>> = Vec::with_capacity(chans.len());
+    for a in assembled {
+        match a {
+            Some(a) if a.problem.is_none() => {
+                jobs.push(&a.signal);
+                problems.push(None);
+            }
+            Some(a) => problems.push(a.problem.as_ref().map(|p| p.to_string())),
+            None => problems.push(Some("its stream could not be assembled".into())),
+        }
+    }
+    let first_analysed = problems.first().is_some_and(|p| p.is_none());
+    let with_base = base.filter(|_| first_analysed);
+    if let Some(b) = with_base {
+        jobs.push(&b.signal);
+    }
+    let mut results = analyse_all(th, &jobs).into_iter();
+    let mut analyses: Vec<Option<Analysis>> = Vec::with_capacity(chans.len());
+    for (c, p) in chans.iter().zip(&problems) {
+        if p.is_some() {
+            analyses.push(None);
+            continue;
+        }
+        let label = format!("{what} ({})", c.name);
+        let r = results.next().unwrap_or_else(|| Err(lost(&label)));
+        analyses.push(Some(r.map_err(|source| DiagnoseError::Dsp {
+            what: label,
+            source,
+        })?));
+    }
+    let b = match with_base {
+        Some(_) => Some(
+            results
+                .next()
+                .unwrap_or_else(|| Err(lost("the baseline")))
+                .map_err(|source| DiagnoseError::Dsp {
+                    what: "the baseline".into(),
+                    source,
+                })?,
+        ),
+        None => None,
+    };
+    Ok(Analysed {
+        analyses,
+        problems,
+        baseline: b,
+    })
+}
+
+/// Every sensor's own verdict, confidence, reason and indicators.
+fn sensor_summaries(
+    chans: &[Channel<'_>],
+    analyses: &[Option<Analysis>],
+    problems: &[Option<String>],
+    th: &Thresholds,
+) -> Vec<SensorSummary> {
+    chans
+        .iter()
+        .zip(analyses)
+        .zip(problems)
+        .map(|((c, a), p)| SensorSummary {
+            name: c.name.clone(),
+            topic: c.topic.clone(),
+            location: c.location.clone(),
+            verdict: a.as_ref().map_or(Verdict::InvalidData, |a| a.verdict),
+            confidence: a
+                .as_ref()
+                .map(|a| super::confidence(a.verdict, &a.indicators, th)),
+            reason: match (a, p) {
+                (Some(a), _) => a.reason.clone(),
+                (None, p) => format!(
+                    "the data cannot be diagnosed: {}",
+                    p.clone().unwrap_or_default()
+                ),
+            },
+            indicators: a.as_ref().map(|a| a.indicators.clone()),
+        })
+        .collect()
+}
+
+/// The recording's verdict and reason: the most severe finding's, the others and the
+/// masked gears after it; without findings invalid data (nothing analysed), an abnormal
+/// sensor's, or good.
+fn rig_verdict(
+    findings: &[Finding],
+    masked: &[Masked],
+    nothing_analysed: bool,
+    sensors: &[SensorSummary],
+) -> (Verdict, String) {
+    match findings.first() {
+        Some(f) => {
+            let mut r = format!(
+                "{} on {} (sensor {}): {}",
+                f.fault, f.component, f.sensor, f.reason
+            );
+            for g in &findings[1..] {
+                r += &format!(
+                    "; also {} on {} (sensor {})",
+                    g.fault, g.component, g.sensor
+                );
+            }
+            for m in masked {
+                r += &format!("; {m}");
+            }
+            (f.fault, r)
+        }
+        None if nothing_analysed => (Verdict::InvalidData, sensors[0].reason.clone()),
+        None => match sensors.iter().find(|c| c.verdict == Verdict::Abnormal) {
+            Some(c) => (
+                Verdict::Abnormal,
+                format!("sensor {}: {}", c.name, c.reason),
+            ),
+            None => (Verdict::Good, sensors[0].reason.clone()),
+        },
+    }
+}
+
+/// How sure: the deciding sensor's confidence in the recording's verdict.
+fn rig_confidence(
+    verdict: Verdict,
+    findings: &[Finding],
+    sensors: &[SensorSummary],
+    th: &Thresholds,
+) -> Option<super::Confidence> {
+    let decider = findings.first().map(|f| f.sensor.clone()).or_else(|| {
+        sensors
+            .iter()
+            .find(|c| c.verdict == verdict)
+            .map(|c| c.name.clone())
+    });
+    decider.and_then(|name| {
+        let i = sensors
+            .iter()
+            .find(|c| c.name == name)?
+            .indicators
+            .as_ref()?;
+        Some(super::confidence(verdict, i, th))
+    })
 }
 
 /// At most this many analyses run at once: each holds a few hundred MB for a 30 s bag.
