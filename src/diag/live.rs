@@ -5,7 +5,7 @@
 use super::assembler::{Continuity, StreamAssembler, Window, WindowError, WindowSpec};
 use super::input::{Assembled, InputError, check_baseline};
 use super::speed::SpeedEstimator;
-use super::{Analysis, Analyzer, Monitor, Signal, Thresholds, Verdict, compare};
+use super::{AlarmState, Analysis, Analyzer, Monitor, Signal, Thresholds, Verdict, compare};
 use crate::config::RigConfig;
 use crate::dsp::DspError;
 use crate::dsp::db::power_db;
@@ -492,10 +492,6 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
             g.as_ref().map(|g| &g.0),
         );
         let mm = |v: f64| format!("{:.3}", v * 1e3);
-        let kv = |key: &str, value: String| KeyValue {
-            key: key.into(),
-            value,
-        };
         match (s.size_m, s.size_interval_m) {
             (Some(w), Some([lo, hi])) => {
                 values.push(kv("spall_size_mm", mm(w)));
@@ -546,66 +542,13 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
         if let Some(p) = super::quality::assess(&w.samples, w.first_sample_index, fs) {
             return Ok(self.invalid(&w, p));
         }
-        // the speed over this window, from its own pulses; where it varies, the window is
-        // analysed at uniform shaft angle (as `diagnose` does)
-        let window_len = w.samples.len();
-        let first = w.first_sample_index as f64;
-        let end = first + window_len as f64;
-        while self.pulses.front().is_some_and(|&p| p < first) {
-            self.pulses.pop_front();
-        }
-        let pulses: Vec<f64> = self
-            .pulses
-            .iter()
-            .take_while(|&&p| p < end)
-            .map(|p| p - first)
-            .collect();
-        let prepared =
-            super::speed::prepare(w.samples, &pulses, fs, self.pulses_per_rev, &self.order);
-        let (samples, rate, shaft, band_top, angle) = match prepared {
-            Ok(p) => (
-                p.samples,
-                p.sample_rate_hz,
-                p.shaft_speed_hz,
-                p.band_top_hz,
-                p.report.path == super::speed::SpeedPath::AngleDomain,
-            ),
-            // too few pulses in the window: the stream's recent speed, in time
-            Err(samples) => (samples, fs, shaft, None, false),
-        };
-        let sig = Signal {
-            samples,
-            sample_rate_hz: rate,
-            shaft_speed_hz: shaft,
-            band_top_hz: band_top,
-            orders: self.machine.bearing_orders(self.bearing as usize),
-            gears: self.machine.gears(),
-        };
+        let (first_index, hop, window_len) = (w.first_sample_index, w.hop, w.samples.len());
+        let (sig, angle) = self.window_signal(w.samples, first_index, fs, shaft);
+        let (rate, shaft) = (sig.sample_rate_hz, sig.shaft_speed_hz);
         let mut events = Vec::new();
-        if !self.baseline_checked {
-            self.baseline_checked = true;
-            if let Some(b) = &self.baseline
-                && let Err(e) = check_baseline(&sig, &b.signal)
-            {
-                events.push(DiagEvent::BaselineRejected {
-                    reason: format!("{}: {e}", b.source),
-                });
-                self.baseline = None;
-            }
-        }
+        self.check_baseline_once(&sig, &mut events);
         let a = self.analyzer.analyse(&sig)?;
-        // the first window that ends within the healthy span becomes the baseline
-        if self.baseline.is_none() && self.opts.healthy_s.is_some_and(|h| t_end <= h) {
-            let source = format!("stream up to {t_end:.1} s");
-            events.push(DiagEvent::Baseline {
-                source: source.clone(),
-            });
-            self.baseline = Some(Baseline {
-                source,
-                signal: sig.clone(),
-                analysis: a.clone(),
-            });
-        }
+        self.take_healthy_baseline(&sig, &a, t_end, &mut events);
         let base = self.baseline.as_ref().map(|b| &b.analysis);
         let cmp = base.map(|b| compare(&a, b, fs));
         events.push(DiagEvent::Analysis {
@@ -633,99 +576,21 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
             frame_id: self.frame_id.clone(),
         };
         let r = &a.separation.residual;
-        let hop = w.hop.min(r.len());
+        let hop = hop.min(r.len());
         // the residual block is a stretch of the time stream: on the angle path there is none
         let residual = (!angle).then(|| AccelBlock {
             header: header.clone(),
-            first_sample_index: w.first_sample_index + (r.len() - hop) as u64,
+            first_sample_index: first_index + (r.len() - hop) as u64,
             sample_rate_hz: fs,
             unit: crate::stream::ACCEL_UNIT.into(),
             samples: r[r.len() - hop..].iter().map(|&v| v as f32).collect(),
         });
-        let sl = &a.residual_shaft;
-        let levels = |s: &[nalgebra::Complex<f64>]| -> Vec<f32> {
-            s.iter().map(|c| power_db(c.norm()) as f32).collect()
-        };
-        let same_bins = base.filter(|b| b.residual_shaft.s.len() == sl.s.len());
-        let slice = SpectralSlice {
-            header: header.clone(),
-            signal: "residual".into(),
-            alpha_hz: sl.alpha_hz,
-            f0_hz: 0.0,
-            df_hz: sl.df_hz,
-            level_db: levels(&sl.s),
-            baseline_db: same_bins
-                .map(|b| levels(&b.residual_shaft.s))
-                .unwrap_or_default(),
-            difference_db: same_bins
-                .map(|b| {
-                    crate::dsp::scf::db_difference(&sl.s, &b.residual_shaft.s)
-                        .iter()
-                        .map(|v| *v as f32)
-                        .collect()
-                })
-                .unwrap_or_default(),
-        };
-        let window_samples = window_len as u64;
-        let ind = &a.indicators;
-        let kv = |key: &str, value: String| KeyValue {
-            key: key.into(),
-            value,
-        };
-        let mut values = vec![
-            kv("verdict", alarm_state.verdict.as_str().into()),
-            kv(
-                "residual_kurtosis",
-                format!("{:.3}", ind.residual_local_kurtosis),
-            ),
-            kv("ses_ratio_bpfi", format!("{:.2}", ind.ses_ratio_bpfi)),
-            kv("ses_ratio_bpfo", format!("{:.2}", ind.ses_ratio_bpfo)),
-            kv("ses_ratio_2bsf", format!("{:.2}", ind.ses_ratio_2bsf)),
-            kv("coherence_ratio", format!("{:.2}", ind.coherence_ratio)),
-            kv(
-                "confidence",
-                super::confidence(a.verdict, ind, self.analyzer.thresholds())
-                    .level
-                    .into(),
-            ),
-            kv("window_s", format!("{:.2}", window_len as f64 / fs)),
-            kv("shaft_speed_hz", format!("{shaft:.3}")),
-            kv("speed_source", speed_source.into()),
-            kv(
-                "speed_path",
-                if angle { "angle-domain" } else { "stationary" }.into(),
-            ),
-        ];
-        if ind.pinion.is_some() {
-            // whether the gears could be checked beside this window's bearing finding
-            let check = if a.gear_masked.is_empty() {
-                "checked".to_string()
-            } else {
-                a.gear_masked
-                    .iter()
-                    .map(|m| m.to_string())
-                    .collect::<Vec<_>>()
-                    .join("; ")
-            };
-            values.push(kv("gear_check", check));
-        } else if self.machine.gears().is_none() {
-            values.push(kv("gear_check", "the machine has no gears".into()));
-        }
+        let slice = sc_slice(header, &a, base);
+        let window_s = window_len as f64 / fs;
+        let mut values =
+            self.indicator_values(&a, &alarm_state, (window_s, shaft, angle), speed_source);
         if let Some(c) = &cmp {
-            for (k, v) in [
-                (
-                    "db_residual_shaft_below_5khz",
-                    c.residual_shaft_below_5khz_db,
-                ),
-                (
-                    "db_residual_shaft_above_5khz",
-                    c.residual_shaft_above_5khz_db,
-                ),
-                ("db_raw_alpha0_below_5khz", c.raw_alpha0_below_5khz_db),
-                ("db_raw_alpha0_above_5khz", c.raw_alpha0_above_5khz_db),
-            ] {
-                values.push(kv(k, format!("{v:.2}")));
-            }
+            values.extend(baseline_values(c));
         }
         let size_warning = self.size_values(&a, (rate, shaft), t_end, &mut values);
         if let Some(m) = &size_warning {
@@ -734,11 +599,8 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
                 message: m.clone(),
             });
         }
-        let (mut alarm, mut diagnostics) = self.alarm_messages(
-            &alarm_state,
-            (w.first_sample_index, window_samples as usize),
-            values,
-        );
+        let (mut alarm, mut diagnostics) =
+            self.alarm_messages(&alarm_state, (first_index, window_len), values);
         if self.size_trend.warned() {
             for st in &mut diagnostics.status {
                 st.level = st.level.max(DiagnosticStatus::WARN);
@@ -766,6 +628,194 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
             alarm_changed: alarm_state.changed,
         })
     }
+
+    /// The window's signal at its speed, from its own tacho pulses; where the speed varies,
+    /// resampled to uniform shaft angle (as `diagnose` does). True on the angle path.
+    fn window_signal(
+        &mut self,
+        samples: Vec<f64>,
+        first_index: u64,
+        fs: f64,
+        shaft: f64,
+    ) -> (Signal, bool) {
+        let first = first_index as f64;
+        let end = first + samples.len() as f64;
+        while self.pulses.front().is_some_and(|&p| p < first) {
+            self.pulses.pop_front();
+        }
+        let pulses: Vec<f64> = self
+            .pulses
+            .iter()
+            .take_while(|&&p| p < end)
+            .map(|p| p - first)
+            .collect();
+        let prepared =
+            super::speed::prepare(samples, &pulses, fs, self.pulses_per_rev, &self.order);
+        let (samples, rate, shaft, band_top, angle) = match prepared {
+            Ok(p) => (
+                p.samples,
+                p.sample_rate_hz,
+                p.shaft_speed_hz,
+                p.band_top_hz,
+                p.report.path == super::speed::SpeedPath::AngleDomain,
+            ),
+            // too few pulses in the window: the stream's recent speed, in time
+            Err(samples) => (samples, fs, shaft, None, false),
+        };
+        let sig = Signal {
+            samples,
+            sample_rate_hz: rate,
+            shaft_speed_hz: shaft,
+            band_top_hz: band_top,
+            orders: self.machine.bearing_orders(self.bearing as usize),
+            gears: self.machine.gears(),
+        };
+        (sig, angle)
+    }
+
+    /// A baseline given at the start is checked against the first window once; one that
+    /// does not match is said and dropped.
+    fn check_baseline_once(&mut self, sig: &Signal, events: &mut Vec<DiagEvent>) {
+        if self.baseline_checked {
+            return;
+        }
+        self.baseline_checked = true;
+        if let Some(b) = &self.baseline
+            && let Err(e) = check_baseline(sig, &b.signal)
+        {
+            events.push(DiagEvent::BaselineRejected {
+                reason: format!("{}: {e}", b.source),
+            });
+            self.baseline = None;
+        }
+    }
+
+    /// The first window that ends within the healthy span becomes the baseline.
+    fn take_healthy_baseline(
+        &mut self,
+        sig: &Signal,
+        a: &Analysis,
+        t_end: f64,
+        events: &mut Vec<DiagEvent>,
+    ) {
+        if self.baseline.is_none() && self.opts.healthy_s.is_some_and(|h| t_end <= h) {
+            let source = format!("stream up to {t_end:.1} s");
+            events.push(DiagEvent::Baseline {
+                source: source.clone(),
+            });
+            self.baseline = Some(Baseline {
+                source,
+                signal: sig.clone(),
+                analysis: a.clone(),
+            });
+        }
+    }
+
+    /// The window's indicators as /diagnostics key/values: (window_s, shaft Hz, angle path).
+    fn indicator_values(
+        &self,
+        a: &Analysis,
+        alarm_state: &AlarmState,
+        (window_s, shaft, angle): (f64, f64, bool),
+        speed_source: &str,
+    ) -> Vec<KeyValue> {
+        let ind = &a.indicators;
+        let mut values = vec![
+            kv("verdict", alarm_state.verdict.as_str().into()),
+            kv(
+                "residual_kurtosis",
+                format!("{:.3}", ind.residual_local_kurtosis),
+            ),
+            kv("ses_ratio_bpfi", format!("{:.2}", ind.ses_ratio_bpfi)),
+            kv("ses_ratio_bpfo", format!("{:.2}", ind.ses_ratio_bpfo)),
+            kv("ses_ratio_2bsf", format!("{:.2}", ind.ses_ratio_2bsf)),
+            kv("coherence_ratio", format!("{:.2}", ind.coherence_ratio)),
+            kv(
+                "confidence",
+                super::confidence(a.verdict, ind, self.analyzer.thresholds())
+                    .level
+                    .into(),
+            ),
+            kv("window_s", format!("{window_s:.2}")),
+            kv("shaft_speed_hz", format!("{shaft:.3}")),
+            kv("speed_source", speed_source.into()),
+            kv(
+                "speed_path",
+                if angle { "angle-domain" } else { "stationary" }.into(),
+            ),
+        ];
+        if ind.pinion.is_some() {
+            // whether the gears could be checked beside this window's bearing finding
+            let check = if a.gear_masked.is_empty() {
+                "checked".to_string()
+            } else {
+                a.gear_masked
+                    .iter()
+                    .map(|m| m.to_string())
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            };
+            values.push(kv("gear_check", check));
+        } else if self.machine.gears().is_none() {
+            values.push(kv("gear_check", "the machine has no gears".into()));
+        }
+        values
+    }
+}
+
+fn kv(key: &str, value: String) -> KeyValue {
+    KeyValue {
+        key: key.into(),
+        value,
+    }
+}
+
+/// The residual's spectral correlation at the shaft speed, dB, with the baseline's and the
+/// difference where the baseline has the same bins.
+fn sc_slice(header: Header, a: &Analysis, base: Option<&Analysis>) -> SpectralSlice {
+    let sl = &a.residual_shaft;
+    let levels = |s: &[nalgebra::Complex<f64>]| -> Vec<f32> {
+        s.iter().map(|c| power_db(c.norm()) as f32).collect()
+    };
+    let same_bins = base.filter(|b| b.residual_shaft.s.len() == sl.s.len());
+    SpectralSlice {
+        header,
+        signal: "residual".into(),
+        alpha_hz: sl.alpha_hz,
+        f0_hz: 0.0,
+        df_hz: sl.df_hz,
+        level_db: levels(&sl.s),
+        baseline_db: same_bins
+            .map(|b| levels(&b.residual_shaft.s))
+            .unwrap_or_default(),
+        difference_db: same_bins
+            .map(|b| {
+                crate::dsp::scf::db_difference(&sl.s, &b.residual_shaft.s)
+                    .iter()
+                    .map(|v| *v as f32)
+                    .collect()
+            })
+            .unwrap_or_default(),
+    }
+}
+
+/// The dB comparison with the baseline as /diagnostics key/values.
+fn baseline_values(c: &super::Comparison) -> Vec<KeyValue> {
+    [
+        (
+            "db_residual_shaft_below_5khz",
+            c.residual_shaft_below_5khz_db,
+        ),
+        (
+            "db_residual_shaft_above_5khz",
+            c.residual_shaft_above_5khz_db,
+        ),
+        ("db_raw_alpha0_below_5khz", c.raw_alpha0_below_5khz_db),
+        ("db_raw_alpha0_above_5khz", c.raw_alpha0_above_5khz_db),
+    ]
+    .into_iter()
+    .map(|(k, v)| kv(k, format!("{v:.2}")))
+    .collect()
 }
 
 #[cfg(test)]
