@@ -166,6 +166,12 @@ struct RosArgs {
     /// (`sim` at a rate other than 1 sets it itself, as it stamps simulated time).
     #[arg(long)]
     use_sim_time: bool,
+    /// Also serve what the node publishes to Foxglove (WebSocket) on ADDR, IP:PORT or a
+    /// port (default 127.0.0.1:8765, this machine only).
+    #[arg(long, value_name = "ADDR", num_args = 0..=1,
+          default_missing_value = rigsim::ros::foxglove::DEFAULT_ADDR,
+          value_parser = rigsim::ros::foxglove::parse_addr)]
+    foxglove: Option<std::net::SocketAddr>,
 }
 
 impl RosArgs {
@@ -186,6 +192,7 @@ impl RosArgs {
             depth: self.qos_depth as usize,
             domain_id: self.domain_id,
             use_sim_time: self.use_sim_time,
+            foxglove: self.foxglove,
         })
     }
 }

@@ -134,10 +134,25 @@ pub struct Outputs {
     /// the newest hop of the residual (None for a window that could not be analysed)
     pub residual: Option<AccelBlock>,
     pub slice: Option<SpectralSlice>,
+    /// the window's squared envelope spectrum, for a live view (None when not analysed)
+    pub envelope: Option<EnvelopeView>,
     pub alarm: BearingAlarm,
     pub diagnostics: DiagnosticArray,
     /// the alarm changed with this window (publish it now, whatever the rate limit)
     pub alarm_changed: bool,
+}
+
+/// How far up a live view's envelope spectrum goes, Hz: the bearing and gear lines and
+/// their first harmonics.
+pub const ENVELOPE_VIEW_HZ: f64 = 1000.0;
+
+/// A window's squared envelope spectrum (of the residual, in the band the analysis chose),
+/// dB, from 0 Hz in steps of `df_hz` up to [`ENVELOPE_VIEW_HZ`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnvelopeView {
+    pub stamp: Time,
+    pub df_hz: f64,
+    pub level_db: Vec<f32>,
 }
 
 /// A baseline recording, assembled and analysed, waiting to be checked against the stream.
@@ -443,6 +458,7 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
             events,
             residual: None,
             slice: None,
+            envelope: None,
             alarm,
             diagnostics,
             alarm_changed: st.changed,
@@ -662,6 +678,16 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
             events,
             residual,
             slice: Some(slice),
+            envelope: (a.ses_df_hz > 0.0).then(|| EnvelopeView {
+                stamp: self.last_stamp,
+                df_hz: a.ses_df_hz,
+                level_db: a
+                    .ses
+                    .iter()
+                    .take((ENVELOPE_VIEW_HZ / a.ses_df_hz) as usize + 1)
+                    .map(|&v| power_db(v) as f32)
+                    .collect(),
+            }),
             alarm,
             diagnostics,
             alarm_changed: alarm_state.changed,

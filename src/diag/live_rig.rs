@@ -63,6 +63,7 @@ pub struct SensorOutputs {
     pub channel: usize,
     pub residual: Option<AccelBlock>,
     pub slice: Option<SpectralSlice>,
+    pub envelope: Option<super::live::EnvelopeView>,
 }
 
 /// What one round of analyses produced.
@@ -337,6 +338,7 @@ impl<S: Clone + Eq + std::hash::Hash> LiveRig<S> {
                 channel: c.stream.channel,
                 residual: o.residual,
                 slice: o.slice,
+                envelope: o.envelope,
             });
             let status = o.diagnostics.status.into_iter().next().unwrap_or_default();
             c.latest = Some(Latest {

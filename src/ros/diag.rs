@@ -77,6 +77,8 @@ pub enum DiagError {
     Wait(std::io::Error),
     #[error(transparent)]
     Record(#[from] crate::bag::BagError),
+    #[error(transparent)]
+    Foxglove(#[from] super::foxglove::FoxgloveError),
 }
 
 /// The bag of what the node publishes, one channel per output topic (the sensors'
@@ -256,6 +258,14 @@ pub fn run(
         Some(p) => Some(OutputBag::create(p, opts.force, &opts.ros)?),
         None => None,
     };
+    let view = match opts.ros.foxglove {
+        Some(addr) => {
+            let v = super::foxglove::DiagView::start(addr, "rigsim diag", &opts.ros.namespace)?;
+            super::foxglove::announce("diag", v.addr());
+            Some(v)
+        }
+        None => None,
+    };
 
     let ctx = super::context(&opts.ros)?;
     let mut n = node(&ctx, &opts.ros)?;
@@ -296,6 +306,7 @@ pub fn run(
     let open = |n: &mut ros2_client::Node,
                 ports: &mut Vec<SensorPorts>,
                 recorder: &mut Option<OutputBag>,
+                view: &Option<super::foxglove::DiagView>,
                 s: &SensorStream|
      -> Result<(), DiagError> {
         let t = |base: &str| stream::channel_topic(base, s.channel, &s.name);
@@ -329,10 +340,13 @@ pub fn run(
         if let Some(rec) = recorder.as_mut() {
             rec.add_sensor(s)?;
         }
+        if let Some(v) = view {
+            v.add_sensor(s.channel, &s.name);
+        }
         Ok(())
     };
     for s in core.streams() {
-        open(&mut n, &mut ports, &mut recorder, &s)?;
+        open(&mut n, &mut ports, &mut recorder, &view, &s)?;
     }
     spin(&mut n)?;
     // from here this thread analyses; DDS's own threads, spawned above, keep their priority
@@ -363,7 +377,7 @@ pub fn run(
                 let (new, ev) = core.on_state(&st);
                 said.extend(ev);
                 for s in &new {
-                    open(&mut n, &mut ports, &mut recorder, s)?;
+                    open(&mut n, &mut ports, &mut recorder, &view, s)?;
                 }
             }
             while let Ok(Some((t, _))) = s_tacho.take() {
@@ -420,6 +434,18 @@ pub fn run(
                     continue;
                 };
                 let channels = recorder.as_ref().and_then(|r| r.of(out.channel));
+                if let Some(v) = &view {
+                    if let Some(r) = &out.residual {
+                        v.residual(out.channel, r);
+                    }
+                    if let Some(sl) = &out.slice {
+                        v.slice(out.channel, sl);
+                    }
+                    if let Some(e) = &out.envelope {
+                        let t = e.stamp.to_nanos().max(0) as u64;
+                        v.envelope_spectrum(out.channel, t, e.df_hz, &e.level_db);
+                    }
+                }
                 if let Some(r) = out.residual {
                     if let (Some(rec), Some((c, _))) = (recorder.as_mut(), channels) {
                         rec.write(c, r.header.stamp, &r)?;
@@ -442,6 +468,9 @@ pub fn run(
                     rec.write(rec.diagnostics, diagnostics.header.stamp, &diagnostics)?;
                     // a chunk a second: a crash loses at most about that
                     rec.bag.flush()?;
+                }
+                if let Some(v) = &view {
+                    v.alarm(&alarm, &diagnostics);
                 }
                 published(p_alarm.publish(alarm), "alarm")?;
                 published(p_diag.publish(diagnostics), "/diagnostics")?;

@@ -2,6 +2,7 @@
 //! simulator and diagnostic nodes. A thin layer: the work is done by `daq`, `diag` and `bag`.
 
 pub mod diag;
+pub mod foxglove;
 pub mod params;
 pub mod replay;
 pub mod sim;
@@ -34,6 +35,8 @@ pub struct RosOptions {
     /// the node's `use_sim_time` parameter at start: its clock (the /rosout stamps) follows
     /// `/clock` (`rosgraph_msgs/Clock`) instead of the system clock
     pub use_sim_time: bool,
+    /// serve a Foxglove WebSocket view of what the node publishes here (`--foxglove`)
+    pub foxglove: Option<std::net::SocketAddr>,
 }
 
 impl RosOptions {
@@ -45,6 +48,7 @@ impl RosOptions {
             depth: 10,
             domain_id: None,
             use_sim_time: false,
+            foxglove: None,
         }
     }
 }

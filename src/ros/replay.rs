@@ -40,6 +40,8 @@ pub enum ReplayError {
     },
     #[error("publishing on {topic} failed: {message}")]
     Publish { topic: String, message: String },
+    #[error(transparent)]
+    Foxglove(#[from] super::foxglove::FoxgloveError),
 }
 
 /// Replays until the end (or forever with `looped`), or `stop`. Returns blocks published.
@@ -70,6 +72,22 @@ pub fn run(bag: &Path, opts: &ReplayOptions, stop: &Stop) -> Result<u64, ReplayE
             length_s,
         });
     }
+    let view = match opts.ros.foxglove {
+        Some(addr) => {
+            let ns = &opts.ros.namespace;
+            // the first sensor's topic, then each further sensor's the bag holds
+            let mut topics = vec![crate::stream::topic(ns, &crate::stream::accel_topic(0, ""))];
+            topics.extend(rec.other_accel.iter().filter_map(|(t, _)| {
+                let rel = t.strip_prefix(bag_namespace(&rec))?.strip_prefix('/')?;
+                rel.starts_with("accel/")
+                    .then(|| crate::stream::topic(ns, rel))
+            }));
+            let v = super::foxglove::SimView::start(addr, "rigsim replay", ns, &topics)?;
+            super::foxglove::announce("replay", v.addr());
+            Some(v)
+        }
+        None => None,
+    };
     let ctx = super::context(&opts.ros)?;
     let mut n = node(&ctx, &opts.ros)?;
     let dds = |e: ros2_client::CreateError| RosError::Dds(format!("{e:?}"));
@@ -79,12 +97,10 @@ pub fn run(bag: &Path, opts: &ReplayOptions, stop: &Stop) -> Result<u64, ReplayE
     let ts = topic::<RigState>(&mut n, crate::stream::STATE, &latched_qos())?;
     let pa = n.create_publisher::<AccelBlock>(&ta, None).map_err(dds)?;
     // the further sensors' topics, under this node's namespace as under the bag's
-    let bag_ns = rec
-        .accel_topic
-        .as_deref()
-        .and_then(|t| t.strip_suffix("/accel"))
-        .unwrap_or("");
+    let bag_ns = bag_namespace(&rec);
     let mut others = Vec::new();
+    // each further sensor's index in the view (the bag's order, as the view's topics)
+    let mut view_index = 0;
     for (bag_topic, blocks) in &rec.other_accel {
         let Some(rel) = bag_topic
             .strip_prefix(bag_ns)
@@ -98,7 +114,8 @@ pub fn run(bag: &Path, opts: &ReplayOptions, stop: &Stop) -> Result<u64, ReplayE
         // by first sample index: a sensor's block goes out with the first sensor's
         let by_index: std::collections::HashMap<u64, &AccelBlock> =
             blocks.iter().map(|b| (b.first_sample_index, b)).collect();
-        others.push((rel.to_string(), p, by_index));
+        view_index += 1;
+        others.push((rel.to_string(), p, by_index, view_index));
     }
     let pt = n.create_publisher::<TachoBlock>(&tt, None).map_err(dds)?;
     let ps = n.create_publisher::<RigState>(&ts, None).map_err(dds)?;
@@ -111,7 +128,7 @@ pub fn run(bag: &Path, opts: &ReplayOptions, stop: &Stop) -> Result<u64, ReplayE
                 pa.get_subscription_count(&n)
                     + others
                         .iter()
-                        .map(|(_, p, _)| p.get_subscription_count(&n))
+                        .map(|(_, p, _, _)| p.get_subscription_count(&n))
                         .sum::<usize>()
             },
             &|| {
@@ -119,7 +136,7 @@ pub fn run(bag: &Path, opts: &ReplayOptions, stop: &Stop) -> Result<u64, ReplayE
                     && pa.get_subscription_count(&n) > 0
                     && others
                         .iter()
-                        .all(|(_, p, _)| p.get_subscription_count(&n) > 0)
+                        .all(|(_, p, _, _)| p.get_subscription_count(&n) > 0)
             },
             stop,
         );
@@ -130,6 +147,9 @@ pub fn run(bag: &Path, opts: &ReplayOptions, stop: &Stop) -> Result<u64, ReplayE
             message,
         })
     };
+    if let (Some(s), Some(v)) = (&rec.state, &view) {
+        v.state(s);
+    }
     if let Some(s) = &rec.state {
         published_on(
             crate::stream::STATE,
@@ -158,9 +178,15 @@ pub fn run(bag: &Path, opts: &ReplayOptions, stop: &Stop) -> Result<u64, ReplayE
                     return Ok(published);
                 }
             }
+            if let Some(v) = &view {
+                v.accel(0, a);
+            }
             published_on("accel", pa.publish(a.clone()).map_err(|e| format!("{e:?}")))?;
-            for (rel, p, by_index) in &others {
+            for (rel, p, by_index, k) in &others {
                 if let Some(b) = by_index.get(&a.first_sample_index) {
+                    if let Some(v) = &view {
+                        v.accel(*k, b);
+                    }
                     published_on(rel, p.publish((*b).clone()).map_err(|e| format!("{e:?}")))?;
                 }
             }
@@ -169,6 +195,9 @@ pub fn run(bag: &Path, opts: &ReplayOptions, stop: &Stop) -> Result<u64, ReplayE
                 .get(i)
                 .filter(|t| t.first_sample_index == a.first_sample_index)
             {
+                if let Some(v) = &view {
+                    v.tacho(t);
+                }
                 published_on(
                     crate::stream::TACHO,
                     pt.publish(t.clone()).map_err(|e| format!("{e:?}")),
@@ -182,4 +211,12 @@ pub fn run(bag: &Path, opts: &ReplayOptions, stop: &Stop) -> Result<u64, ReplayE
     }
     std::thread::sleep(Duration::from_millis(300));
     Ok(published)
+}
+
+/// The namespace a recording's accel topic is under (`/rig` of `/rig/accel`).
+fn bag_namespace(rec: &crate::bag::Recording) -> &str {
+    rec.accel_topic
+        .as_deref()
+        .and_then(|t| t.strip_suffix("/accel"))
+        .unwrap_or("")
 }

@@ -103,6 +103,8 @@ pub enum SimError {
     Bag(#[from] BagError),
     #[error(transparent)]
     Publish(#[from] PublishError),
+    #[error(transparent)]
+    Foxglove(#[from] super::foxglove::FoxgloveError),
     #[error("--seconds {0}: must be a positive number of simulated seconds")]
     Seconds(f64),
 }
@@ -236,6 +238,20 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
     let mut daq = Daq::new(cfg)?;
     let mut bag = match &opts.record {
         Some(p) => Some(Recorder::create(p, opts.force, opts.record_folder)?),
+        None => None,
+    };
+    // the Foxglove view next: a port in use is said before DDS starts
+    let view = match opts.ros.foxglove {
+        Some(addr) => {
+            let v = super::foxglove::SimView::start(
+                addr,
+                "rigsim sim",
+                &opts.ros.namespace,
+                &stream::accel_topics(cfg, &opts.ros.namespace),
+            )?;
+            super::foxglove::announce("sim", v.addr());
+            Some(v)
+        }
         None => None,
     };
     let ctx = super::context(&opts.ros)?;
@@ -374,6 +390,9 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
     if let (Some(b), Some((cs, _, _))) = (&mut bag, &channels) {
         b.write(*cs, anchor, &state)?;
     }
+    if let Some(v) = &view {
+        v.state(&state);
+    }
 
     let max_mode = opts.rate == Rate::Max;
     let factor = match opts.rate {
@@ -457,6 +476,12 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
                     bg.flush()?;
                 }
             }
+            if let Some(v) = &view {
+                for (k, accel) in m.accel.iter().enumerate() {
+                    v.accel(k, accel);
+                }
+                v.tacho(&m.tacho);
+            }
             for ((p, accel), name) in p_accel.iter().zip(m.accel).zip(&accel_names) {
                 publish(p, accel, name, max_mode, stop)?;
             }
@@ -478,6 +503,9 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
                         .join(", ")
                 );
                 super::log(&n, ros2_client::ros2::LogLevel::Info, &line);
+                if let Some(v) = &view {
+                    v.state(&st);
+                }
                 publish(&p_state, st, "state", false, stop)?;
             }
             stats.blocks += 1;
