@@ -350,3 +350,152 @@ fn print_default_is_the_embedded_commented_config() {
     let parsed: RigConfig = toml::from_str(&text).unwrap();
     assert_eq!(parsed, RigConfig::default());
 }
+
+/// The `rosbag2` metadata records of an MCAP file, found through its summary's metadata
+/// index as rosbag2's MCAP storage finds them.
+fn rosbag2_records(path: &std::path::Path) -> Vec<std::collections::BTreeMap<String, String>> {
+    let buf = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let summary = mcap::Summary::read(&buf)
+        .expect("a readable summary")
+        .expect("a summary");
+    summary
+        .metadata_indexes
+        .iter()
+        .filter(|i| i.name == "rosbag2")
+        .map(|i| mcap::read::metadata(&buf, i).expect("the record").metadata)
+        .collect()
+}
+
+/// A single MCAP file carries the `rosbag2` metadata record that rosbag2's MCAP storage
+/// writes (rosbag2_storage_mcap's `update_metadata`: record `rosbag2`, key
+/// `serialized_metadata` with the YAML of the bag's BagMetadata, which Jazzy's reader takes
+/// the bag's metadata from, and `ROS_DISTRO`, which earlier releases read): found, parsed,
+/// and what it says is what the file holds. A recovered file carries one of its own; a
+/// folder's split files carry `ROS_DISTRO` (their folder's metadata.yaml lists the bag).
+#[test]
+fn single_files_carry_the_rosbag2_metadata_record_and_it_says_what_they_hold() {
+    use yaml_rust2::{Yaml, YamlLoader};
+    let dir = temp_dir("rosbag2-record");
+    let bag = dir.path().join("two.mcap");
+    common::simulate(
+        &bag,
+        &[
+            "--seconds",
+            "2",
+            "--set",
+            "sensor=[{name=\"housing0\", location=\"bearing0\", frame_id=\"b0\"}]",
+        ],
+    );
+    let recovered = dir.path().join("recovered.mcap");
+    run_ok(rigsim().args(["bag", "recover"]).arg(&bag).arg(&recovered));
+    for path in [&bag, &recovered] {
+        let records = rosbag2_records(path);
+        assert_eq!(records.len(), 1, "one rosbag2 record: {records:?}");
+        let r = &records[0];
+        assert_eq!(
+            r.keys().map(|k| k.as_str()).collect::<Vec<_>>(),
+            ["ROS_DISTRO", "serialized_metadata"]
+        );
+        assert_eq!(r["ROS_DISTRO"], "jazzy");
+        let docs = YamlLoader::load_from_str(&r["serialized_metadata"]).expect("YAML");
+        let y = &docs[0];
+        // what the file holds, read independently of the record
+        let buf = std::fs::read(path).expect("the file");
+        let mut counts: std::collections::BTreeMap<String, (String, u64)> = Default::default();
+        let (mut first, mut last, mut total) = (u64::MAX, 0u64, 0i64);
+        let mut channels: std::collections::BTreeMap<String, std::sync::Arc<mcap::Channel>> =
+            Default::default();
+        for m in mcap::MessageStream::new(&buf).expect("MCAP") {
+            let m = m.expect("a message");
+            let ty = m
+                .channel
+                .schema
+                .as_ref()
+                .map(|s| s.name.clone())
+                .unwrap_or_default();
+            counts.entry(m.channel.topic.clone()).or_insert((ty, 0)).1 += 1;
+            channels.insert(m.channel.topic.clone(), m.channel.clone());
+            first = first.min(m.log_time);
+            last = last.max(m.log_time);
+            total += 1;
+        }
+        assert_eq!(y["version"].as_i64(), Some(8));
+        assert_eq!(y["storage_identifier"].as_str(), Some("mcap"));
+        assert_eq!(y["ros_distro"].as_str(), Some("jazzy"));
+        assert_eq!(y["message_count"].as_i64(), Some(total));
+        assert_eq!(
+            y["starting_time"]["nanoseconds_since_epoch"].as_i64(),
+            Some(first as i64)
+        );
+        assert_eq!(
+            y["duration"]["nanoseconds"].as_i64(),
+            Some((last - first) as i64)
+        );
+        let name = path.file_name().and_then(|n| n.to_str()).expect("a name");
+        assert_eq!(
+            y["relative_file_paths"],
+            Yaml::Array(vec![Yaml::String(name.into())])
+        );
+        assert_eq!(y["files"][0]["path"].as_str(), Some(name));
+        assert_eq!(y["files"][0]["message_count"].as_i64(), Some(total));
+        let listed: std::collections::BTreeMap<String, (String, u64)> =
+            y["topics_with_message_count"]
+                .as_vec()
+                .expect("topics")
+                .iter()
+                .map(|t| {
+                    let m = &t["topic_metadata"];
+                    let topic = m["name"].as_str().expect("name").to_string();
+                    let c = &channels[&topic];
+                    assert_eq!(m["serialization_format"].as_str(), Some("cdr"));
+                    assert_eq!(
+                        m["offered_qos_profiles"].as_str(),
+                        c.metadata.get("offered_qos_profiles").map(|s| s.as_str()),
+                        "{topic}"
+                    );
+                    assert_eq!(
+                        m["type_description_hash"].as_str(),
+                        c.metadata.get("topic_type_hash").map(|s| s.as_str()),
+                        "{topic}"
+                    );
+                    (
+                        topic,
+                        (
+                            m["type"].as_str().expect("type").to_string(),
+                            t["message_count"].as_i64().expect("count") as u64,
+                        ),
+                    )
+                })
+                .collect();
+        assert_eq!(listed, counts, "{}", path.display());
+        assert_eq!(listed.len(), 4, "state, two accel topics, tacho");
+    }
+    // a folder's split files: ROS_DISTRO, as before
+    let folder = dir.path().join("folder");
+    run_ok(
+        rigsim()
+            .args([
+                "simulate",
+                "--seconds",
+                "2",
+                "--split-seconds",
+                "1",
+                "--out",
+            ])
+            .arg(&folder),
+    );
+    let splits: Vec<_> = std::fs::read_dir(&folder)
+        .expect("the folder")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
+        .collect();
+    assert!(splits.len() >= 2, "{splits:?}");
+    for p in splits {
+        let records = rosbag2_records(&p);
+        assert_eq!(records.len(), 1, "{}", p.display());
+        assert_eq!(
+            records[0],
+            std::collections::BTreeMap::from([("ROS_DISTRO".to_string(), "jazzy".to_string())])
+        );
+    }
+}

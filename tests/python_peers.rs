@@ -84,16 +84,35 @@ fn both_python_readers_decode_bags_from_their_embedded_schemas() {
             assert_eq!(v[reader]["/rig/state"]["count"], 1, "{reader}: {v}");
         }
         // the record rosbag2's MCAP storage writes, read back by an independent reader,
-        // also from the bag whose writer was interrupted
+        // also from the bag whose writer was interrupted: ROS_DISTRO, and the bag's
+        // metadata as rosbag2 serializes it, which says what the readers found
+        let m = v["mcap_metadata"].as_array().expect("records");
+        assert_eq!(m.len(), 1, "{v}");
         assert_eq!(
-            v["mcap_metadata"],
-            serde_json::json!([{
-                "file": b.file_name().and_then(|f| f.to_str()).unwrap_or_default(),
-                "name": "rosbag2",
-                "metadata": {"ROS_DISTRO": "jazzy"}
-            }]),
-            "{v}"
+            m[0]["file"],
+            b.file_name().and_then(|f| f.to_str()).unwrap_or_default()
         );
+        assert_eq!(m[0]["name"], "rosbag2");
+        assert_eq!(m[0]["metadata"], serde_json::json!({"ROS_DISTRO": "jazzy"}));
+        let s = &m[0]["serialized_metadata"];
+        assert_eq!(s["storage_identifier"], "mcap", "{v}");
+        assert_eq!(s["ros_distro"], "jazzy", "{v}");
+        let read = &v["mcap_ros2"];
+        let total: u64 = read
+            .as_object()
+            .expect("topics")
+            .values()
+            .map(|t| t["count"].as_u64().unwrap_or(0))
+            .sum();
+        assert_eq!(s["message_count"].as_u64(), Some(total), "{v}");
+        for t in s["topics_with_message_count"].as_array().expect("topics") {
+            let name = t["topic_metadata"]["name"].as_str().expect("a name");
+            assert_eq!(t["message_count"], read[name]["count"], "{name}: {v}");
+            assert_eq!(
+                t["topic_metadata"]["type"], read[name]["type"],
+                "{name}: {v}"
+            );
+        }
     }
 }
 

@@ -97,7 +97,7 @@ impl FolderWriter {
 
     fn open_next(&mut self) -> Result<(), BagError> {
         let name = format!("{}_{}.mcap", self.base, self.files.len());
-        let mut bag = BagWriter::create(&self.dir.join(&name), true)?;
+        let mut bag = BagWriter::create_split(&self.dir.join(&name))?;
         self.channels = self
             .topics
             .iter()
@@ -243,8 +243,22 @@ pub struct FileStat {
 }
 
 /// rosbag2's metadata, version 8 (type hashes, ros_distro; the QoS profiles as one YAML
-/// string, which every rosbag2 from Humble on reads).
+/// string, which every rosbag2 from Humble on reads): `metadata.yaml`, whose
+/// `rosbag2_bagfile_information` is [`bagfile_information`].
 pub fn metadata_yaml(topics: &[TopicMeta], files: &[FileStat]) -> String {
+    let mut y = String::from("rosbag2_bagfile_information:\n");
+    for line in bagfile_information(topics, files).lines() {
+        y += "  ";
+        y += line;
+        y += "\n";
+    }
+    y
+}
+
+/// rosbag2's `BagMetadata` as YAML (version 8): what `metadata.yaml` holds under
+/// `rosbag2_bagfile_information`, and what rosbag2's MCAP storage writes into a file's
+/// `rosbag2` metadata record as `serialized_metadata`.
+pub fn bagfile_information(topics: &[TopicMeta], files: &[FileStat]) -> String {
     let messages: u64 = files.iter().map(|f| f.count).sum();
     let start = files.iter().filter_map(|f| f.first_ns).min().unwrap_or(0);
     let end = files.iter().map(|f| f.last_ns).max().unwrap_or(0);
@@ -256,20 +270,13 @@ pub fn metadata_yaml(topics: &[TopicMeta], files: &[FileStat]) -> String {
                 .replace('\n', "\\n")
         )
     };
-    let mut y =
-        String::from("rosbag2_bagfile_information:\n  version: 8\n  storage_identifier: mcap\n");
-    y += &format!(
-        "  duration:\n    nanoseconds: {}\n",
-        end.saturating_sub(start)
-    );
-    y += &format!("  starting_time:\n    nanoseconds_since_epoch: {start}\n");
-    y += &format!(
-        "  message_count: {}\n  topics_with_message_count:\n",
-        messages
-    );
+    let mut y = String::from("version: 8\nstorage_identifier: mcap\n");
+    y += &format!("duration:\n  nanoseconds: {}\n", end.saturating_sub(start));
+    y += &format!("starting_time:\n  nanoseconds_since_epoch: {start}\n");
+    y += &format!("message_count: {}\ntopics_with_message_count:\n", messages);
     for t in topics {
         y += &format!(
-            "    - topic_metadata:\n        name: {}\n        type: {}\n        serialization_format: cdr\n        offered_qos_profiles: {}\n        type_description_hash: {}\n      message_count: {}\n",
+            "  - topic_metadata:\n      name: {}\n      type: {}\n      serialization_format: cdr\n      offered_qos_profiles: {}\n      type_description_hash: {}\n    message_count: {}\n",
             quoted(&t.topic),
             t.type_name,
             quoted(&t.qos_yaml),
@@ -277,21 +284,21 @@ pub fn metadata_yaml(topics: &[TopicMeta], files: &[FileStat]) -> String {
             t.count
         );
     }
-    y += "  compression_format: \"\"\n  compression_mode: \"\"\n  relative_file_paths:\n";
+    y += "compression_format: \"\"\ncompression_mode: \"\"\nrelative_file_paths:\n";
     for f in files {
-        y += &format!("    - {}\n", f.name);
+        y += &format!("  - {}\n", f.name);
     }
-    y += "  files:\n";
+    y += "files:\n";
     for f in files {
         let s = f.first_ns.unwrap_or(start);
         y += &format!(
-            "    - path: {}\n      starting_time:\n        nanoseconds_since_epoch: {s}\n      duration:\n        nanoseconds: {}\n      message_count: {}\n",
+            "  - path: {}\n    starting_time:\n      nanoseconds_since_epoch: {s}\n    duration:\n      nanoseconds: {}\n    message_count: {}\n",
             f.name,
             f.last_ns.saturating_sub(s),
             f.count
         );
     }
-    y += &format!("  custom_data: ~\n  ros_distro: {}\n", super::ROS_DISTRO);
+    y += &format!("custom_data: ~\nros_distro: {}\n", super::ROS_DISTRO);
     y
 }
 

@@ -1,9 +1,16 @@
 //! Writing MCAP with the rosbag2 conventions: profile `ros2`, one `ros2msg` schema per type
 //! (full text, dependencies appended), `cdr` channels carrying `offered_qos_profiles` and
-//! `topic_type_hash`, a `rosbag2` metadata record with `ROS_DISTRO`, zstd chunks,
-//! statistics and summary.
+//! `topic_type_hash`, a `rosbag2` metadata record, zstd chunks, statistics and summary.
+//!
+//! The `rosbag2` record is the one rosbag2's MCAP storage writes when it closes a file: key
+//! `serialized_metadata`, the YAML of the bag's `BagMetadata` (what a folder's
+//! `metadata.yaml` holds under `rosbag2_bagfile_information`), which rosbag2 from Jazzy on
+//! reads the bag's metadata from, and key `ROS_DISTRO`, which earlier releases wrote and read.
+//! A split file of a folder carries `ROS_DISTRO` alone (its folder's `metadata.yaml` lists
+//! the bag), written first, so that a file whose writer died carries it too.
 
 use super::BagError;
+use super::folder::{FileStat, TopicMeta, bagfile_information};
 use crate::msgs::{RosMessage, to_cdr};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -56,11 +63,34 @@ pub struct BagWriter {
     path: PathBuf,
     sequences: BTreeMap<u16, u32>,
     messages: u64,
+    /// a single-file bag: what its `rosbag2` record will say (None: a folder's split file)
+    listing: Option<Listing>,
+}
+
+/// What a single-file bag's `rosbag2` record lists: its topics (by channel id) with their
+/// counts, and the range of its log times.
+#[derive(Default)]
+struct Listing {
+    topics: BTreeMap<u16, TopicMeta>,
+    first_ns: Option<u64>,
+    last_ns: u64,
 }
 
 impl BagWriter {
     /// Creates `path`; an existing file is an error unless `force`.
+    /// A single-file bag (its `rosbag2` record, with `serialized_metadata`, is written when
+    /// it is finished).
     pub fn create(path: &Path, force: bool) -> Result<Self, BagError> {
+        Self::open(path, force, Some(Listing::default()))
+    }
+
+    /// A split file of a rosbag2 folder (its `rosbag2` record carries `ROS_DISTRO` alone,
+    /// written at once).
+    pub(crate) fn create_split(path: &Path) -> Result<Self, BagError> {
+        Self::open(path, true, None)
+    }
+
+    fn open(path: &Path, force: bool, listing: Option<Listing>) -> Result<Self, BagError> {
         let p = path.display().to_string();
         if path.exists() && !force {
             return Err(BagError::Exists { path: p });
@@ -85,19 +115,17 @@ impl BagWriter {
                 path: p.clone(),
                 source,
             })?;
-        // what rosbag2's MCAP storage writes into each file (its reader takes the bag's
-        // ros_distro from it); first, so that a file whose writer died carries it too
-        writer
-            .write_metadata(&mcap::records::Metadata {
-                name: "rosbag2".into(),
-                metadata: BTreeMap::from([("ROS_DISTRO".to_string(), super::ROS_DISTRO.into())]),
-            })
-            .map_err(|source| BagError::Mcap { path: p, source })?;
+        if listing.is_none() {
+            writer
+                .write_metadata(&rosbag2_record(None))
+                .map_err(|source| BagError::Mcap { path: p, source })?;
+        }
         Ok(BagWriter {
             writer: Some(writer),
             path: path.to_path_buf(),
             sequences: BTreeMap::new(),
             messages: 0,
+            listing,
         })
     }
 
@@ -136,7 +164,29 @@ impl BagWriter {
         ]);
         let w = self.w()?;
         let ch = w.add_channel(sid, topic, "cdr", &meta);
-        ch.map_err(|e| self.err(e))
+        let ch = ch.map_err(|e| self.err(e))?;
+        self.list(ch, topic, T::TYPE_NAME, &meta);
+        Ok(ch)
+    }
+
+    /// Lists a channel for the `rosbag2` record (once per channel).
+    fn list(
+        &mut self,
+        channel: u16,
+        topic: &str,
+        type_name: &str,
+        meta: &BTreeMap<String, String>,
+    ) {
+        if let Some(l) = &mut self.listing {
+            let m = |k: &str| meta.get(k).cloned().unwrap_or_default();
+            l.topics.entry(channel).or_insert_with(|| TopicMeta {
+                topic: topic.to_string(),
+                type_name: type_name.to_string(),
+                qos_yaml: m("offered_qos_profiles"),
+                hash: m("topic_type_hash"),
+                count: 0,
+            });
+        }
     }
 
     /// Adds a channel with the schema, encodings and metadata of another bag's (recovery).
@@ -155,7 +205,9 @@ impl BagWriter {
         let sid = sid.map_err(|e| self.err(e))?;
         let w = self.w()?;
         let ch = w.add_channel(sid, topic, message_encoding, metadata);
-        ch.map_err(|e| self.err(e))
+        let ch = ch.map_err(|e| self.err(e))?;
+        self.list(ch, topic, schema.map_or("", |s| s.0), metadata);
+        Ok(ch)
     }
 
     /// Writes one message: CDR-encoded exactly as on the wire.
@@ -193,6 +245,13 @@ impl BagWriter {
         let r = w.write_to_known_channel(&header, data);
         r.map_err(|e| self.err(e))?;
         self.messages += 1;
+        if let Some(l) = &mut self.listing {
+            if let Some(t) = l.topics.get_mut(&channel) {
+                t.count += 1;
+            }
+            l.first_ns = Some(l.first_ns.map_or(log_time_ns, |f| f.min(log_time_ns)));
+            l.last_ns = l.last_ns.max(log_time_ns);
+        }
         Ok(())
     }
 
@@ -220,18 +279,49 @@ impl BagWriter {
     /// Writes the summary, statistics and footer. Always call it; dropping the writer
     /// finishes too, but cannot report errors.
     pub fn finish(mut self) -> Result<u64, BagError> {
-        if let Some(mut w) = self.writer.take() {
-            w.finish().map_err(|e| self.err(e))?;
-        }
+        self.close().map_err(|e| self.err(e))?;
         Ok(self.messages)
+    }
+
+    /// The `rosbag2` record of a single-file bag, then the summary and footer.
+    fn close(&mut self) -> Result<(), mcap::McapError> {
+        let Some(mut w) = self.writer.take() else {
+            return Ok(());
+        };
+        if let Some(l) = &self.listing {
+            let name = self
+                .path
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let topics: Vec<TopicMeta> = l.topics.values().cloned().collect();
+            let file = FileStat {
+                name,
+                first_ns: l.first_ns,
+                last_ns: l.last_ns,
+                count: self.messages,
+            };
+            w.write_metadata(&rosbag2_record(Some(bagfile_information(&topics, &[file]))))?;
+        }
+        w.finish().map(|_| ())
+    }
+}
+
+/// The `rosbag2` metadata record: `ROS_DISTRO`, and `serialized_metadata` when given.
+fn rosbag2_record(serialized_metadata: Option<String>) -> mcap::records::Metadata {
+    let mut metadata = BTreeMap::from([("ROS_DISTRO".to_string(), super::ROS_DISTRO.into())]);
+    if let Some(y) = serialized_metadata {
+        metadata.insert("serialized_metadata".to_string(), y);
+    }
+    mcap::records::Metadata {
+        name: "rosbag2".into(),
+        metadata,
     }
 }
 
 impl Drop for BagWriter {
     fn drop(&mut self) {
-        if let Some(mut w) = self.writer.take()
-            && let Err(e) = w.finish()
-        {
+        if let Err(e) = self.close() {
             eprintln!("rigsim: could not finish {}: {e}", self.path.display());
         }
     }

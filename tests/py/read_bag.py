@@ -31,10 +31,14 @@ def main():
     out["mcap_metadata"] = []
     for path in files:
         with open(path, "rb") as f:
-            out["mcap_metadata"].extend(
-                {"file": Path(path).name, "name": m.name, "metadata": dict(m.metadata)}
-                for m in make_reader(f).iter_metadata()
-            )
+            for m in make_reader(f).iter_metadata():
+                meta = dict(m.metadata)
+                # rosbag2's serialized BagMetadata, parsed (a YAML document)
+                serialized = meta.pop("serialized_metadata", None)
+                record = {"file": Path(path).name, "name": m.name, "metadata": meta}
+                if serialized is not None:
+                    record["serialized_metadata"] = YAML(typ="safe").load(serialized)
+                out["mcap_metadata"].append(record)
         with open(path, "rb") as f:
             rd = make_reader(f, validate_crcs=True, decoder_factories=[DecoderFactory()])
             for schema, channel, _message, msg in rd.iter_decoded_messages():
