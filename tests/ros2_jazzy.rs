@@ -175,6 +175,30 @@ fn a_jazzy_node_sees_the_simulator_and_the_diagnosis_as_ros_2_nodes() {
         assert_eq!(g["topics"][t], serde_json::json!([ty]), "{t}: {g}");
     }
     let ends = |t: &str| g["endpoints"][t].as_array().unwrap().clone();
+    // every endpoint belongs to a node: none to `_NODE_NAME_UNKNOWN_` (an endpoint no
+    // node's ros_discovery_info lists, as ros2-client's /clock reader was)
+    let mut endpoints = 0;
+    for (t, list) in g["endpoints"].as_object().expect("endpoints") {
+        for e in list.as_array().expect("a list") {
+            endpoints += 1;
+            assert!(
+                e["node"]
+                    .as_str()
+                    .is_some_and(|n| !n.contains("_NODE_NAME_UNKNOWN_")),
+                "{t}: an endpoint of no node: {e}"
+            );
+        }
+    }
+    assert!(endpoints >= 20, "{g}");
+    // /clock as rclcpp has it: the simulator (use_sim_time true at --rate 2) publishes it
+    // and subscribes to it, both as its own; the diagnostic node (use_sim_time false) has
+    // no /clock endpoint
+    let mut clock: Vec<String> = ends("/clock")
+        .iter()
+        .map(|e| e["node"].as_str().unwrap_or_default().to_string())
+        .collect();
+    clock.sort();
+    assert_eq!(clock, ["/rig/rigsim_sim", "/rig/rigsim_sim"], "{g}");
     let sim_accel = ends("/rig/accel")
         .into_iter()
         .find(|e| e["node"] == "/rig/rigsim_sim")
