@@ -150,6 +150,28 @@ fn lateness(stderr: &str) -> (f64, u64) {
     (p99, late)
 }
 
+/// The topics a Foxglove layout's panels read (message paths start with the topic; a topic
+/// has no '.').
+fn layout_topics(v: &Value, out: &mut BTreeSet<String>) {
+    match v {
+        Value::Object(m) => {
+            for (k, x) in m {
+                match (k.as_str(), x) {
+                    ("value" | "path" | "topicPath" | "topicToRender", Value::String(p))
+                        if p.starts_with('/') =>
+                    {
+                        let topic = p.split(['.', '[']).next().unwrap_or(p);
+                        out.insert(topic.to_string());
+                    }
+                    _ => layout_topics(x, out),
+                }
+            }
+        }
+        Value::Array(a) => a.iter().for_each(|x| layout_topics(x, out)),
+        _ => {}
+    }
+}
+
 const TWO_SENSORS: &str = "sensor=[{name=\"housing0\", location=\"bearing0\", frame_id=\"b0\"}]";
 
 /// A client that joins a running `sim` gets the latched state it missed, then every block
@@ -263,8 +285,9 @@ fn a_late_client_gets_the_latched_state_and_every_block_after() {
 }
 
 /// `diag --foxglove`: residual, sc_slice, alarm and /diagnostics as ROS 2 channels, and the
-/// views (residual envelope, envelope spectrum and SC slice as arrays, the alarm's level);
-/// a client connected from the start gets as many of each as the diag recorded, the same.
+/// views (residual envelope, envelope spectrum and SC slice as arrays, the alarm's level,
+/// and the envelope of the accel it receives); a client connected from the start gets as
+/// many of each as the diag recorded, the same.
 #[test]
 fn diag_serves_every_output_and_its_views() {
     let (dbag, out, derr, serr) = (
@@ -297,6 +320,7 @@ fn diag_serves_every_output_and_its_views() {
             "/rig/sc_slice",
             "/rig/alarm",
             "/diagnostics",
+            "/rig/view/accel",
             "/rig/view/residual",
             "/rig/view/sc_slice",
             "/rig/view/envelope_spectrum",
@@ -338,6 +362,15 @@ fn diag_serves_every_output_and_its_views() {
     let per = rigsim::ros::foxglove::ENVELOPE_POINTS_PER_BLOCK as u64;
     assert_eq!(count(&v, "/rig/view/residual"), per * n("/rig/residual"));
     assert_eq!(count(&v, "/rig/view/sc_slice"), n("/rig/sc_slice"));
+    // and the input: the envelope of every accel block the diag received
+    let received: u64 = diag_err
+        .lines()
+        .find_map(|l| l.strip_prefix("rigsim diag: received "))
+        .and_then(|l| l.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("the diag's received samples: {diag_err}"));
+    assert_eq!(received % 4800, 0, "{diag_err}");
+    assert_eq!(count(&v, "/rig/view/accel"), per * (received / 4800));
     assert_eq!(count(&v, "/rig/view/envelope_spectrum"), n("/rig/sc_slice"));
     assert_eq!(count(&v, "/rig/view/alarm"), n("/rig/alarm"));
     let c = channels(&v);
@@ -345,6 +378,17 @@ fn diag_serves_every_output_and_its_views() {
         let last = &c[t]["last"];
         let (f, l) = (&last["f_hz"]["length"], &last["level_db"]["length"]);
         assert!(f.as_u64().unwrap_or(0) > 10 && f == l, "{t}: {last}");
+    }
+    // the shipped layout plots only what this connection serves
+    let layout = read_json(&root().join("docs/foxglove/rigsim-layout.json"));
+    let mut used = BTreeSet::new();
+    layout_topics(&layout["configById"], &mut used);
+    assert!(used.len() >= 6, "{used:?}");
+    for t in &used {
+        assert!(
+            topics.contains(t.as_str()),
+            "the layout's {t} is not served: {topics:?}"
+        );
     }
     let last_alarm: rigsim::msgs::BearingAlarm =
         rigsim::msgs::from_cdr(bag["/rig/alarm"].last().expect("an alarm")).expect("decodes");

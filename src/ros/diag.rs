@@ -400,6 +400,9 @@ pub fn run(
                         }
                         continue;
                     }
+                    if let Some(v) = &view {
+                        v.accel(p.channel, &a);
+                    }
                     said.extend(core.on_accel(p.channel, info.publisher_gid(), &a));
                     said.extend(core.waiting_for_speed());
                 }

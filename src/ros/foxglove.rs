@@ -334,18 +334,27 @@ impl Stream {
     }
 
     fn log(&self, b: &AccelBlock) {
-        let t = stamp(b.header.stamp);
-        self.ros.log_cdr(b, t);
-        if self.view.wanted() {
-            for (t, lo, hi, rms) in
-                envelope_points(t, b.sample_rate_hz, &b.samples, ENVELOPE_POINTS_PER_BLOCK)
-            {
-                self.view.log_json(
-                    &json!({"t_s": t as f64 * 1e-9, "min": lo, "max": hi, "rms": rms}),
-                    t,
-                );
-            }
-        }
+        self.ros.log_cdr(b, stamp(b.header.stamp));
+        log_envelope(&self.view, b);
+    }
+}
+
+/// A block's envelope points on its view channel (when someone looks).
+fn log_envelope(view: &Channel, b: &AccelBlock) {
+    if !view.wanted() {
+        return;
+    }
+    let points = envelope_points(
+        stamp(b.header.stamp),
+        b.sample_rate_hz,
+        &b.samples,
+        ENVELOPE_POINTS_PER_BLOCK,
+    );
+    for (t, lo, hi, rms) in points {
+        view.log_json(
+            &json!({"t_s": t as f64 * 1e-9, "min": lo, "max": hi, "rms": rms}),
+            t,
+        );
     }
 }
 
@@ -398,6 +407,8 @@ impl SimChannels {
 /// A sensor's outputs in the diagnostic node's view.
 struct DiagSensor {
     channel: usize,
+    /// the envelope of the accel blocks the node receives (one view shows the input too)
+    accel_view: Channel,
     residual: Stream,
     slice: Channel,
     slice_view: Channel,
@@ -470,8 +481,15 @@ impl DiagChannels {
         };
         let (residual, sc_slice, env) = (t("residual"), t("sc_slice"), t("envelope_spectrum"));
         let s = &self.server;
+        let accel = t("accel");
         self.sensors.push(DiagSensor {
             channel,
+            accel_view: s.json(
+                &view_topic(&ns, &accel),
+                "rigsim.EnvelopePoint",
+                envelope_schema(),
+                false,
+            )?,
             residual: Stream::new(s, &ns, &residual)?,
             slice: s.ros::<SpectralSlice>(&sc_slice, false)?,
             slice_view: s.json(
@@ -497,6 +515,12 @@ impl DiagChannels {
     pub fn residual(&self, channel: usize, r: &AccelBlock) {
         if let Some(s) = self.sensor(channel) {
             s.residual.log(r);
+        }
+    }
+
+    fn accel(&self, channel: usize, b: &AccelBlock) {
+        if let Some(s) = self.sensor(channel) {
+            log_envelope(&s.accel_view, b);
         }
     }
 
@@ -724,6 +748,7 @@ impl SimView {
 
 enum DiagItem {
     Sensor(usize, String),
+    Accel(usize, AccelBlock),
     Residual(usize, AccelBlock),
     Slice(usize, SpectralSlice),
     Envelope(usize, u64, f64, Vec<f32>),
@@ -732,7 +757,8 @@ enum DiagItem {
 
 /// What `diag` publishes, served to Foxglove: each sensor's residual (and its envelope
 /// view), sc_slice (and as arrays), envelope spectrum, alarm (latched, and as a level),
-/// /diagnostics.
+/// /diagnostics; and the envelope of the accel it receives, so that one connection to the
+/// diagnostic node shows input and outputs.
 pub struct DiagView(Worker<DiagItem>);
 
 impl DiagView {
@@ -756,6 +782,7 @@ impl DiagView {
                         eprintln!("rigsim diag: WARNING: the Foxglove view lacks {name}: {e}");
                     }
                 }
+                DiagItem::Accel(k, b) => c.accel(k, &b),
                 DiagItem::Residual(k, r) => c.residual(k, &r),
                 DiagItem::Slice(k, s) => c.slice(k, &s),
                 DiagItem::Envelope(k, t, df, l) => c.envelope_spectrum(k, t, df, &l),
@@ -777,6 +804,12 @@ impl DiagView {
     pub fn add_sensor(&self, channel: usize, sensor_name: &str) {
         self.0
             .send(DiagItem::Sensor(channel, sensor_name.to_string()));
+    }
+
+    /// A block the node received from sensor `channel` (its envelope, for a view of the
+    /// input beside the outputs).
+    pub fn accel(&self, channel: usize, b: &AccelBlock) {
+        self.0.send(DiagItem::Accel(channel, b.clone()));
     }
 
     pub fn residual(&self, channel: usize, r: &AccelBlock) {
