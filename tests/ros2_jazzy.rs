@@ -370,6 +370,41 @@ fn a_jazzy_clock_drives_a_rigsim_node_with_use_sim_time() {
     );
 }
 
+/// `ros2 param set NODE use_sim_time true` on a running node subscribes it to /clock, the
+/// reader listed as the node's, as rclcpp's TimeSource does. Before, a node without
+/// simulated time has no /clock endpoint. Set false again, the reader stays the node's (never
+/// one of no node; rclcpp deletes it, docs/upstream/ros2-client-clock-subscription.md).
+#[test]
+fn use_sim_time_set_at_run_time_subscribes_the_node_to_clock_and_back() {
+    let out = scratch("sim_time.json");
+    let script = format!(
+        "{b} diag --seconds 60 --idle-timeout 60 >/dev/null 2>&1 & D=$!; \
+         {env} {py} {peer} /rig/rigsim_diag 20 > {o}; kill $D; wait $D",
+        b = bin(),
+        env = root().join("scripts/ros2-env").display(),
+        py = ros_ready().join("bin/python").display(),
+        peer = root().join("tests/py/rclpy_sim_time.py").display(),
+        o = out.display(),
+    );
+    let (ok, _, err) = in_netns(&script);
+    assert!(ok, "{err}");
+    let v = read_json(&out);
+    assert_eq!(v["found"], true, "{v}");
+    assert_eq!(v["before"], serde_json::json!([]), "{v}");
+    assert_eq!(v["set_true"], serde_json::json!([true]), "{v}");
+    assert_eq!(
+        v["after_true"],
+        serde_json::json!(["/rig/rigsim_diag"]),
+        "{v}"
+    );
+    assert_eq!(v["set_false"], serde_json::json!([true]), "{v}");
+    assert_eq!(
+        v["after_false"],
+        serde_json::json!(["/rig/rigsim_diag"]),
+        "{v}"
+    );
+}
+
 /// `ros2 param`'s way (rclpy's parameter services) drives the running rig: the changeable
 /// keys are parameters with the config's names, an invalid value is refused with the rule as
 /// its reason, and switching the fault on gives a new RigState (cause "parameter") and, from
