@@ -22,6 +22,10 @@ pub use write::{BagWriter, QosProfile};
 /// (RIHS01) they follow.
 pub const ROS_DISTRO: &str = "jazzy";
 
+/// What a file being written is named until it is complete (`NAME.partial`, renamed to
+/// `NAME`): a bag written so names itself `NAME` in its `rosbag2` record.
+pub const PARTIAL_SUFFIX: &str = ".partial";
+
 /// Everything that can go wrong with a bag, naming the file.
 #[derive(Debug, thiserror::Error)]
 pub enum BagError {

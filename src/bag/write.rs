@@ -289,11 +289,16 @@ impl BagWriter {
             return Ok(());
         };
         if let Some(l) = &self.listing {
+            // the name the file will have once complete
             let name = self
                 .path
                 .file_name()
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_default();
+            let name = name
+                .strip_suffix(super::PARTIAL_SUFFIX)
+                .map(str::to_string)
+                .unwrap_or(name);
             let topics: Vec<TopicMeta> = l.topics.values().cloned().collect();
             let file = FileStat {
                 name,
@@ -324,5 +329,34 @@ impl Drop for BagWriter {
         if let Err(e) = self.close() {
             eprintln!("rigsim: could not finish {}: {e}", self.path.display());
         }
+    }
+}
+
+#[cfg(test)]
+mod record_tests {
+    use super::*;
+
+    #[test]
+    fn a_file_written_under_its_partial_name_names_itself_by_its_final_one() {
+        let dir = tempfile::tempdir().expect("a folder");
+        let p = dir
+            .path()
+            .join(format!("item.mcap{}", super::super::PARTIAL_SUFFIX));
+        let mut w = BagWriter::create(&p, false).expect("created");
+        let c = w
+            .add_topic::<crate::msgs::RigState>("/rig/state", QosProfile::latched())
+            .expect("a topic");
+        w.write(c, 5, 5, &crate::msgs::RigState::default())
+            .expect("written");
+        assert_eq!(w.finish().expect("finished"), 1);
+        let buf = std::fs::read(&p).expect("read");
+        let summary = mcap::Summary::read(&buf).expect("read").expect("a summary");
+        let idx = &summary.metadata_indexes[0];
+        let m = mcap::read::metadata(&buf, idx).expect("the record");
+        assert_eq!(m.name, "rosbag2");
+        let y = &m.metadata["serialized_metadata"];
+        assert!(y.contains("relative_file_paths:\n  - item.mcap\n"), "{y}");
+        assert!(y.contains("message_count: 1\n"), "{y}");
+        assert!(!y.contains("partial"), "{y}");
     }
 }

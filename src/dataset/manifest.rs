@@ -231,7 +231,7 @@ pub fn journal_path(dir: &Path, shard: super::Shard) -> PathBuf {
 /// `x` → `x.partial`: where a file is written before it is complete.
 pub fn partial_name(path: &Path) -> PathBuf {
     let mut s = path.as_os_str().to_owned();
-    s.push(".partial");
+    s.push(crate::bag::PARTIAL_SUFFIX);
     PathBuf::from(s)
 }
 
