@@ -61,7 +61,7 @@ pub struct DatasetRunArgs {
 /// count (the rules: [`rigsim::dataset::shard`]).
 fn shard_of(a: &DatasetRunArgs, plan: &Plan) -> Result<Assigned> {
     let recorded = match &a.out {
-        Some(dir) => shard::recorded(dir, &plan.fingerprint(a.format.as_str()))?,
+        Some(dir) => rigsim::dataset::run::recorded(dir, &plan.fingerprint(a.format.as_str()))?,
         None => None,
     };
     let count = a.shard_count.map(|c| c as usize);

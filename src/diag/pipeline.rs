@@ -11,8 +11,8 @@ use crate::dsp::{DspError, Plans};
 use crate::machine::Machine;
 use crate::msgs::AccelBlock;
 use crate::report::{
-    DrawResult, Envelope, Slices, plot_envelope, plot_kurtogram, plot_scf_map, plot_separation,
-    plot_slices,
+    DrawResult, Envelope, Family, KurtogramView, Slices, plot_envelope, plot_kurtogram,
+    plot_scf_map, plot_separation, plot_slices,
 };
 
 fn slices(a: &Analysis) -> Slices<'_> {
@@ -120,6 +120,9 @@ impl Summary {
                 "finding: {} {} (sensor {})\n",
                 f.component, f.fault, f.sensor
             );
+            if f.fault.is_bearing() {
+                s += &format!("  spall size: {}\n", f.size.describe());
+            }
         }
         for m in &self.masked {
             s += &format!(
@@ -153,17 +156,8 @@ impl Summary {
             f.shaft_hz, f.bpfi_hz, f.bpfo_hz, f.bsf_hz, f.ftf_hz
         );
         if let Some(i) = &self.indicators {
-            s += &format!(
-                "envelope (band {:.0}-{:.0} Hz): BPFI {:.1}x, BPFO {:.1}x, 2xBSF {:.1}x median; residual kurtosis {:.2} (10 ms windows); shaft-speed coherence 0.5-5 kHz {:.3} ({:.1}x floor)\n",
-                i.envelope_band_hz[0],
-                i.envelope_band_hz[1],
-                i.ses_ratio_bpfi,
-                i.ses_ratio_bpfo,
-                i.ses_ratio_2bsf,
-                i.residual_local_kurtosis,
-                i.coherence_at_shaft,
-                i.coherence_ratio
-            );
+            let [lines, rest] = envelope_note(i);
+            s += &format!("{lines}; {rest}\n");
         }
         if let Some(c) = &self.comparison_with_baseline {
             s += &format!(
@@ -183,6 +177,25 @@ impl Summary {
         }
         s
     }
+}
+
+/// What the verdict read in the envelope and the residual, as summary.txt and the
+/// envelope figure say it: the band and its lines, then the impulsiveness and coherence.
+fn envelope_note(i: &Indicators) -> [String; 2] {
+    [
+        format!(
+            "envelope (band {:.0}-{:.0} Hz): BPFI {:.1}x, BPFO {:.1}x, 2xBSF {:.1}x median",
+            i.envelope_band_hz[0],
+            i.envelope_band_hz[1],
+            i.ses_ratio_bpfi,
+            i.ses_ratio_bpfo,
+            i.ses_ratio_2bsf
+        ),
+        format!(
+            "residual kurtosis {:.2} (10 ms windows); shaft-speed coherence 0.5-5 kHz {:.3} ({:.1}x floor)",
+            i.residual_local_kurtosis, i.coherence_at_shaft, i.coherence_ratio
+        ),
+    ]
 }
 
 /// Writes the JSON and the text summary into `dir`.
@@ -442,7 +455,22 @@ pub fn diagnose_with(
         .iter()
         .map(|b| b.name.clone())
         .collect();
-    let findings = localize(&compared, &names);
+    let mut findings = localize(&compared, &names);
+    let residual_of = |sensor: &str| {
+        let k = chans.iter().position(|c| c.name == sensor)?;
+        let (a, sig) = (analyses[k].as_ref()?, &assembled[k].as_ref()?.signal);
+        Some(super::size::Residual {
+            samples: &a.separation.residual[a.separation.valid_from..],
+            sample_rate_hz: sig.sample_rate_hz,
+            shaft_speed_hz: sig.shaft_speed_hz,
+        })
+    };
+    super::size::size_findings(
+        &mut Plans::new(),
+        &mut findings,
+        &machine.machine,
+        residual_of,
+    );
     let masked = masked(&compared, &findings, &th);
     let sensors: Vec<SensorSummary> = chans
         .iter()
@@ -557,7 +585,22 @@ pub fn diagnose_with(
             b.as_ref().map(|b| compare(a, b, asm.signal.sample_rate_hz));
         progress("figures");
         let mut warnings = std::mem::take(&mut summary.warnings);
-        summary.figures = figures(out, asm, a, b.as_ref(), &mut warnings);
+        let first = summary.sensors.first().map(|c| (c.name.clone(), c.verdict));
+        // the figure's sensor's bearing finding's size, on the envelope figure
+        let size = summary
+            .findings
+            .iter()
+            .find(|f| f.sensor == summary.sensor && f.fault.is_bearing())
+            .map(|f| format!("spall {}", f.size.describe()));
+        summary.figures = figures(
+            out,
+            asm,
+            a,
+            b.as_ref(),
+            first,
+            size.as_deref(),
+            &mut warnings,
+        );
         summary.warnings = warnings;
     }
     write_summary(out, &summary).map_err(|source| DiagnoseError::Write {
@@ -626,6 +669,8 @@ fn figures(
     asm: &input::Assembled,
     a: &Analysis,
     b: Option<&Analysis>,
+    sensor: Option<(String, Verdict)>,
+    size: Option<&str>,
     warnings: &mut Vec<String>,
 ) -> Vec<String> {
     let fs = asm.signal.sample_rate_hz;
@@ -648,6 +693,13 @@ fn figures(
             shaft,
         );
         let slices_fig = plot_slices(&out.join("slices.png"), slices(a), b.map(slices));
+        let (name, verdict) = sensor.unwrap_or_else(|| ("the first sensor".into(), Verdict::Good));
+        let family = match verdict {
+            Verdict::InnerLocalized | Verdict::InnerExtended => Some(Family::Inner),
+            Verdict::OuterLocalized => Some(Family::Outer),
+            Verdict::BallLocalized => Some(Family::Ball),
+            _ => None,
+        };
         let envelope = plot_envelope(
             &out.join("envelope.png"),
             Envelope {
@@ -656,10 +708,24 @@ fn figures(
                 band: &a.envelope_band,
                 orders: &a.orders,
                 in_orders: angle_domain,
+                family,
+                title: format!("sensor {name}: {verdict}"),
+                note: envelope_note(&a.indicators),
+                size,
             },
             shaft,
         );
-        let kurtogram = plot_kurtogram(&out.join("kurtogram.png"), &a.kurtogram, fs);
+        let kurtogram = plot_kurtogram(
+            &out.join("kurtogram.png"),
+            KurtogramView {
+                kurtogram: &a.kurtogram,
+                sample_rate_hz: fs,
+                // the cells the analysis chose its bands among (`analyzer::envelope_bands`)
+                passband_hz: (crate::daq::ANTI_ALIAS_PASSBAND * fs)
+                    .min(asm.signal.band_top_hz.unwrap_or(f64::INFINITY)),
+                envelope_band_hz: a.indicators.envelope_band_hz,
+            },
+        );
         (map.join(), [separation, slices_fig, envelope, kurtogram])
     });
     let map_figure: Result<DrawResult, String> = match map {

@@ -42,6 +42,8 @@ pub struct DiagOptions {
     /// is the part that may wait: a node that falls behind skips to the newest window,
     /// while a simulator beside it on the machine has deadlines.
     pub analysis_nice: u8,
+    /// warn once a localized spall's size interval reaches this width, mm
+    pub size_limit_mm: Option<f64>,
 }
 
 impl Default for DiagOptions {
@@ -59,6 +61,7 @@ impl Default for DiagOptions {
             force: false,
             sensor: None,
             analysis_nice: 0,
+            size_limit_mm: None,
         }
     }
 }
@@ -67,6 +70,8 @@ impl Default for DiagOptions {
 pub enum DiagError {
     #[error(transparent)]
     Window(#[from] WindowError),
+    #[error("size limit {0} mm: a spall width must be finite and above 0 mm")]
+    SizeLimit(f64),
     #[error(transparent)]
     Baseline(#[from] BaselineError),
     #[error(transparent)]
@@ -79,6 +84,11 @@ pub enum DiagError {
     Record(#[from] crate::bag::BagError),
     #[error(transparent)]
     Foxglove(#[from] super::foxglove::FoxgloveError),
+    #[error(
+        "{0:.1} s of blocks arrived and not one could be analysed (every block was dropped, \
+         as said above): --seconds counts analysable signal, so the run ends here"
+    )]
+    NothingAnalysable(f64),
 }
 
 /// The bag of what the node publishes, one channel per output topic (the sensors'
@@ -238,6 +248,12 @@ pub fn run(
     live_opts.hysteresis = opts.hysteresis;
     live_opts.healthy_s = opts.healthy_s;
     live_opts.hardware_prefix = opts.ros.namespace.clone();
+    live_opts.size_limit_m = match opts.size_limit_mm {
+        Some(l) if !(l.is_finite() && l > 0.0) => {
+            return Err(DiagError::SizeLimit(l));
+        }
+        l => l.map(|mm| mm * 1e-3),
+    };
     let baseline = match &opts.baseline_bag {
         Some(p) => {
             let b = Baseline::from_bag(p, &mut Analyzer::new(Thresholds::default()))?;
@@ -361,10 +377,19 @@ pub fn run(
     let mut last_alarm: Option<Instant> = None;
     let mut last_data: Option<Instant> = None;
     let mut tacho_bad_rate_said = false;
+    // when the first dropped block came, while nothing analysable has: a stream of nothing
+    // but dropped blocks ends after --seconds of them (wall time: their rate is unknown)
+    let mut dropped_since: Option<Instant> = None;
     let result: Result<(), DiagError> = (|| {
         loop {
             if stop.is_requested() || opts.seconds.is_some_and(|s| core.received_s() >= s) {
                 break;
+            }
+            if let (Some(s), Some(t)) = (opts.seconds, dropped_since)
+                && core.received_samples() == 0
+                && t.elapsed().as_secs_f64() >= s
+            {
+                return Err(DiagError::NothingAnalysable(t.elapsed().as_secs_f64()));
             }
             match poll.poll(&mut wake, Some(Duration::from_millis(100))) {
                 Ok(()) => {}
@@ -382,6 +407,7 @@ pub fn run(
             }
             while let Ok(Some((t, _))) = s_tacho.take() {
                 if let Some(why) = bad_rate(t.sample_rate_hz) {
+                    dropped_since.get_or_insert_with(Instant::now);
                     if !tacho_bad_rate_said {
                         tacho_bad_rate_said = true;
                         said.push(dropped_for_rate(stream::TACHO, why));
@@ -394,6 +420,7 @@ pub fn run(
                 while let Ok(Some((a, info))) = p.accel.take() {
                     last_data = Some(Instant::now());
                     if let Some(why) = bad_rate(a.sample_rate_hz) {
+                        dropped_since.get_or_insert_with(Instant::now);
                         if !p.bad_rate_said {
                             p.bad_rate_said = true;
                             said.push(dropped_for_rate(&p.accel_topic, why));
