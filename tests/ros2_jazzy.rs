@@ -175,6 +175,30 @@ fn a_jazzy_node_sees_the_simulator_and_the_diagnosis_as_ros_2_nodes() {
         assert_eq!(g["topics"][t], serde_json::json!([ty]), "{t}: {g}");
     }
     let ends = |t: &str| g["endpoints"][t].as_array().unwrap().clone();
+    // every endpoint belongs to a node: none to `_NODE_NAME_UNKNOWN_` (an endpoint no
+    // node's ros_discovery_info lists, as ros2-client's /clock reader was)
+    let mut endpoints = 0;
+    for (t, list) in g["endpoints"].as_object().expect("endpoints") {
+        for e in list.as_array().expect("a list") {
+            endpoints += 1;
+            assert!(
+                e["node"]
+                    .as_str()
+                    .is_some_and(|n| !n.contains("_NODE_NAME_UNKNOWN_")),
+                "{t}: an endpoint of no node: {e}"
+            );
+        }
+    }
+    assert!(endpoints >= 20, "{g}");
+    // /clock as rclcpp has it: the simulator (use_sim_time true at --rate 2) publishes it
+    // and subscribes to it, both as its own; the diagnostic node (use_sim_time false) has
+    // no /clock endpoint
+    let mut clock: Vec<String> = ends("/clock")
+        .iter()
+        .map(|e| e["node"].as_str().unwrap_or_default().to_string())
+        .collect();
+    clock.sort();
+    assert_eq!(clock, ["/rig/rigsim_sim", "/rig/rigsim_sim"], "{g}");
     let sim_accel = ends("/rig/accel")
         .into_iter()
         .find(|e| e["node"] == "/rig/rigsim_sim")
@@ -343,6 +367,41 @@ fn a_jazzy_clock_drives_a_rigsim_node_with_use_sim_time() {
     assert!(
         (lo..=hi).contains(&t),
         "stamp {t} outside the clock's [{lo}, {hi}]: {v}"
+    );
+}
+
+/// `ros2 param set NODE use_sim_time true` on a running node subscribes it to /clock, the
+/// reader listed as the node's, as rclcpp's TimeSource does. Before, a node without
+/// simulated time has no /clock endpoint. Set false again, the reader stays the node's (never
+/// one of no node; rclcpp deletes it, docs/upstream/ros2-client-clock-subscription.md).
+#[test]
+fn use_sim_time_set_at_run_time_subscribes_the_node_to_clock_and_back() {
+    let out = scratch("sim_time.json");
+    let script = format!(
+        "{b} diag --seconds 60 --idle-timeout 60 >/dev/null 2>&1 & D=$!; \
+         {env} {py} {peer} /rig/rigsim_diag 20 > {o}; kill $D; wait $D",
+        b = bin(),
+        env = root().join("scripts/ros2-env").display(),
+        py = ros_ready().join("bin/python").display(),
+        peer = root().join("tests/py/rclpy_sim_time.py").display(),
+        o = out.display(),
+    );
+    let (ok, _, err) = in_netns(&script);
+    assert!(ok, "{err}");
+    let v = read_json(&out);
+    assert_eq!(v["found"], true, "{v}");
+    assert_eq!(v["before"], serde_json::json!([]), "{v}");
+    assert_eq!(v["set_true"], serde_json::json!([true]), "{v}");
+    assert_eq!(
+        v["after_true"],
+        serde_json::json!(["/rig/rigsim_diag"]),
+        "{v}"
+    );
+    assert_eq!(v["set_false"], serde_json::json!([true]), "{v}");
+    assert_eq!(
+        v["after_false"],
+        serde_json::json!(["/rig/rigsim_diag"]),
+        "{v}"
     );
 }
 
