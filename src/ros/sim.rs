@@ -224,7 +224,9 @@ impl Default for Lateness {
     }
 }
 
-/// Runs the node until `seconds` of simulated time or `stop`.
+/// Runs the node until `seconds` of simulated time or `stop`: the setup (model, recorder,
+/// Foxglove view, node and publishers), the producer thread, the paced publishing of each
+/// block, and the shutdown that finishes the recording.
 pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, SimError> {
     if let Some(s) = opts.seconds
         && !(s.is_finite() && s > 0.0)
@@ -235,8 +237,8 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
     let block_s = cfg.daq.block_size as f64 / fs;
     let total_blocks = opts.seconds.map(|s| (s / block_s).ceil() as u64);
     // the model first: a bad model must not leave an empty bag or a half-started node
-    let mut daq = Daq::new(cfg)?;
-    let mut bag = match &opts.record {
+    let daq = Daq::new(cfg)?;
+    let bag = match &opts.record {
         Some(p) => Some(Recorder::create(p, opts.force, opts.record_folder)?),
         None => None,
     };
@@ -263,271 +265,431 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
     };
     let (param_tx, param_rx) = mpsc::channel::<super::params::LiveSet>();
     let mut n = super::node_with(&ctx, &ros, |o| super::params::declare(o, cfg, param_tx))?;
-    let sq = stream_qos(&opts.ros);
-    let accel_names: Vec<String> = cfg
-        .sensors()
-        .iter()
-        .enumerate()
-        .map(|(k, s)| stream::accel_topic(k, &s.name))
-        .collect();
-    let p_accel = accel_names
-        .iter()
-        .map(|name| {
-            let t = topic::<AccelBlock>(&mut n, name, &sq)?;
-            n.create_publisher::<AccelBlock>(&t, None)
-                .map_err(|e| RosError::Dds(format!("{e:?}")))
-        })
-        .collect::<Result<Vec<_>, RosError>>()?;
-    let t_tacho = topic::<TachoBlock>(&mut n, stream::TACHO, &sq)?;
-    let t_state = topic::<RigState>(&mut n, stream::STATE, &latched_qos())?;
-    let p_tacho = n
-        .create_publisher::<TachoBlock>(&t_tacho, None)
-        .map_err(|e| RosError::Dds(format!("{e:?}")))?;
-    let p_state = n
-        .create_publisher::<RigState>(&t_state, None)
-        .map_err(|e| RosError::Dds(format!("{e:?}")))?;
-    let p_clock = if sim_time {
-        let q = ros2_client::QosProfile::default()
-            .reliability_best_effort()
-            .history(ros2_client::qos::History::KeepLast { depth: 1 });
-        let t = topic::<Clock>(&mut n, "/clock", &q)?;
-        Some(
-            n.create_publisher::<Clock>(&t, None)
-                .map_err(|e| RosError::Dds(format!("{e:?}")))?,
-        )
-    } else {
-        None
-    };
+    let pubs = Publishers::create(&mut n, cfg, &opts.ros, sim_time)?;
     spin(&mut n)?;
     if let Some(w) = opts.wait_for_subscriber {
-        super::wait_for_readers(
-            w,
-            &|| p_accel[0].get_subscription_count(&n),
-            &|| {
-                p_tacho.get_subscription_count(&n) > 0
-                    && p_accel[1..]
-                        .iter()
-                        .all(|p| p.get_subscription_count(&n) > 0)
-            },
-            stop,
-        );
+        pubs.wait_for_readers(&n, w, stop);
     }
-    let ns = opts.ros.namespace.clone();
-    let bq = BagQos {
-        reliable: opts.ros.reliable,
-        transient_local: false,
-        depth: opts.ros.depth as u32,
-    };
-    let channels = match &mut bag {
-        Some(b) => Some((
-            b.add_topic::<RigState>(&bag_topic(&ns, stream::STATE), BagQos::latched())?,
-            accel_names
-                .iter()
-                .map(|name| b.add_topic::<AccelBlock>(&bag_topic(&ns, name), bq))
-                .collect::<Result<Vec<_>, _>>()?,
-            b.add_topic::<TachoBlock>(&bag_topic(&ns, stream::TACHO), bq)?,
-        )),
-        None => None,
-    };
-    // producer: the rig runs ahead, bounded by the channel
-    // (each block with the wall and CPU seconds its thread spent making it, so a late block
-    // can be told from a slow model or a busy machine)
-    // the lead: enough blocks to ride out a busy machine, few enough that a live parameter
-    // change (taken at the next block the model has not reached) lands within a second
-    let (tx, rx) = mpsc::sync_channel::<Result<Produced, DaqError>>(PRODUCER_LEAD_BLOCKS);
-    let producer_stop = std::sync::Arc::new(AtomicBool::new(false));
-    let ps = producer_stop.clone();
-    let lead = std::sync::Arc::new(Lead::default());
-    let producer_lead = lead.clone();
-    let producer = std::thread::Builder::new()
-        .name("rig".into())
-        .spawn(move || {
-            let mut k = 0u64;
-            while !ps.load(Ordering::Relaxed) && total_blocks.is_none_or(|t| k < t) {
-                producer_lead.wait_for_room(&ps);
-                if ps.load(Ordering::Relaxed) {
-                    break;
-                }
-                // live parameter changes, at the next block the model has not reached (they
-                // were checked when set; a refusal here is the timeline's, and is reported)
-                while let Ok(set) = param_rx.try_recv() {
-                    if let Err(e) = daq.schedule_live(set) {
-                        eprintln!("rigsim sim: WARNING: a parameter change was dropped: {e}");
-                    }
-                }
-                let (wall, cpu) = (Instant::now(), super::thread_cpu_s());
-                let made = daq.next_block().map(|block| Produced {
-                    block,
-                    wall_s: wall.elapsed().as_secs_f64(),
-                    cpu_s: super::thread_cpu_s().zip(cpu).map(|(b, a)| b - a),
-                });
-                let failed = made.is_err();
-                producer_lead.made();
-                if tx.send(made).is_err() || failed {
-                    break;
-                }
-                k += 1;
-            }
-        })
-        .map_err(|e| RosError::Dds(e.to_string()))?;
-
-    // The clock starts once the model has made its first blocks: a fleet of rigs started
-    // at once otherwise met its first deadlines while every model was making its first
-    // block on the shared cores (12 rigs on two cores: the late blocks of a run all ended
-    // in the stream's first 0.3 s).
-    let prefill = Instant::now();
-    while !lead.holds(PRODUCER_REFILL_AT)
-        && !producer.is_finished()
-        && !stop.is_requested()
-        && prefill.elapsed() < PREFILL_LIMIT
-    {
-        std::thread::sleep(Duration::from_millis(2));
-    }
+    let mut out = Outputs::open(bag, view, &pubs.accel_names, &opts.ros)?;
+    let producer = Producer::start(daq, param_rx, total_blocks)?;
+    producer.prefill(stop);
     let anchor = now_ns();
-    let t0 = Instant::now();
+    let mut pacer = Pacer::new(opts.rate, block_s);
     let state = rig_state(cfg, anchor);
-    publish(&p_state, state.clone(), "state", false, stop)?;
-    if let (Some(b), Some((cs, _, _))) = (&mut bag, &channels) {
-        b.write(*cs, anchor, &state)?;
-    }
-    if let Some(v) = &view {
-        v.state(&state);
-    }
-
-    let max_mode = opts.rate == Rate::Max;
-    let factor = match opts.rate {
-        Rate::Factor(r) => r,
-        Rate::Max => f64::INFINITY,
-    };
-    // the model's recent cost: (wall, cpu) seconds over the last 20 blocks
-    let mut cost: std::collections::VecDeque<(f64, Option<f64>)> = Default::default();
-    let mut lateness = Lateness::default();
+    publish(&pubs.state, state.clone(), "state", false, stop)?;
+    out.state(anchor, &state)?;
     let mut stats = SimStats::default();
-    let mut warned_at: Option<Instant> = None;
     let result = (|| -> Result<(), SimError> {
         loop {
             if stop.is_requested() {
                 stats.interrupted = true;
                 break;
             }
-            let p = match rx.recv_timeout(Duration::from_millis(200)) {
+            let p = match producer.rx.recv_timeout(Duration::from_millis(200)) {
                 Ok(p) => {
-                    lead.taken();
+                    producer.lead.taken();
                     p?
                 }
                 Err(mpsc::RecvTimeoutError::Timeout) => continue,
                 Err(mpsc::RecvTimeoutError::Disconnected) => break,
             };
-            cost.push_back((p.wall_s, p.cpu_s));
-            if cost.len() > 20 {
-                cost.pop_front();
+            if pacer.wait(&p, &mut stats, &n, stop) {
+                stats.interrupted = true;
+                break;
             }
-            let b = p.block;
             let k = stats.blocks;
-            if let Some(due) = opts.rate.due_after((k + 1) as f64 * block_s) {
-                // the block is "acquired" when its last sample is: deadline from the anchor
-                let deadline = t0.checked_add(due);
-                let stopped = match deadline {
-                    Some(d) => stop.sleep_until(d),
-                    None => stop.sleep(Duration::MAX),
-                };
-                if stopped {
-                    stats.interrupted = true;
-                    break;
-                }
-                let deadline = deadline.unwrap_or(t0);
-                let late = Instant::now()
-                    .saturating_duration_since(deadline)
-                    .as_secs_f64()
-                    * 1e3;
-                lateness.add(late);
-                stats.final_drift_ms = late;
-                if late > 1000.0 * block_s {
-                    stats.late_blocks += 1;
-                    if warned_at.is_none_or(|w| w.elapsed() > Duration::from_secs(5)) {
-                        // where in the stream: a stall at the start (every rig starting
-                        // at once) reads differently from one in the middle of a run
-                        let line = format!(
-                            "{} late blocks so far, the last ending at {:.1} s of the stream ({late:.0} ms behind {factor}x real time): {}",
-                            stats.late_blocks,
-                            (k + 1) as f64 * block_s,
-                            why_late(&cost, block_s / factor)
-                        );
-                        eprintln!("rigsim sim: WARNING: {line}");
-                        super::log(&n, ros2_client::ros2::LogLevel::Warn, &line);
-                        warned_at = Some(Instant::now());
-                    }
-                }
-            }
-            let m = block_messages(cfg, anchor, &b);
-            let t = m.stamp_ns;
-            if let Some(pc) = &p_clock {
-                let end = stamp_ns(anchor, b.first_sample_index + cfg.daq.block_size as u64, fs);
-                let _ = pc.publish(Clock {
-                    clock: Time::from_nanos(end),
-                });
-            }
-            if let (Some(bg), Some((_, ca, ct))) = (&mut bag, &channels) {
-                for (c, accel) in ca.iter().zip(&m.accel) {
-                    bg.write(*c, t, accel)?;
-                }
-                bg.write(*ct, t, &m.tacho)?;
-                if k % 10 == 9 {
-                    bg.flush()?;
-                }
-            }
-            if let Some(v) = &view {
-                for (k, accel) in m.accel.iter().enumerate() {
-                    v.accel(k, accel);
-                }
-                v.tacho(&m.tacho);
-            }
-            for ((p, accel), name) in p_accel.iter().zip(m.accel).zip(&accel_names) {
-                publish(p, accel, name, max_mode, stop)?;
-            }
-            publish(&p_tacho, m.tacho, stream::TACHO, max_mode, stop)?;
-            // a change is announced after the block that holds its sample
-            for c in &b.changes {
-                let st = stream::change_state(c, anchor);
-                if let (Some(bg), Some((cs, _, _))) = (&mut bag, &channels) {
-                    bg.write(*cs, st.header.stamp.to_nanos() as u64, &st)?;
-                }
-                let line = format!(
-                    "{} at sample {}: {}",
-                    c.cause,
-                    c.sample_index,
-                    c.set
-                        .iter()
-                        .map(|(k, v)| format!("{k} = {v}"))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                );
-                super::log(&n, ros2_client::ros2::LogLevel::Info, &line);
-                if let Some(v) = &view {
-                    v.state(&st);
-                }
-                publish(&p_state, st, "state", false, stop)?;
-            }
+            publish_block(cfg, anchor, &p.block, k, &pubs, &mut out, opts.rate, stop)?;
+            announce_changes(&p.block, anchor, &pubs, &mut out, &n, stop)?;
             stats.blocks += 1;
         }
         Ok(())
     })();
-    producer_stop.store(true, Ordering::Relaxed);
-    // a producer waiting for room sees the stop at once, not at its next 200 ms check
-    lead.fallen.notify_all();
-    drop(rx);
-    let _ = producer.join();
-    if let Some(b) = bag {
+    producer.stop();
+    if let Some(b) = out.bag {
         stats.recorded_messages = b.finish()?;
     }
     result?;
     stats.simulated_s = stats.blocks as f64 * block_s;
-    stats.lateness_p50_ms = lateness.quantile(0.5);
-    stats.lateness_p99_ms = lateness.quantile(0.99);
-    stats.lateness_max_ms = lateness.max_ms;
+    stats.lateness_p50_ms = pacer.lateness.quantile(0.5);
+    stats.lateness_p99_ms = pacer.lateness.quantile(0.99);
+    stats.lateness_max_ms = pacer.lateness.max_ms;
     // let DDS deliver what is queued before the context goes
     std::thread::sleep(Duration::from_millis(300));
     Ok(stats)
+}
+
+/// The node's publishers: each sensor's accel topic, the tacho, the state, and /clock
+/// when the node stamps simulated time.
+struct Publishers {
+    accel_names: Vec<String>,
+    accel: Vec<ros2_client::Publisher<AccelBlock>>,
+    tacho: ros2_client::Publisher<TachoBlock>,
+    state: ros2_client::Publisher<RigState>,
+    clock: Option<ros2_client::Publisher<Clock>>,
+}
+
+impl Publishers {
+    fn create(
+        n: &mut ros2_client::Node,
+        cfg: &RigConfig,
+        ros: &RosOptions,
+        sim_time: bool,
+    ) -> Result<Publishers, RosError> {
+        let sq = stream_qos(ros);
+        let accel_names: Vec<String> = cfg
+            .sensors()
+            .iter()
+            .enumerate()
+            .map(|(k, s)| stream::accel_topic(k, &s.name))
+            .collect();
+        let dds = |e: ros2_client::CreateError| RosError::Dds(format!("{e:?}"));
+        let accel = accel_names
+            .iter()
+            .map(|name| {
+                let t = topic::<AccelBlock>(n, name, &sq)?;
+                n.create_publisher::<AccelBlock>(&t, None).map_err(dds)
+            })
+            .collect::<Result<Vec<_>, RosError>>()?;
+        let t_tacho = topic::<TachoBlock>(n, stream::TACHO, &sq)?;
+        let t_state = topic::<RigState>(n, stream::STATE, &latched_qos())?;
+        let tacho = n
+            .create_publisher::<TachoBlock>(&t_tacho, None)
+            .map_err(dds)?;
+        let state = n
+            .create_publisher::<RigState>(&t_state, None)
+            .map_err(dds)?;
+        let clock = if sim_time {
+            let q = ros2_client::QosProfile::default()
+                .reliability_best_effort()
+                .history(ros2_client::qos::History::KeepLast { depth: 1 });
+            let t = topic::<Clock>(n, "/clock", &q)?;
+            Some(n.create_publisher::<Clock>(&t, None).map_err(dds)?)
+        } else {
+            None
+        };
+        Ok(Publishers {
+            accel_names,
+            accel,
+            tacho,
+            state,
+            clock,
+        })
+    }
+
+    /// Holds the first block until the accel readers `w` asks for are there (then a tacho
+    /// reader and a reader of every further sensor's topic).
+    fn wait_for_readers(&self, n: &ros2_client::Node, w: super::ReaderWait, stop: &Stop) {
+        super::wait_for_readers(
+            w,
+            &|| self.accel[0].get_subscription_count(n),
+            &|| {
+                self.tacho.get_subscription_count(n) > 0
+                    && self.accel[1..]
+                        .iter()
+                        .all(|p| p.get_subscription_count(n) > 0)
+            },
+            stop,
+        );
+    }
+}
+
+/// Where the messages go besides DDS: the recording (with its state, accel and tacho
+/// channels) and the Foxglove view.
+struct Outputs {
+    bag: Option<Recorder>,
+    /// the recording's (state, accel per sensor, tacho) channels
+    channels: Option<(usize, Vec<usize>, usize)>,
+    view: Option<super::foxglove::SimView>,
+}
+
+impl Outputs {
+    fn open(
+        mut bag: Option<Recorder>,
+        view: Option<super::foxglove::SimView>,
+        accel_names: &[String],
+        ros: &RosOptions,
+    ) -> Result<Outputs, SimError> {
+        let ns = &ros.namespace;
+        let bq = BagQos {
+            reliable: ros.reliable,
+            transient_local: false,
+            depth: ros.depth as u32,
+        };
+        let channels = match &mut bag {
+            Some(b) => Some((
+                b.add_topic::<RigState>(&bag_topic(ns, stream::STATE), BagQos::latched())?,
+                accel_names
+                    .iter()
+                    .map(|name| b.add_topic::<AccelBlock>(&bag_topic(ns, name), bq))
+                    .collect::<Result<Vec<_>, _>>()?,
+                b.add_topic::<TachoBlock>(&bag_topic(ns, stream::TACHO), bq)?,
+            )),
+            None => None,
+        };
+        Ok(Outputs {
+            bag,
+            channels,
+            view,
+        })
+    }
+
+    /// A state message, recorded at `stamp_ns` and shown.
+    fn state(&mut self, stamp_ns: u64, st: &RigState) -> Result<(), SimError> {
+        if let (Some(b), Some((cs, _, _))) = (&mut self.bag, &self.channels) {
+            b.write(*cs, stamp_ns, st)?;
+        }
+        if let Some(v) = &self.view {
+            v.state(st);
+        }
+        Ok(())
+    }
+}
+
+/// The producer: the rig runs ahead on its own thread, bounded by the channel (each block
+/// with the wall and CPU seconds its thread spent making it, so a late block can be told
+/// from a slow model or a busy machine). The lead: enough blocks to ride out a busy
+/// machine, few enough that a live parameter change (taken at the next block the model has
+/// not reached) lands within a second.
+struct Producer {
+    rx: mpsc::Receiver<Result<Produced, DaqError>>,
+    lead: std::sync::Arc<Lead>,
+    stop: std::sync::Arc<AtomicBool>,
+    thread: std::thread::JoinHandle<()>,
+}
+
+impl Producer {
+    fn start(
+        mut daq: Daq,
+        param_rx: mpsc::Receiver<super::params::LiveSet>,
+        total_blocks: Option<u64>,
+    ) -> Result<Producer, RosError> {
+        let (tx, rx) = mpsc::sync_channel::<Result<Produced, DaqError>>(PRODUCER_LEAD_BLOCKS);
+        let stop = std::sync::Arc::new(AtomicBool::new(false));
+        let ps = stop.clone();
+        let lead = std::sync::Arc::new(Lead::default());
+        let producer_lead = lead.clone();
+        let thread = std::thread::Builder::new()
+            .name("rig".into())
+            .spawn(move || {
+                let mut k = 0u64;
+                while !ps.load(Ordering::Relaxed) && total_blocks.is_none_or(|t| k < t) {
+                    producer_lead.wait_for_room(&ps);
+                    if ps.load(Ordering::Relaxed) {
+                        break;
+                    }
+                    // live parameter changes, at the next block the model has not reached
+                    // (they were checked when set; a refusal here is the timeline's, and is
+                    // reported)
+                    while let Ok(set) = param_rx.try_recv() {
+                        if let Err(e) = daq.schedule_live(set) {
+                            eprintln!("rigsim sim: WARNING: a parameter change was dropped: {e}");
+                        }
+                    }
+                    let (wall, cpu) = (Instant::now(), super::thread_cpu_s());
+                    let made = daq.next_block().map(|block| Produced {
+                        block,
+                        wall_s: wall.elapsed().as_secs_f64(),
+                        cpu_s: super::thread_cpu_s().zip(cpu).map(|(b, a)| b - a),
+                    });
+                    let failed = made.is_err();
+                    producer_lead.made();
+                    if tx.send(made).is_err() || failed {
+                        break;
+                    }
+                    k += 1;
+                }
+            })
+            .map_err(|e| RosError::Dds(e.to_string()))?;
+        Ok(Producer {
+            rx,
+            lead,
+            stop,
+            thread,
+        })
+    }
+
+    /// The clock starts once the model has made its first blocks: a fleet of rigs started
+    /// at once otherwise met its first deadlines while every model was making its first
+    /// block on the shared cores (12 rigs on two cores: the late blocks of a run all ended
+    /// in the stream's first 0.3 s).
+    fn prefill(&self, stop: &Stop) {
+        let prefill = Instant::now();
+        while !self.lead.holds(PRODUCER_REFILL_AT)
+            && !self.thread.is_finished()
+            && !stop.is_requested()
+            && prefill.elapsed() < PREFILL_LIMIT
+        {
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+
+    fn stop(self) {
+        self.stop.store(true, Ordering::Relaxed);
+        // a producer waiting for room sees the stop at once, not at its next 200 ms check
+        self.lead.fallen.notify_all();
+        drop(self.rx);
+        let _ = self.thread.join();
+    }
+}
+
+/// The deadlines: each block goes out when its last sample is "acquired", counted from the
+/// anchor at the rate; how late each went, and why the late ones were.
+struct Pacer {
+    rate: Rate,
+    block_s: f64,
+    t0: Instant,
+    lateness: Lateness,
+    /// the model's recent cost: (wall, cpu) seconds over the last 20 blocks
+    cost: std::collections::VecDeque<(f64, Option<f64>)>,
+    warned_at: Option<Instant>,
+}
+
+impl Pacer {
+    fn new(rate: Rate, block_s: f64) -> Pacer {
+        Pacer {
+            rate,
+            block_s,
+            t0: Instant::now(),
+            lateness: Lateness::default(),
+            cost: Default::default(),
+            warned_at: None,
+        }
+    }
+
+    /// Waits for block `stats.blocks`'s deadline; true when `stop` came first.
+    fn wait(
+        &mut self,
+        p: &Produced,
+        stats: &mut SimStats,
+        n: &ros2_client::Node,
+        stop: &Stop,
+    ) -> bool {
+        self.cost.push_back((p.wall_s, p.cpu_s));
+        if self.cost.len() > 20 {
+            self.cost.pop_front();
+        }
+        let k = stats.blocks;
+        let Some(due) = self.rate.due_after((k + 1) as f64 * self.block_s) else {
+            return false;
+        };
+        let deadline = self.t0.checked_add(due);
+        let stopped = match deadline {
+            Some(d) => stop.sleep_until(d),
+            None => stop.sleep(Duration::MAX),
+        };
+        if stopped {
+            return true;
+        }
+        let deadline = deadline.unwrap_or(self.t0);
+        let late = Instant::now()
+            .saturating_duration_since(deadline)
+            .as_secs_f64()
+            * 1e3;
+        self.lateness.add(late);
+        stats.final_drift_ms = late;
+        if late > 1000.0 * self.block_s {
+            stats.late_blocks += 1;
+            self.warn_late(late, k, stats.late_blocks, n);
+        }
+        false
+    }
+
+    /// Says where in the stream blocks fall late, and why, at most every 5 s: a stall at the
+    /// start (every rig starting at once) reads differently from one in the middle of a run.
+    fn warn_late(&mut self, late: f64, k: u64, late_blocks: u64, n: &ros2_client::Node) {
+        if self
+            .warned_at
+            .is_some_and(|w| w.elapsed() <= Duration::from_secs(5))
+        {
+            return;
+        }
+        let factor = match self.rate {
+            Rate::Factor(r) => r,
+            Rate::Max => f64::INFINITY,
+        };
+        let line = format!(
+            "{late_blocks} late blocks so far, the last ending at {:.1} s of the stream ({late:.0} ms behind {factor}x real time): {}",
+            (k + 1) as f64 * self.block_s,
+            why_late(&self.cost, self.block_s / factor)
+        );
+        eprintln!("rigsim sim: WARNING: {line}");
+        super::log(n, ros2_client::ros2::LogLevel::Warn, &line);
+        self.warned_at = Some(Instant::now());
+    }
+}
+
+/// Block `k`'s messages: /clock, the recording (flushed every 10 blocks), the view, then
+/// DDS.
+#[allow(clippy::too_many_arguments)]
+fn publish_block(
+    cfg: &RigConfig,
+    anchor: u64,
+    b: &Block,
+    k: u64,
+    pubs: &Publishers,
+    out: &mut Outputs,
+    rate: Rate,
+    stop: &Stop,
+) -> Result<(), SimError> {
+    let max_mode = rate == Rate::Max;
+    let m = block_messages(cfg, anchor, b);
+    let t = m.stamp_ns;
+    if let Some(pc) = &pubs.clock {
+        let fs = cfg.daq.sample_rate_hz;
+        let end = stamp_ns(anchor, b.first_sample_index + cfg.daq.block_size as u64, fs);
+        let _ = pc.publish(Clock {
+            clock: Time::from_nanos(end),
+        });
+    }
+    if let (Some(bg), Some((_, ca, ct))) = (&mut out.bag, &out.channels) {
+        for (c, accel) in ca.iter().zip(&m.accel) {
+            bg.write(*c, t, accel)?;
+        }
+        bg.write(*ct, t, &m.tacho)?;
+        if k % 10 == 9 {
+            bg.flush()?;
+        }
+    }
+    if let Some(v) = &out.view {
+        for (k, accel) in m.accel.iter().enumerate() {
+            v.accel(k, accel);
+        }
+        v.tacho(&m.tacho);
+    }
+    for ((p, accel), name) in pubs.accel.iter().zip(m.accel).zip(&pubs.accel_names) {
+        publish(p, accel, name, max_mode, stop)?;
+    }
+    publish(&pubs.tacho, m.tacho, stream::TACHO, max_mode, stop)?;
+    Ok(())
+}
+
+/// A change is announced after the block that holds its sample: recorded, logged, shown
+/// and published as a state.
+fn announce_changes(
+    b: &Block,
+    anchor: u64,
+    pubs: &Publishers,
+    out: &mut Outputs,
+    n: &ros2_client::Node,
+    stop: &Stop,
+) -> Result<(), SimError> {
+    for c in &b.changes {
+        let st = stream::change_state(c, anchor);
+        out.state(st.header.stamp.to_nanos() as u64, &st)?;
+        let line = format!(
+            "{} at sample {}: {}",
+            c.cause,
+            c.sample_index,
+            c.set
+                .iter()
+                .map(|(k, v)| format!("{k} = {v}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        super::log(n, ros2_client::ros2::LogLevel::Info, &line);
+        publish(&pubs.state, st, "state", false, stop)?;
+    }
+    Ok(())
 }
 
 #[cfg(test)]
