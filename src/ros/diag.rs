@@ -244,16 +244,7 @@ pub fn run(
     mut events: impl FnMut(&RigEvent),
 ) -> Result<u64, DiagError> {
     // everything that can be checked without DDS first
-    let mut live_opts = LiveOptions::new(opts.window_s, opts.hop_s)?;
-    live_opts.hysteresis = opts.hysteresis;
-    live_opts.healthy_s = opts.healthy_s;
-    live_opts.hardware_prefix = opts.ros.namespace.clone();
-    live_opts.size_limit_m = match opts.size_limit_mm {
-        Some(l) if !(l.is_finite() && l > 0.0) => {
-            return Err(DiagError::SizeLimit(l));
-        }
-        l => l.map(|mm| mm * 1e-3),
-    };
+    let live_opts = live_options(opts)?;
     let baseline = match &opts.baseline_bag {
         Some(p) => {
             let b = Baseline::from_bag(p, &mut Analyzer::new(Thresholds::default()))?;
@@ -286,7 +277,6 @@ pub fn run(
     let ctx = super::context(&opts.ros)?;
     let mut n = node(&ctx, &opts.ros)?;
     let sq = stream_qos(&opts.ros);
-    let dds = |e: ros2_client::CreateError| RosError::Dds(format!("{e:?}"));
     let t_tacho = topic::<TachoBlock>(&mut n, stream::TACHO, &sq)?;
     let t_state = topic::<RigState>(&mut n, stream::STATE, &latched_qos())?;
     let mut s_tacho = n
@@ -317,52 +307,13 @@ pub fn run(
     }
     // the sensors' ports: the first sensor's now (unless one sensor is asked for), the
     // others as the rig's state names them
-    let mut ports: Vec<SensorPorts> = Vec::new();
-    let registry = poll.registry().try_clone().map_err(DiagError::Wait)?;
-    let open = |n: &mut ros2_client::Node,
-                ports: &mut Vec<SensorPorts>,
-                recorder: &mut Option<OutputBag>,
-                view: &Option<super::foxglove::DiagView>,
-                s: &SensorStream|
-     -> Result<(), DiagError> {
-        let t = |base: &str| stream::channel_topic(base, s.channel, &s.name);
-        let (tr, ts) = (t("residual"), t("sc_slice"));
-        let t_accel = topic::<AccelBlock>(n, &s.accel_topic, &sq)?;
-        let t_res = topic::<AccelBlock>(n, &tr, &sq)?;
-        let t_slice = topic::<SpectralSlice>(n, &ts, &sq)?;
-        let mut accel = n
-            .create_subscription::<AccelBlock>(&t_accel, None)
-            .map_err(dds)?;
-        registry
-            .register(
-                &mut accel,
-                mio::Token(2 + ports.len()),
-                mio::Interest::READABLE,
-            )
-            .map_err(DiagError::Wait)?;
-        ports.push(SensorPorts {
-            channel: s.channel,
-            accel_topic: s.accel_topic.clone(),
-            bad_rate_said: false,
-            accel,
-            residual: n
-                .create_publisher::<AccelBlock>(&t_res, None)
-                .map_err(dds)?,
-            slice: n
-                .create_publisher::<SpectralSlice>(&t_slice, None)
-                .map_err(dds)?,
-            topics: (tr, ts),
-        });
-        if let Some(rec) = recorder.as_mut() {
-            rec.add_sensor(s)?;
-        }
-        if let Some(v) = view {
-            v.add_sensor(s.channel, &s.name);
-        }
-        Ok(())
+    let mut ports = Ports {
+        ports: Vec::new(),
+        registry: poll.registry().try_clone().map_err(DiagError::Wait)?,
+        qos: sq,
     };
     for s in core.streams() {
-        open(&mut n, &mut ports, &mut recorder, &view, &s)?;
+        ports.open(&mut n, &mut recorder, &view, &s)?;
     }
     spin(&mut n)?;
     // from here this thread analyses; DDS's own threads, spawned above, keep their priority
@@ -375,17 +326,13 @@ pub fn run(
     }
 
     let mut last_alarm: Option<Instant> = None;
-    let mut last_data: Option<Instant> = None;
-    let mut tacho_bad_rate_said = false;
-    // when the first dropped block came, while nothing analysable has: a stream of nothing
-    // but dropped blocks ends after --seconds of them (wall time: their rate is unknown)
-    let mut dropped_since: Option<Instant> = None;
+    let mut input = Input::default();
     let result: Result<(), DiagError> = (|| {
         loop {
             if stop.is_requested() || opts.seconds.is_some_and(|s| core.received_s() >= s) {
                 break;
             }
-            if let (Some(s), Some(t)) = (opts.seconds, dropped_since)
+            if let (Some(s), Some(t)) = (opts.seconds, input.dropped_since)
                 && core.received_samples() == 0
                 && t.elapsed().as_secs_f64() >= s
             {
@@ -396,44 +343,17 @@ pub fn run(
                 Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
                 Err(e) => return Err(DiagError::Wait(e)),
             }
-            let mut said: Vec<RigEvent> = Vec::new();
             // readiness is edge-triggered: drain every reader, whichever woke us
+            let mut said: Vec<RigEvent> = Vec::new();
             while let Ok(Some((st, _))) = s_state.take() {
                 let (new, ev) = core.on_state(&st);
                 said.extend(ev);
                 for s in &new {
-                    open(&mut n, &mut ports, &mut recorder, &view, s)?;
+                    ports.open(&mut n, &mut recorder, &view, s)?;
                 }
             }
-            while let Ok(Some((t, _))) = s_tacho.take() {
-                if let Some(why) = bad_rate(t.sample_rate_hz) {
-                    dropped_since.get_or_insert_with(Instant::now);
-                    if !tacho_bad_rate_said {
-                        tacho_bad_rate_said = true;
-                        said.push(dropped_for_rate(stream::TACHO, why));
-                    }
-                    continue;
-                }
-                core.on_tacho(&t);
-            }
-            for p in &mut ports {
-                while let Ok(Some((a, info))) = p.accel.take() {
-                    last_data = Some(Instant::now());
-                    if let Some(why) = bad_rate(a.sample_rate_hz) {
-                        dropped_since.get_or_insert_with(Instant::now);
-                        if !p.bad_rate_said {
-                            p.bad_rate_said = true;
-                            said.push(dropped_for_rate(&p.accel_topic, why));
-                        }
-                        continue;
-                    }
-                    if let Some(v) = &view {
-                        v.accel(p.channel, &a);
-                    }
-                    said.extend(core.on_accel(p.channel, info.publisher_gid(), &a));
-                    said.extend(core.waiting_for_speed());
-                }
-            }
+            input.drain_tacho(&mut s_tacho, &mut core, &mut said);
+            input.drain_accel(&mut ports.ports, &mut core, &view, &mut said);
             for e in &said {
                 if let Some((level, line)) = rosout_line(e) {
                     super::log(&n, level, &line);
@@ -443,7 +363,10 @@ pub fn run(
             // idleness is judged once the readers are drained: an analysis that waited long
             // for a core (a fleet's diags at a lower priority) must not read as a silent
             // stream while its blocks sit in the readers
-            if last_data.is_some_and(|t| t.elapsed().as_secs_f64() > opts.idle_timeout_s) {
+            if input
+                .last_data
+                .is_some_and(|t| t.elapsed().as_secs_f64() > opts.idle_timeout_s)
+            {
                 break;
             }
             // one analysis round per wake-up: a node that fell behind analyses the newest
@@ -458,37 +381,7 @@ pub fn run(
                 }
                 events(e);
             }
-            // each sensor's residual and slice: recorded, then published on its topics
-            for out in o.sensors {
-                let Some(p) = ports.iter().find(|p| p.channel == out.channel) else {
-                    continue;
-                };
-                let channels = recorder.as_ref().and_then(|r| r.of(out.channel));
-                if let Some(v) = &view {
-                    if let Some(r) = &out.residual {
-                        v.residual(out.channel, r);
-                    }
-                    if let Some(sl) = &out.slice {
-                        v.slice(out.channel, sl);
-                    }
-                    if let Some(e) = &out.envelope {
-                        let t = e.stamp.to_nanos().max(0) as u64;
-                        v.envelope_spectrum(out.channel, t, e.df_hz, &e.level_db);
-                    }
-                }
-                if let Some(r) = out.residual {
-                    if let (Some(rec), Some((c, _))) = (recorder.as_mut(), channels) {
-                        rec.write(c, r.header.stamp, &r)?;
-                    }
-                    published(p.residual.publish(r), &p.topics.0)?;
-                }
-                if let Some(sl) = out.slice {
-                    if let (Some(rec), Some((_, c))) = (recorder.as_mut(), channels) {
-                        rec.write(c, sl.header.stamp, &sl)?;
-                    }
-                    published(p.slice.publish(sl), &p.topics.1)?;
-                }
-            }
+            publish_sensor_outputs(o.sensors, &ports.ports, &mut recorder, &view)?;
             let Some((alarm, diagnostics)) = o.alarm else {
                 continue;
             };
@@ -515,4 +408,178 @@ pub fn run(
     finished?;
     std::thread::sleep(Duration::from_millis(200));
     Ok(core.received_samples())
+}
+
+fn dds(e: ros2_client::CreateError) -> RosError {
+    RosError::Dds(format!("{e:?}"))
+}
+
+/// The live diagnosis's options from the node's, checked.
+fn live_options(opts: &DiagOptions) -> Result<LiveOptions, DiagError> {
+    let mut live_opts = LiveOptions::new(opts.window_s, opts.hop_s)?;
+    live_opts.hysteresis = opts.hysteresis;
+    live_opts.healthy_s = opts.healthy_s;
+    live_opts.hardware_prefix = opts.ros.namespace.clone();
+    live_opts.size_limit_m = match opts.size_limit_mm {
+        Some(l) if !(l.is_finite() && l > 0.0) => {
+            return Err(DiagError::SizeLimit(l));
+        }
+        l => l.map(|mm| mm * 1e-3),
+    };
+    Ok(live_opts)
+}
+
+/// The sensors' ports: each sensor's accel reader (registered to wake the loop) and its
+/// residual and slice publishers.
+struct Ports {
+    ports: Vec<SensorPorts>,
+    registry: mio::Registry,
+    qos: ros2_client::QosProfile,
+}
+
+impl Ports {
+    /// Opens the ports of sensor `s`, its recording channels and its view channels.
+    fn open(
+        &mut self,
+        n: &mut ros2_client::Node,
+        recorder: &mut Option<OutputBag>,
+        view: &Option<super::foxglove::DiagView>,
+        s: &SensorStream,
+    ) -> Result<(), DiagError> {
+        let sq = &self.qos;
+        let t = |base: &str| stream::channel_topic(base, s.channel, &s.name);
+        let (tr, ts) = (t("residual"), t("sc_slice"));
+        let t_accel = topic::<AccelBlock>(n, &s.accel_topic, sq)?;
+        let t_res = topic::<AccelBlock>(n, &tr, sq)?;
+        let t_slice = topic::<SpectralSlice>(n, &ts, sq)?;
+        let mut accel = n
+            .create_subscription::<AccelBlock>(&t_accel, None)
+            .map_err(dds)?;
+        self.registry
+            .register(
+                &mut accel,
+                mio::Token(2 + self.ports.len()),
+                mio::Interest::READABLE,
+            )
+            .map_err(DiagError::Wait)?;
+        self.ports.push(SensorPorts {
+            channel: s.channel,
+            accel_topic: s.accel_topic.clone(),
+            bad_rate_said: false,
+            accel,
+            residual: n
+                .create_publisher::<AccelBlock>(&t_res, None)
+                .map_err(dds)?,
+            slice: n
+                .create_publisher::<SpectralSlice>(&t_slice, None)
+                .map_err(dds)?,
+            topics: (tr, ts),
+        });
+        if let Some(rec) = recorder.as_mut() {
+            rec.add_sensor(s)?;
+        }
+        if let Some(v) = view {
+            v.add_sensor(s.channel, &s.name);
+        }
+        Ok(())
+    }
+}
+
+/// What the loop knows of its input: when data last came, whether the tacho's bad rate
+/// was said, and when the first dropped block came while nothing analysable has (a
+/// stream of nothing but dropped blocks ends after --seconds of them, wall time: their
+/// rate is unknown).
+#[derive(Default)]
+struct Input {
+    last_data: Option<Instant>,
+    tacho_bad_rate_said: bool,
+    dropped_since: Option<Instant>,
+}
+
+impl Input {
+    fn drain_tacho(
+        &mut self,
+        s_tacho: &mut ros2_client::Subscription<TachoBlock>,
+        core: &mut LiveRig<ros2_client::gid::Gid>,
+        said: &mut Vec<RigEvent>,
+    ) {
+        while let Ok(Some((t, _))) = s_tacho.take() {
+            if let Some(why) = bad_rate(t.sample_rate_hz) {
+                self.dropped_since.get_or_insert_with(Instant::now);
+                if !self.tacho_bad_rate_said {
+                    self.tacho_bad_rate_said = true;
+                    said.push(dropped_for_rate(stream::TACHO, why));
+                }
+                continue;
+            }
+            core.on_tacho(&t);
+        }
+    }
+
+    fn drain_accel(
+        &mut self,
+        ports: &mut [SensorPorts],
+        core: &mut LiveRig<ros2_client::gid::Gid>,
+        view: &Option<super::foxglove::DiagView>,
+        said: &mut Vec<RigEvent>,
+    ) {
+        for p in ports {
+            while let Ok(Some((a, info))) = p.accel.take() {
+                self.last_data = Some(Instant::now());
+                if let Some(why) = bad_rate(a.sample_rate_hz) {
+                    self.dropped_since.get_or_insert_with(Instant::now);
+                    if !p.bad_rate_said {
+                        p.bad_rate_said = true;
+                        said.push(dropped_for_rate(&p.accel_topic, why));
+                    }
+                    continue;
+                }
+                if let Some(v) = view {
+                    v.accel(p.channel, &a);
+                }
+                said.extend(core.on_accel(p.channel, info.publisher_gid(), &a));
+                said.extend(core.waiting_for_speed());
+            }
+        }
+    }
+}
+
+/// Each sensor's residual and slice: shown, recorded, then published on its topics.
+fn publish_sensor_outputs(
+    sensors: Vec<crate::diag::live_rig::SensorOutputs>,
+    ports: &[SensorPorts],
+    recorder: &mut Option<OutputBag>,
+    view: &Option<super::foxglove::DiagView>,
+) -> Result<(), DiagError> {
+    for out in sensors {
+        let Some(p) = ports.iter().find(|p| p.channel == out.channel) else {
+            continue;
+        };
+        let channels = recorder.as_ref().and_then(|r| r.of(out.channel));
+        if let Some(v) = &view {
+            if let Some(r) = &out.residual {
+                v.residual(out.channel, r);
+            }
+            if let Some(sl) = &out.slice {
+                v.slice(out.channel, sl);
+            }
+            if let Some(e) = &out.envelope {
+                let t = e.stamp.to_nanos().max(0) as u64;
+                v.envelope_spectrum(out.channel, t, e.df_hz, &e.level_db);
+            }
+        }
+        if let Some(r) = out.residual {
+            if let (Some(rec), Some((c, _))) = (recorder.as_mut(), channels) {
+                rec.write(c, r.header.stamp, &r)?;
+            }
+            published(p.residual.publish(r), &p.topics.0)?;
+        }
+        if let Some(sl) = out.slice {
+            if let (Some(rec), Some((_, c))) = (recorder.as_mut(), channels) {
+                rec.write(c, sl.header.stamp, &sl)?;
+            }
+            published(p.slice.publish(sl), &p.topics.1)?;
+        }
+    }
+    Ok(())
 }
