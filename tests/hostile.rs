@@ -1018,11 +1018,12 @@ fn live_diag_seconds_ends_on_a_stream_of_dropped_blocks() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap_or_else(|e| panic!("{e}"));
-    // blocks for as long as the test runs: the bag again and again
+    // blocks for as long as the test runs, at their recorded pace (a rate of 0 once made
+    // replay wait forever for a block's end): the bag again and again
     let mut replay = rigsim()
         .arg("replay")
         .arg(&p)
-        .args(["--rate", "max", "--loop", "--wait-for-subscriber", "10"])
+        .args(["--loop", "--wait-for-subscriber", "10"])
         .args(["--domain-id", "72"])
         .stdout(Stdio::null())
         .stderr(Stdio::null())

@@ -104,6 +104,19 @@ struct OutputBag {
 }
 
 impl OutputBag {
+    /// The alarm and /diagnostics, then a flush: a chunk a second, so a crash loses at most
+    /// about that.
+    fn write_alarm(
+        &mut self,
+        alarm: &BearingAlarm,
+        diagnostics: &DiagnosticArray,
+    ) -> Result<(), DiagError> {
+        self.write(self.alarm, alarm.header.stamp, alarm)?;
+        self.write(self.diagnostics, diagnostics.header.stamp, diagnostics)?;
+        self.bag.flush()?;
+        Ok(())
+    }
+
     fn create(path: &std::path::Path, force: bool, opts: &RosOptions) -> Result<Self, DiagError> {
         use crate::bag::{BagWriter, QosProfile};
         let mut bag = BagWriter::create(path, force)?;
@@ -245,66 +258,22 @@ pub fn run(
 ) -> Result<u64, DiagError> {
     // everything that can be checked without DDS first
     let live_opts = live_options(opts)?;
-    let baseline = match &opts.baseline_bag {
-        Some(p) => {
-            let b = Baseline::from_bag(p, &mut Analyzer::new(Thresholds::default()))?;
-            events(&RigEvent {
-                sensor: None,
-                component: None,
-                event: DiagEvent::Baseline {
-                    source: b.source.clone(),
-                },
-            });
-            Some(b)
-        }
-        None => None,
-    };
+    let baseline = baseline_of(opts, &mut events)?;
     let mut core = LiveRig::<ros2_client::gid::Gid>::new(live_opts, baseline, opts.sensor.clone());
-    // the recording exists (or its path fails) before the node does
-    let mut recorder = match &opts.record {
-        Some(p) => Some(OutputBag::create(p, opts.force, &opts.ros)?),
-        None => None,
-    };
-    let view = match opts.ros.foxglove {
-        Some(addr) => {
-            let v = super::foxglove::DiagView::start(addr, "rigsim diag", &opts.ros.namespace)?;
-            super::foxglove::announce("diag", v.addr());
-            Some(v)
-        }
-        None => None,
-    };
+    // the recording exists (or its path fails) before the node does, and so does the view
+    let (mut recorder, view) = outputs(opts)?;
 
     let ctx = super::context(&opts.ros)?;
     let mut n = node(&ctx, &opts.ros)?;
     let sq = stream_qos(&opts.ros);
-    let t_tacho = topic::<TachoBlock>(&mut n, stream::TACHO, &sq)?;
-    let t_state = topic::<RigState>(&mut n, stream::STATE, &latched_qos())?;
-    let mut s_tacho = n
-        .create_subscription::<TachoBlock>(&t_tacho, None)
-        .map_err(dds)?;
-    let mut s_state = n
-        .create_subscription::<RigState>(&t_state, None)
-        .map_err(dds)?;
-    let t_alarm = topic::<BearingAlarm>(&mut n, "alarm", &latched_qos())?;
-    let t_diag = topic::<DiagnosticArray>(&mut n, "/diagnostics", &sq)?;
-    let p_alarm = n
-        .create_publisher::<BearingAlarm>(&t_alarm, None)
-        .map_err(dds)?;
-    let p_diag = n
-        .create_publisher::<DiagnosticArray>(&t_diag, None)
-        .map_err(dds)?;
-
-    // wake on any reader, or every 100 ms to check stop and idleness
-    let mut poll = mio::Poll::new().map_err(DiagError::Wait)?;
+    let Endpoints {
+        mut s_tacho,
+        s_state,
+        p_alarm,
+        p_diag,
+        mut poll,
+    } = Endpoints::create(&mut n, &sq)?;
     let mut wake = mio::Events::with_capacity(8);
-    for (k, s) in [&mut s_tacho as &mut dyn mio::event::Source, &mut s_state]
-        .into_iter()
-        .enumerate()
-    {
-        poll.registry()
-            .register(s, mio::Token(k), mio::Interest::READABLE)
-            .map_err(DiagError::Wait)?;
-    }
     // the sensors' ports: the first sensor's now (unless one sensor is asked for), the
     // others as the rig's state names them
     let mut ports = Ports {
@@ -338,11 +307,7 @@ pub fn run(
             {
                 return Err(DiagError::NothingAnalysable(t.elapsed().as_secs_f64()));
             }
-            match poll.poll(&mut wake, Some(Duration::from_millis(100))) {
-                Ok(()) => {}
-                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-                Err(e) => return Err(DiagError::Wait(e)),
-            }
+            wait_for_input(&mut poll, &mut wake)?;
             // readiness is edge-triggered: drain every reader, whichever woke us
             let mut said: Vec<RigEvent> = Vec::new();
             while let Ok(Some((st, _))) = s_state.take() {
@@ -355,10 +320,7 @@ pub fn run(
             input.drain_tacho(&mut s_tacho, &mut core, &mut said);
             input.drain_accel(&mut ports.ports, &mut core, &view, &mut said);
             for e in &said {
-                if let Some((level, line)) = rosout_line(e) {
-                    super::log(&n, level, &line);
-                }
-                events(e);
+                say(&n, &mut events, e);
             }
             // idleness is judged once the readers are drained: an analysis that waited long
             // for a core (a fleet's diags at a lower priority) must not read as a silent
@@ -376,21 +338,16 @@ pub fn run(
                 eprintln!("rigsim diag: analysis of sensor {sensor} skipped: {e}");
             }
             for e in &o.events {
-                if let Some((level, line)) = rosout_line(e) {
-                    super::log(&n, level, &line);
-                }
-                events(e);
+                say(&n, &mut events, e);
             }
             publish_sensor_outputs(o.sensors, &ports.ports, &mut recorder, &view)?;
             let Some((alarm, diagnostics)) = o.alarm else {
                 continue;
             };
+            // on every change, and once a second
             if o.alarm_changed || last_alarm.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
                 if let Some(rec) = recorder.as_mut() {
-                    rec.write(rec.alarm, alarm.header.stamp, &alarm)?;
-                    rec.write(rec.diagnostics, diagnostics.header.stamp, &diagnostics)?;
-                    // a chunk a second: a crash loses at most about that
-                    rec.bag.flush()?;
+                    rec.write_alarm(&alarm, &diagnostics)?;
                 }
                 if let Some(v) = &view {
                     v.alarm(&alarm, &diagnostics);
@@ -408,6 +365,113 @@ pub fn run(
     finished?;
     std::thread::sleep(Duration::from_millis(200));
     Ok(core.received_samples())
+}
+
+/// The recording of what the node publishes and the Foxglove view, as asked for.
+fn outputs(
+    opts: &DiagOptions,
+) -> Result<(Option<OutputBag>, Option<super::foxglove::DiagView>), DiagError> {
+    let recorder = match &opts.record {
+        Some(p) => Some(OutputBag::create(p, opts.force, &opts.ros)?),
+        None => None,
+    };
+    let view = match opts.ros.foxglove {
+        Some(addr) => {
+            let v = super::foxglove::DiagView::start(addr, "rigsim diag", &opts.ros.namespace)?;
+            super::foxglove::announce("diag", v.addr());
+            Some(v)
+        }
+        None => None,
+    };
+    Ok((recorder, view))
+}
+
+/// Waits up to 100 ms for a reader to have data (then the loop checks stop and idleness).
+fn wait_for_input(poll: &mut mio::Poll, wake: &mut mio::Events) -> Result<(), DiagError> {
+    match poll.poll(wake, Some(Duration::from_millis(100))) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::Interrupted => Ok(()),
+        Err(e) => Err(DiagError::Wait(e)),
+    }
+}
+
+/// An event to /rosout (those that say something there) and to the caller.
+fn say(n: &ros2_client::Node, events: &mut impl FnMut(&RigEvent), e: &RigEvent) {
+    if let Some((level, line)) = rosout_line(e) {
+        super::log(n, level, &line);
+    }
+    events(e);
+}
+
+/// A baseline bag, read and analysed, said as an event.
+fn baseline_of(
+    opts: &DiagOptions,
+    events: &mut impl FnMut(&RigEvent),
+) -> Result<Option<Baseline>, DiagError> {
+    let Some(p) = &opts.baseline_bag else {
+        return Ok(None);
+    };
+    let b = Baseline::from_bag(p, &mut Analyzer::new(Thresholds::default()))?;
+    events(&RigEvent {
+        sensor: None,
+        component: None,
+        event: DiagEvent::Baseline {
+            source: b.source.clone(),
+        },
+    });
+    Ok(Some(b))
+}
+
+/// The node's own readers (tacho, state) and publishers (alarm, /diagnostics), and the
+/// poll that wakes the loop on any reader (the readers registered as tokens 0 and 1; the
+/// sensors' take 2 on).
+struct Endpoints {
+    s_tacho: ros2_client::Subscription<TachoBlock>,
+    s_state: ros2_client::Subscription<RigState>,
+    p_alarm: ros2_client::Publisher<BearingAlarm>,
+    p_diag: ros2_client::Publisher<DiagnosticArray>,
+    poll: mio::Poll,
+}
+
+impl Endpoints {
+    fn create(
+        n: &mut ros2_client::Node,
+        sq: &ros2_client::QosProfile,
+    ) -> Result<Endpoints, DiagError> {
+        let t_tacho = topic::<TachoBlock>(n, stream::TACHO, sq)?;
+        let t_state = topic::<RigState>(n, stream::STATE, &latched_qos())?;
+        let mut s_tacho = n
+            .create_subscription::<TachoBlock>(&t_tacho, None)
+            .map_err(dds)?;
+        let mut s_state = n
+            .create_subscription::<RigState>(&t_state, None)
+            .map_err(dds)?;
+        let t_alarm = topic::<BearingAlarm>(n, "alarm", &latched_qos())?;
+        let t_diag = topic::<DiagnosticArray>(n, "/diagnostics", sq)?;
+        let p_alarm = n
+            .create_publisher::<BearingAlarm>(&t_alarm, None)
+            .map_err(dds)?;
+        let p_diag = n
+            .create_publisher::<DiagnosticArray>(&t_diag, None)
+            .map_err(dds)?;
+        // wake on any reader, or every 100 ms to check stop and idleness
+        let poll = mio::Poll::new().map_err(DiagError::Wait)?;
+        for (k, s) in [&mut s_tacho as &mut dyn mio::event::Source, &mut s_state]
+            .into_iter()
+            .enumerate()
+        {
+            poll.registry()
+                .register(s, mio::Token(k), mio::Interest::READABLE)
+                .map_err(DiagError::Wait)?;
+        }
+        Ok(Endpoints {
+            s_tacho,
+            s_state,
+            p_alarm,
+            p_diag,
+            poll,
+        })
+    }
 }
 
 fn dds(e: ros2_client::CreateError) -> RosError {
