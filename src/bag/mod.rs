@@ -6,6 +6,7 @@ mod chunk;
 pub mod folder;
 pub mod mcap_file;
 pub mod message;
+pub mod metadata;
 pub mod read;
 pub mod recover;
 pub mod sink;

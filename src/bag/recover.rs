@@ -3,8 +3,8 @@
 //! CRC-valid chunk is copied into a new, finished and indexed bag, with its channels, schemas
 //! and QoS metadata; a damaged chunk is skipped (and counted), the reading goes on after it.
 
-use super::folder::{FileStat, TopicMeta, metadata_yaml};
 use super::mcap_file::{open_mcap, scan};
+use super::metadata::{FileStat, TopicMeta, metadata_yaml};
 use super::{BagError, BagWriter};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

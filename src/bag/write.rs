@@ -10,7 +10,7 @@
 //! the bag), written first, so that a file whose writer died carries it too.
 
 use super::BagError;
-use super::folder::{FileStat, TopicMeta, bagfile_information};
+use super::metadata::{FileStat, TopicMeta, bagfile_information};
 use crate::msgs::{RosMessage, to_cdr};
 use serde::Serialize;
 use std::collections::BTreeMap;

@@ -441,7 +441,8 @@ fn compared_channels<'a>(
         .collect()
 }
 
-/// Each localized bearing finding's spall size, from its sensor's residual.
+/// Each finding's spall size, from the residual of its sensor (a gear's finding gets
+/// none).
 fn size_findings(
     findings: &mut [Finding],
     machine: &Machine,
@@ -449,16 +450,28 @@ fn size_findings(
     analyses: &[Option<Analysis>],
     assembled: &[Option<input::Assembled>],
 ) {
-    let residual_of = |sensor: &str| {
-        let k = chans.iter().position(|c| c.name == sensor)?;
-        let (a, sig) = (analyses[k].as_ref()?, &assembled[k].as_ref()?.signal);
-        Some(super::size::Residual {
-            samples: &a.separation.residual[a.separation.valid_from..],
-            sample_rate_hz: sig.sample_rate_hz,
-            shaft_speed_hz: sig.shaft_speed_hz,
-        })
-    };
-    super::size::size_findings(&mut Plans::new(), findings, machine, residual_of);
+    use super::size::{SpallSize, estimate, geometry_of};
+    let mut plans = Plans::new();
+    for f in findings.iter_mut() {
+        let residual = chans
+            .iter()
+            .position(|c| c.name == f.sensor)
+            .and_then(|k| Some((analyses[k].as_ref()?, &assembled[k].as_ref()?.signal)));
+        f.size = if !f.fault.is_bearing() {
+            SpallSize::unresolved("a tooth fault: no bearing spall to size")
+        } else if let Some((a, sig)) = residual {
+            let k = machine
+                .bearing_index(&f.component)
+                .unwrap_or_else(|| machine.sensor_bearing(&f.sensor));
+            let g = geometry_of(machine, k);
+            let shaft = sig.shaft_speed_hz * g.as_ref().map_or(1.0, |g| g.1);
+            let geom = g.as_ref().map(|g| &g.0);
+            let res = &a.separation.residual[a.separation.valid_from..];
+            estimate(&mut plans, res, sig.sample_rate_hz, shaft, f.fault, geom)
+        } else {
+            SpallSize::unresolved("its sensor's analysis is not at hand")
+        };
+    }
 }
 
 /// The first sensor's figures into `out`, listed in the summary (a figure that cannot be

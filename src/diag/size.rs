@@ -3,7 +3,6 @@
 //! pure. See docs/spall-size.md.
 
 use super::Verdict;
-use super::findings::Finding;
 use crate::dsp::Plans;
 use crate::dsp::spall_size::{EntryExit, PairParams, entry_exit};
 use crate::machine::Machine;
@@ -150,37 +149,4 @@ pub fn geometry_of(m: &Machine, k: usize) -> Option<(BearingGeometry, f64)> {
         contact_angle_rad: b.contact_angle_deg.unwrap_or(0.0).to_radians(),
     };
     Some((g, ratio))
-}
-
-/// What sizing a finding needs of its sensor's analysis.
-pub struct Residual<'a> {
-    pub samples: &'a [f64],
-    pub sample_rate_hz: f64,
-    /// the reference shaft's
-    pub shaft_speed_hz: f64,
-}
-
-/// Sizes every finding of `machine` from the residual of its sensor (`residual_of` its
-/// name); a gear's finding gets no size.
-pub fn size_findings<'a>(
-    plans: &mut Plans,
-    findings: &mut [Finding],
-    machine: &Machine,
-    residual_of: impl Fn(&str) -> Option<Residual<'a>>,
-) {
-    for f in findings.iter_mut() {
-        f.size = if !f.fault.is_bearing() {
-            SpallSize::unresolved("a tooth fault: no bearing spall to size")
-        } else if let Some(r) = residual_of(&f.sensor) {
-            let k = machine
-                .bearing_index(&f.component)
-                .unwrap_or_else(|| machine.sensor_bearing(&f.sensor));
-            let g = geometry_of(machine, k);
-            let shaft = r.shaft_speed_hz * g.as_ref().map_or(1.0, |g| g.1);
-            let geom = g.as_ref().map(|g| &g.0);
-            estimate(plans, r.samples, r.sample_rate_hz, shaft, f.fault, geom)
-        } else {
-            SpallSize::unresolved("its sensor's analysis is not at hand")
-        };
-    }
 }
