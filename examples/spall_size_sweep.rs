@@ -87,18 +87,8 @@ fn real_main() -> Result<(), Box<dyn std::error::Error>> {
 
 /// The size estimate of `seconds` of the first sensor of `cfg`, as `diagnose` makes it.
 fn estimate(cfg: &RigConfig, seconds: f64) -> Result<size::SpallSize, Box<dyn std::error::Error>> {
-    let mut daq = Daq::new(cfg)?;
     let fs = cfg.daq.sample_rate_hz;
-    let n = (seconds * fs) as usize;
-    let mut x = Vec::with_capacity(n);
-    while x.len() < n {
-        x.extend(
-            daq.next_block()?.channels[0]
-                .samples
-                .iter()
-                .map(|&v| v as f64),
-        );
-    }
+    let x = Daq::new(cfg)?.first_sensor_samples(seconds)?;
     let geom = BearingGeometry::from_config(&cfg.bearing);
     let signal = Signal {
         samples: x,

@@ -157,17 +157,7 @@ pub fn twin_signal(
     let mut sets = c.overrides(seed);
     sets.extend(extra.iter().cloned());
     let cfg = crate::config::RigConfig::from_file(&root.join(c.config_file()), &sets)?;
-    let mut daq = crate::daq::Daq::new(&cfg)?;
-    let n = (seconds * cfg.daq.sample_rate_hz) as usize;
-    let mut x = Vec::with_capacity(n);
-    while x.len() < n {
-        x.extend(
-            daq.next_block()?.channels[0]
-                .samples
-                .iter()
-                .map(|&v| v as f64),
-        );
-    }
+    let x = crate::daq::Daq::new(&cfg)?.first_sensor_samples(seconds)?;
     Ok((x, cfg))
 }
 

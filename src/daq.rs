@@ -369,6 +369,22 @@ impl Daq {
         Ok(change)
     }
 
+    /// The first sensor's next `seconds` of signal at least, in whole blocks, m/s^2: what a
+    /// tool that studies one channel wants.
+    pub fn first_sensor_samples(&mut self, seconds: f64) -> Result<Vec<f64>, DaqError> {
+        let n = (seconds * self.sample_rate_hz()) as usize;
+        let mut x = Vec::with_capacity(n);
+        while x.len() < n {
+            x.extend(
+                self.next_block()?.channels[0]
+                    .samples
+                    .iter()
+                    .map(|&v| v as f64),
+            );
+        }
+        Ok(x)
+    }
+
     /// Simulates and returns the next block; a non-finite sample is an error, never data.
     pub fn next_block(&mut self) -> Result<Block, DaqError> {
         let first = self.next_index;
