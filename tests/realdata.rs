@@ -86,6 +86,16 @@ fn the_inner_race_records_105_and_109_are_inner_localized() {
         };
         assert_eq!(verdict(&s), "inner-localized", "{rec}: {}", s["reason"]);
         assert_eq!(s["findings"][0]["component"], "drive_end", "{rec}");
+        // no width claimed from a measured record: on these 0.18 mm pits the method read
+        // 1.57 and 0.44 mm with intervals that missed the truth
+        let f = &s["findings"][0];
+        assert!(f["size_m"].is_null(), "{rec}: {f}");
+        assert!(
+            f["size_reason"]
+                .as_str()
+                .is_some_and(|r| r.contains("measured recording")),
+            "{rec}: {f}"
+        );
     }
 }
 

@@ -358,6 +358,15 @@ pub fn diagnose_with(
         &analyses,
         &assembled,
     );
+    if rec
+        .state
+        .as_ref()
+        .is_some_and(|s| s.cause == input::IMPORT_CAUSE)
+    {
+        for f in &mut findings {
+            withhold_measured_size(&mut f.size);
+        }
+    }
     let masked = masked(&compared, &findings, &th);
     let sensors = sensor_summaries(&chans, &analyses, &problems, &th);
     let (verdict, reason) = rig_verdict(&findings, &masked, compared.is_empty(), &sensors);
@@ -439,6 +448,22 @@ fn compared_channels<'a>(
             })
         })
         .collect()
+}
+
+/// A measured recording's size is withheld, its separation kept: the entry-exit method
+/// holds on simulated spalls, and on the CWRU development records (0.18 mm EDM pits, below
+/// its resolution) it gave widths whose intervals missed the truth. An honest "not
+/// resolved" beats a confident wrong width (docs/spall-size.md).
+fn withhold_measured_size(size: &mut super::size::SpallSize) {
+    if size.size_m.is_some() {
+        size.size_m = None;
+        size.size_interval_m = None;
+        size.reason = Some(
+            "a measured recording: the entry-exit method is validated on simulated spalls \
+             only, and on measured records of known width it did not hold"
+                .into(),
+        );
+    }
 }
 
 /// Each finding's spall size, from the residual of its sensor (a gear's finding gets
