@@ -167,7 +167,7 @@ fn load_steps_run_and_impossible_drives_are_refused() {
     }
 }
 
-/// The same config and timeline twice: byte-identical bags. Each event is announced by a
+/// The same config and timeline twice, under one file name: byte-identical bags. Each event is announced by a
 /// RigState after the first, holding from the event's sample (the first at or after at_s:
 /// 1.25 s at 48 kHz is sample 60 000; 2.000013 s rounds up to 96 001), with its cause and the
 /// configuration in force (the speed ramp as a profile).
@@ -183,8 +183,12 @@ fn a_timeline_gives_the_same_bag_twice_and_each_event_its_sample() {
         "event=[{at_s = 1.25, set = {\"fault.kind\" = \"outer-localized\"}}, \
          {at_s = 2.000013, set = {\"rig.shaft_speed_hz\" = 11.0}}]",
     ];
-    let a = simulate(&dir.path().join("a.mcap"), &args);
-    let b = simulate(&dir.path().join("b.mcap"), &args);
+    // the same file name in two folders: a single file's rosbag2 record names the file
+    for sub in ["a", "b"] {
+        std::fs::create_dir_all(dir.path().join(sub)).unwrap_or_else(|e| panic!("{e}"));
+    }
+    let a = simulate(&dir.path().join("a/run.mcap"), &args);
+    let b = simulate(&dir.path().join("b/run.mcap"), &args);
     let (ba, bb) = (
         std::fs::read(&a).unwrap_or_default(),
         std::fs::read(&b).unwrap_or_default(),

@@ -351,22 +351,18 @@ pub fn diagnose_with(
         .map(|b| b.name.clone())
         .collect();
     let mut findings = localize(&compared, &names);
+    let measured = rec
+        .state
+        .as_ref()
+        .is_some_and(|s| s.cause == input::IMPORT_CAUSE);
+    let chan_analyses = (&analyses[..], &assembled[..]);
     size_findings(
         &mut findings,
         &machine.machine,
         &chans,
-        &analyses,
-        &assembled,
+        chan_analyses,
+        measured,
     );
-    if rec
-        .state
-        .as_ref()
-        .is_some_and(|s| s.cause == input::IMPORT_CAUSE)
-    {
-        for f in &mut findings {
-            withhold_measured_size(&mut f.size);
-        }
-    }
     let masked = masked(&compared, &findings, &th);
     let sensors = sensor_summaries(&chans, &analyses, &problems, &th);
     let (verdict, reason) = rig_verdict(&findings, &masked, compared.is_empty(), &sensors);
@@ -467,13 +463,13 @@ fn withhold_measured_size(size: &mut super::size::SpallSize) {
 }
 
 /// Each finding's spall size, from the residual of its sensor (a gear's finding gets
-/// none).
+/// none; a `measured` recording's is withheld).
 fn size_findings(
     findings: &mut [Finding],
     machine: &Machine,
     chans: &[Channel<'_>],
-    analyses: &[Option<Analysis>],
-    assembled: &[Option<input::Assembled>],
+    (analyses, assembled): (&[Option<Analysis>], &[Option<input::Assembled>]),
+    measured: bool,
 ) {
     use super::size::{SpallSize, estimate, geometry_of};
     let mut plans = Plans::new();
@@ -496,6 +492,9 @@ fn size_findings(
         } else {
             SpallSize::unresolved("its sensor's analysis is not at hand")
         };
+        if measured {
+            withhold_measured_size(&mut f.size);
+        }
     }
 }
 
