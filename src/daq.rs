@@ -150,7 +150,10 @@ impl Daq {
         let warm_steps = (cfg.daq.warmup_s / dt).round() as i64;
         let model = Model::from_config(cfg);
         let rev = (fs / model.kinematics.shaft_speed_hz(0.0)).round() as i64;
-        let changes = crate::timeline::events(cfg)?.into();
+        // a long timeline ends on a stop request, as the warm-up does
+        let changes = crate::timeline::events_or_stop(cfg, &crate::stop::Stop::process())?
+            .ok_or(DaqError::Stopped)?
+            .into();
         let rig = Rig::new(model, dt, -(warm_steps as f64) * dt, cfg.seed)?;
         let taps = (substeps > 1).then(|| {
             kaiser_lowpass(

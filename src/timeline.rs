@@ -93,14 +93,26 @@ pub fn change(
 /// The configuration's `[[event]]` tables as changes, in time order, each building on the
 /// one before.
 pub fn events(cfg: &RigConfig) -> Result<Vec<Change>, ConfigError> {
+    Ok(events_or_stop(cfg, &crate::stop::Stop::new())?.unwrap_or_default())
+}
+
+/// [`events`], or None once `stop` is requested: thousands of events take seconds (each
+/// change's configuration is checked whole), and a run that is told to stop then must.
+pub fn events_or_stop(
+    cfg: &RigConfig,
+    stop: &crate::stop::Stop,
+) -> Result<Option<Vec<Change>>, ConfigError> {
     let mut out: Vec<Change> = Vec::with_capacity(cfg.event.len());
     for (k, e) in cfg.event.iter().enumerate() {
+        if k.is_multiple_of(16) && stop.is_requested() {
+            return Ok(None);
+        }
         let before = out.last().map_or(cfg, |c| &c.config);
         let set = flatten_keys("", &e.set, &|_| false);
         let index = first_sample_at(e.at_s, cfg.daq.sample_rate_hz);
         out.push(change(before, set, index, Cause::Event(k))?);
     }
-    Ok(out)
+    Ok(Some(out))
 }
 
 #[cfg(test)]

@@ -692,6 +692,39 @@ fn sigint_ends_a_long_warm_up_at_once() {
 }
 
 #[test]
+fn sigint_ends_the_preparation_of_a_long_timeline() {
+    // 6000 speed events (370 KB): preparing the run's timeline took seconds
+    let d = temp_dir("timeline-sigint");
+    let cfg = d.path().join("events.toml");
+    let events: String = (0..6000)
+        .map(|i| {
+            format!(
+                "[[event]]\nat_s = {:.2}\nset = {{ \"rig.shaft_speed_hz\" = {} }}\n",
+                0.01 * (i + 1) as f64,
+                10.0 + 0.5 * (i % 2) as f64
+            )
+        })
+        .collect();
+    std::fs::write(&cfg, events).unwrap_or_else(|e| panic!("{e}"));
+    let child = rigsim()
+        .args(["simulate", "--seconds", "1", "--config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(d.path().join("t.mcap"))
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let (took, code, err) = interrupt(child, Duration::from_millis(700));
+    assert!(
+        took < Duration::from_secs(1),
+        "exit {took:?} after SIGINT: {err}"
+    );
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("nothing recorded"), "{err}");
+    assert!(!d.path().join("t.mcap").exists(), "no bag was started");
+}
+
+#[test]
 fn sigint_ends_the_planning_of_a_large_dataset() {
     let d = temp_dir("plan");
     let spec = d.path().join("big.toml");
