@@ -656,22 +656,31 @@ fn interrupt(mut child: std::process::Child, after: Duration) -> (Duration, i32,
     }
 }
 
-#[test]
-fn sigint_ends_a_long_warm_up_at_once() {
-    let d = temp_dir("warmup");
+/// `rigsim simulate --seconds 1 ARGS --out OUT`, sent SIGINT after `after`: it must exit
+/// within a second, with code 1; returns its stderr.
+fn simulate_interrupted(args: &[&std::ffi::OsStr], out: &Path, after: Duration) -> String {
     let child = rigsim()
-        .args(["simulate", "--seconds", "1", "--set", "daq.warmup_s=60"])
-        .args(["--set", "daq.substeps=8", "--out"])
-        .arg(d.path().join("w.mcap"))
+        .args(["simulate", "--seconds", "1"])
+        .args(args)
+        .arg("--out")
+        .arg(out)
         .stderr(Stdio::piped())
         .spawn()
         .unwrap_or_else(|e| panic!("{e}"));
-    let (took, code, err) = interrupt(child, Duration::from_millis(1500));
+    let (took, code, err) = interrupt(child, after);
     assert!(
         took < Duration::from_secs(1),
         "exit {took:?} after SIGINT: {err}"
     );
     assert_eq!(code, 1, "{err}");
+    err
+}
+
+#[test]
+fn sigint_ends_a_long_warm_up_at_once() {
+    let d = temp_dir("warmup");
+    let args = ["--set", "daq.warmup_s=60", "--set", "daq.substeps=8"].map(std::ffi::OsStr::new);
+    let err = simulate_interrupted(&args, &d.path().join("w.mcap"), Duration::from_millis(1500));
     assert!(err.contains("warm-up"), "{err}");
     // and a sample rate beyond a DAQ's range is refused by its rule
     let (code, err) = run_limited(
@@ -706,20 +715,8 @@ fn sigint_ends_the_preparation_of_a_long_timeline() {
         })
         .collect();
     std::fs::write(&cfg, events).unwrap_or_else(|e| panic!("{e}"));
-    let child = rigsim()
-        .args(["simulate", "--seconds", "1", "--config"])
-        .arg(&cfg)
-        .arg("--out")
-        .arg(d.path().join("t.mcap"))
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap_or_else(|e| panic!("{e}"));
-    let (took, code, err) = interrupt(child, Duration::from_millis(700));
-    assert!(
-        took < Duration::from_secs(1),
-        "exit {took:?} after SIGINT: {err}"
-    );
-    assert_eq!(code, 1, "{err}");
+    let args = [std::ffi::OsStr::new("--config"), cfg.as_os_str()];
+    let err = simulate_interrupted(&args, &d.path().join("t.mcap"), Duration::from_millis(700));
     assert!(err.contains("nothing recorded"), "{err}");
     assert!(!d.path().join("t.mcap").exists(), "no bag was started");
 }
