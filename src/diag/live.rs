@@ -249,6 +249,8 @@ pub struct LiveDiagnosis<S> {
     machine: Machine,
     /// the speed an imported recording declared: used while no tacho says it
     declared_speed_hz: Option<f64>,
+    /// the stream is a measured recording's (its state says `import`): no spall size
+    measured: bool,
     bearing: u8,
     /// the sensor's name and its bearing (None: the casing), when the caller set them
     sensor: Option<(String, Option<usize>)>,
@@ -276,6 +278,7 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
             baseline_checked: false,
             machine: Machine::of_config(&RigConfig::default()),
             declared_speed_hz: None,
+            measured: false,
             bearing: 1,
             sensor: None,
             frame_id: String::new(),
@@ -311,6 +314,7 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
     /// set point is never used: its speed comes from the tacho).
     pub fn on_state(&mut self, st: &RigState) {
         self.declared_speed_hz = super::input::declared_speed_hz(st);
+        self.measured = st.cause == super::input::IMPORT_CAUSE;
         match machine_of_state(st) {
             Ok(Some(m)) => self.on_machine(&m),
             Ok(None) => self.bearing = st.fault_bearing,
@@ -506,7 +510,8 @@ impl<S: Clone + Eq + std::hash::Hash> LiveDiagnosis<S> {
             shaft * g.as_ref().map_or(1.0, |g| g.1),
             a.verdict,
             g.as_ref().map(|g| &g.0),
-        );
+        )
+        .withheld_if_measured(self.measured);
         let mm = |v: f64| format!("{:.3}", v * 1e3);
         match (s.size_m, s.size_interval_m) {
             (Some(w), Some([lo, hi])) => {

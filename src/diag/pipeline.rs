@@ -446,22 +446,6 @@ fn compared_channels<'a>(
         .collect()
 }
 
-/// A measured recording's size is withheld, its separation kept: the entry-exit method
-/// holds on simulated spalls, and on the CWRU development records (0.18 mm EDM pits, below
-/// its resolution) it gave widths whose intervals missed the truth. An honest "not
-/// resolved" beats a confident wrong width (docs/spall-size.md).
-fn withhold_measured_size(size: &mut super::size::SpallSize) {
-    if size.size_m.is_some() {
-        size.size_m = None;
-        size.size_interval_m = None;
-        size.reason = Some(
-            "a measured recording: the entry-exit method is validated on simulated spalls \
-             only, and on measured records of known width it did not hold"
-                .into(),
-        );
-    }
-}
-
 /// Each finding's spall size, from the residual of its sensor (a gear's finding gets
 /// none; a `measured` recording's is withheld).
 fn size_findings(
@@ -478,7 +462,7 @@ fn size_findings(
             .iter()
             .position(|c| c.name == f.sensor)
             .and_then(|k| Some((analyses[k].as_ref()?, &assembled[k].as_ref()?.signal)));
-        f.size = if !f.fault.is_bearing() {
+        let size = if !f.fault.is_bearing() {
             SpallSize::unresolved("a tooth fault: no bearing spall to size")
         } else if let Some((a, sig)) = residual {
             let k = machine
@@ -492,9 +476,7 @@ fn size_findings(
         } else {
             SpallSize::unresolved("its sensor's analysis is not at hand")
         };
-        if measured {
-            withhold_measured_size(&mut f.size);
-        }
+        f.size = size.withheld_if_measured(measured);
     }
 }
 

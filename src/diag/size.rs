@@ -48,6 +48,23 @@ impl SpallSize {
         }
     }
 
+    /// The size of a measured recording is withheld, its separation kept: the entry-exit
+    /// method holds on simulated spalls, and on the CWRU development records (0.18 mm EDM
+    /// pits, below its resolution) it gave widths whose intervals missed the truth. An
+    /// honest "not resolved" beats a confident wrong width (docs/spall-size.md).
+    pub fn withheld_if_measured(mut self, measured: bool) -> Self {
+        if measured && self.size_m.is_some() {
+            self.size_m = None;
+            self.size_interval_m = None;
+            self.reason = Some(
+                "a measured recording: the entry-exit method is validated on simulated spalls \
+                 only, and on measured records of known width it did not hold"
+                    .into(),
+            );
+        }
+        self
+    }
+
     /// "0.82 mm (0.71-0.95 mm)" or "not resolved: REASON".
     pub fn describe(&self) -> String {
         match (self.size_m, self.size_interval_m) {
@@ -149,4 +166,28 @@ pub fn geometry_of(m: &Machine, k: usize) -> Option<(BearingGeometry, f64)> {
         contact_angle_rad: b.contact_angle_deg.unwrap_or(0.0).to_radians(),
     };
     Some((g, ratio))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_measured_recordings_size_is_withheld_and_its_separation_kept() {
+        let sized = SpallSize {
+            size_m: Some(1.5e-3),
+            size_interval_m: Some([1.2e-3, 1.9e-3]),
+            separation_s: Some(6e-4),
+            events: 40,
+            reason: None,
+        };
+        assert_eq!(sized.clone().withheld_if_measured(false), sized);
+        let w = sized.withheld_if_measured(true);
+        assert_eq!((w.size_m, w.size_interval_m), (None, None));
+        assert_eq!((w.separation_s, w.events), (Some(6e-4), 40));
+        assert!(w.reason.is_some_and(|r| r.contains("measured recording")));
+        // an unresolved size keeps its own reason
+        let u = SpallSize::unresolved("events too close").withheld_if_measured(true);
+        assert_eq!(u.reason.as_deref(), Some("events too close"));
+    }
 }
