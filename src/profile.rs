@@ -180,6 +180,31 @@ impl Profile {
             .fold(0.0, f64::max)
     }
 
+    /// This profile until `next` begins (its first knot), then `next`: a running drive's
+    /// whole history when a change carries only the profile from its own instant on. The
+    /// knots are those [`Profile::ramp_from`] would have made of the whole history, so the
+    /// integral (the shaft's angle) is the same to the bit.
+    pub fn continued_by(&self, next: &Profile) -> Profile {
+        let from_s = next.knots[0].0;
+        let mut knots: Vec<(f64, f64)> = self
+            .knots
+            .iter()
+            .copied()
+            .filter(|k| k.0 < from_s)
+            .collect();
+        knots.extend_from_slice(&next.knots);
+        // cannot fail: both were valid profiles and the times still increase
+        Profile::new(knots).unwrap_or_else(|_| next.clone())
+    }
+
+    /// The knots from `t_s` on, the first of them at `t_s`: what a change that takes effect
+    /// at `t_s` needs to carry (the past is the run's, not the change's).
+    pub fn since(&self, t_s: f64) -> Vec<(f64, f64)> {
+        let mut knots = vec![(t_s, self.value(t_s))];
+        knots.extend(self.knots.iter().copied().filter(|k| k.0 > t_s));
+        knots
+    }
+
     /// The same profile up to `t_s`, then a ramp at `rate` (per second, > 0) from its value
     /// there to `target`, held after: what a changed set point does to a running drive. The
     /// values before `t_s` are unchanged, so the integral stays continuous.
@@ -246,5 +271,24 @@ mod tests {
         assert_eq!(q.value(3.0), 10.0);
         assert_eq!(q.value(9.0), 8.0);
         assert_eq!(q.slope(3.0), -2.0);
+    }
+
+    #[test]
+    fn a_history_continued_by_a_changes_future_is_the_whole_ramp_to_the_bit() {
+        // three changes, each carrying only its future, rebuild the profile the changes
+        // would have made of the whole history: the same knots, so the same integral bits
+        let mut whole =
+            Profile::new(vec![(0.0, 6.0), (5.0, 18.0)]).unwrap_or_else(|e| panic!("{e}"));
+        let mut running = whole.clone();
+        for (t_s, target) in [(1.5, 9.0), (1.5, 12.0), (4.25, 7.0)] {
+            whole = whole.ramp_from(t_s, target, 3.0);
+            let carried = Profile::new(whole.since(t_s)).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(carried.knots()[0], (t_s, whole.value(t_s)));
+            running = running.continued_by(&carried);
+            assert_eq!(running, whole);
+        }
+        for t in [0.3, 1.5, 2.0, 4.25, 9.0] {
+            assert_eq!(running.integral(t).to_bits(), whole.integral(t).to_bits());
+        }
     }
 }

@@ -227,7 +227,16 @@ fn state_message(cfg: &RigConfig, stamp_ns: u64, from_index: u64, cause: &Cause)
         fault_roughness_rms_m: g.fault_roughness_rms_m,
         fault_growth_per_s: g.fault_growth_per_s,
         seed: g.seed,
-        config_toml: cfg.to_toml(),
+        config_toml: match cause {
+            Cause::Start => cfg.to_toml(),
+            // the timeline is the run's, carried once by the start's state: n changes each
+            // carrying n events made a bag of n^2
+            _ => RigConfig {
+                event: Default::default(),
+                ..cfg.clone()
+            }
+            .to_toml(),
+        },
         valid_from_sample_index: from_index,
         cause: cause.to_string(),
         speed_profile_t_s: speed_t,

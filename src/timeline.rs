@@ -55,8 +55,10 @@ pub struct Change {
 
 /// The configuration in force after `set` takes effect at sample `sample_index` of a run
 /// whose configuration was `before`. A new speed or load set point becomes a ramp from the
-/// value at that instant at the drive's rate (it replaces the rest of any profile); a
-/// changed fault starts at the change (or at its own later `fault.onset_s`).
+/// value at that instant at the drive's rate (it replaces the rest of any profile); the
+/// changed profile starts at the change, since what came before is the run's past, not
+/// the change's. A changed fault starts at the change (or at its own later
+/// `fault.onset_s`).
 pub fn change(
     before: &RigConfig,
     set: Vec<(String, toml::Value)>,
@@ -66,10 +68,12 @@ pub fn change(
     let t_s = sample_index as f64 / before.daq.sample_rate_hz;
     let mut cfg = before.with_changes(&set, &cause.to_string())?;
     let sets = |k: &str| set.iter().any(|(key, _)| key == k);
-    // the profile up to the change, then a ramp to the new set point, as config points
+    // a ramp from the value at the change to the new set point, as config points: only the
+    // future, so that n changes hold O(n) points, not O(n^2) (the model keeps the history,
+    // `Profile::continued_by`)
     let ramp = |p: crate::profile::Profile, target: f64, rate: f64| -> Vec<[f64; 2]> {
         let r = p.ramp_from(t_s, target, rate);
-        r.knots().iter().map(|&(t, v)| [t, v]).collect()
+        r.since(t_s).iter().map(|&(t, v)| [t, v]).collect()
     };
     if sets("rig.shaft_speed_hz") {
         let (target, rate) = (cfg.rig.shaft_speed_hz, before.drive.speed_ramp_hz_per_s);
@@ -138,17 +142,22 @@ mod tests {
         // from 10 Hz at 1 s, at the default 2 Hz/s: 14 Hz at 3 s
         assert_eq!(
             ch[0].config.rig.speed_profile_hz,
-            vec![[0.0, 10.0], [1.0, 10.0], [3.0, 14.0]]
+            vec![[1.0, 10.0], [3.0, 14.0]]
         );
-        // the second builds on the first, and its fault keeps its own later onset
-        assert_eq!(ch[1].config.rig.speed_profile_hz.len(), 3);
+        // the second builds on the first (a profile carries the future from the change that
+        // set it), and its fault keeps its own later onset
+        assert_eq!(
+            ch[1].config.rig.speed_profile_hz,
+            ch[0].config.rig.speed_profile_hz
+        );
         assert_eq!(ch[1].config.fault.onset_s, 4.0);
         assert_eq!(ch[1].config.fault.kind.as_str(), "inner-extended");
     }
 
     #[test]
-    fn every_change_shares_the_one_list_of_events() {
-        // 3000 events: each change's configuration holds the list, once for all
+    fn n_changes_hold_the_list_once_and_o_n_profile_points() {
+        // 3000 events: each change's configuration holds the list, once for all, and the
+        // speed profile from its own instant on (the whole history each: 9 million points)
         let list: Vec<String> = (0..3000)
             .map(|k| {
                 format!(
@@ -159,7 +168,6 @@ mod tests {
             })
             .collect();
         let c = cfg(&[&format!("event=[{}]", list.join(", "))]).unwrap_or_else(|e| panic!("{e}"));
-        let t = std::time::Instant::now();
         let ch = events(&c).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(ch.len(), 3000);
         assert!(
@@ -167,10 +175,10 @@ mod tests {
                 .all(|x| std::ptr::eq(x.config.event.as_ptr(), c.event.as_ptr())),
             "a copy of the list per change: n^2 memory"
         );
+        let points: usize = ch.iter().map(|x| x.config.rig.speed_profile_hz.len()).sum();
         assert!(
-            t.elapsed() < std::time::Duration::from_secs(5),
-            "{:?}",
-            t.elapsed()
+            points <= 2 * ch.len(),
+            "{points} profile points in all: n^2 memory"
         );
     }
 

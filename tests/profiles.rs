@@ -220,12 +220,18 @@ fn a_timeline_gives_the_same_bag_twice_and_each_event_its_sample() {
         ]
     );
     let st = &rec.changes[1];
-    // from 10 Hz at the event's sample, at 2 Hz/s to 11 Hz
+    // from 10 Hz at the event's sample, at 2 Hz/s to 11 Hz: the profile from the change on
+    // (the past is the run's), and the timeline only in the start's configuration
     let t0 = 96_001.0 / 48_000.0;
-    assert_eq!(st.speed_profile_t_s.len(), 3, "{:?}", st.speed_profile_t_s);
-    assert!((st.speed_profile_t_s[1] - t0).abs() < 1e-12);
-    assert!((st.speed_profile_t_s[2] - (t0 + 0.5)).abs() < 1e-9);
-    assert_eq!(st.speed_profile_hz, vec![10.0, 10.0, 11.0]);
+    assert_eq!(st.speed_profile_t_s.len(), 2, "{:?}", st.speed_profile_t_s);
+    assert!((st.speed_profile_t_s[0] - t0).abs() < 1e-12);
+    assert!((st.speed_profile_t_s[1] - (t0 + 0.5)).abs() < 1e-9);
+    assert_eq!(st.speed_profile_hz, vec![10.0, 11.0]);
+    let in_force = |s: &rigsim::msgs::RigState| {
+        toml::from_str::<RigConfig>(&s.config_toml).unwrap_or_else(|e| panic!("{e}"))
+    };
+    assert_eq!(in_force(&first).event.len(), 2);
+    assert!(in_force(st).event.is_empty());
     // the state is stamped at its sample
     assert_eq!(st.header.stamp.to_nanos(), (t0 * 1e9).round() as i64);
 }

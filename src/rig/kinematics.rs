@@ -106,6 +106,24 @@ impl Kinematics {
         Kinematics::from_profile(profile, r.speed_ripple_percent, r.speed_ripple_hz)
     }
 
+    /// The motion of a running rig after a change whose configuration is `cfg`: this run's
+    /// speed history continued by the change's profile, which carries only its future
+    /// ([`Profile::continued_by`]), so the shaft's angle goes on as if the configuration
+    /// held the whole history.
+    pub fn continued(&self, cfg: &RigConfig) -> Self {
+        let r = &cfg.rig;
+        let next = if r.speed_profile_hz.is_empty() && r.speed_ripple_percent == 0.0 {
+            Kinematics::constant(r.shaft_speed_hz)
+        } else {
+            let profile = cfg.speed_profile_hz().map_or_else(
+                |_| Profile::constant(r.shaft_speed_hz),
+                |p| self.speed_hz.continued_by(&p),
+            );
+            Kinematics::from_profile(profile, r.speed_ripple_percent, r.speed_ripple_hz)
+        };
+        self.rebuilt(&next)
+    }
+
     /// `next` as the continuation of this motion in a running rig: unchanged if it is the
     /// same motion, else `next` with this run's slip reference (the slip knots stay where
     /// they are in shaft angle).

@@ -184,9 +184,9 @@ impl Model {
     pub fn apply_changes(&mut self, cfg: &RigConfig) {
         let geometry = BearingGeometry::from_config(&cfg.bearing);
         (self.faults, self.tooth_faults) = faults_of(cfg, &geometry);
-        self.kinematics = self.kinematics.rebuilt(&Kinematics::from_config(cfg));
+        self.kinematics = self.kinematics.continued(cfg);
         if let Ok(load) = cfg.load_profile_nm() {
-            self.load_nm = load;
+            self.load_nm = self.load_nm.continued_by(&load);
         }
     }
 

@@ -11,10 +11,10 @@ float64 fault_depth_m           # spall depth limit, or the extended fault's cav
 float64 fault_roughness_rms_m   # extended fault only
 float64 fault_growth_per_s      # relative growth of the size per second after onset
 uint64 seed
-string config_toml              # the complete configuration in force from valid_from_sample_index
+string config_toml              # the configuration in force from valid_from_sample_index (a change's leaves out the [[event]] timeline: the start's carries it)
 uint64 valid_from_sample_index  # the first sample this state holds for: 0 at the start
 string cause                    # start, event N (the config's timeline) or parameter
-float64[] speed_profile_t_s     # the speed set point, piecewise linear in time and held outside
+float64[] speed_profile_t_s     # the speed set point from the start or the change that set it on, piecewise linear in time and held outside
 float64[] speed_profile_hz      # the points: empty for the constant shaft_speed_hz
 float64[] load_profile_t_s      # the load set point likewise
 float64[] load_profile_nm       # empty for the constant load_torque_nm
