@@ -183,6 +183,16 @@ mod tests {
     }
 
     #[test]
+    fn a_stop_request_ends_the_preparation() {
+        let c = cfg(&["event=[{at_s = 1.0, set = {\"fault.kind\" = \"inner-extended\"}}]"])
+            .unwrap_or_else(|e| panic!("{e}"));
+        let stop = crate::stop::Stop::new();
+        assert!(matches!(events_or_stop(&c, &stop), Ok(Some(ch)) if ch.len() == 1));
+        stop.request();
+        assert!(matches!(events_or_stop(&c, &stop), Ok(None)));
+    }
+
+    #[test]
     fn only_changeable_keys_in_time_order_with_valid_values() {
         let err = |over: &str| match cfg(&[over]) {
             Err(e) => e.to_string(),

@@ -146,7 +146,7 @@ fn bag_recover_survives_random_flips_and_cuts() {
     );
     let base = std::fs::read(&src).unwrap_or_default();
     let (p, out) = (d.path().join("bad.mcap"), d.path().join("out.mcap"));
-    let all = rigsim::bag::recover::recover(&src, &out, true)
+    let all = rigsim::bag::recover::recover(&src, &out, true, &rigsim::stop::Stop::new())
         .unwrap_or_else(|e| panic!("{e}"))
         .messages;
     assert_eq!(all, 21, "state, 10 accel and 10 tacho blocks");
@@ -165,7 +165,7 @@ fn bag_recover_survives_random_flips_and_cuts() {
                 v.truncate(cut);
             }
             std::fs::write(&p, &v).map_err(|e| TestCaseError::fail(e.to_string()))?;
-            match rigsim::bag::recover::recover(&p, &out, true) {
+            match rigsim::bag::recover::recover(&p, &out, true, &rigsim::stop::Stop::new()) {
                 Ok(got) => {
                     // what was recovered is a finished bag
                     let rec = rigsim::bag::read_recording(&out)

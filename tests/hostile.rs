@@ -701,27 +701,6 @@ fn sigint_ends_a_long_warm_up_at_once() {
 }
 
 #[test]
-fn sigint_ends_the_preparation_of_a_long_timeline() {
-    // 6000 speed events (370 KB): preparing the run's timeline took seconds
-    let d = temp_dir("timeline-sigint");
-    let cfg = d.path().join("events.toml");
-    let events: String = (0..6000)
-        .map(|i| {
-            format!(
-                "[[event]]\nat_s = {:.2}\nset = {{ \"rig.shaft_speed_hz\" = {} }}\n",
-                0.01 * (i + 1) as f64,
-                10.0 + 0.5 * (i % 2) as f64
-            )
-        })
-        .collect();
-    std::fs::write(&cfg, events).unwrap_or_else(|e| panic!("{e}"));
-    let args = [std::ffi::OsStr::new("--config"), cfg.as_os_str()];
-    let err = simulate_interrupted(&args, &d.path().join("t.mcap"), Duration::from_millis(700));
-    assert!(err.contains("nothing recorded"), "{err}");
-    assert!(!d.path().join("t.mcap").exists(), "no bag was started");
-}
-
-#[test]
 fn sigint_ends_the_planning_of_a_large_dataset() {
     let d = temp_dir("plan");
     let spec = d.path().join("big.toml");
@@ -1089,4 +1068,181 @@ fn live_diag_seconds_ends_on_a_stream_of_dropped_blocks() {
         err.contains("are dropped") && err.contains("not one could be analysed"),
         "{err}"
     );
+}
+
+/// The names in `d`, sorted (a staged output is a hidden `.NAME.PID.partial`).
+fn names_in(d: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(d)
+        .map(|r| {
+            r.flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+/// When a command is sent SIGINT: after a time, or once it has staged an output in a
+/// folder (a hidden `.partial` there: it is writing).
+enum When<'a> {
+    After(Duration),
+    Staging(&'a Path),
+}
+
+/// Spawns `cmd` and sends SIGINT `when`: it must be gone within a second.
+fn interrupted_within_a_second(cmd: &mut Command, when: When, what: &str) -> (i32, String) {
+    let child = cmd
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{what}: {e}"));
+    let after = match when {
+        When::After(d) => d,
+        When::Staging(dir) => {
+            let t = Instant::now();
+            while !names_in(dir).iter().any(|n| n.ends_with(".partial")) {
+                assert!(
+                    t.elapsed() < Duration::from_secs(30),
+                    "{what}: staged nothing in {}",
+                    dir.display()
+                );
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            Duration::ZERO
+        }
+    };
+    let (took, code, err) = interrupt(child, after);
+    assert!(took < Duration::from_secs(1), "{what}: {took:?}: {err}");
+    (code, err)
+}
+
+/// SIGINT in every phase of the batch verbs (recovering, reading and checking an import,
+/// warming a model up, analysing): each ends within a second, and leaves either its whole
+/// output or none of it, never a part under the output's name, nor a stale verdict.
+#[test]
+fn sigint_ends_every_batch_verb_at_once_and_leaves_no_partial_output() {
+    let d = temp_dir("sigint-sweep");
+    // a bag of 400 000 small blocks in 1 MB chunks: its recovery takes seconds
+    let big = d.path().join("in").join("big.mcap");
+    std::fs::create_dir_all(d.path().join("in")).unwrap_or_else(|e| panic!("{e}"));
+    {
+        let mut w = BagWriter::create(&big, false).unwrap_or_else(|e| panic!("{e}"));
+        let ch = w
+            .add_topic::<AccelBlock>("/rig/accel", QosProfile::stream(10))
+            .unwrap_or_else(|e| panic!("{e}"));
+        for k in 0..400_000u64 {
+            let m = AccelBlock {
+                first_sample_index: 16 * k,
+                sample_rate_hz: 48_000.0,
+                unit: "m/s^2".into(),
+                samples: (0..16).map(|i| ((k * 16 + i) % 97) as f32).collect(),
+                ..Default::default()
+            };
+            w.write(ch, k, k, &m).unwrap_or_else(|e| panic!("{e}"));
+        }
+        w.finish().unwrap_or_else(|e| panic!("{e}"));
+    }
+    let out = d.path().join("out");
+    std::fs::create_dir_all(&out).unwrap_or_else(|e| panic!("{e}"));
+
+    // bag recover: stopped while copying, nothing written; an existing output kept
+    for force in [false, true] {
+        let target = out.join("r.mcap");
+        if force {
+            std::fs::write(&target, b"the earlier output").unwrap_or_else(|e| panic!("{e}"));
+        }
+        let mut cmd = rigsim();
+        cmd.args(["bag", "recover"]).arg(&big).arg(&target);
+        if force {
+            cmd.arg("--force");
+        }
+        let (code, err) = interrupted_within_a_second(&mut cmd, When::Staging(&out), "bag recover");
+        assert_eq!(code, 1, "{err}");
+        assert!(err.contains("interrupted: nothing written"), "{err}");
+        let left = names_in(&out);
+        if force {
+            assert_eq!(left, vec!["r.mcap".to_string()], "{err}");
+            assert_eq!(
+                std::fs::read(&target).unwrap_or_default(),
+                b"the earlier output"
+            );
+            std::fs::remove_file(&target).unwrap_or_else(|e| panic!("{e}"));
+        } else {
+            assert!(left.is_empty(), "{left:?}: {err}");
+        }
+    }
+
+    // import: stopped while it reads a large CSV (8 million rows, 76 MB), and while it
+    // writes: nothing written
+    let csv = d.path().join("in").join("rec.csv");
+    {
+        use std::io::Write;
+        let f = std::fs::File::create(&csv).unwrap_or_else(|e| panic!("{e}"));
+        let mut w = std::io::BufWriter::new(f);
+        writeln!(w, "acc_de").unwrap_or_else(|e| panic!("{e}"));
+        for k in 0..8_000_000u64 {
+            writeln!(w, "{:.6}", ((k % 1000) as f64 - 500.0) * 1e-3)
+                .unwrap_or_else(|e| panic!("{e}"));
+        }
+    }
+    let machine = common::root().join("machines/cwru-drive-end.toml");
+    let bag = out.join("imported.mcap");
+    for when in [When::After(Duration::from_millis(300)), When::Staging(&out)] {
+        let (code, err) = interrupted_within_a_second(
+            rigsim()
+                .arg("import")
+                .arg(&csv)
+                .arg("--out")
+                .arg(&bag)
+                .arg("--machine")
+                .arg(&machine)
+                .args(["--channel", "acc_de=drive_end", "--sample-rate-hz", "12000"])
+                .args(["--speed-rpm", "1797"]),
+            when,
+            "import",
+        );
+        assert_eq!(code, 1, "{err}");
+        assert!(err.contains("interrupted: nothing written"), "{err}");
+        assert!(names_in(&out).is_empty(), "{:?}: {err}", names_in(&out));
+    }
+
+    // config --check: stopped in a 60 s warm-up (the signal's own end: nothing to write)
+    let cfg = d.path().join("in").join("warm.toml");
+    std::fs::write(&cfg, "[daq]\nwarmup_s = 60.0\nsubsteps = 8\n")
+        .unwrap_or_else(|e| panic!("{e}"));
+    let (code, err) = interrupted_within_a_second(
+        rigsim().args(["config", "--check"]).arg(&cfg),
+        When::After(Duration::from_millis(700)),
+        "config --check",
+    );
+    assert_ne!(code, 0, "an unfinished check is no success: {err}");
+
+    // diagnose: stopped while it reads or analyses, the earlier run's summary stays alone
+    // (nothing of the new run written); stopped while it writes, no summary at all (never
+    // a stale verdict beside the new figures, never half a file); else the new one, whole
+    let report = out.join("report");
+    std::fs::create_dir_all(&report).unwrap_or_else(|e| panic!("{e}"));
+    std::fs::write(report.join("summary.json"), "{\"verdict\": \"stale\"}")
+        .unwrap_or_else(|e| panic!("{e}"));
+    let (code, err) = interrupted_within_a_second(
+        rigsim()
+            .arg("diagnose")
+            .arg(spall_bag())
+            .arg("--out")
+            .arg(&report),
+        When::After(Duration::from_millis(150)),
+        "diagnose",
+    );
+    let json = std::fs::read_to_string(report.join("summary.json")).unwrap_or_default();
+    let files = names_in(&report);
+    if json.contains("stale") {
+        assert_ne!(code, 0, "{err}");
+        assert_eq!(files, vec!["summary.json".to_string()], "{err}");
+    } else if !json.is_empty() {
+        let v: serde_json::Value =
+            serde_json::from_str(&json).unwrap_or_else(|e| panic!("half a summary ({e}): {err}"));
+        assert!(v.get("verdict").is_some(), "{json}");
+    }
+    assert!(files.iter().all(|f| !f.ends_with(".partial")), "{files:?}");
 }

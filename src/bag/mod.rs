@@ -14,6 +14,8 @@ pub mod source;
 pub mod sqlite;
 pub mod write;
 
+use std::path::{Path, PathBuf};
+
 pub use read::{Recording, read_recording};
 pub use sink::Recorder;
 pub use write::{BagWriter, QosProfile};
@@ -26,6 +28,67 @@ pub const ROS_DISTRO: &str = "jazzy";
 /// What a file being written is named until it is complete (`NAME.partial`, renamed to
 /// `NAME`): a bag written so names itself `NAME` in its `rosbag2` record.
 pub const PARTIAL_SUFFIX: &str = ".partial";
+
+/// Where a batch job (`bag recover`, `import`) writes its output until it is complete:
+/// beside it, hidden and named by the process, so that an interrupted or killed run never
+/// leaves a part of a bag under the output's name, nor (with `--force`) replaces the one
+/// that was there.
+pub fn staging_path(output: &Path) -> PathBuf {
+    let name = output
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    output.with_file_name(format!(".{name}.{}{PARTIAL_SUFFIX}", std::process::id()))
+}
+
+/// A staged output ([`staging_path`]): removed when dropped unless [`Staged::commit`]
+/// renamed it to its final name.
+pub struct Staged {
+    pub path: PathBuf,
+    output: PathBuf,
+    done: bool,
+}
+
+impl Staged {
+    /// Stages `output`, refusing an existing one unless `force`.
+    pub fn new(output: &Path, force: bool) -> Result<Staged, BagError> {
+        if output.exists() && !force {
+            return Err(BagError::Exists {
+                path: output.display().to_string(),
+            });
+        }
+        Ok(Staged {
+            path: staging_path(output),
+            output: output.to_path_buf(),
+            done: false,
+        })
+    }
+
+    /// Gives the finished file (or folder) its name, replacing what was there.
+    pub fn commit(mut self) -> Result<(), BagError> {
+        if self.output.is_dir() && self.path.is_dir() {
+            std::fs::remove_dir_all(&self.output).map_err(|source| BagError::Create {
+                path: self.output.display().to_string(),
+                source,
+            })?;
+        }
+        std::fs::rename(&self.path, &self.output).map_err(|source| BagError::Create {
+            path: self.output.display().to_string(),
+            source,
+        })?;
+        self.done = true;
+        Ok(())
+    }
+}
+
+impl Drop for Staged {
+    fn drop(&mut self) {
+        if !self.done {
+            let _ = std::fs::remove_file(&self.path);
+            let _ = std::fs::remove_dir_all(&self.path);
+        }
+    }
+}
 
 /// Everything that can go wrong with a bag, naming the file.
 #[derive(Debug, thiserror::Error)]
@@ -49,6 +112,11 @@ pub enum BagError {
     },
     #[error("{path}: {message}")]
     Content { path: String, message: String },
+    #[error(
+        "interrupted: nothing written to {path} (the input is untouched); run the same \
+         command again"
+    )]
+    Interrupted { path: String },
 }
 
 /// An MCAP error in words: an I/O error by its own message ("No space left on device"),

@@ -2,10 +2,14 @@
 //! its summary and footer, and readers that seek refuse it. Every message of every complete,
 //! CRC-valid chunk is copied into a new, finished and indexed bag, with its channels, schemas
 //! and QoS metadata; a damaged chunk is skipped (and counted), the reading goes on after it.
+//! The new bag is written staged ([`super::Staged`]): a stop request (SIGINT) or a kill
+//! leaves nothing under the output's name, and an existing output (`--force`) is replaced
+//! only by a finished one.
 
 use super::mcap_file::{open_mcap, scan};
 use super::metadata::{FileStat, TopicMeta, metadata_yaml};
-use super::{BagError, BagWriter};
+use super::{BagError, BagWriter, Staged};
+use crate::stop::Stop;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -63,8 +67,14 @@ fn same_file(a: &Path, b: &Path) -> bool {
 }
 
 /// Copies every readable message of `input` into a new bag at `output` (never over an
-/// existing file unless `force`, and never over the input, by whatever name).
-pub fn recover(input: &Path, output: &Path, force: bool) -> Result<Recovered, BagError> {
+/// existing file unless `force`, and never over the input, by whatever name). A `stop`
+/// request ends it with [`BagError::Interrupted`] and nothing written.
+pub fn recover(
+    input: &Path,
+    output: &Path,
+    force: bool,
+    stop: &Stop,
+) -> Result<Recovered, BagError> {
     if same_file(input, output) {
         return Err(BagError::Content {
             path: output.display().to_string(),
@@ -77,13 +87,31 @@ pub fn recover(input: &Path, output: &Path, force: bool) -> Result<Recovered, Ba
     }
     // the input must be an MCAP file before anything is created
     open_mcap(input)?;
-    let mut out = BagWriter::create(output, force)?;
+    let staged = Staged::new(output, force)?;
+    let r = copy_readable(input, &staged.path, output, stop)?;
+    staged.commit()?;
+    Ok(r)
+}
+
+/// [`recover`]'s copy, into `path`, a bag that will be named `output`.
+fn copy_readable(
+    input: &Path,
+    path: &Path,
+    output: &Path,
+    stop: &Stop,
+) -> Result<Recovered, BagError> {
+    let mut out = BagWriter::create(path, true)?.recorded_as(output);
+    let mut interrupted = false;
     // input channel id -> output channel id
     let mut written: BTreeMap<u16, u16> = BTreeMap::new();
     let mut r = Recovered::default();
     // output channel id -> its topic's index in r.topic_list
     let mut listed: BTreeMap<u16, usize> = BTreeMap::new();
     let s = scan(input, |defs, def, header, data| {
+        if stop.is_requested() {
+            interrupted = true;
+            return Ok(false);
+        }
         let ch = match written.get(&header.channel_id) {
             Some(&c) => c,
             None => {
@@ -121,6 +149,11 @@ pub fn recover(input: &Path, output: &Path, force: bool) -> Result<Recovered, Ba
         r.last_log_time_ns = Some(header.log_time);
         Ok(true)
     })?;
+    if interrupted {
+        return Err(BagError::Interrupted {
+            path: output.display().to_string(),
+        });
+    }
     r.skipped_messages = s.skipped_chunks.iter().map(|c| c.2).sum();
     r.skipped_chunks = s
         .skipped_chunks
@@ -167,7 +200,12 @@ fn split_files(dir: &Path, name: &str) -> Result<Vec<(u64, PathBuf)>, BagError> 
 /// the order of k, into the folder `output` (named `<out>_<k>.mcap` there, renumbered from
 /// 0; a file with no readable message is left out), and its `metadata.yaml` is rebuilt from
 /// what was kept. `input` is never written to.
-pub fn recover_folder(input: &Path, output: &Path, force: bool) -> Result<Recovered, BagError> {
+pub fn recover_folder(
+    input: &Path,
+    output: &Path,
+    force: bool,
+    stop: &Stop,
+) -> Result<Recovered, BagError> {
     let name = input
         .canonicalize()
         .ok()
@@ -190,7 +228,20 @@ pub fn recover_folder(input: &Path, output: &Path, force: bool) -> Result<Recove
         .filter(|n| !n.is_empty())
         .ok_or_else(|| content_err(output, "a bag folder needs a name".into()))?
         .to_string();
+    let created = !output.exists();
     prepare_output(output, &out_name, force)?;
+    // a stop leaves the folder as it was: without the files this run wrote
+    let interrupted = |written: &[FileStat]| {
+        for f in written {
+            let _ = std::fs::remove_file(output.join(&f.name));
+        }
+        if created {
+            let _ = std::fs::remove_dir(output);
+        }
+        BagError::Interrupted {
+            path: output.display().to_string(),
+        }
+    };
     let mut all = Recovered::default();
     let mut stats: Vec<FileStat> = Vec::new();
     let mut damage = folder_damage(input, &name, &files);
@@ -201,8 +252,9 @@ pub fn recover_folder(input: &Path, output: &Path, force: bool) -> Result<Recove
             .unwrap_or_default();
         let file = format!("{out_name}_{}.mcap", stats.len());
         let target = output.join(&file);
-        let r = match recover(path, &target, true) {
+        let r = match recover(path, &target, true, stop) {
             Ok(r) => r,
+            Err(BagError::Interrupted { .. }) => return Err(interrupted(&stats)),
             Err(e) => {
                 // a file that is not a bag at all (empty, cut inside its header) holds nothing
                 let _ = std::fs::remove_file(&target);
@@ -389,13 +441,60 @@ mod tests {
         bytes[mid] ^= 0x55;
         bytes.truncate(bytes.len() - 200);
         std::fs::write(&bad, &bytes).unwrap_or_default();
-        let r = recover(&bad, &out, true).unwrap_or_else(|e| panic!("{e}"));
+        let r = recover(&bad, &out, true, &Stop::new()).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(r.skipped_chunks.len(), 1, "{r:?}");
         assert_eq!(r.messages, 5, "{r:?}");
         let rec = crate::bag::read_recording(&out).unwrap_or_else(|e| panic!("{e}"));
         assert!(rec.truncated.is_none());
         assert_eq!(rec.accel.len(), 5);
-        assert!(recover(&out, &out, true).is_err(), "never over the input");
+        assert!(
+            recover(&out, &out, true, &Stop::new()).is_err(),
+            "never over the input"
+        );
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_stopped_recovery_writes_nothing_and_keeps_what_was_there() {
+        let d = std::env::temp_dir().join(format!("rigsim-recover-stop-{}", std::process::id()));
+        let _ = std::fs::create_dir_all(&d);
+        let (src, out) = (d.join("src.mcap"), d.join("out.mcap"));
+        bag(&src, 6);
+        let stop = Stop::new();
+        stop.request();
+        let e = recover(&src, &out, false, &stop)
+            .err()
+            .map(|e| e.to_string());
+        assert!(
+            e.as_deref().is_some_and(|e| e.contains("interrupted")),
+            "{e:?}"
+        );
+        let names = || -> Vec<String> {
+            std::fs::read_dir(&d)
+                .map(|r| {
+                    r.flatten()
+                        .map(|e| e.file_name().to_string_lossy().into_owned())
+                        .collect()
+                })
+                .unwrap_or_default()
+        };
+        assert_eq!(
+            names(),
+            vec!["src.mcap".to_string()],
+            "no output, no staged file"
+        );
+        // with --force, the existing output survives a stopped run untouched
+        std::fs::write(&out, b"the earlier output").unwrap_or_default();
+        assert!(recover(&src, &out, true, &stop).is_err());
+        assert_eq!(
+            std::fs::read(&out).unwrap_or_default(),
+            b"the earlier output"
+        );
+        // and a finished one names itself by the output's name, not the staged one's
+        recover(&src, &out, true, &Stop::new()).unwrap_or_else(|e| panic!("{e}"));
+        let rec = crate::bag::read_recording(&out).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(rec.accel.len(), 6);
+        assert_eq!(names().len(), 2, "{:?}", names());
         let _ = std::fs::remove_dir_all(&d);
     }
 }

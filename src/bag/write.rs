@@ -65,6 +65,8 @@ pub struct BagWriter {
     messages: u64,
     /// a single-file bag: what its `rosbag2` record will say (None: a folder's split file)
     listing: Option<Listing>,
+    /// the file's name in its `rosbag2` record when it is written under another (staged)
+    record_name: Option<String>,
 }
 
 /// What a single-file bag's `rosbag2` record lists: its topics (by channel id) with their
@@ -126,7 +128,15 @@ impl BagWriter {
             sequences: BTreeMap::new(),
             messages: 0,
             listing,
+            record_name: None,
         })
+    }
+
+    /// Names the file `name` in its `rosbag2` record: the name it will have once a staged
+    /// output ([`super::Staged`]) is committed.
+    pub fn recorded_as(mut self, name: &Path) -> Self {
+        self.record_name = name.file_name().map(|n| n.to_string_lossy().into_owned());
+        self
     }
 
     fn err(&self, source: mcap::McapError) -> BagError {
@@ -295,10 +305,13 @@ impl BagWriter {
                 .file_name()
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_default();
-            let name = name
-                .strip_suffix(super::PARTIAL_SUFFIX)
-                .map(str::to_string)
-                .unwrap_or(name);
+            let name = match &self.record_name {
+                Some(n) => n.clone(),
+                None => name
+                    .strip_suffix(super::PARTIAL_SUFFIX)
+                    .map(str::to_string)
+                    .unwrap_or(name),
+            };
             let topics: Vec<TopicMeta> = l.topics.values().cloned().collect();
             let file = FileStat {
                 name,

@@ -35,10 +35,12 @@ pub fn run(command: BagCommand) -> Result<()> {
 fn recover(input: &Path, output: &Path, force: bool) -> Result<()> {
     // a folder (split files; its metadata.yaml lost with a killed writer) is recovered file
     // by file, and its metadata rebuilt
+    // a batch job: a signal ends it with nothing written (and exit code 1)
+    let stop = super::common::install_stop()?;
     let r = if input.is_dir() {
-        rigsim::bag::recover::recover_folder(input, output, force)?
+        rigsim::bag::recover::recover_folder(input, output, force, &stop)?
     } else {
-        rigsim::bag::recover::recover(input, output, force)?
+        rigsim::bag::recover::recover(input, output, force, &stop)?
     };
     for (at, why) in &r.skipped_chunks {
         eprintln!("skipped the damaged chunk near byte {at}: {why}");

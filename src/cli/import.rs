@@ -1,6 +1,6 @@
 //! `rigsim import`: the flags over [`rigsim::import`].
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use clap::Args;
 use rigsim::import::{ChannelArg, ImportOptions, Speed, Unit, import};
 use rigsim::machine::Machine;
@@ -70,6 +70,19 @@ pub fn run_import(a: ImportArgs) -> Result<()> {
             "give the speed with exactly one of --speed-rpm RPM, --speed-from VAR or --tacho-channel NAME"
         ),
     };
+    // a signal ends an import at once, in whatever phase (reading, checking, writing), with
+    // nothing written: the staged file is removed (a folder is left as a killed writer
+    // leaves one, for `bag recover`)
+    let staged = rigsim::bag::staging_path(&a.out);
+    let shown = a.out.display().to_string();
+    ctrlc::set_handler(move || {
+        let _ = std::fs::remove_file(&staged);
+        eprintln!(
+            "rigsim import: interrupted: nothing written to {shown}; run the same command again"
+        );
+        std::process::exit(1);
+    })
+    .context("cannot install the Ctrl-C / SIGTERM handler")?;
     let machine = Machine::from_file(&a.machine)?;
     let opts = ImportOptions {
         input: a.input,

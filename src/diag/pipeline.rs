@@ -198,13 +198,26 @@ fn envelope_note(i: &Indicators) -> [String; 2] {
     ]
 }
 
-/// Writes the JSON and the text summary into `dir`.
+/// Writes the JSON and the text summary into `dir`, each whole or not at all (written
+/// beside, then renamed): a killed run never leaves half a verdict.
 pub fn write_summary(dir: &Path, s: &Summary) -> std::io::Result<()> {
     std::fs::create_dir_all(dir)?;
     let json = serde_json::to_string_pretty(s).map_err(std::io::Error::other)?;
-    std::fs::write(dir.join("summary.json"), json + "\n")?;
-    std::fs::write(dir.join("summary.txt"), s.text())?;
+    for (name, text) in [("summary.txt", s.text()), ("summary.json", json + "\n")] {
+        let staged = crate::bag::staging_path(&dir.join(name));
+        std::fs::write(&staged, text)?;
+        std::fs::rename(&staged, dir.join(name))?;
+    }
     Ok(())
+}
+
+/// Removes an earlier run's summary from `dir` before this run writes its figures there:
+/// a run killed before its own summary then leaves none, never a stale verdict beside new
+/// figures.
+fn clear_summary(dir: &Path) {
+    for name in ["summary.json", "summary.txt"] {
+        let _ = std::fs::remove_file(dir.join(name));
+    }
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -412,6 +425,7 @@ pub fn diagnose_with(
         dir: out.display().to_string(),
         source,
     })?;
+    clear_summary(out);
     if let Some(a) = &analyses[0] {
         summary.comparison_with_baseline =
             b.as_ref().map(|b| compare(a, b, asm.signal.sample_rate_hz));

@@ -543,7 +543,16 @@ fn write_bag(
     ppr: u32,
 ) -> Result<u64, BagError> {
     let ns = &opts.namespace;
-    let mut bag = Recorder::create(&opts.out, opts.force, opts.folder)?;
+    // one file is staged (`bag::Staged`): an interrupted import leaves nothing under the
+    // output's name, and --force replaces the old bag only with a finished one
+    let (mut bag, staged) = match opts.folder {
+        Some(split) => (Recorder::create(&opts.out, opts.force, Some(split))?, None),
+        None => {
+            let staged = crate::bag::Staged::new(&opts.out, opts.force)?;
+            let w = crate::bag::BagWriter::create(&staged.path, true)?.recorded_as(&opts.out);
+            (Recorder::File(w), Some(staged))
+        }
+    };
     let ch_state = bag.add_topic::<RigState>(&topic(ns, stream::STATE), QosProfile::latched())?;
     let ch_accel = data
         .iter()
@@ -608,5 +617,8 @@ fn write_bag(
     let finished = bag.finish();
     result?;
     finished?;
+    if let Some(s) = staged {
+        s.commit()?;
+    }
     Ok(messages)
 }
