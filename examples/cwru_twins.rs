@@ -4,7 +4,8 @@
 //! docs/calibration-cwru.md keeps the record. KEY=VALUE arguments after the seed and the
 //! folder are laid over every twin's configuration (the calibration's trials), and
 //! `figure=RECORD` draws docs/figures/cwru_twin_RECORD.png: the record beside its twin
-//! (waveform, PSD, envelope spectrum).
+//! (waveform, PSD, envelope spectrum). `bands=1` also prints the rms in 1 kHz bands up to
+//! the Nyquist frequency, record and twin: where each one's content is.
 
 use plotters::prelude::*;
 use rigsim::calibration::{CWRU_DEVELOPMENT, Measures, measure};
@@ -40,10 +41,11 @@ fn real_main() -> Result<(), Box<dyn std::error::Error>> {
         .find_map(|a| a.strip_prefix("figure="))
         .map(|r| r.parse())
         .transpose()?;
+    let bands = args.iter().any(|a| a == "bands=1");
     let extra: Vec<String> = args
         .iter()
         .skip(2)
-        .filter(|a| !a.starts_with("figure="))
+        .filter(|a| !a.starts_with("figure=") && *a != "bands=1")
         .cloned()
         .collect();
     let mut plans = Plans::new();
@@ -65,6 +67,15 @@ fn real_main() -> Result<(), Box<dyn std::error::Error>> {
         let ms = measure(&mut plans, &sim, c.sample_rate_hz, f);
         println!("{:>4} {:16} real {}", c.record, c.fault, row(&mr));
         println!("{:>4} {:16} twin {}", "", "", row(&ms));
+        if bands {
+            for (name, x) in [("real", &real), ("twin", &sim)] {
+                println!(
+                    "{:>21} {name} kHz bands rms {}",
+                    "",
+                    band_rms(&mut plans, x, c.sample_rate_hz)
+                );
+            }
+        }
         if figure == Some(c.record) {
             let path = root.join(format!("docs/figures/cwru_twin_{}.png", c.record));
             draw(&path, c, &real, &sim, f, &mut plans)?;
@@ -72,6 +83,25 @@ fn real_main() -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     Ok(())
+}
+
+/// The rms in each 1 kHz band from 0 to fs/2, m/s², from the Welch PSD.
+fn band_rms(plans: &mut Plans, x: &[f64], fs: f64) -> String {
+    let nfft = ((fs / 12_000.0 * 512.0) as usize).next_power_of_two();
+    let psd = rigsim::dsp::spectrum::welch_psd(plans, x, fs, nfft);
+    let df = fs / nfft as f64;
+    (0..(fs / 2000.0) as usize)
+        .map(|b| {
+            let p: f64 = psd
+                .iter()
+                .enumerate()
+                .filter(|(k, _)| ((*k as f64 * df) / 1000.0) as usize == b)
+                .map(|(_, v)| v * df)
+                .sum();
+            format!("{:.2}", p.sqrt())
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// Record (blue) and twin (red): 0.1 s of waveform each, their PSDs in dB, and their

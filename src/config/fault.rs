@@ -80,6 +80,22 @@ impl FaultKind {
     }
 }
 
+/// The shape of a localized or a ball spall (`fault.spall_shape`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum SpallShape {
+    /// a slot across the track: the ball drops to its geometric limit
+    #[default]
+    Slot,
+    /// a round pit of diameter `spall_width_m`, which the contact ellipse spans
+    RoundPit,
+}
+
+#[allow(clippy::trivially_copy_pass_by_ref)]
+fn is_default_spall_shape(s: &SpallShape) -> bool {
+    *s == SpallShape::Slot
+}
+
 /// A tooth crack's tip stays at least this fraction of the root half-thickness short of
 /// the tooth's centre line (the range of the cracked-tooth model, `rig::tooth`).
 pub const CRACK_TIP_MARGIN: f64 = 0.05;
@@ -107,6 +123,23 @@ pub struct FaultSection {
         skip_serializing_if = "is_default_roughness_step_fraction"
     )]
     pub roughness_step_fraction: f64,
+    /// localized and ball spalls: `slot` (the default), a slot across the whole track into
+    /// which the ball drops to its geometric limit; `round-pit`, a round pit of diameter
+    /// `spall_width_m` (an EDM pit), narrower than the Hertzian contact ellipse across the
+    /// track: the contact spans it and the pit takes its share of the contact's load
+    /// (`rig::fault::Footprint`). Bearing bench only: the ellipse is that of the most loaded
+    /// ball under `rig.bench_radial_load_n` and the shaft's weight.
+    #[serde(default, skip_serializing_if = "is_default_spall_shape")]
+    pub spall_shape: SpallShape,
+    /// ball-localized: the share of the ball's revolutions on which its spall meets the
+    /// races (0, 1], drawn per revolution from the seed: a deep-groove bearing's ball spins
+    /// about a wandering axis, so its spall crosses the contact tracks on some revolutions
+    /// only. 1 (the default): every revolution.
+    #[serde(
+        default = "default_ball_strike_probability",
+        skip_serializing_if = "is_default_ball_strike_probability"
+    )]
+    pub ball_strike_probability: f64,
     /// tooth faults: the gear that carries the faulty tooth
     #[serde(
         default = "default_gear_side",
@@ -175,6 +208,13 @@ defaulted!(
     f64,
     0.5
 );
+// added for the ball spall's wandering axis: 1 (every revolution strikes) records as before
+defaulted!(
+    default_ball_strike_probability,
+    is_default_ball_strike_probability,
+    f64,
+    1.0
+);
 // added for the extended fault's stepped floor: 0 (the smooth floor) records as before
 defaulted!(
     default_roughness_step_fraction,
@@ -224,6 +264,29 @@ impl RigConfig {
             0.0,
             1.0,
         );
+        if !(f.ball_strike_probability > 0.0 && f.ball_strike_probability <= 1.0) {
+            v.fail(
+                &field("ball_strike_probability"),
+                f.ball_strike_probability,
+                "must be in (0, 1]: the share of the ball's revolutions its spall strikes on",
+            );
+        }
+        if f.spall_shape == SpallShape::RoundPit {
+            if self.rig.preset != Preset::BearingBench {
+                v.fail(
+                    &field("spall_shape"),
+                    "round-pit",
+                    "needs rig.preset = \"bearing-bench\": the contact ellipse is computed at the bench's radial load",
+                );
+            }
+            if f.growth_per_s != 0.0 {
+                v.fail(
+                    &field("spall_shape"),
+                    "round-pit",
+                    "needs fault.growth_per_s = 0: the pit's footprint is computed for its size at onset",
+                );
+            }
+        }
         if !(f.extent_deg > 0.0 && f.extent_deg <= 360.0) {
             v.fail(
                 &field("extent_deg"),
@@ -307,5 +370,65 @@ impl RigConfig {
             0.0,
             1.0,
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn error_of(sets: &[&str]) -> String {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        RigConfig::from_layers(None, &sets)
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default()
+    }
+
+    /// The spall's shape and a ball spall's strike probability: today's behaviour by
+    /// default and left out of a recorded configuration, checked by name and rule.
+    #[test]
+    fn spall_shape_and_strike_probability_are_defaulted_and_checked() {
+        let c = RigConfig::default();
+        assert_eq!(c.fault.spall_shape, SpallShape::Slot);
+        assert_eq!(c.fault.ball_strike_probability, 1.0);
+        let text = c.to_toml();
+        assert!(!text.contains("spall_shape") && !text.contains("ball_strike_probability"));
+        let bench = [
+            "rig.preset=\"bearing-bench\"",
+            "fault.bearing=0",
+            "daq.sensor_bearing=0",
+            "fault.spall_shape=\"round-pit\"",
+            "fault.ball_strike_probability=0.4",
+        ];
+        let sets: Vec<String> = bench.iter().map(|s| s.to_string()).collect();
+        let c = RigConfig::from_layers(None, &sets).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(c.fault.spall_shape, SpallShape::RoundPit);
+        let back: RigConfig = toml::from_str(&c.to_toml()).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(c, back);
+        for bad in ["0", "1.5", "nan"] {
+            let e = error_of(&[&format!("fault.ball_strike_probability={bad}")]);
+            assert!(
+                e.contains("fault.ball_strike_probability") && e.contains("(0, 1]"),
+                "{e}"
+            );
+        }
+        let e = error_of(&["fault.spall_shape=\"round-pit\""]);
+        assert!(
+            e.contains("fault.spall_shape") && e.contains("bearing-bench"),
+            "{e}"
+        );
+        let e = error_of(&[
+            bench[0],
+            bench[1],
+            bench[2],
+            bench[3],
+            "fault.growth_per_s=0.1",
+        ]);
+        assert!(
+            e.contains("fault.spall_shape") && e.contains("growth_per_s"),
+            "{e}"
+        );
+        assert!(!error_of(&["fault.spall_shape=\"square\""]).is_empty());
     }
 }

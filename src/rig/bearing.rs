@@ -102,6 +102,56 @@ impl BearingGeometry {
     }
 }
 
+/// Bearing steel's Young's modulus and Poisson's ratio (Harris): the contact ellipse's.
+pub const STEEL_YOUNG_PA: f64 = 208e9;
+pub const STEEL_POISSON: f64 = 0.3;
+/// Groove radius over ball diameter of a deep-groove ball bearing's races: Harris's typical
+/// conformities, inner and outer (the makers publish none for the 6205 or 6203).
+pub const INNER_CONFORMITY: f64 = 0.52;
+pub const OUTER_CONFORMITY: f64 = 0.53;
+
+/// The Hertzian contact ellipse of a ball on a race: its half-widths across the rolling
+/// track (the groove's direction) and along it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactEllipse {
+    pub half_across_m: f64,
+    pub half_along_m: f64,
+}
+
+impl BearingGeometry {
+    /// The most loaded ball's load under a radial load `radial_n` (Stribeck: 5 F_r / (Z cos a)
+    /// for a bearing of nominal zero clearance).
+    pub fn max_ball_load_n(&self, radial_n: f64) -> f64 {
+        5.0 * radial_n / (self.balls as f64 * self.contact_angle_rad.cos())
+    }
+
+    /// The contact ellipse of a ball loaded with `load_n` on the inner (`inner`) or the outer
+    /// race, steel on steel, by the Hamrock-Brewe fits to Hertz's theory (Harris, Rolling
+    /// Bearing Analysis, ch. 6): with the curvature radii R_x along the track and R_y across
+    /// it, R = 1 / (1/R_x + 1/R_y), k = 1.0339 (R_y/R_x)^0.636, E = 1.0003 + 0.5968 R_x/R_y,
+    /// a = (6 k^2 E Q R / (pi E'))^(1/3) across and b = (6 E Q R / (pi k E'))^(1/3) along,
+    /// E' = E_steel / (1 - nu^2).
+    pub fn contact_ellipse(&self, inner: bool, load_n: f64) -> ContactEllipse {
+        let (d, pitch) = (self.ball_diameter_m, self.pitch_diameter_m);
+        let gamma = d * self.contact_angle_rad.cos() / pitch;
+        let (rx, f) = if inner {
+            (0.5 * d * (1.0 - gamma), INNER_CONFORMITY)
+        } else {
+            (0.5 * d * (1.0 + gamma), OUTER_CONFORMITY)
+        };
+        let ry = f * d / (2.0 * f - 1.0);
+        let r = 1.0 / (1.0 / rx + 1.0 / ry);
+        let k = 1.0339 * (ry / rx).powf(0.636);
+        let e = 1.0003 + 0.5968 * rx / ry;
+        let e_eff = STEEL_YOUNG_PA / (1.0 - STEEL_POISSON * STEEL_POISSON);
+        let q = load_n.max(0.0);
+        ContactEllipse {
+            half_across_m: (6.0 * k * k * e * q * r / (PI * e_eff)).cbrt(),
+            half_along_m: (6.0 * e * q * r / (PI * k * e_eff)).cbrt(),
+        }
+    }
+}
+
 /// Hertzian point contact: force k_b * delta^1.5 for positive deflection, none otherwise.
 #[inline(always)]
 pub fn hertz_force(k_b: f64, delta_m: f64) -> f64 {
@@ -173,6 +223,41 @@ mod tests {
         assert!((cwru.bpfi - 5.4152).abs() < 2e-3);
         assert!((cwru.bpfo - 3.5848).abs() < 2e-3);
         assert!((cwru.ftf - 0.39828).abs() < 2e-4);
+    }
+
+    /// The 6205's inner-race contact at 833.3 N (5 x 1500 N / 9 balls), by hand from
+    /// Harris's formulas: R_x = 3.9700 (1 - 0.20338) = 3.16258 mm, R_y = 0.52 x 7.94 / 0.04 =
+    /// 103.220 mm, R = 3.06856 mm, R_y/R_x = 32.6379, k = 1.0339 x 32.6379^0.636 = 9.48869,
+    /// E = 1.0003 + 0.5968 / 32.6379 = 1.01859, E' = 208 / 0.91 = 228.571 GPa:
+    /// a = (6 k^2 E Q R / (pi E'))^(1/3) = 1.25136 mm, b = 0.131879 mm. The outer race:
+    /// R_x = 4.77742 mm, R_y = 0.53 x 7.94 / 0.06 = 70.1367 mm, k = 5.70864, E = 1.04095,
+    /// a = 1.01849 mm, b = 0.178412 mm.
+    #[test]
+    fn the_contact_ellipse_is_harris_s() {
+        let g = BearingGeometry {
+            balls: 9,
+            ball_diameter_m: 7.94e-3,
+            pitch_diameter_m: 39.04e-3,
+            contact_angle_rad: 0.0,
+        };
+        let q = g.max_ball_load_n(1500.0);
+        assert!((q - 833.333).abs() < 1e-3, "{q}");
+        let i = g.contact_ellipse(true, q);
+        let o = g.contact_ellipse(false, q);
+        // to the hand calculation's six digits
+        for (got, want) in [
+            (i.half_across_m, 1.25136e-3),
+            (i.half_along_m, 0.131879e-3),
+            (o.half_across_m, 1.01849e-3),
+            (o.half_along_m, 0.178412e-3),
+        ] {
+            assert!((got / want - 1.0).abs() < 1e-5, "{got} against {want}");
+        }
+        // the ellipticity is k, and Hertz's half-widths grow as the cube root of the load
+        assert!((i.half_across_m / i.half_along_m - 9.48869).abs() < 1e-4);
+        let i8 = g.contact_ellipse(true, 8.0 * q);
+        assert!((i8.half_across_m / i.half_across_m - 2.0).abs() < 1e-12);
+        assert_eq!(g.contact_ellipse(true, 0.0).half_along_m, 0.0);
     }
 
     #[test]

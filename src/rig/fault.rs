@@ -6,9 +6,9 @@
 //! depth profile ([`BearingFault::depth`]), how it is built from the config
 //! ([`BearingFault::from_config`]) and its ground-truth size ([`FaultSize::of`]).
 
-use super::bearing::BearingGeometry;
-use super::streams::STREAM_ROUGHNESS;
-use crate::config::{FaultKind, FaultSection};
+use super::bearing::{BearingGeometry, ContactEllipse};
+use super::streams::{STREAM_BALL_STRIKES, STREAM_ROUGHNESS};
+use crate::config::{FaultKind, FaultSection, SpallShape};
 use rand::Rng;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -38,6 +38,109 @@ pub struct LocalizedSpall {
     pub exit_edge_fraction: f64,
     /// Start angle: fixed for the outer race, at t = 0 for the inner race (it turns with the shaft).
     pub position_rad: f64,
+    /// A pit narrower than the contact ellipse: the share of the ball's deflection it takes
+    /// (None: a slot across the track, the ball drops to its geometric limit).
+    pub footprint: Option<Footprint>,
+}
+
+/// Positions of the contact's centre a footprint is tabulated at, over its window.
+const FOOTPRINT_POINTS: usize = 64;
+/// Quadrature points along each axis of a pit's overlap with the contact.
+const PIT_QUADRATURE: usize = 48;
+
+/// The Hertzian contact passing over a pit smaller than it. The ball does not drop into the
+/// pit: the contact spans it and keeps its support around it, so the pit removes only the
+/// share F of the contact's load its area carried, and the ball sinks until the rest carries
+/// it: at a deflection delta, (delta - c)^1.5 = (1 - F) delta^1.5, so it loses
+/// c = (1 - (1 - F)^(2/3)) delta of it. F rises and falls smoothly as the contact's length
+/// passes the pit: no sharp far edge.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Footprint {
+    /// the lost share of the deflection, 1 - (1 - F)^(2/3), at FOOTPRINT_POINTS + 1 equally
+    /// spaced positions of the contact's centre over the window
+    lost: Vec<f64>,
+    /// the window's length along the track: the pit's length plus the contact's 2b
+    pub window_m: f64,
+}
+
+/// The share of a Hertzian contact's load (ellipse `e`, semi-ellipsoidal pressure
+/// 3Q / (2 pi a b) sqrt(1 - x^2/b^2 - y^2/a^2)) that falls on an elliptic pit of `along_m` x
+/// `across_m` whose centre lies `offset_m` along the track from the contact's centre.
+/// Midpoint quadrature over the overlap of the two's bounding boxes.
+pub fn pit_load_share(e: ContactEllipse, along_m: f64, across_m: f64, offset_m: f64) -> f64 {
+    let (a, b) = (e.half_across_m, e.half_along_m);
+    if !(a > 0.0 && b > 0.0 && along_m > 0.0 && across_m > 0.0) {
+        return 0.0;
+    }
+    let (x0, x1) = (
+        (offset_m - 0.5 * along_m).max(-b),
+        (offset_m + 0.5 * along_m).min(b),
+    );
+    let (y0, y1) = ((-0.5 * across_m).max(-a), (0.5 * across_m).min(a));
+    if x1 <= x0 || y1 <= y0 {
+        return 0.0;
+    }
+    let n = PIT_QUADRATURE;
+    let (hx, hy) = ((x1 - x0) / n as f64, (y1 - y0) / n as f64);
+    let mut sum = 0.0;
+    for i in 0..n {
+        let x = x0 + (i as f64 + 0.5) * hx;
+        let u = 2.0 * (x - offset_m) / along_m;
+        for j in 0..n {
+            let y = y0 + (j as f64 + 0.5) * hy;
+            let v = 2.0 * y / across_m;
+            let r = 1.0 - (x / b) * (x / b) - (y / a) * (y / a);
+            if u * u + v * v <= 1.0 && r > 0.0 {
+                sum += r.sqrt();
+            }
+        }
+    }
+    (sum * hx * hy * 3.0 / (2.0 * PI * a * b)).min(1.0)
+}
+
+impl Footprint {
+    /// The footprint of contact `e` over an elliptic pit of `along_m` x `across_m`.
+    pub fn new(e: ContactEllipse, along_m: f64, across_m: f64) -> Self {
+        let window = along_m + 2.0 * e.half_along_m;
+        let lost = (0..=FOOTPRINT_POINTS)
+            .map(|k| {
+                // the contact's centre from the window's start; the pit's centre is mid-window
+                let centre = k as f64 / FOOTPRINT_POINTS as f64 * window;
+                let share = pit_load_share(e, along_m, across_m, 0.5 * window - centre);
+                1.0 - (1.0 - share).cbrt().powi(2)
+            })
+            .collect();
+        Footprint {
+            lost,
+            window_m: window,
+        }
+    }
+
+    /// The lost share of the deflection at `u` of the window (0 outside it).
+    #[inline]
+    pub fn lost_share(&self, u: f64) -> f64 {
+        if !(0.0..1.0).contains(&u) {
+            return 0.0;
+        }
+        let x = u * FOOTPRINT_POINTS as f64;
+        let i = x as usize;
+        let t = x - i as f64;
+        self.lost[i] * (1.0 - t) + self.lost[i + 1] * t
+    }
+}
+
+/// Whether a ball spall strikes on revolution `n` of its ball, with probability `p`: a
+/// seeded hash of the revolution (SplitMix64), so the same seed gives the same strikes.
+#[inline]
+pub fn strikes_on(seed: u64, n: i64, p: f64) -> bool {
+    if p >= 1.0 {
+        return true;
+    }
+    let mut z = seed ^ (n as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    ((z >> 11) as f64) * (1.0 / (1u64 << 53) as f64) < p
 }
 
 /// An extended inner-race fault: rough surface on a bucket-shaped cavity.
@@ -78,6 +181,15 @@ pub struct BallSpall {
     pub exit_edge_fraction: f64,
     /// The spall's spin angle at a ball angle of 0: 0 faces the outer race.
     pub position_rad: f64,
+    /// The spall's footprints in the outer and the inner race's contact (None: the ball's
+    /// sag drops to its geometric limit).
+    pub footprint: Option<[Footprint; 2]>,
+    /// The share of the ball's revolutions on which the spall meets the races: a deep-groove
+    /// bearing's ball spins about an axis that wanders, so its spall passes through the
+    /// contact tracks on some revolutions only (1: every revolution).
+    pub strike_probability: f64,
+    /// the seed of which revolutions strike
+    pub strike_seed: u64,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -111,6 +223,8 @@ pub struct FaultNow {
     shaft_rad: f64,
     /// a ball spall: its spin angle per radian of the ball's travel round the bearing
     spin_per_rad: f64,
+    /// a ball spall's footprints: each race's window, rad of spin, within the extent
+    window_rad: [f64; 2],
 }
 
 /// `x.floor() as i64`, without the library's `floor`, which the baseline x86-64 target
@@ -230,6 +344,14 @@ impl BearingFault {
                     ),
                     Race::Outer => (s.position_rad, s.edge_fraction, s.exit_edge_fraction),
                 };
+                // a footprint's window is centred on the pit, the contact's length wider
+                let (start, extent, depth) = match &s.footprint {
+                    Some(fp) => {
+                        let w = chord_angle_rad(fp.window_m, radius);
+                        (start + 0.5 * (extent - w), w, s.depth_m)
+                    }
+                    None => (start, extent, depth),
+                };
                 FaultNow {
                     active,
                     start_rad: start,
@@ -239,6 +361,7 @@ impl BearingFault {
                     edge_hi: hi,
                     shaft_rad,
                     spin_per_rad: 0.0,
+                    window_rad: [0.0; 2],
                 }
             }
             FaultShape::Ball(s) => {
@@ -247,16 +370,32 @@ impl BearingFault {
                 let depth = s
                     .depth_m
                     .min(ball_drop_depth_m(geom.ball_diameter_m, width));
+                let r_ball = 0.5 * geom.ball_diameter_m;
+                let spall = chord_angle_rad(width, r_ball);
+                // with footprints: one extent that holds both races' windows, centred on the
+                // spall, each window centred in it
+                let (start, extent, depth, window) = match &s.footprint {
+                    Some([o, i]) => {
+                        let w = [
+                            chord_angle_rad(o.window_m, r_ball),
+                            chord_angle_rad(i.window_m, r_ball),
+                        ];
+                        let ext = w[0].max(w[1]);
+                        (s.position_rad + 0.5 * (spall - ext), ext, s.depth_m, w)
+                    }
+                    None => (s.position_rad, spall, depth, [0.0; 2]),
+                };
                 FaultNow {
                     active,
-                    start_rad: s.position_rad,
-                    extent_rad: chord_angle_rad(width, 0.5 * geom.ball_diameter_m),
+                    start_rad: start,
+                    extent_rad: extent,
                     max_depth_m: depth,
                     edge_lo: s.edge_fraction,
                     edge_hi: s.exit_edge_fraction,
                     shaft_rad,
                     spin_per_rad: geom.pitch_diameter_m / geom.ball_diameter_m
                         * (1.0 + geom.ratio()),
+                    window_rad: window,
                 }
             }
             FaultShape::Extended(e) => FaultNow {
@@ -268,6 +407,7 @@ impl BearingFault {
                 edge_hi: e.bucket_edge_fraction,
                 shaft_rad,
                 spin_per_rad: 0.0,
+                window_rad: [0.0; 2],
             },
         }
     }
@@ -280,6 +420,12 @@ impl BearingFault {
     /// A ball spall's angle past its leading edge against the outer race (the first) and
     /// the inner race, for ball `ball` at angle `phi`; None for another ball or fault.
     fn ball_phases(&self, now: &FaultNow, ball: usize, phi: f64) -> Option<[f64; 2]> {
+        self.ball_turns(now, ball, phi).map(|(p, _)| p)
+    }
+
+    /// [`Self::ball_phases`] with the revolution of the ball each phase belongs to (the
+    /// inner race's strike counts with the outer one before it).
+    fn ball_turns(&self, now: &FaultNow, ball: usize, phi: f64) -> Option<([f64; 2], [i64; 2])> {
         let FaultShape::Ball(s) = &self.shape else {
             return None;
         };
@@ -287,7 +433,11 @@ impl BearingFault {
             return None;
         }
         let psi = now.spin_per_rad * phi - now.start_rad;
-        Some([wrap_2pi(psi), wrap_2pi(psi - PI)])
+        let turn = |x: f64| floor_i64(x * (0.5 / PI));
+        Some((
+            [wrap_2pi(psi), wrap_2pi(psi - PI)],
+            [turn(psi), turn(psi - PI)],
+        ))
     }
 
     /// Whether ball `ball` at angle `phi` (pedestal frame) is on a localized spall or within
@@ -308,23 +458,58 @@ impl BearingFault {
         wrap_2pi(phi - now.start_rad + margin_rad) < now.extent_rad + 2.0 * margin_rad
     }
 
-    /// Depth C_d seen by ball `ball` at pedestal-frame angle `phi` (>= 0, metres).
+    /// Depth C_d seen by ball `ball` at pedestal-frame angle `phi` (>= 0, metres), for a
+    /// ball at no deflection: what a pit with a footprint takes from an unloaded ball (none).
     #[inline]
     pub fn depth(&self, now: &FaultNow, ball: usize, phi: f64) -> f64 {
+        self.depth_at(now, ball, phi, 0.0)
+    }
+
+    /// Depth C_d seen by ball `ball` at pedestal-frame angle `phi` (>= 0, metres), the
+    /// ball's contact deflection being `deflection_m` without the fault (a footprint takes
+    /// its share of it; a slot's depth does not depend on it).
+    #[inline]
+    pub fn depth_at(&self, now: &FaultNow, ball: usize, phi: f64, deflection_m: f64) -> f64 {
         if !now.active {
             return 0.0;
         }
-        if let FaultShape::Ball(_) = &self.shape {
-            let Some(ph) = self.ball_phases(now, ball, phi) else {
+        if let FaultShape::Ball(s) = &self.shape {
+            let Some((ph, turns)) = self.ball_turns(now, ball, phi) else {
                 return 0.0;
             };
-            return ph
-                .iter()
-                .filter(|&&p| p < now.extent_rad)
-                .map(|&p| {
-                    now.max_depth_m * ramp_profile(p / now.extent_rad, now.edge_lo, now.edge_hi)
-                })
-                .fold(0.0, f64::max);
+            let mut deepest = 0.0f64;
+            for race in 0..2 {
+                let p = ph[race];
+                if p >= now.extent_rad
+                    || !strikes_on(s.strike_seed, turns[race], s.strike_probability)
+                {
+                    continue;
+                }
+                let d = match &s.footprint {
+                    Some(fp) => {
+                        let w = now.window_rad[race];
+                        let u = (p - 0.5 * (now.extent_rad - w)) / w;
+                        (fp[race].lost_share(u) * deflection_m.max(0.0)).min(now.max_depth_m)
+                    }
+                    None => {
+                        now.max_depth_m * ramp_profile(p / now.extent_rad, now.edge_lo, now.edge_hi)
+                    }
+                };
+                deepest = deepest.max(d);
+            }
+            return deepest;
+        }
+        if let FaultShape::Localized(LocalizedSpall {
+            footprint: Some(fp),
+            ..
+        }) = &self.shape
+        {
+            let d = wrap_2pi(phi - now.start_rad);
+            if d >= now.extent_rad {
+                return 0.0;
+            }
+            return (fp.lost_share(d / now.extent_rad) * deflection_m.max(0.0))
+                .min(now.max_depth_m);
         }
         let d = wrap_2pi(phi - now.start_rad);
         if d >= now.extent_rad {
@@ -416,8 +601,25 @@ impl FaultSize {
 
 impl BearingFault {
     /// The fault a `[fault]` section describes, or None for a good bearing (the seed fixes
-    /// the roughness of an extended fault).
-    pub fn from_config(f: &FaultSection, geom: &BearingGeometry, seed: u64) -> Option<Self> {
+    /// the roughness of an extended fault and a ball spall's strikes). `radial_load_n`: the
+    /// bearing's static radial load, whose most loaded ball sets a pit's contact ellipse.
+    pub fn from_config(
+        f: &FaultSection,
+        geom: &BearingGeometry,
+        seed: u64,
+        radial_load_n: f64,
+    ) -> Option<Self> {
+        let ball_load = geom.max_ball_load_n(radial_load_n);
+        // a round pit of the spall's width
+        let footprint = |inner: bool| {
+            (f.spall_shape == SpallShape::RoundPit).then(|| {
+                Footprint::new(
+                    geom.contact_ellipse(inner, ball_load),
+                    f.spall_width_m,
+                    f.spall_width_m,
+                )
+            })
+        };
         let shape = match f.kind {
             // no fault, or one of a gear tooth (rig::tooth)
             FaultKind::None | FaultKind::ToothCrack | FaultKind::ToothSpall => return None,
@@ -433,6 +635,7 @@ impl BearingFault {
                     edge_fraction: f.edge_fraction,
                     exit_edge_fraction: f.exit_edge_fraction,
                     position_rad: f.position_deg.to_radians(),
+                    footprint: footprint(f.kind == FaultKind::InnerLocalized),
                 })
             }
             FaultKind::BallLocalized => FaultShape::Ball(BallSpall {
@@ -442,6 +645,13 @@ impl BearingFault {
                 edge_fraction: f.edge_fraction,
                 exit_edge_fraction: f.exit_edge_fraction,
                 position_rad: f.position_deg.to_radians(),
+                footprint: footprint(false).zip(footprint(true)).map(|(o, i)| [o, i]),
+                strike_probability: f.ball_strike_probability,
+                strike_seed: {
+                    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                    rng.set_stream(STREAM_BALL_STRIKES);
+                    rng.random()
+                },
             }),
             FaultKind::InnerExtended => {
                 let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -553,6 +763,9 @@ mod tests {
                 edge_fraction: 0.2,
                 exit_edge_fraction: 0.03,
                 position_rad: 0.3,
+                footprint: None,
+                strike_probability: 1.0,
+                strike_seed: 0,
             }),
             onset_s: 0.0,
             growth_per_s: 0.0,
@@ -599,6 +812,150 @@ mod tests {
             })
             .fold(0.0, f64::max);
         assert!((deepest - ball_drop_depth_m(g.ball_diameter_m, 0.5e-3)).abs() < 1e-9);
+    }
+
+    /// The pit's share of the contact's load against Hertz's pressure in closed form: a pit
+    /// far smaller than the ellipse at its centre carries p0 A / Q = 3 A / (2 pi a b) (A =
+    /// pi w^2 / 4), to the midpoint rule's error at the disc's edge (~ 48^-1.5 = 0.3 %); a
+    /// pit that covers the ellipse carries all of it (the same error on the pressure's
+    /// square-root edge); a pit beyond the contact nothing; a pit across the whole track
+    /// and b long carries the share of |x| < b/2 of the pressure's marginal along the track,
+    /// (3 / 4b)(1 - x^2/b^2): (3/4)(1 - 1/12) = 0.6875.
+    #[test]
+    fn a_pit_carries_its_share_of_the_contact_load() {
+        let e = ContactEllipse {
+            half_across_m: 1.25e-3,
+            half_along_m: 0.13e-3,
+        };
+        let w = 2.6e-6;
+        let tiny = pit_load_share(e, w, w, 0.0);
+        let want = 3.0 * (PI * w * w / 4.0) / (2.0 * PI * 1.25e-3 * 0.13e-3);
+        assert!((tiny / want - 1.0).abs() < 5e-3, "{tiny} against {want}");
+        let all = pit_load_share(e, 1e-3, 3e-3, 0.0);
+        assert!((all - 1.0).abs() < 5e-3, "{all}");
+        assert_eq!(pit_load_share(e, 0.1e-3, 0.1e-3, 0.2e-3), 0.0);
+        let band = pit_load_share(e, 0.13e-3, 1e-2, 0.0);
+        assert!((band - 0.6875).abs() < 5e-3, "{band}");
+    }
+
+    /// The footprint of a 0.178 mm round pit in the 6205's outer-race contact: it rises
+    /// from nothing at the window's edges (the contact's edge meets the pit's) to its most
+    /// at the centre, symmetric, smooth; the window is the pit and the contact's 2b long;
+    /// the lost share is 1 - (1 - F)^(2/3) of the pit's load share F.
+    #[test]
+    fn a_footprint_rises_and_falls_with_the_contact_s_passage() {
+        let g = BearingGeometry {
+            balls: 9,
+            ball_diameter_m: 7.94e-3,
+            pitch_diameter_m: 39.04e-3,
+            contact_angle_rad: 0.0,
+        };
+        let e = g.contact_ellipse(false, g.max_ball_load_n(1500.0));
+        let fp = Footprint::new(e, 0.178e-3, 0.178e-3);
+        assert!((fp.window_m - (0.178e-3 + 2.0 * e.half_along_m)).abs() < 1e-15);
+        assert_eq!(fp.lost_share(0.0), 0.0);
+        assert_eq!(fp.lost_share(1.0), 0.0);
+        assert_eq!(fp.lost_share(-0.1), 0.0);
+        let mid = fp.lost_share(0.5);
+        let f = pit_load_share(e, 0.178e-3, 0.178e-3, 0.0);
+        assert!((mid - (1.0 - (1.0 - f).powf(2.0 / 3.0))).abs() < 1e-12);
+        // a few per cent of the load: the pit is a small part of the 2 mm wide contact
+        assert!(f > 0.02 && f < 0.1, "{f}");
+        for k in 1..100 {
+            let u = k as f64 / 200.0;
+            assert!((fp.lost_share(u) - fp.lost_share(1.0 - u)).abs() < 1e-12);
+            assert!(fp.lost_share(u + 0.005) >= fp.lost_share(u));
+        }
+    }
+
+    /// A round pit's footprint takes its share of the ball's deflection (none from an
+    /// unloaded ball), over a window centred on the pit.
+    #[test]
+    fn a_round_pit_takes_its_share_of_the_deflection() {
+        let g = BearingGeometry::koyo_1205();
+        let e = g.contact_ellipse(false, 500.0);
+        let fp = Footprint::new(e, 0.2e-3, 0.2e-3);
+        let peak = fp.lost_share(0.5);
+        let f = BearingFault {
+            shape: FaultShape::Localized(LocalizedSpall {
+                race: Race::Outer,
+                width_m: 0.2e-3,
+                depth_m: 0.3e-3,
+                edge_fraction: 0.2,
+                exit_edge_fraction: 0.03,
+                position_rad: 1.0,
+                footprint: Some(fp),
+            }),
+            onset_s: 0.0,
+            growth_per_s: 0.0,
+        };
+        let now = f.at(&g, 0.0, 0.0);
+        let centre = 1.0 + 0.5 * chord_angle_rad(0.2e-3, g.outer_race_radius_m());
+        let d = f.depth_at(&now, 0, centre, 20e-6);
+        assert!((d - peak * 20e-6).abs() < 1e-3 * d, "{d}");
+        assert_eq!(f.depth(&now, 0, centre), 0.0);
+        assert_eq!(f.depth_at(&now, 0, centre, -1e-6), 0.0);
+        assert_eq!(
+            f.depth_at(&now, 0, centre + 0.6 * now.extent_rad, 20e-6),
+            0.0
+        );
+    }
+
+    /// A ball's spall strikes on a share p of its revolutions, each revolution drawn apart
+    /// from the others: over 20 000 revolutions the share is p within 4 standard deviations
+    /// (sqrt(p (1 - p) / n) = 0.0034 for p = 0.35), and so is the share of consecutive
+    /// pairs that both strike, p^2 (its deviation 0.0026). Another seed strikes on other
+    /// revolutions; p = 1 on every one.
+    #[test]
+    fn a_ball_spall_strikes_on_its_share_of_the_revolutions() {
+        let (n, p) = (20_000i64, 0.35);
+        let hits: Vec<bool> = (0..n).map(|k| strikes_on(77, k, p)).collect();
+        let share = hits.iter().filter(|&&h| h).count() as f64 / n as f64;
+        assert!(
+            (share - p).abs() < 4.0 * (p * (1.0 - p) / n as f64).sqrt(),
+            "{share}"
+        );
+        let both = hits.windows(2).filter(|w| w[0] && w[1]).count() as f64 / (n - 1) as f64;
+        let p2 = p * p;
+        assert!(
+            (both - p2).abs() < 4.0 * (p2 * (1.0 - p2) / n as f64).sqrt(),
+            "{both}"
+        );
+        let other: Vec<bool> = (0..n).map(|k| strikes_on(78, k, p)).collect();
+        assert_ne!(hits, other);
+        assert!((-50..50).all(|k| strikes_on(77, k, 1.0)));
+        // in the model: the entries of a spalled ball (outer, inner, outer, ...) come in
+        // pairs of one revolution, either both or neither
+        let g = BearingGeometry::koyo_1205();
+        let f = BearingFault {
+            shape: FaultShape::Ball(BallSpall {
+                ball: 0,
+                width_m: 0.5e-3,
+                depth_m: 1e-3,
+                edge_fraction: 0.2,
+                exit_edge_fraction: 0.03,
+                position_rad: 0.0,
+                footprint: None,
+                strike_probability: p,
+                strike_seed: 77,
+            }),
+            onset_s: 0.0,
+            growth_per_s: 0.0,
+        };
+        let now = f.at(&g, 0.0, 0.0);
+        let turns = 2000;
+        let mut struck = 0;
+        for k in 0..turns {
+            // the middle of the spall against the outer race, then the inner race
+            let psi = 2.0 * PI * k as f64 + 0.5 * now.extent_rad;
+            let o = f.depth(&now, 0, psi / now.spin_per_rad) > 0.0;
+            let i = f.depth(&now, 0, (psi + PI) / now.spin_per_rad) > 0.0;
+            assert_eq!(o, i, "revolution {k}");
+            assert_eq!(o, strikes_on(77, k as i64, p));
+            struck += o as usize;
+        }
+        let share = struck as f64 / turns as f64;
+        assert!((share - p).abs() < 4.0 * (p * (1.0 - p) / turns as f64).sqrt());
     }
 
     #[test]
@@ -676,6 +1033,7 @@ mod tests {
                 edge_fraction: 0.2,
                 exit_edge_fraction: 0.2,
                 position_rad: 1.0,
+                footprint: None,
             }),
             onset_s: 0.0,
             growth_per_s: 0.0,
@@ -709,6 +1067,7 @@ mod tests {
                 edge_fraction: 0.2,
                 exit_edge_fraction: 0.02,
                 position_rad: 0.0,
+                footprint: None,
             }),
             onset_s: 0.0,
             growth_per_s: 0.0,

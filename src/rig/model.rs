@@ -463,12 +463,15 @@ impl Model {
                     let mut depth = [0.0f64; 64];
                     for (j, d) in depth[..z].iter_mut().enumerate() {
                         let phi = balls.phi[idx + j];
-                        *d = fault.depth(now, j, phi);
+                        // the ball's deflection without the fault: a pit's footprint takes
+                        // its share of it
+                        let defl = dx * cs[j] + dy * sn[j] - b.clearance_m;
+                        *d = fault.depth_at(now, j, phi, defl);
                         if let Some((f2, n2)) = &second {
-                            *d = d.max(f2.depth(n2, j, phi));
+                            *d = d.max(f2.depth_at(n2, j, phi, defl));
                         }
                         for (f, n) in &more {
-                            *d = d.max(f.depth(n, j, phi));
+                            *d = d.max(f.depth_at(n, j, phi, defl));
                         }
                     }
                     self.kernels.contacts(&contacts, cs, sn, &depth[..z])

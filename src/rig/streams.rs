@@ -9,3 +9,5 @@ pub const STREAM_SLIP: u64 = 2;
 pub const STREAM_NOISE: u64 = 3;
 /// The gears' tooth-to-tooth variation.
 pub const STREAM_TEETH: u64 = 4;
+/// Which revolutions of a spalled ball strike the races.
+pub const STREAM_BALL_STRIKES: u64 = 5;

@@ -176,7 +176,10 @@ pub(super) fn mean_contact_stiffness(
                             .zip(&balls.phi[first..first + z])
                             .enumerate()
                         {
-                            *d = d.max(f.depth(&now, j, phi));
+                            // at the static deflection: a pit's footprint takes its share
+                            let k = first + j;
+                            let defl = dxy.0 * balls.cos[k] + dxy.1 * balls.sin[k] - b.clearance_m;
+                            *d = d.max(f.depth_at(&now, j, phi, defl));
                         }
                     }
                     // where the shaft sits when the faulty race carries it (sunk into a

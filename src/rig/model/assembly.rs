@@ -339,8 +339,13 @@ pub(super) fn faults_of(
     geometry: &BearingGeometry,
 ) -> (Vec<(usize, BearingFault)>, Vec<ToothFault>) {
     let all = || std::iter::once(&cfg.fault).chain(&cfg.faults);
+    // the bench's bearing carries its radial load and the shaft's weight (a footprint is
+    // for the bench only, validated)
+    let bench_load = cfg.rig.bench_radial_load_n + cfg.bearing.shaft_mass_kg * cfg.rig.gravity_m_s2;
     let bearing = all()
-        .filter_map(|f| BearingFault::from_config(f, geometry, cfg.seed).map(|b| (f.bearing, b)))
+        .filter_map(|f| {
+            BearingFault::from_config(f, geometry, cfg.seed, bench_load).map(|b| (f.bearing, b))
+        })
         .collect();
     let tooth = all()
         .filter_map(|f| ToothFault::from_config(f, &cfg.gear))
