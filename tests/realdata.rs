@@ -150,8 +150,7 @@ fn undiagnosable_records_118_and_197_get_no_wrong_name() {
 /// The CWRU twins beside their records, on a seed the calibration never ran: the measures
 /// of docs/calibration-cwru.md within the tolerances that hold today (rms within 1.5x,
 /// kurtosis within 30 %, the fault's envelope line within 3x, the PSD's peak above 1 kHz
-/// within 30 %), and the twin's diagnosis the record's verdict. The measures that do not
-/// hold yet are listed in the record, not here.
+/// within 30 %). The measures that do not hold yet are false here; the record says why.
 #[test]
 fn the_cwru_twins_look_like_their_records() {
     use rigsim::calibration::{CWRU_DEVELOPMENT, measure, twin_signal};
@@ -162,10 +161,12 @@ fn the_cwru_twins_look_like_their_records() {
     let holds = [
         (97, true, true, true, true),
         (105, true, false, true, true),
+        (109, false, false, true, false),
         (130, true, true, true, true),
         (135, false, true, true, true),
-        (197, false, false, false, true),
-        (118, false, false, false, true),
+        (197, false, false, false, false),
+        (118, true, false, false, true),
+        (223, false, false, true, false),
         (294, true, true, true, true),
     ];
     let mut plans = rigsim::dsp::Plans::new();
@@ -211,5 +212,45 @@ fn the_cwru_twins_look_like_their_records() {
                 "{record} psd: {s:?} {r:?}"
             );
         }
+    }
+}
+
+/// Each twin gets its record's verdict from `rigsim diagnose` (the twins of 118 and 197 are
+/// left out: their records get none). The twin is simulated as a user would, with the
+/// configuration file and the condition's `--set` overrides, on a seed the calibration
+/// never ran; it needs no record.
+#[test]
+fn the_cwru_twins_get_their_records_verdicts() {
+    use rigsim::calibration::CWRU_DEVELOPMENT;
+    for (record, want) in [
+        (97, "good"),
+        (105, "inner-localized"),
+        (109, "inner-localized"),
+        (130, "outer-localized"),
+        (135, "outer-localized"),
+        (223, "ball-localized"),
+        (294, "outer-localized"),
+    ] {
+        let Some(c) = CWRU_DEVELOPMENT.iter().find(|c| c.record == record) else {
+            panic!("{record} is no development record");
+        };
+        let tmp = temp_dir(&format!("twin{record}"));
+        let bag = tmp.path().join("twin.mcap");
+        let out = tmp.path().join("diag");
+        let mut sim = rigsim();
+        sim.arg("simulate")
+            .arg("--config")
+            .arg(common::root().join(c.config_file()))
+            .args(["--seconds", "5", "--out"])
+            .arg(&bag);
+        for set in c.overrides(9404) {
+            sim.args(["--set", &set]);
+        }
+        run_ok(&mut sim);
+        run_ok(rigsim().arg("diagnose").arg(&bag).arg("--out").arg(&out));
+        let text = std::fs::read_to_string(out.join("summary.json"))
+            .unwrap_or_else(|e| panic!("summary.json of twin {record}: {e}"));
+        let s: serde_json::Value = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(verdict(&s), want, "twin {record}: {}", s["reason"]);
     }
 }

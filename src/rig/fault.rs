@@ -43,24 +43,20 @@ pub struct LocalizedSpall {
     pub footprint: Option<Footprint>,
 }
 
-/// Positions of the contact's centre a footprint is tabulated at, over its window.
-const FOOTPRINT_POINTS: usize = 64;
 /// Quadrature points along each axis of a pit's overlap with the contact.
 const PIT_QUADRATURE: usize = 48;
 
-/// The Hertzian contact passing over a pit smaller than it. The ball does not drop into the
-/// pit: the contact spans it and keeps its support around it, so the pit removes only the
-/// share F of the contact's load its area carried, and the ball sinks until the rest carries
-/// it: at a deflection delta, (delta - c)^1.5 = (1 - F) delta^1.5, so it loses
-/// c = (1 - (1 - F)^(2/3)) delta of it. F rises and falls smoothly as the contact's length
-/// passes the pit: no sharp far edge.
-#[derive(Debug, Clone, PartialEq)]
+/// The Hertzian contact over a pit smaller than it. The ball does not drop into the pit:
+/// the contact spans it and keeps its support around it, so the pit removes only the share
+/// F of the contact's load its area carried, and the ball sinks until the rest carries it:
+/// at a deflection delta, (delta - c)^1.5 = (1 - F) delta^1.5, so it loses
+/// c = (1 - (1 - F)^(2/3)) delta of it. The pit's edges keep their timing (the ball enters
+/// over the entry edge and meets the far one): the records' content at 2-6 kHz is of
+/// impacts shorter than the contact's own passage over the pit (docs/calibration-cwru.md).
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Footprint {
-    /// the lost share of the deflection, 1 - (1 - F)^(2/3), at FOOTPRINT_POINTS + 1 equally
-    /// spaced positions of the contact's centre over the window
-    lost: Vec<f64>,
-    /// the window's length along the track: the pit's length plus the contact's 2b
-    pub window_m: f64,
+    /// the share of the deflection the pit takes with the contact centred on it
+    pub deflection_share: f64,
 }
 
 /// The share of a Hertzian contact's load (ellipse `e`, semi-ellipsoidal pressure
@@ -101,31 +97,10 @@ pub fn pit_load_share(e: ContactEllipse, along_m: f64, across_m: f64, offset_m: 
 impl Footprint {
     /// The footprint of contact `e` over an elliptic pit of `along_m` x `across_m`.
     pub fn new(e: ContactEllipse, along_m: f64, across_m: f64) -> Self {
-        let window = along_m + 2.0 * e.half_along_m;
-        let lost = (0..=FOOTPRINT_POINTS)
-            .map(|k| {
-                // the contact's centre from the window's start; the pit's centre is mid-window
-                let centre = k as f64 / FOOTPRINT_POINTS as f64 * window;
-                let share = pit_load_share(e, along_m, across_m, 0.5 * window - centre);
-                1.0 - (1.0 - share).cbrt().powi(2)
-            })
-            .collect();
+        let share = pit_load_share(e, along_m, across_m, 0.0);
         Footprint {
-            lost,
-            window_m: window,
+            deflection_share: 1.0 - (1.0 - share).cbrt().powi(2),
         }
-    }
-
-    /// The lost share of the deflection at `u` of the window (0 outside it).
-    #[inline]
-    pub fn lost_share(&self, u: f64) -> f64 {
-        if !(0.0..1.0).contains(&u) {
-            return 0.0;
-        }
-        let x = u * FOOTPRINT_POINTS as f64;
-        let i = x as usize;
-        let t = x - i as f64;
-        self.lost[i] * (1.0 - t) + self.lost[i + 1] * t
     }
 }
 
@@ -223,8 +198,9 @@ pub struct FaultNow {
     shaft_rad: f64,
     /// a ball spall: its spin angle per radian of the ball's travel round the bearing
     spin_per_rad: f64,
-    /// a ball spall's footprints: each race's window, rad of spin, within the extent
-    window_rad: [f64; 2],
+    /// a pit's footprint: the share of the deflection it takes, in the outer and the inner
+    /// race's contact (a race spall's in both; 0 without a footprint)
+    share: [f64; 2],
 }
 
 /// `x.floor() as i64`, without the library's `floor`, which the baseline x86-64 target
@@ -344,13 +320,10 @@ impl BearingFault {
                     ),
                     Race::Outer => (s.position_rad, s.edge_fraction, s.exit_edge_fraction),
                 };
-                // a footprint's window is centred on the pit, the contact's length wider
-                let (start, extent, depth) = match &s.footprint {
-                    Some(fp) => {
-                        let w = chord_angle_rad(fp.window_m, radius);
-                        (start + 0.5 * (extent - w), w, s.depth_m)
-                    }
-                    None => (start, extent, depth),
+                // with a footprint the ball does not drop to its geometric limit
+                let (depth, share) = match s.footprint {
+                    Some(fp) => (s.depth_m, [fp.deflection_share; 2]),
+                    None => (depth, [0.0; 2]),
                 };
                 FaultNow {
                     active,
@@ -361,7 +334,7 @@ impl BearingFault {
                     edge_hi: hi,
                     shaft_rad,
                     spin_per_rad: 0.0,
-                    window_rad: [0.0; 2],
+                    share,
                 }
             }
             FaultShape::Ball(s) => {
@@ -370,32 +343,21 @@ impl BearingFault {
                 let depth = s
                     .depth_m
                     .min(ball_drop_depth_m(geom.ball_diameter_m, width));
-                let r_ball = 0.5 * geom.ball_diameter_m;
-                let spall = chord_angle_rad(width, r_ball);
-                // with footprints: one extent that holds both races' windows, centred on the
-                // spall, each window centred in it
-                let (start, extent, depth, window) = match &s.footprint {
-                    Some([o, i]) => {
-                        let w = [
-                            chord_angle_rad(o.window_m, r_ball),
-                            chord_angle_rad(i.window_m, r_ball),
-                        ];
-                        let ext = w[0].max(w[1]);
-                        (s.position_rad + 0.5 * (spall - ext), ext, s.depth_m, w)
-                    }
-                    None => (s.position_rad, spall, depth, [0.0; 2]),
+                let (depth, share) = match s.footprint {
+                    Some([o, i]) => (s.depth_m, [o.deflection_share, i.deflection_share]),
+                    None => (depth, [0.0; 2]),
                 };
                 FaultNow {
                     active,
-                    start_rad: start,
-                    extent_rad: extent,
+                    start_rad: s.position_rad,
+                    extent_rad: chord_angle_rad(width, 0.5 * geom.ball_diameter_m),
                     max_depth_m: depth,
                     edge_lo: s.edge_fraction,
                     edge_hi: s.exit_edge_fraction,
                     shaft_rad,
                     spin_per_rad: geom.pitch_diameter_m / geom.ball_diameter_m
                         * (1.0 + geom.ratio()),
-                    window_rad: window,
+                    share,
                 }
             }
             FaultShape::Extended(e) => FaultNow {
@@ -407,7 +369,7 @@ impl BearingFault {
                 edge_hi: e.bucket_edge_fraction,
                 shaft_rad,
                 spin_per_rad: 0.0,
-                window_rad: [0.0; 2],
+                share: [0.0; 2],
             },
         }
     }
@@ -485,31 +447,16 @@ impl BearingFault {
                 {
                     continue;
                 }
-                let d = match &s.footprint {
-                    Some(fp) => {
-                        let w = now.window_rad[race];
-                        let u = (p - 0.5 * (now.extent_rad - w)) / w;
-                        (fp[race].lost_share(u) * deflection_m.max(0.0)).min(now.max_depth_m)
+                let shape = ramp_profile(p / now.extent_rad, now.edge_lo, now.edge_hi);
+                let d = match s.footprint {
+                    Some(_) => {
+                        shape * (now.share[race] * deflection_m.max(0.0)).min(now.max_depth_m)
                     }
-                    None => {
-                        now.max_depth_m * ramp_profile(p / now.extent_rad, now.edge_lo, now.edge_hi)
-                    }
+                    None => now.max_depth_m * shape,
                 };
                 deepest = deepest.max(d);
             }
             return deepest;
-        }
-        if let FaultShape::Localized(LocalizedSpall {
-            footprint: Some(fp),
-            ..
-        }) = &self.shape
-        {
-            let d = wrap_2pi(phi - now.start_rad);
-            if d >= now.extent_rad {
-                return 0.0;
-            }
-            return (fp.lost_share(d / now.extent_rad) * deflection_m.max(0.0))
-                .min(now.max_depth_m);
         }
         let d = wrap_2pi(phi - now.start_rad);
         if d >= now.extent_rad {
@@ -518,6 +465,9 @@ impl BearingFault {
         let u = d / now.extent_rad;
         let shape = ramp_profile(u, now.edge_lo, now.edge_hi);
         match &self.shape {
+            FaultShape::Localized(LocalizedSpall {
+                footprint: Some(_), ..
+            }) => shape * (now.share[0] * deflection_m.max(0.0)).min(now.max_depth_m),
             FaultShape::Localized(_) | FaultShape::Ball(_) => now.max_depth_m * shape,
             FaultShape::Extended(e) => {
                 // roughness is fixed to the race: look it up at the race coordinate
@@ -838,12 +788,11 @@ mod tests {
         assert!((band - 0.6875).abs() < 5e-3, "{band}");
     }
 
-    /// The footprint of a 0.178 mm round pit in the 6205's outer-race contact: it rises
-    /// from nothing at the window's edges (the contact's edge meets the pit's) to its most
-    /// at the centre, symmetric, smooth; the window is the pit and the contact's 2b long;
-    /// the lost share is 1 - (1 - F)^(2/3) of the pit's load share F.
+    /// A 0.178 mm round pit in the 6205's outer-race contact at 1500 N takes a few per cent
+    /// of the contact's load, and 1 - (1 - F)^(2/3) of the ball's deflection, as the pit's
+    /// edges let it (the entry's ramp, the far edge), and nothing from an unloaded ball.
     #[test]
-    fn a_footprint_rises_and_falls_with_the_contact_s_passage() {
+    fn a_round_pit_takes_its_share_of_the_deflection() {
         let g = BearingGeometry {
             balls: 9,
             ball_diameter_m: 7.94e-3,
@@ -851,36 +800,15 @@ mod tests {
             contact_angle_rad: 0.0,
         };
         let e = g.contact_ellipse(false, g.max_ball_load_n(1500.0));
+        let share = pit_load_share(e, 0.178e-3, 0.178e-3, 0.0);
+        assert!(share > 0.02 && share < 0.1, "{share}");
         let fp = Footprint::new(e, 0.178e-3, 0.178e-3);
-        assert!((fp.window_m - (0.178e-3 + 2.0 * e.half_along_m)).abs() < 1e-15);
-        assert_eq!(fp.lost_share(0.0), 0.0);
-        assert_eq!(fp.lost_share(1.0), 0.0);
-        assert_eq!(fp.lost_share(-0.1), 0.0);
-        let mid = fp.lost_share(0.5);
-        let f = pit_load_share(e, 0.178e-3, 0.178e-3, 0.0);
-        assert!((mid - (1.0 - (1.0 - f).powf(2.0 / 3.0))).abs() < 1e-12);
-        // a few per cent of the load: the pit is a small part of the 2 mm wide contact
-        assert!(f > 0.02 && f < 0.1, "{f}");
-        for k in 1..100 {
-            let u = k as f64 / 200.0;
-            assert!((fp.lost_share(u) - fp.lost_share(1.0 - u)).abs() < 1e-12);
-            assert!(fp.lost_share(u + 0.005) >= fp.lost_share(u));
-        }
-    }
-
-    /// A round pit's footprint takes its share of the ball's deflection (none from an
-    /// unloaded ball), over a window centred on the pit.
-    #[test]
-    fn a_round_pit_takes_its_share_of_the_deflection() {
-        let g = BearingGeometry::koyo_1205();
-        let e = g.contact_ellipse(false, 500.0);
-        let fp = Footprint::new(e, 0.2e-3, 0.2e-3);
-        let peak = fp.lost_share(0.5);
+        assert!((fp.deflection_share - (1.0 - (1.0 - share).powf(2.0 / 3.0))).abs() < 1e-12);
         let f = BearingFault {
             shape: FaultShape::Localized(LocalizedSpall {
                 race: Race::Outer,
-                width_m: 0.2e-3,
-                depth_m: 0.3e-3,
+                width_m: 0.178e-3,
+                depth_m: 0.279e-3,
                 edge_fraction: 0.2,
                 exit_edge_fraction: 0.03,
                 position_rad: 1.0,
@@ -890,15 +818,15 @@ mod tests {
             growth_per_s: 0.0,
         };
         let now = f.at(&g, 0.0, 0.0);
-        let centre = 1.0 + 0.5 * chord_angle_rad(0.2e-3, g.outer_race_radius_m());
-        let d = f.depth_at(&now, 0, centre, 20e-6);
-        assert!((d - peak * 20e-6).abs() < 1e-3 * d, "{d}");
-        assert_eq!(f.depth(&now, 0, centre), 0.0);
-        assert_eq!(f.depth_at(&now, 0, centre, -1e-6), 0.0);
-        assert_eq!(
-            f.depth_at(&now, 0, centre + 0.6 * now.extent_rad, 20e-6),
-            0.0
-        );
+        let ext = chord_angle_rad(0.178e-3, g.outer_race_radius_m());
+        assert!((now.extent_rad - ext).abs() < 1e-15);
+        let at = |u: f64, defl: f64| f.depth_at(&now, 0, 1.0 + u * ext, defl);
+        assert!((at(0.5, 20e-6) - fp.deflection_share * 20e-6).abs() < 1e-18);
+        assert!((at(0.1, 20e-6) - 0.5 * fp.deflection_share * 20e-6).abs() < 1e-12);
+        assert_eq!(f.depth(&now, 0, 1.0 + 0.5 * ext), 0.0);
+        assert_eq!(at(0.5, -1e-6), 0.0);
+        assert_eq!(at(1.01, 20e-6), 0.0);
+        assert_eq!(at(-0.01, 20e-6), 0.0);
     }
 
     /// A ball's spall strikes on a share p of its revolutions, each revolution drawn apart
