@@ -55,10 +55,12 @@ fn to_toml(value: &ParameterValue) -> Result<toml::Value, String> {
 pub const MAX_VALUE_BYTES: usize = 1024;
 
 /// The longest reason a refusal carries, bytes. A reason quotes the value, so a 70 KB value
-/// made a 70 KB reply: the request arrived (RustDDS put its fragments together) and was
-/// refused, but the reply, over the 64 KB of one UDP datagram and so sent as fragments,
-/// never reached a stock Jazzy client (rclpy on Fast DDS), nor did any later reply to it.
-/// A reply well under a datagram (30 KB) arrived.
+/// made a 70 KB reply, over one datagram and so sent as DATA_FRAG fragments. Those reached
+/// no client until the vendored RustDDS stopped writing a stray byte before a fragment's
+/// inline QoS (the reply's related sample identity): Fast DDS and Cyclone DDS dropped every
+/// fragment as malformed, and the reliable reply stream stalled behind it
+/// (docs/upstream/rustdds-datafrag-inline-qos.md). Large replies arrive now; a refusal still
+/// need not echo 70 KB back.
 pub const MAX_REASON_BYTES: usize = 2048;
 
 /// `reason`, cut to [`MAX_REASON_BYTES`] on a character boundary, saying so.
