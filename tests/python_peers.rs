@@ -467,3 +467,32 @@ fn four_sensors_stream_live_and_diag_reports_each() {
         ]
     );
 }
+
+/// A reply over one UDP datagram reaches an independent DDS implementation, and so does the
+/// next one: Cyclone DDS asks the simulator's get_parameters for 2000 names (a 96 KB reply,
+/// sent as DATA_FRAG fragments with the reply's related sample identity as inline QoS). Before
+/// the vendored RustDDS wrote that inline QoS where octetsToInlineQos points
+/// (docs/upstream/rustdds-datafrag-inline-qos.md), Cyclone refused every fragment ("invalid
+/// parameter list: sentinel missing") and no reply came after it.
+#[test]
+fn cyclone_dds_receives_a_reply_over_one_datagram_and_the_next() {
+    let out = tmp("cyclone_param.json");
+    let script = format!(
+        "{b} sim --seconds 30 >/dev/null 2>&1 & S=$!; {py} {peer} /rig/rigsim_sim 2000 > {o}; \
+         kill $S; wait $S",
+        py = python().display(),
+        peer = root().join("tests/py/cyclone_param.py").display(),
+        o = out.display(),
+        b = bin(),
+    );
+    let (ok, _, err) = in_netns(&script);
+    assert!(ok, "{err}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap_or_default())
+            .unwrap_or_else(|e| panic!("cyclone_param.py output: {e}"));
+    assert_eq!(
+        v["steps"],
+        serde_json::json!([["small", 1], ["large", 2000], ["small after", 1]]),
+        "{v}"
+    );
+}

@@ -493,3 +493,58 @@ fn a_jazzy_client_sets_the_fault_of_the_running_rig() {
             .all(|s| s["cause"] != "parameter" || s["fault_kind"] == "outer-localized")
     );
 }
+
+/// Replies over one UDP datagram reach a stock client, and so does every reply after them: a
+/// `get_parameters` answer for 2000 names (96 KB, sent as DATA_FRAG fragments that carry the
+/// reply's related sample identity as inline QoS), then small ones, and a set whose 70 KB value
+/// (a request over one datagram) is refused with the rule as its reason. Before the vendored
+/// RustDDS wrote a fragment's inline QoS where octetsToInlineQos points
+/// (docs/upstream/rustdds-datafrag-inline-qos.md), Fast DDS dropped every fragment of the large
+/// reply and the client got no reply after it.
+#[test]
+fn a_jazzy_client_gets_replies_over_one_datagram_and_every_reply_after() {
+    let out = scratch("large_reply.json");
+    let names = 2000;
+    let script = format!(
+        "{b} sim --seconds 40 >/dev/null 2>&1 & S=$!; \
+         {env} {py} {peer} /rig/rigsim_sim {names} 70000 > {o}; \
+         kill $S; wait $S",
+        b = bin(),
+        env = root().join("scripts/ros2-env").display(),
+        py = ros_ready().join("bin/python").display(),
+        peer = root().join("tests/py/rclpy_large_reply.py").display(),
+        o = out.display(),
+    );
+    let (ok, _, err) = in_netns(&script);
+    assert!(ok, "{err}");
+    let v = read_json(&out);
+    let steps = v["steps"].as_array().unwrap_or_else(|| panic!("{v}"));
+    let step = |what: &str| {
+        steps
+            .iter()
+            .find(|s| s["what"] == what)
+            .unwrap_or_else(|| panic!("no {what}: {v}"))
+    };
+    assert_eq!(step("warm-up get")["values"], 1, "{v}");
+    assert_eq!(
+        step("large get")["values"],
+        names,
+        "the 96 KB reply did not arrive: {v}"
+    );
+    assert_eq!(
+        step("small get")["values"],
+        1,
+        "no reply after the large one: {v}"
+    );
+    let set = step("oversized set");
+    assert_eq!(set["successful"], false, "{v}");
+    let reason = set["reason"]
+        .as_str()
+        .unwrap_or_else(|| panic!("no refusal: {v}"));
+    assert!(
+        reason.contains("a value of 70000 bytes")
+            && reason.len() <= rigsim::ros::params::MAX_REASON_BYTES,
+        "{reason}"
+    );
+    assert_eq!(step("small get after the set")["values"], 1, "{v}");
+}
