@@ -35,10 +35,11 @@ fn get(
     None
 }
 
-/// A 96 KB `get_parameters` reply (2000 names, sent as DATA_FRAG fragments with the reply's
-/// related sample identity as inline QoS) reaches a RustDDS client, and so does the next reply.
+/// `get_parameters` replies of 65 KB (1362 names, no longer one datagram with the reply's related
+/// sample identity as inline QoS) and 96 KB (2000 names), both DATA_FRAG fragments with it,
+/// reach a RustDDS client, and so does the next reply after each.
 #[test]
-fn a_rustdds_client_gets_a_reply_over_one_datagram_and_the_next() {
+fn a_rustdds_client_gets_replies_over_one_datagram_and_the_next() {
     common::require_private_network();
     let mut sim = rigsim()
         .args(["sim", "--seconds", "30"])
@@ -71,14 +72,17 @@ fn a_rustdds_client_gets_a_reply_over_one_datagram_and_the_next() {
     while first.is_none() && t0.elapsed() < Duration::from_secs(15) {
         first = get(&client, small(), Duration::from_secs(1));
     }
-    let names: Vec<String> = (0..2000).map(|i| format!("p{i:05}")).collect();
-    let large = get(&client, names, Duration::from_secs(6));
-    let after = get(&client, small(), Duration::from_secs(6));
+    let mut got = vec![first];
+    for n in [1362, 2000] {
+        let names: Vec<String> = (0..n).map(|i| format!("p{i:05}")).collect();
+        got.push(get(&client, names, Duration::from_secs(6)));
+        got.push(get(&client, small(), Duration::from_secs(6)));
+    }
     let _ = sim.kill();
     let _ = sim.wait();
     assert_eq!(
-        (first, large, after),
-        (Some(1), Some(2000), Some(1)),
-        "(first small, large, next small) replies"
+        got,
+        [Some(1), Some(1362), Some(1), Some(2000), Some(1)],
+        "replies: small, 1362 names, small, 2000 names, small"
     );
 }

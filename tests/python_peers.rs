@@ -468,17 +468,18 @@ fn four_sensors_stream_live_and_diag_reports_each() {
     );
 }
 
-/// A reply over one UDP datagram reaches an independent DDS implementation, and so does the
-/// next one: Cyclone DDS asks the simulator's get_parameters for 2000 names (a 96 KB reply,
-/// sent as DATA_FRAG fragments with the reply's related sample identity as inline QoS). Before
-/// the vendored RustDDS wrote that inline QoS where octetsToInlineQos points
+/// Replies at and over the size of one UDP datagram reach an independent DDS implementation,
+/// and so does the next one: Cyclone DDS asks the simulator's get_parameters for 1362 names (a
+/// 65 KB reply, which with the reply's related sample identity as inline QoS no longer fits
+/// one datagram) and 2000 names (96 KB), both sent as DATA_FRAG fragments with that inline QoS. Before the vendored RustDDS fixes
 /// (docs/upstream/rustdds-datafrag-inline-qos.md), Cyclone refused every fragment ("invalid
-/// parameter list: sentinel missing") and no reply came after it.
+/// parameter list: sentinel missing"), the 65 KB reply outgrew a datagram and was never sent,
+/// and no reply came after either.
 #[test]
 fn cyclone_dds_receives_a_reply_over_one_datagram_and_the_next() {
     let out = tmp("cyclone_param.json");
     let script = format!(
-        "{b} sim --seconds 30 >/dev/null 2>&1 & S=$!; {py} {peer} /rig/rigsim_sim 2000 > {o}; \
+        "{b} sim --seconds 30 >/dev/null 2>&1 & S=$!; {py} {peer} /rig/rigsim_sim 1362,2000 > {o}; \
          kill $S; wait $S",
         py = python().display(),
         peer = root().join("tests/py/cyclone_param.py").display(),
@@ -492,7 +493,13 @@ fn cyclone_dds_receives_a_reply_over_one_datagram_and_the_next() {
             .unwrap_or_else(|e| panic!("cyclone_param.py output: {e}"));
     assert_eq!(
         v["steps"],
-        serde_json::json!([["small", 1], ["large", 2000], ["small after", 1]]),
+        serde_json::json!([
+            ["small", 1],
+            ["get 1362", 1362],
+            ["small after 1362", 1],
+            ["get 2000", 2000],
+            ["small after 2000", 1]
+        ]),
         "{v}"
     );
 }

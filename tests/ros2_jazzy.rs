@@ -494,25 +494,27 @@ fn a_jazzy_client_sets_the_fault_of_the_running_rig() {
     );
 }
 
-/// Replies over one UDP datagram reach a stock client, and so does every reply after them: a
-/// `get_parameters` answer for 2000 names (96 KB, sent as DATA_FRAG fragments that carry the
-/// reply's related sample identity as inline QoS), then small ones, and a set whose 70 KB value
-/// (a request over one datagram) is refused with the rule as its reason. Before the vendored
-/// RustDDS wrote a fragment's inline QoS where octetsToInlineQos points
-/// (docs/upstream/rustdds-datafrag-inline-qos.md), Fast DDS dropped every fragment of the large
-/// reply and the client got no reply after it.
+/// Replies at and over the size of one UDP datagram reach a stock client, and so does every
+/// reply after them: `get_parameters` answers for 1362 names (65 384 bytes, which with the
+/// reply's 60 bytes of inline QoS, its related sample identity, no longer fit one datagram)
+/// and 2000 names (96 KB), both sent as DATA_FRAG fragments that carry that inline QoS, each followed by a small one, and a set
+/// whose 70 KB value (a request over one datagram) is refused with the rule as its reason.
+/// Before the vendored RustDDS fixes (docs/upstream/rustdds-datafrag-inline-qos.md), Fast DDS
+/// dropped every fragment of the 96 KB reply, the 65 KB one outgrew a datagram and was never
+/// sent, and in both cases the client got no reply after it.
 #[test]
 fn a_jazzy_client_gets_replies_over_one_datagram_and_every_reply_after() {
     let out = scratch("large_reply.json");
-    let names = 2000;
+    let counts = [1362, 2000];
     let script = format!(
         "{b} sim --seconds 40 >/dev/null 2>&1 & S=$!; \
-         {env} {py} {peer} /rig/rigsim_sim {names} 70000 > {o}; \
+         {env} {py} {peer} /rig/rigsim_sim {c} 70000 > {o}; \
          kill $S; wait $S",
         b = bin(),
         env = root().join("scripts/ros2-env").display(),
         py = ros_ready().join("bin/python").display(),
         peer = root().join("tests/py/rclpy_large_reply.py").display(),
+        c = counts.map(|n| n.to_string()).join(","),
         o = out.display(),
     );
     let (ok, _, err) = in_netns(&script);
@@ -526,16 +528,18 @@ fn a_jazzy_client_gets_replies_over_one_datagram_and_every_reply_after() {
             .unwrap_or_else(|| panic!("no {what}: {v}"))
     };
     assert_eq!(step("warm-up get")["values"], 1, "{v}");
-    assert_eq!(
-        step("large get")["values"],
-        names,
-        "the 96 KB reply did not arrive: {v}"
-    );
-    assert_eq!(
-        step("small get")["values"],
-        1,
-        "no reply after the large one: {v}"
-    );
+    for n in counts {
+        assert_eq!(
+            step(&format!("get {n}"))["values"],
+            n,
+            "no reply for {n} names: {v}"
+        );
+        assert_eq!(
+            step(&format!("small get after {n}"))["values"],
+            1,
+            "no reply after the one for {n} names: {v}"
+        );
+    }
     let set = step("oversized set");
     assert_eq!(set["successful"], false, "{v}");
     let reason = set["reason"]

@@ -2,12 +2,12 @@
 simulator's get_parameters service at the DDS level. It writes plain requests on the service's
 request topic (the payload of the RPC-over-DDS enhanced mapping, which rigsim serves) and reads
 the replies on its reply topic, with the types written here from rcl_interfaces. A reply for
-NAMES unknown names is 48 bytes a name, so over one datagram it goes out as DATA_FRAG
-fragments that carry the reply's related sample identity as inline QoS.
+N unknown names is 8 + 48 N bytes with the reply's related sample identity as inline QoS;
+over one datagram it goes out as DATA_FRAG fragments.
 
-Usage: cyclone_param.py SIM_NODE NAMES
+Usage: cyclone_param.py SIM_NODE NAMES (counts, comma-separated)
 Prints one JSON object: {"steps": [[what, number of values or null], ...]}: a small request,
-the large one, a small one."""
+then for each count the large one and a small one."""
 import json
 import sys
 import time
@@ -48,7 +48,7 @@ class GetParameters_Response_(IdlStruct, typename="rcl_interfaces::srv::dds_::Ge
 
 
 def main():
-    sim_node, names = sys.argv[1], int(sys.argv[2])
+    sim_node, counts = sys.argv[1], [int(n) for n in sys.argv[2].split(",")]
     dp = DomainParticipant(0)
     # the services' QoS of rmw (reliable, volatile, keep last 10)
     qos = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(10), Policy.Durability.Volatile)
@@ -75,8 +75,9 @@ def main():
     # replies to the unanswered first tries may still come: let them, and drop them
     time.sleep(1.0)
     reader.take(N=100)
-    steps.append(["large", ask([f"p{i:05}" for i in range(names)], 6.0)])
-    steps.append(["small after", ask(["fault.kind"], 6.0)])
+    for n in counts:
+        steps.append([f"get {n}", ask([f"p{i:05}" for i in range(n)], 6.0)])
+        steps.append([f"small after {n}", ask(["fault.kind"], 6.0)])
     print(json.dumps({"steps": steps}))
 
 

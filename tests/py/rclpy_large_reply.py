@@ -1,13 +1,14 @@
 """A stock ROS 2 Jazzy client (rclpy's parameter services) that asks the running simulator
-for replies larger than one UDP datagram, and for a small one after each: the large reply
-(and every later one) goes out as DATA_FRAG fragments with the reply's inline QoS.
+for replies near and over the size of one UDP datagram, and for a small one after each: a
+reply carries its related sample identity as inline QoS, and one over the datagram goes out
+as DATA_FRAG fragments.
 
-1. get_parameters for NAMES unknown names (a reply of 48 bytes a name);
-2. get_parameters for one name;
-3. set_parameters with a string of VALUE_BYTES bytes (a request over one datagram, refused);
-4. get_parameters for one name.
+1. for each N of NAMES: get_parameters for N unknown names (a reply of 8 + 48 N bytes), then
+   get_parameters for one name;
+2. set_parameters with a string of VALUE_BYTES bytes (a request over one datagram, refused);
+3. get_parameters for one name.
 
-Usage: rclpy_large_reply.py SIM_NODE NAMES VALUE_BYTES
+Usage: rclpy_large_reply.py SIM_NODE NAMES VALUE_BYTES (NAMES: counts, comma-separated)
 Prints one JSON object: {"steps": [...]} with what each reply held (None if none came)."""
 import json
 import sys
@@ -31,7 +32,8 @@ def ask(node, client, request, wait=6.0):
 
 
 def main():
-    sim_node, names, value_bytes = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+    sim_node, value_bytes = sys.argv[1], int(sys.argv[3])
+    counts = [int(n) for n in sys.argv[2].split(",")]
     rclpy.init()
     node = Node("large_reply_peer")
     getter = node.create_client(GetParameters, f"{sim_node}/get_parameters")
@@ -47,8 +49,9 @@ def main():
     p.value = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value="melted")
     call(node, setter, SetParameters.Request(parameters=[p]))
 
-    got("large get", ask(node, getter, GetParameters.Request(names=[f"p{i:05}" for i in range(names)])))
-    got("small get", ask(node, getter, GetParameters.Request(names=["fault.kind"])))
+    for n in counts:
+        got(f"get {n}", ask(node, getter, GetParameters.Request(names=[f"p{i:05}" for i in range(n)])))
+        got(f"small get after {n}", ask(node, getter, GetParameters.Request(names=["fault.kind"])))
     p.value = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value="x" * value_bytes)
     res = ask(node, setter, SetParameters.Request(parameters=[p]))
     r = res.results[0] if res is not None and res.results else None
