@@ -128,7 +128,7 @@ pub struct FaultSection {
     /// `spall_width_m` (an EDM pit), narrower than the Hertzian contact ellipse across the
     /// track: the contact spans it and the pit takes its share of the contact's load
     /// (`rig::fault::Footprint`). Bearing bench only: the ellipse is that of the most loaded
-    /// ball under `rig.bench_radial_load_n` and the shaft's weight.
+    /// ball under `rig.bench_radial_load_n` and the shaft's weight (and `bearing.preload_m`).
     #[serde(default, skip_serializing_if = "is_default_spall_shape")]
     pub spall_shape: SpallShape,
     /// ball-localized: the share of the ball's revolutions on which its spall meets the

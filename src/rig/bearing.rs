@@ -125,6 +125,71 @@ impl BearingGeometry {
         5.0 * radial_n / (self.balls as f64 * self.contact_angle_rad.cos())
     }
 
+    /// The most loaded ball's load under a radial load `radial_n` when every ball is pressed
+    /// in by `preload_m` with the shaft centred (Hertz constant `k_b`, a ball under the load
+    /// line): the shaft's displacement u along the load solves
+    /// sum_j k_b (u cos(psi_j) + preload)^1.5 cos(psi_j) = F_r (balls off the race carry
+    /// nothing), and the most loaded ball carries k_b (u + preload)^1.5. Without a preload,
+    /// Stribeck's [`Self::max_ball_load_n`].
+    pub fn max_ball_load_preloaded_n(&self, radial_n: f64, k_b: f64, preload_m: f64) -> f64 {
+        if preload_m <= 0.0 {
+            return self.max_ball_load_n(radial_n);
+        }
+        let z = self.balls as usize;
+        let carried = |u: f64| -> f64 {
+            (0..z)
+                .map(|j| {
+                    let c = (self.ball_spacing_rad() * j as f64).cos();
+                    hertz_force(k_b, u * c + preload_m) * c
+                })
+                .sum()
+        };
+        let (mut lo, mut hi) = (0.0, preload_m);
+        while carried(hi) < radial_n {
+            hi *= 2.0;
+        }
+        for _ in 0..100 {
+            let mid = 0.5 * (lo + hi);
+            if carried(mid) < radial_n {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        hertz_force(k_b, 0.5 * (lo + hi) + preload_m)
+    }
+
+    /// The balls' normal approach in a deep-groove bearing of radial internal clearance
+    /// `internal_clearance_m` (the makers' figure: the diametral play P_d, twice the gap of
+    /// `bearing.clearance_m` at each ball) held by an axial force `axial_n` (Hertz constant
+    /// `k_b` per ball, both contacts): the
+    /// balls take the contact angle a that solves Harris's
+    /// F_a / (Z k_b (B d)^1.5) = sin(a) (cos(a0) / cos(a) - 1)^1.5, with B = f_i + f_o - 1 and
+    /// the free contact angle cos(a0) = 1 - P_d / (2 B d); each ball is pressed in by B d (cos(a0) / cos(a) - 1) and carries
+    /// F_a / (Z sin a). Returns (approach m, contact angle rad).
+    pub fn axial_preload_approach(
+        &self,
+        axial_n: f64,
+        internal_clearance_m: f64,
+        k_b: f64,
+    ) -> (f64, f64) {
+        let bd = (INNER_CONFORMITY + OUTER_CONFORMITY - 1.0) * self.ball_diameter_m;
+        let cos0 = 1.0 - internal_clearance_m / (2.0 * bd);
+        let lhs = axial_n / (self.balls as f64 * k_b * bd * bd.sqrt());
+        let f = |a: f64| a.sin() * (cos0 / a.cos() - 1.0).max(0.0).powf(1.5);
+        let (mut lo, mut hi) = (cos0.acos(), 0.5 * PI - 1e-9);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if f(mid) < lhs {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let a = 0.5 * (lo + hi);
+        (bd * (cos0 / a.cos() - 1.0), a)
+    }
+
     /// The contact ellipse of a ball loaded with `load_n` on the inner (`inner`) or the outer
     /// race, steel on steel, by the Hamrock-Brewe fits to Hertz's theory (Harris, Rolling
     /// Bearing Analysis, ch. 6): with the curvature radii R_x along the track and R_y across
@@ -258,6 +323,54 @@ mod tests {
         let i8 = g.contact_ellipse(true, 8.0 * q);
         assert!((i8.half_across_m / i.half_across_m - 2.0).abs() < 1e-12);
         assert_eq!(g.contact_ellipse(true, 0.0).half_along_m, 0.0);
+    }
+
+    /// Pressed in by c with no radial load, every ball carries k c^1.5; under a light load the
+    /// contacts act as linear springs of 1.5 k c^0.5, which share F_r as cos^2: the most
+    /// loaded ball gains 2 F_r / Z. Without a preload it is Stribeck's 5 F_r / Z.
+    #[test]
+    fn a_preloaded_bearing_loads_every_ball() {
+        let g = BearingGeometry {
+            balls: 9,
+            ball_diameter_m: 7.94e-3,
+            pitch_diameter_m: 39.04e-3,
+            contact_angle_rad: 0.0,
+        };
+        let (k, c): (f64, f64) = (8.0e9, 5e-6);
+        let alone = k * c * c.sqrt();
+        assert!((g.max_ball_load_preloaded_n(0.0, k, c) / alone - 1.0).abs() < 1e-9);
+        let fr = 1.0;
+        let gain = g.max_ball_load_preloaded_n(fr, k, c) - alone;
+        assert!((gain / (2.0 * fr / 9.0) - 1.0).abs() < 1e-3, "{gain}");
+        assert_eq!(
+            g.max_ball_load_preloaded_n(1500.0, k, 0.0),
+            g.max_ball_load_n(1500.0)
+        );
+        // far beyond the preload the load zone is Stribeck's again, nearly
+        let heavy = g.max_ball_load_preloaded_n(1e5, k, c) / g.max_ball_load_n(1e5);
+        assert!((0.8..1.1).contains(&heavy), "{heavy}");
+    }
+
+    /// The 6205 (B d = 0.05 x 7.94 mm = 0.397 mm) with 10 um of radial internal clearance
+    /// (P_d, mid CN) under 200 N
+    /// of axial preload, by hand: cos(a0) = 1 - 0.02 / 0.794, a0 = 9.10 deg; the balls settle
+    /// at a = 13.0 deg, pressed in by 5.3 um, each carrying 200 N / (9 sin a) = 99 N, which is
+    /// k_b x approach^1.5 (the two ends of the solve agree).
+    #[test]
+    fn an_axial_preload_presses_every_ball_in() {
+        let g = BearingGeometry {
+            balls: 9,
+            ball_diameter_m: 7.94e-3,
+            pitch_diameter_m: 39.04e-3,
+            contact_angle_rad: 0.0,
+        };
+        let k = 8.0e9;
+        let (approach, a) = g.axial_preload_approach(200.0, 10e-6, k);
+        assert!((a.to_degrees() - 13.0).abs() < 0.1, "{}", a.to_degrees());
+        assert!((approach - 5.3e-6).abs() < 0.1e-6, "{approach}");
+        let q = 200.0 / (9.0 * a.sin());
+        assert!((hertz_force(k, approach) / q - 1.0).abs() < 1e-9);
+        assert!((q - 99.0).abs() < 1.0, "{q}");
     }
 
     #[test]

@@ -551,15 +551,15 @@ impl FaultSize {
 
 impl BearingFault {
     /// The fault a `[fault]` section describes, or None for a good bearing (the seed fixes
-    /// the roughness of an extended fault and a ball spall's strikes). `radial_load_n`: the
-    /// bearing's static radial load, whose most loaded ball sets a pit's contact ellipse.
+    /// the roughness of an extended fault and a ball spall's strikes). `ball_load_n`: the
+    /// bearing's most loaded ball's static load, which sets a pit's contact ellipse.
     pub fn from_config(
         f: &FaultSection,
         geom: &BearingGeometry,
         seed: u64,
-        radial_load_n: f64,
+        ball_load_n: f64,
     ) -> Option<Self> {
-        let ball_load = geom.max_ball_load_n(radial_load_n);
+        let ball_load = ball_load_n;
         // a round pit of the spall's width
         let footprint = |inner: bool| {
             (f.spall_shape == SpallShape::RoundPit).then(|| {

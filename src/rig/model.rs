@@ -59,6 +59,7 @@ pub struct BearingContact {
     pub yb: usize,
     pub geometry: BearingGeometry,
     pub hertz_n_per_m1_5: f64,
+    /// the radial clearance, or less the preload approach (negative: every ball pressed in)
     pub clearance_m: f64,
 }
 
@@ -662,6 +663,71 @@ mod tests {
         assert_eq!(count(DofKind::Torsion), 8);
         assert_eq!(count(DofKind::CasingMode), 2);
         assert_eq!(count(DofKind::X) + count(DofKind::Y), 24);
+    }
+
+    fn bench(sets: &[&str]) -> RigConfig {
+        let mut all = vec![
+            "rig.preset=\"bearing-bench\"".to_string(),
+            "fault.bearing=0".to_string(),
+            "daq.sensor_bearing=0".to_string(),
+        ];
+        all.extend(sets.iter().map(|s| s.to_string()));
+        RigConfig::from_layers(None, &all).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// A preload presses every ball in: with the shaft centred each ball's contact has the
+    /// tangent 1.5 k c^0.5, and Z equally spaced balls sum cos^2 and sin^2 to Z / 2 each, so
+    /// the bearing is isotropic with 0.75 k c^0.5 Z both ways (no preload: no stiffness).
+    #[test]
+    fn a_preloaded_bearing_is_stiff_with_the_shaft_centred() {
+        let k: f64 = 8.0e9;
+        let c: f64 = 5e-6;
+        for (preload, want) in [(0.0, 0.0), (c, 0.75 * k * c.sqrt() * 12.0)] {
+            let cfg = bench(&[
+                "bearing.hertz_constant_n_per_m1_5=8e9",
+                &format!("bearing.preload_m={preload}"),
+            ]);
+            let m = Model::from_config(&cfg);
+            let b = &m.bearings[0];
+            assert_eq!(b.clearance_m, -preload);
+            let mut balls = m.new_ball_angles();
+            m.ball_angles(0.37, &vec![0.0; m.balls_total()], &mut balls);
+            let t = m.bearing_tangent(b, (0.0, 0.0), &balls, balls.start(0), &[]);
+            for (got, w) in [(t[0][0], want), (t[1][1], want), (t[0][1], 0.0)] {
+                assert!(
+                    (got - w).abs() <= 1e-9 * want.max(1.0),
+                    "{t:?} against {want}"
+                );
+            }
+        }
+    }
+
+    /// The bench's horizontal housing mode: a sprung mass of the resonance mass on the
+    /// pedestal's x, k = m (2 pi f)^2 and c = 2 zeta m 2 pi f, added after the bench's five
+    /// DOF, which the bearing's sensor reads beside the vertical one; unset, none.
+    #[test]
+    fn the_cross_resonance_is_a_second_sprung_mass_the_sensor_reads() {
+        let plain = Model::from_config(&bench(&[]));
+        assert_eq!(plain.n(), 5);
+        assert_eq!(plain.sensors[0].terms, vec![(plain.bearings[0].yb, 1.0)]);
+        let cfg = bench(&["bearing.cross_resonance_frequency_hz=2700"]);
+        let m = Model::from_config(&cfg);
+        assert_eq!(m.n(), 6);
+        let xb = 5;
+        assert_eq!(m.dofs[xb].kind, DofKind::X);
+        assert_eq!(m.dofs[xb].mass, cfg.bearing.resonance_mass_kg);
+        let link = m
+            .links
+            .iter()
+            .find(|l| l.name == "b0.cross_resonance")
+            .unwrap_or_else(|| panic!("no cross resonance link"));
+        let w = 2.0 * std::f64::consts::PI * 2700.0;
+        let mass = cfg.bearing.resonance_mass_kg;
+        assert!((link.stiffness / (mass * w * w) - 1.0).abs() < 1e-12);
+        let zeta = cfg.bearing.resonance_damping_ratio;
+        assert!((link.damping / (2.0 * zeta * mass * w) - 1.0).abs() < 1e-12);
+        assert_eq!(link.terms, vec![(xb, 1.0), (m.bearings[0].xp, -1.0)]);
+        assert_eq!(m.sensors[0].terms, vec![(m.bearings[0].yb, 1.0), (xb, 1.0)]);
     }
 
     /// Three spalls on one bearing: a ball over the third one sees its depth (every fault

@@ -26,7 +26,7 @@ impl Model {
         let static_force = static_forces(&b, cfg.rig.gravity_m_s2, &parts.forces);
         let geometry = BearingGeometry::from_config(&cfg.bearing);
         let (faults, tooth_faults) = faults_of(cfg, &geometry);
-        let sensors = sensor_points(cfg, &parts.bearings, &parts.casing);
+        let sensors = sensor_points(cfg, &parts.bearings, &parts.casing, parts.cross_resonance);
         Model {
             dofs: b.dofs,
             links: b.links,
@@ -61,6 +61,8 @@ struct Parts {
     unloaded_links: Vec<usize>,
     drive: Option<DriveInputs>,
     casing: Vec<usize>,
+    /// the bench's horizontal housing mode, which its accelerometer also reads
+    cross_resonance: Option<usize>,
 }
 
 /// The bearing bench: one bearing block grounded, loaded radially.
@@ -74,8 +76,23 @@ fn bench(b: &mut Builder, cfg: &RigConfig) -> Parts {
     b.ground("b0.shaft_y", bc.ys, ks, cs);
     b.ground("b0.pedestal_x", bc.xp, kp, cp);
     b.ground("b0.pedestal_y", bc.yp, kp, cp);
+    // the housing's horizontal mode: a second sprung mass on the pedestal's x, added last
+    // (the layout without it stays as it was)
+    let cross = p.cross_resonance_frequency_hz.map(|f| {
+        let xb = b.dof("b0.x_b", DofKind::X, p.resonance_mass_kg);
+        let w = 2.0 * PI * f;
+        b.between(
+            "b0.cross_resonance",
+            xb,
+            bc.xp,
+            p.resonance_mass_kg * w * w,
+            2.0 * p.resonance_damping_ratio * p.resonance_mass_kg * w,
+        );
+        xb
+    });
     Parts {
         forces: vec![(bc.ys, -cfg.rig.bench_radial_load_n)],
+        cross_resonance: cross,
         bearings: vec![bc],
         mesh: None,
         tacho_dof: None,
@@ -118,6 +135,7 @@ fn gearbox(b: &mut Builder, cfg: &RigConfig, load_static_nm: f64) -> Parts {
         unloaded_links: Vec::new(),
         drive: Some(drive),
         casing,
+        cross_resonance: None,
     }
 }
 
@@ -280,13 +298,16 @@ fn sensor_points(
     cfg: &RigConfig,
     bearings: &[BearingContact],
     casing: &[usize],
+    cross_resonance: Option<usize>,
 ) -> Vec<SensorPoint> {
     cfg.sensors()
         .into_iter()
         .map(|s| match s.location {
             SensorLocation::Bearing(i) => SensorPoint {
                 name: s.name,
-                terms: vec![(bearings[i].yb, 1.0)],
+                terms: std::iter::once((bearings[i].yb, 1.0))
+                    .chain(cross_resonance.map(|xb| (xb, 1.0)))
+                    .collect(),
                 bearing: Some(i),
             },
             SensorLocation::Casing => SensorPoint {
@@ -342,9 +363,15 @@ pub(super) fn faults_of(
     // the bench's bearing carries its radial load and the shaft's weight (a footprint is
     // for the bench only, validated)
     let bench_load = cfg.rig.bench_radial_load_n + cfg.bearing.shaft_mass_kg * cfg.rig.gravity_m_s2;
+    // its most loaded ball: Stribeck's, or with a preload every ball pressed in
+    let ball_load = geometry.max_ball_load_preloaded_n(
+        bench_load,
+        cfg.bearing.hertz_constant_n_per_m1_5,
+        cfg.bearing.preload_m,
+    );
     let bearing = all()
         .filter_map(|f| {
-            BearingFault::from_config(f, geometry, cfg.seed, bench_load).map(|b| (f.bearing, b))
+            BearingFault::from_config(f, geometry, cfg.seed, ball_load).map(|b| (f.bearing, b))
         })
         .collect();
     let tooth = all()
@@ -399,6 +426,11 @@ fn add_bearing(b: &mut Builder, cfg: &RigConfig, i: usize) -> BearingContact {
         yb,
         geometry: BearingGeometry::from_config(&cfg.bearing),
         hertz_n_per_m1_5: p.hertz_constant_n_per_m1_5,
-        clearance_m: p.clearance_m,
+        // a preload takes up the clearance (validated: one of them is 0)
+        clearance_m: if p.preload_m > 0.0 {
+            -p.preload_m
+        } else {
+            p.clearance_m
+        },
     }
 }
