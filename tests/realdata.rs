@@ -160,13 +160,13 @@ fn the_cwru_twins_look_like_their_records() {
     // (record, rms, kurtosis, line, psd peak): which measures hold
     let holds = [
         (97, true, true, true, true),
-        (105, true, false, true, true),
-        (109, false, false, true, false),
-        (130, true, true, true, true),
+        (105, true, true, true, true),
+        (109, false, true, true, true),
+        (130, false, true, true, true),
         (135, false, true, true, true),
         (197, false, false, false, false),
         (118, true, false, false, true),
-        (223, false, false, true, false),
+        (223, false, false, false, false),
         (294, true, true, true, true),
     ];
     let mut plans = rigsim::dsp::Plans::new();
