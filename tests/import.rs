@@ -251,6 +251,21 @@ fn bad_recordings_are_refused_with_the_problem_named_and_nothing_written() {
         let a: Vec<&str> = args.iter().map(String::as_str).collect();
         import_err(&c, input, &a)
     };
+    // the recording itself as --out, even with --force (and through a hard link): refused,
+    // the recording untouched
+    let before = std::fs::read(&csv).unwrap_or_default();
+    let link = c.root.join("link.csv");
+    std::fs::hard_link(&csv, &link).unwrap_or_else(|e| panic!("{e}"));
+    for out in [&csv, &link] {
+        let o = import_cmd(&c, &csv, out)
+            .args(["--channel", "acc_de=de", "--force"])
+            .args(base)
+            .output()
+            .unwrap_or_else(|e| panic!("{e}"));
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && e.contains("is the input"), "{e}");
+        assert_eq!(std::fs::read(&csv).unwrap_or_default(), before, "{e}");
+    }
     // a wrong channel name lists the file's channels
     let e = run(&csv, with(&["--channel", "acc_xx"]));
     assert!(e.contains("acc_xx") && e.contains("acc_de, acc_fe"), "{e}");

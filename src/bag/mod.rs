@@ -41,7 +41,17 @@ pub fn staging_path(output: &Path) -> PathBuf {
     output.with_file_name(format!(".{name}.{}{PARTIAL_SUFFIX}", std::process::id()))
 }
 
-/// A staged output ([`staging_path`]): removed when dropped unless [`Staged::commit`]
+/// Whether `a` and `b` name one file (the same device and inode: a hard link, a symlink or
+/// another spelling of the path).
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (std::fs::metadata(a), std::fs::metadata(b)) {
+        (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
+        _ => false,
+    }
+}
+
+/// A staged output file ([`staging_path`]): removed when dropped unless [`Staged::commit`]
 /// renamed it to its final name.
 pub struct Staged {
     pub path: PathBuf,
@@ -50,8 +60,15 @@ pub struct Staged {
 }
 
 impl Staged {
-    /// Stages `output`, refusing an existing one unless `force`.
+    /// Stages the file `output`, refusing an existing one unless `force`, and a folder
+    /// always (before any work is done, not at the rename).
     pub fn new(output: &Path, force: bool) -> Result<Staged, BagError> {
+        if output.is_dir() {
+            return Err(BagError::Content {
+                path: output.display().to_string(),
+                message: "is a folder; give the path of the file to write".into(),
+            });
+        }
         if output.exists() && !force {
             return Err(BagError::Exists {
                 path: output.display().to_string(),
@@ -64,14 +81,8 @@ impl Staged {
         })
     }
 
-    /// Gives the finished file (or folder) its name, replacing what was there.
+    /// Gives the finished file its name, replacing what was there.
     pub fn commit(mut self) -> Result<(), BagError> {
-        if self.output.is_dir() && self.path.is_dir() {
-            std::fs::remove_dir_all(&self.output).map_err(|source| BagError::Create {
-                path: self.output.display().to_string(),
-                source,
-            })?;
-        }
         std::fs::rename(&self.path, &self.output).map_err(|source| BagError::Create {
             path: self.output.display().to_string(),
             source,
@@ -85,7 +96,6 @@ impl Drop for Staged {
     fn drop(&mut self) {
         if !self.done {
             let _ = std::fs::remove_file(&self.path);
-            let _ = std::fs::remove_dir_all(&self.path);
         }
     }
 }

@@ -8,7 +8,7 @@
 
 use super::mcap_file::{open_mcap, scan};
 use super::metadata::{FileStat, TopicMeta, metadata_yaml};
-use super::{BagError, BagWriter, Staged};
+use super::{BagError, BagWriter, Staged, same_file};
 use crate::stop::Stop;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -53,16 +53,6 @@ impl Recovered {
                 self.orphaned_messages
             )
         }
-    }
-}
-
-/// Whether `a` and `b` name one file (the same device and inode: a hard link, a symlink or
-/// another spelling of the path).
-fn same_file(a: &Path, b: &Path) -> bool {
-    use std::os::unix::fs::MetadataExt;
-    match (std::fs::metadata(a), std::fs::metadata(b)) {
-        (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
-        _ => false,
     }
 }
 
@@ -495,6 +485,14 @@ mod tests {
         let rec = crate::bag::read_recording(&out).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(rec.accel.len(), 6);
         assert_eq!(names().len(), 2, "{:?}", names());
+        // a folder as the output file is refused before any work, even with --force
+        let e = recover(&src, &d, true, &Stop::new())
+            .err()
+            .map(|e| e.to_string());
+        assert!(
+            e.as_deref().is_some_and(|e| e.contains("is a folder")),
+            "{e:?}"
+        );
         let _ = std::fs::remove_dir_all(&d);
     }
 }

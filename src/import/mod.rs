@@ -292,6 +292,17 @@ fn sensor_for(arg: &ChannelArg, m: &Machine, single: bool) -> Result<String, Imp
 pub fn import(opts: &ImportOptions) -> Result<Imported, ImportError> {
     crate::stream::check_namespace(&opts.namespace)?;
     let input = opts.input.display().to_string();
+    // the measured recording is never written over, by whatever name (--force or not)
+    if crate::bag::same_file(&opts.input, &opts.out) {
+        return Err(BagError::Content {
+            path: opts.out.display().to_string(),
+            message: format!(
+                "is the input {input} (the same file: same device and inode); write the bag \
+                 to another file"
+            ),
+        }
+        .into());
+    }
     let bytes = read_bounded(&opts.input)?;
     let format = formats::Format::of_path(&opts.input)?;
     let table = formats::parse(format, &bytes, &input)?;
