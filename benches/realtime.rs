@@ -1,8 +1,9 @@
 //! Real-time factor of the full model at 48 kHz (simulated seconds per wall-clock second,
 //! one core), for every fault kind at 10 Hz, and for the extended
-//! case at both ends of a 6 -> 18 Hz run-up and through it.
+//! case at both ends of a 6 -> 18 Hz run-up and through it; then the CWRU bench
+//! (`configs/cwru-drive-end.toml`, 12 kHz) healthy and with each of its 0.007 in spalls.
 //!
-//! Run: `cargo bench --bench realtime`
+//! Run: `cargo bench --bench realtime` (on one core: `taskset -c 1 cargo bench ...`)
 
 use rigsim::config::{FaultKind, RigConfig};
 use rigsim::daq::Daq;
@@ -13,7 +14,9 @@ fn main() {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(5.0);
-    println!("real-time factor, {seconds} s simulated per case, 48 kHz output, one core");
+    println!(
+        "real-time factor, {seconds} s simulated per case, 48 kHz output (the CWRU bench 12 kHz), one core"
+    );
     let ext = FaultKind::InnerExtended;
     let cases: Vec<(String, FaultKind, Vec<[f64; 2]>)> = [
         FaultKind::None,
@@ -35,10 +38,31 @@ fn main() {
         ),
     ])
     .collect();
-    for (name, kind, profile) in cases {
-        let mut cfg = RigConfig::default();
-        cfg.fault.kind = kind;
-        cfg.rig.speed_profile_hz = profile;
+    let cwru = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/cwru-drive-end.toml");
+    let mut configs: Vec<(String, RigConfig)> = cases
+        .into_iter()
+        .map(|(name, kind, profile)| {
+            let mut cfg = RigConfig::default();
+            cfg.fault.kind = kind;
+            cfg.rig.speed_profile_hz = profile;
+            (name, cfg)
+        })
+        .collect();
+    for kind in [
+        "none",
+        "inner-localized",
+        "outer-localized",
+        "ball-localized",
+    ] {
+        match RigConfig::from_file(&cwru, &[format!("fault.kind=\"{kind}\"")]) {
+            Ok(c) => configs.push((format!("CWRU {kind}"), c)),
+            Err(e) => {
+                eprintln!("{}: {e}", cwru.display());
+                std::process::exit(1);
+            }
+        }
+    }
+    for (name, cfg) in configs {
         // three repeats: the best shows what the code can do, the median how steady the
         // machine was
         let mut factors = Vec::new();
@@ -78,7 +102,7 @@ fn main() {
         }
         factors.sort_by(|a, b| a.total_cmp(b));
         println!(
-            "{:>16}: best {:5.1}x, median {:5.1}x real time  ({simulated:.1} s per repeat; setup incl. warm-up {setup:.3} s; base steps per sample {}, {:.1} % of them taken in pairs, {:.1} % refined)",
+            "{:>20}: best {:5.1}x, median {:5.1}x real time  ({simulated:.1} s per repeat; setup incl. warm-up {setup:.3} s; base steps per sample {}, {:.1} % of them taken in pairs, {:.1} % refined)",
             name,
             factors[2],
             factors[1],
