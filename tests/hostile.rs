@@ -1207,6 +1207,64 @@ fn sigint_ends_every_batch_verb_at_once_and_leaves_no_partial_output() {
         assert!(names_in(&out).is_empty(), "{:?}: {err}", names_in(&out));
     }
 
+    // folders: recover a folder into one that holds an earlier recovery, with --force, and
+    // import into a folder; stopped while they write, each leaves what was there
+    let infolder = d.path().join("in").join("split");
+    std::fs::create_dir_all(&infolder).unwrap_or_else(|e| panic!("{e}"));
+    for k in 0..2 {
+        std::fs::copy(&big, infolder.join(format!("split_{k}.mcap")))
+            .unwrap_or_else(|e| panic!("{e}"));
+    }
+    let outf = d.path().join("outf");
+    let rf = outf.join("rf");
+    let (code, err) = run_limited(
+        rigsim().args(["bag", "recover"]).arg(&infolder).arg(&rf),
+        Duration::from_secs(60),
+    );
+    assert_eq!(code, 0, "{err}");
+    let earlier = |p: &Path| -> Vec<(String, Vec<u8>)> {
+        names_in(p)
+            .into_iter()
+            .map(|n| {
+                let bytes = std::fs::read(p.join(&n)).unwrap_or_default();
+                (n, bytes)
+            })
+            .collect()
+    };
+    let before = earlier(&rf);
+    assert!(before.iter().any(|(n, _)| n == "metadata.yaml"), "{err}");
+    let (code, err) = interrupted_within_a_second(
+        rigsim()
+            .args(["bag", "recover", "--force"])
+            .arg(&infolder)
+            .arg(&rf),
+        When::Staging(&outf),
+        "bag recover of a folder",
+    );
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("interrupted: nothing written"), "{err}");
+    assert!(
+        earlier(&rf) == before,
+        "the earlier recovery was touched: {err}"
+    );
+    assert_eq!(names_in(&outf), vec!["rf".to_string()], "{err}");
+    let (code, err) = interrupted_within_a_second(
+        rigsim()
+            .arg("import")
+            .arg(&csv)
+            .arg("--folder")
+            .arg("--out")
+            .arg(outf.join("imported"))
+            .arg("--machine")
+            .arg(&machine)
+            .args(["--channel", "acc_de=drive_end", "--sample-rate-hz", "12000"])
+            .args(["--speed-rpm", "1797"]),
+        When::Staging(&outf),
+        "import --folder",
+    );
+    assert_eq!(code, 1, "{err}");
+    assert_eq!(names_in(&outf), vec!["rf".to_string()], "{err}");
+
     // config --check: stopped in a 60 s warm-up (the signal's own end: nothing to write)
     let cfg = d.path().join("in").join("warm.toml");
     std::fs::write(&cfg, "[daq]\nwarmup_s = 60.0\nsubsteps = 8\n")

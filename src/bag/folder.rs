@@ -82,7 +82,16 @@ impl FolderWriter {
                 }
             }
         }
-        std::fs::create_dir_all(dir).map_err(|source| BagError::Create { path: p, source })?;
+        Self::create_named(dir, base, split)
+    }
+
+    /// A new folder `dir` whose files are named by `base` (the name of the folder they will
+    /// be moved into: a staged folder, [`super::StagedFolder`]).
+    pub fn create_named(dir: &Path, base: String, split: Split) -> Result<Self, BagError> {
+        std::fs::create_dir_all(dir).map_err(|source| BagError::Create {
+            path: dir.display().to_string(),
+            source,
+        })?;
         let mut w = FolderWriter {
             dir: dir.to_path_buf(),
             base,

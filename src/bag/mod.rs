@@ -12,12 +12,12 @@ pub mod recover;
 pub mod sink;
 pub mod source;
 pub mod sqlite;
+pub mod staged;
 pub mod write;
-
-use std::path::{Path, PathBuf};
 
 pub use read::{Recording, read_recording};
 pub use sink::Recorder;
+pub use staged::{Staged, StagedFolder, same_file, staging_path};
 pub use write::{BagWriter, QosProfile};
 
 /// The ROS 2 distribution the bags are written for (the `rosbag2` metadata record of each
@@ -28,77 +28,6 @@ pub const ROS_DISTRO: &str = "jazzy";
 /// What a file being written is named until it is complete (`NAME.partial`, renamed to
 /// `NAME`): a bag written so names itself `NAME` in its `rosbag2` record.
 pub const PARTIAL_SUFFIX: &str = ".partial";
-
-/// Where a batch job (`bag recover`, `import`) writes its output until it is complete:
-/// beside it, hidden and named by the process, so that an interrupted or killed run never
-/// leaves a part of a bag under the output's name, nor (with `--force`) replaces the one
-/// that was there.
-pub fn staging_path(output: &Path) -> PathBuf {
-    let name = output
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    output.with_file_name(format!(".{name}.{}{PARTIAL_SUFFIX}", std::process::id()))
-}
-
-/// Whether `a` and `b` name one file (the same device and inode: a hard link, a symlink or
-/// another spelling of the path).
-pub fn same_file(a: &Path, b: &Path) -> bool {
-    use std::os::unix::fs::MetadataExt;
-    match (std::fs::metadata(a), std::fs::metadata(b)) {
-        (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
-        _ => false,
-    }
-}
-
-/// A staged output file ([`staging_path`]): removed when dropped unless [`Staged::commit`]
-/// renamed it to its final name.
-pub struct Staged {
-    pub path: PathBuf,
-    output: PathBuf,
-    done: bool,
-}
-
-impl Staged {
-    /// Stages the file `output`, refusing an existing one unless `force`, and a folder
-    /// always (before any work is done, not at the rename).
-    pub fn new(output: &Path, force: bool) -> Result<Staged, BagError> {
-        if output.is_dir() {
-            return Err(BagError::Content {
-                path: output.display().to_string(),
-                message: "is a folder; give the path of the file to write".into(),
-            });
-        }
-        if output.exists() && !force {
-            return Err(BagError::Exists {
-                path: output.display().to_string(),
-            });
-        }
-        Ok(Staged {
-            path: staging_path(output),
-            output: output.to_path_buf(),
-            done: false,
-        })
-    }
-
-    /// Gives the finished file its name, replacing what was there.
-    pub fn commit(mut self) -> Result<(), BagError> {
-        std::fs::rename(&self.path, &self.output).map_err(|source| BagError::Create {
-            path: self.output.display().to_string(),
-            source,
-        })?;
-        self.done = true;
-        Ok(())
-    }
-}
-
-impl Drop for Staged {
-    fn drop(&mut self) {
-        if !self.done {
-            let _ = std::fs::remove_file(&self.path);
-        }
-    }
-}
 
 /// Everything that can go wrong with a bag, naming the file.
 #[derive(Debug, thiserror::Error)]

@@ -8,7 +8,8 @@
 
 use super::mcap_file::{open_mcap, scan};
 use super::metadata::{FileStat, TopicMeta, metadata_yaml};
-use super::{BagError, BagWriter, Staged, same_file};
+use super::staged::split_files;
+use super::{BagError, BagWriter, Staged, StagedFolder, same_file};
 use crate::stop::Stop;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -160,31 +161,6 @@ fn copy_readable(
     Ok(r)
 }
 
-/// The split files `<name>_<k>.mcap` of the folder `dir` named `name`, in the order of k.
-fn split_files(dir: &Path, name: &str) -> Result<Vec<(u64, PathBuf)>, BagError> {
-    let io = |source| BagError::Open {
-        path: dir.display().to_string(),
-        source,
-    };
-    let mut found = Vec::new();
-    for e in std::fs::read_dir(dir).map_err(io)? {
-        let e = e.map_err(io)?;
-        let file = e.file_name();
-        let Some(f) = file.to_str() else { continue };
-        let k = f
-            .strip_prefix(name)
-            .and_then(|r| r.strip_prefix('_'))
-            .and_then(|r| r.strip_suffix(".mcap"))
-            .filter(|k| !k.is_empty() && k.bytes().all(|b| b.is_ascii_digit()))
-            .and_then(|k| k.parse::<u64>().ok());
-        if let Some(k) = k {
-            found.push((k, e.path()));
-        }
-    }
-    found.sort();
-    Ok(found)
-}
-
 /// Recovers a rosbag2 folder whose writer died before its `metadata.yaml` (or whose
 /// metadata is lost): every split file `<name>_<k>.mcap` the folder holds is recovered, in
 /// the order of k, into the folder `output` (named `<out>_<k>.mcap` there, renumbered from
@@ -212,26 +188,9 @@ pub fn recover_folder(
         ));
     }
     check_outside(input, output)?;
-    let out_name = output
-        .file_name()
-        .and_then(|n| n.to_str())
-        .filter(|n| !n.is_empty())
-        .ok_or_else(|| content_err(output, "a bag folder needs a name".into()))?
-        .to_string();
-    let created = !output.exists();
-    prepare_output(output, &out_name, force)?;
-    // a stop leaves the folder as it was: without the files this run wrote
-    let interrupted = |written: &[FileStat]| {
-        for f in written {
-            let _ = std::fs::remove_file(output.join(&f.name));
-        }
-        if created {
-            let _ = std::fs::remove_dir(output);
-        }
-        BagError::Interrupted {
-            path: output.display().to_string(),
-        }
-    };
+    // written beside and moved in when finished: a stop leaves the folder as it was
+    let staged = StagedFolder::new(output, force)?;
+    let out_name = staged.name().to_string();
     let mut all = Recovered::default();
     let mut stats: Vec<FileStat> = Vec::new();
     let mut damage = folder_damage(input, &name, &files);
@@ -241,10 +200,14 @@ pub fn recover_folder(
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
         let file = format!("{out_name}_{}.mcap", stats.len());
-        let target = output.join(&file);
+        let target = staged.path.join(&file);
         let r = match recover(path, &target, true, stop) {
             Ok(r) => r,
-            Err(BagError::Interrupted { .. }) => return Err(interrupted(&stats)),
+            Err(BagError::Interrupted { .. }) => {
+                return Err(BagError::Interrupted {
+                    path: output.display().to_string(),
+                });
+            }
             Err(e) => {
                 // a file that is not a bag at all (empty, cut inside its header) holds nothing
                 let _ = std::fs::remove_file(&target);
@@ -267,13 +230,14 @@ pub fn recover_folder(
     }
     all.topics = all.topic_list.len();
     all.damage = (!damage.is_empty()).then(|| damage.join("; "));
-    let p = output.join("metadata.yaml");
+    let p = staged.path.join("metadata.yaml");
     std::fs::write(&p, metadata_yaml(&all.topic_list, &stats)).map_err(|source| {
         BagError::Create {
             path: p.display().to_string(),
             source,
         }
     })?;
+    staged.commit()?;
     Ok(all)
 }
 
@@ -310,34 +274,6 @@ fn check_outside(input: &Path, output: &Path) -> Result<(), BagError> {
         ));
     }
     Ok(())
-}
-
-/// Makes the output folder: new, or with `force` an existing folder emptied of earlier bag
-/// files named `out_name` (and nothing else).
-fn prepare_output(output: &Path, out_name: &str, force: bool) -> Result<(), BagError> {
-    if output.exists() {
-        if !force {
-            return Err(BagError::Exists {
-                path: output.display().to_string(),
-            });
-        }
-        if !output.is_dir() {
-            return Err(content_err(output, "exists and is not a folder".into()));
-        }
-        // --force empties it of earlier bag files only
-        let mut old = split_files(output, out_name)?;
-        old.push((0, output.join("metadata.yaml")));
-        for (_, p) in old.into_iter().filter(|(_, p)| p.exists()) {
-            std::fs::remove_file(&p).map_err(|source| BagError::Create {
-                path: p.display().to_string(),
-                source,
-            })?;
-        }
-    }
-    std::fs::create_dir_all(output).map_err(|source| BagError::Create {
-        path: output.display().to_string(),
-        source,
-    })
 }
 
 /// What the folder itself lost: its metadata, and the split files missing from the

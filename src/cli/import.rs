@@ -71,12 +71,12 @@ pub fn run_import(a: ImportArgs) -> Result<()> {
         ),
     };
     // a signal ends an import at once, in whatever phase (reading, checking, writing), with
-    // nothing written: the staged file is removed (a folder is left as a killed writer
-    // leaves one, for `bag recover`)
+    // nothing written: the staged file or folder is removed
     let staged = rigsim::bag::staging_path(&a.out);
     let shown = a.out.display().to_string();
     ctrlc::set_handler(move || {
         let _ = std::fs::remove_file(&staged);
+        let _ = std::fs::remove_dir_all(&staged);
         eprintln!(
             "rigsim import: interrupted: nothing written to {shown}; run the same command again"
         );

@@ -205,8 +205,12 @@ pub fn write_summary(dir: &Path, s: &Summary) -> std::io::Result<()> {
     let json = serde_json::to_string_pretty(s).map_err(std::io::Error::other)?;
     for (name, text) in [("summary.txt", s.text()), ("summary.json", json + "\n")] {
         let staged = crate::bag::staging_path(&dir.join(name));
-        std::fs::write(&staged, text)?;
-        std::fs::rename(&staged, dir.join(name))?;
+        if let Err(e) =
+            std::fs::write(&staged, text).and_then(|()| std::fs::rename(&staged, dir.join(name)))
+        {
+            let _ = std::fs::remove_file(&staged);
+            return Err(e);
+        }
     }
     Ok(())
 }

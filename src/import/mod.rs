@@ -554,14 +554,19 @@ fn write_bag(
     ppr: u32,
 ) -> Result<u64, BagError> {
     let ns = &opts.namespace;
-    // one file is staged (`bag::Staged`): an interrupted import leaves nothing under the
-    // output's name, and --force replaces the old bag only with a finished one
+    // staged (`bag::Staged`, `bag::StagedFolder`): an interrupted import leaves nothing under
+    // the output's name, and --force replaces the old bag only with a finished one
     let (mut bag, staged) = match opts.folder {
-        Some(split) => (Recorder::create(&opts.out, opts.force, Some(split))?, None),
+        Some(split) => {
+            let staged = crate::bag::StagedFolder::new(&opts.out, opts.force)?;
+            let name = staged.name().to_string();
+            let w = crate::bag::folder::FolderWriter::create_named(&staged.path, name, split)?;
+            (Recorder::Folder(w), Staging::Folder(staged))
+        }
         None => {
             let staged = crate::bag::Staged::new(&opts.out, opts.force)?;
             let w = crate::bag::BagWriter::create(&staged.path, true)?.recorded_as(&opts.out);
-            (Recorder::File(w), Some(staged))
+            (Recorder::File(w), Staging::File(staged))
         }
     };
     let ch_state = bag.add_topic::<RigState>(&topic(ns, stream::STATE), QosProfile::latched())?;
@@ -628,8 +633,15 @@ fn write_bag(
     let finished = bag.finish();
     result?;
     finished?;
-    if let Some(s) = staged {
-        s.commit()?;
+    match staged {
+        Staging::File(s) => s.commit()?,
+        Staging::Folder(s) => s.commit()?,
     }
     Ok(messages)
+}
+
+/// Where an import's bag is staged.
+enum Staging {
+    File(crate::bag::Staged),
+    Folder(crate::bag::StagedFolder),
 }
