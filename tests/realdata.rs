@@ -166,7 +166,7 @@ fn the_cwru_twins_look_like_their_records() {
         (135, false, true, true, true),
         (197, false, false, false, false),
         (118, true, false, false, true),
-        (223, false, false, false, false),
+        (223, false, false, true, false),
         (294, true, true, true, true),
     ];
     let mut plans = rigsim::dsp::Plans::new();

@@ -217,6 +217,36 @@ impl BearingGeometry {
     }
 }
 
+impl BearingGeometry {
+    /// The share of a ball spall's revolutions on which it meets the races, for a ball of
+    /// static load `ball_load_n` and a spall `spall_width_m` across: with the ball's spin
+    /// axis random from one revolution to the next, the spall is within reach of a contact
+    /// track when it lies within a + w/2 of the great circle the contacts roll on, on a
+    /// share sin((a + w/2) / (d/2)) of the ball's orientations, with a the contact ellipse's
+    /// semi-axis across the track, the mean of the inner and the outer contact's (one share
+    /// serves both races: `fault.ball_strike_probability`).
+    pub fn ball_strike_share(&self, ball_load_n: f64, spall_width_m: f64) -> f64 {
+        let a = 0.5
+            * (self.contact_ellipse(true, ball_load_n).half_across_m
+                + self.contact_ellipse(false, ball_load_n).half_across_m);
+        ((a + 0.5 * spall_width_m) / (0.5 * self.ball_diameter_m))
+            .min(0.5 * PI)
+            .sin()
+    }
+}
+
+/// The most loaded ball's static load of the bench's bearing: its radial load and the
+/// shaft's weight, Stribeck's or with `bearing.preload_m` every ball pressed in (the load
+/// that sets a round pit's contact ellipse).
+pub fn bench_max_ball_load_n(cfg: &crate::config::RigConfig) -> f64 {
+    let load = cfg.rig.bench_radial_load_n + cfg.bearing.shaft_mass_kg * cfg.rig.gravity_m_s2;
+    BearingGeometry::from_config(&cfg.bearing).max_ball_load_preloaded_n(
+        load,
+        cfg.bearing.hertz_constant_n_per_m1_5,
+        cfg.bearing.preload_m,
+    )
+}
+
 /// Hertzian point contact: force k_b * delta^1.5 for positive deflection, none otherwise.
 #[inline(always)]
 pub fn hertz_force(k_b: f64, delta_m: f64) -> f64 {
@@ -323,6 +353,26 @@ mod tests {
         let i8 = g.contact_ellipse(true, 8.0 * q);
         assert!((i8.half_across_m / i.half_across_m - 2.0).abs() < 1e-12);
         assert_eq!(g.contact_ellipse(true, 0.0).half_along_m, 0.0);
+    }
+
+    /// The ball spall's share of strikes, by hand on the ellipse above (833 N): the mean
+    /// half-width (1.25136 + 1.01849) / 2 = 1.13493 mm; a 0.178 mm spall reaches
+    /// (1.13493 + 0.089) / 3.97 = 0.308293 rad of the great circle, sin = 0.303433; a 0.533 mm
+    /// one 0.353004 rad, sin = 0.345718. A contact wider than the ball strikes every time.
+    #[test]
+    fn a_ball_spall_strikes_on_the_share_its_contact_reaches() {
+        let g = BearingGeometry {
+            balls: 9,
+            ball_diameter_m: 7.94e-3,
+            pitch_diameter_m: 39.04e-3,
+            contact_angle_rad: 0.0,
+        };
+        let q = g.max_ball_load_n(1500.0);
+        for (w, want) in [(0.178e-3, 0.303433), (0.533e-3, 0.345718)] {
+            let got = g.ball_strike_share(q, w);
+            assert!((got / want - 1.0).abs() < 1e-5, "{got} against {want}");
+        }
+        assert_eq!(g.ball_strike_share(1e9, 0.178e-3), 1.0);
     }
 
     /// Pressed in by c with no radial load, every ball carries k c^1.5; under a light load the

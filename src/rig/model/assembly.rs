@@ -361,14 +361,9 @@ pub(super) fn faults_of(
 ) -> (Vec<(usize, BearingFault)>, Vec<ToothFault>) {
     let all = || std::iter::once(&cfg.fault).chain(&cfg.faults);
     // the bench's bearing carries its radial load and the shaft's weight (a footprint is
-    // for the bench only, validated)
-    let bench_load = cfg.rig.bench_radial_load_n + cfg.bearing.shaft_mass_kg * cfg.rig.gravity_m_s2;
-    // its most loaded ball: Stribeck's, or with a preload every ball pressed in
-    let ball_load = geometry.max_ball_load_preloaded_n(
-        bench_load,
-        cfg.bearing.hertz_constant_n_per_m1_5,
-        cfg.bearing.preload_m,
-    );
+    // for the bench only, validated); its most loaded ball: Stribeck's, or with a preload
+    // every ball pressed in
+    let ball_load = crate::rig::bearing::bench_max_ball_load_n(cfg);
     let bearing = all()
         .filter_map(|f| {
             BearingFault::from_config(f, geometry, cfg.seed, ball_load).map(|b| (f.bearing, b))
