@@ -200,8 +200,19 @@ fn prepare(dir: &Path, want: &DatasetFile, force: bool) -> Result<(), DatasetErr
             ));
         }
         None => {
-            let mut entries = std::fs::read_dir(dir).map_err(|e| DatasetError::io(dir, e))?;
+            // another shard's dataset.json on its way in (written, not yet renamed) is no
+            // sign of another folder's content: two shards started at once meet here
+            let in_flight =
+                |n: &str| n.starts_with(&format!(".{DATASET_FILE}.")) && n.ends_with(".partial");
+            let mut entries = std::fs::read_dir(dir)
+                .map_err(|e| DatasetError::io(dir, e))?
+                .flatten()
+                .filter(|e| !e.file_name().to_str().is_some_and(in_flight));
             if entries.next().is_some() && !force {
+                // ... or one renamed in since it was looked for
+                if read_dataset_file(dir)?.is_some_and(|now| now.fingerprint == want.fingerprint) {
+                    return Ok(());
+                }
                 return Err(folder_err(
                     dir,
                     "is not empty and holds no dataset.json: use a new or empty folder (or \
@@ -770,4 +781,34 @@ fn list(v: &[String]) -> String {
         s.push_str(&format!(" and {} more", v.len() - SHOWN));
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_shard_that_meets_another_shards_dataset_file_on_its_way_in_takes_the_folder() {
+        let plan = Plan::from_toml("t", "seconds = 1.0\n[grid]\nseed = [1, 2]\n", None)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let want = describe(&plan, Format::Mcap);
+        let d = std::env::temp_dir().join(format!("rigsim-prepare-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap_or_else(|e| panic!("{e}"));
+        // the other shard's dataset.json, written and not yet renamed
+        std::fs::write(d.join(format!(".{DATASET_FILE}.4242.partial")), "{")
+            .unwrap_or_else(|e| panic!("{e}"));
+        prepare(&d, &want, false).unwrap_or_else(|e| panic!("{e}"));
+        assert!(read_dataset_file(&d).ok().flatten().is_some());
+        // anything else in a folder without dataset.json is still refused
+        let other = d.join("other");
+        std::fs::create_dir_all(&other).unwrap_or_else(|e| panic!("{e}"));
+        std::fs::write(other.join("notes.txt"), "mine").unwrap_or_else(|e| panic!("{e}"));
+        let e = prepare(&other, &want, false).err().map(|e| e.to_string());
+        assert!(
+            e.as_deref().is_some_and(|e| e.contains("not empty")),
+            "{e:?}"
+        );
+        let _ = std::fs::remove_dir_all(&d);
+    }
 }
