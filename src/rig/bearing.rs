@@ -48,6 +48,17 @@ impl BearingGeometry {
         }
     }
 
+    /// The SKF 6205-2RS JEM at the CWRU bench's drive end (CWRU's bearing information; its
+    /// config is `configs/cwru-drive-end.toml`).
+    pub fn skf_6205() -> Self {
+        BearingGeometry {
+            balls: 9,
+            ball_diameter_m: 7.94e-3,
+            pitch_diameter_m: 39.04e-3,
+            contact_angle_rad: 0.0,
+        }
+    }
+
     /// The Koyo 1205 of the UNSW rig, with the pitch chosen so that BPFI = 7.12 x shaft speed.
     pub fn koyo_1205() -> Self {
         BearingGeometry {
@@ -329,12 +340,7 @@ mod tests {
     /// a = 1.01849 mm, b = 0.178412 mm.
     #[test]
     fn the_contact_ellipse_is_harris_s() {
-        let g = BearingGeometry {
-            balls: 9,
-            ball_diameter_m: 7.94e-3,
-            pitch_diameter_m: 39.04e-3,
-            contact_angle_rad: 0.0,
-        };
+        let g = BearingGeometry::skf_6205();
         let q = g.max_ball_load_n(1500.0);
         assert!((q - 833.333).abs() < 1e-3, "{q}");
         let i = g.contact_ellipse(true, q);
@@ -361,12 +367,7 @@ mod tests {
     /// one 0.353004 rad, sin = 0.345718. A contact wider than the ball strikes every time.
     #[test]
     fn a_ball_spall_strikes_on_the_share_its_contact_reaches() {
-        let g = BearingGeometry {
-            balls: 9,
-            ball_diameter_m: 7.94e-3,
-            pitch_diameter_m: 39.04e-3,
-            contact_angle_rad: 0.0,
-        };
+        let g = BearingGeometry::skf_6205();
         let q = g.max_ball_load_n(1500.0);
         for (w, want) in [(0.178e-3, 0.303433), (0.533e-3, 0.345718)] {
             let got = g.ball_strike_share(q, w);
@@ -380,12 +381,7 @@ mod tests {
     /// loaded ball gains 2 F_r / Z. Without a preload it is Stribeck's 5 F_r / Z.
     #[test]
     fn a_preloaded_bearing_loads_every_ball() {
-        let g = BearingGeometry {
-            balls: 9,
-            ball_diameter_m: 7.94e-3,
-            pitch_diameter_m: 39.04e-3,
-            contact_angle_rad: 0.0,
-        };
+        let g = BearingGeometry::skf_6205();
         let (k, c): (f64, f64) = (8.0e9, 5e-6);
         let alone = k * c * c.sqrt();
         assert!((g.max_ball_load_preloaded_n(0.0, k, c) / alone - 1.0).abs() < 1e-9);
@@ -408,12 +404,7 @@ mod tests {
     /// k_b x approach^1.5 (the two ends of the solve agree).
     #[test]
     fn an_axial_preload_presses_every_ball_in() {
-        let g = BearingGeometry {
-            balls: 9,
-            ball_diameter_m: 7.94e-3,
-            pitch_diameter_m: 39.04e-3,
-            contact_angle_rad: 0.0,
-        };
+        let g = BearingGeometry::skf_6205();
         let k = 8.0e9;
         let (approach, a) = g.axial_preload_approach(200.0, 10e-6, k);
         assert!((a.to_degrees() - 13.0).abs() < 0.1, "{}", a.to_degrees());

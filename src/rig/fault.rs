@@ -699,12 +699,7 @@ mod tests {
     /// sees it.
     #[test]
     fn a_ball_spall_strikes_each_race_once_per_ball_revolution() {
-        let g = BearingGeometry {
-            balls: 9,
-            ball_diameter_m: 7.94e-3,
-            pitch_diameter_m: 39.04e-3,
-            contact_angle_rad: 0.0,
-        };
+        let g = BearingGeometry::skf_6205();
         let f = BearingFault {
             shape: FaultShape::Ball(BallSpall {
                 ball: 0,
@@ -793,12 +788,7 @@ mod tests {
     /// edges let it (the entry's ramp, the far edge), and nothing from an unloaded ball.
     #[test]
     fn a_round_pit_takes_its_share_of_the_deflection() {
-        let g = BearingGeometry {
-            balls: 9,
-            ball_diameter_m: 7.94e-3,
-            pitch_diameter_m: 39.04e-3,
-            contact_angle_rad: 0.0,
-        };
+        let g = BearingGeometry::skf_6205();
         let e = g.contact_ellipse(false, g.max_ball_load_n(1500.0));
         let share = pit_load_share(e, 0.178e-3, 0.178e-3, 0.0);
         assert!(share > 0.02 && share < 0.1, "{share}");
