@@ -95,10 +95,6 @@ pub struct Condition {
     /// a fault kind name (`none`, `inner-localized`, ...)
     pub fault: &'static str,
     pub size_m: f64,
-    /// a ball spall's `fault.ball_strike_probability` at this size: the rule of
-    /// `rig::BearingGeometry::ball_strike_share` at the configuration's load, to two
-    /// decimals (the configurations hold the 0.007 in spall's)
-    pub ball_strike_probability: Option<f64>,
 }
 
 impl Condition {
@@ -125,9 +121,6 @@ impl Condition {
         ];
         if self.size_m > 0.0 {
             v.push(format!("fault.spall_width_m={}", self.size_m));
-        }
-        if let Some(p) = self.ball_strike_probability {
-            v.push(format!("fault.ball_strike_probability={p}"));
         }
         v
     }
@@ -178,7 +171,6 @@ pub const CWRU_DEVELOPMENT: &[Condition] = &[
         rpm: 1796.0,
         fault: "none",
         size_m: 0.0,
-        ball_strike_probability: None,
     },
     Condition {
         record: 105,
@@ -188,7 +180,6 @@ pub const CWRU_DEVELOPMENT: &[Condition] = &[
         rpm: 1797.0,
         fault: "inner-localized",
         size_m: 0.178e-3,
-        ball_strike_probability: None,
     },
     Condition {
         record: 109,
@@ -198,7 +189,6 @@ pub const CWRU_DEVELOPMENT: &[Condition] = &[
         rpm: 1796.0,
         fault: "inner-localized",
         size_m: 0.178e-3,
-        ball_strike_probability: None,
     },
     Condition {
         record: 130,
@@ -208,7 +198,6 @@ pub const CWRU_DEVELOPMENT: &[Condition] = &[
         rpm: 1796.0,
         fault: "outer-localized",
         size_m: 0.178e-3,
-        ball_strike_probability: None,
     },
     Condition {
         record: 135,
@@ -218,7 +207,6 @@ pub const CWRU_DEVELOPMENT: &[Condition] = &[
         rpm: 1796.0,
         fault: "outer-localized",
         size_m: 0.178e-3,
-        ball_strike_probability: None,
     },
     Condition {
         record: 197,
@@ -228,7 +216,6 @@ pub const CWRU_DEVELOPMENT: &[Condition] = &[
         rpm: 1796.0,
         fault: "outer-localized",
         size_m: 0.356e-3,
-        ball_strike_probability: None,
     },
     Condition {
         record: 118,
@@ -238,7 +225,6 @@ pub const CWRU_DEVELOPMENT: &[Condition] = &[
         rpm: 1796.0,
         fault: "ball-localized",
         size_m: 0.178e-3,
-        ball_strike_probability: Some(0.17),
     },
     Condition {
         record: 223,
@@ -248,7 +234,6 @@ pub const CWRU_DEVELOPMENT: &[Condition] = &[
         rpm: 1774.0,
         fault: "ball-localized",
         size_m: 0.533e-3,
-        ball_strike_probability: Some(0.21),
     },
     Condition {
         record: 294,
@@ -258,53 +243,43 @@ pub const CWRU_DEVELOPMENT: &[Condition] = &[
         rpm: 1797.0,
         fault: "outer-localized",
         size_m: 0.178e-3,
-        ball_strike_probability: None,
     },
 ];
 
 #[cfg(test)]
 mod strike_tests {
-    use super::*;
-
-    /// The ball twins' strike probability and the configurations' are the rule's at their
-    /// spall widths and the configurations' load (to the two decimals they hold), not fits.
+    /// The CWRU configurations take a ball spall's strike probability by its rule
+    /// (`"contact-share"`), so it follows the width a twin or a user sets: at the drive end
+    /// 0.168, 0.190 and 0.211 for 0.007, 0.014 and 0.021 in, at the fan end 0.190 for
+    /// 0.007 in (the values docs/calibration-cwru.md and the configurations' comments give).
     #[test]
-    fn the_strike_probabilities_are_the_rules() {
+    fn the_cwru_configurations_strike_by_the_rule_at_the_width_set() {
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-        let rule = |file: &str, w: Option<f64>| {
-            let sets: Vec<String> = w
-                .map(|w| format!("fault.spall_width_m={w}"))
-                .into_iter()
-                .collect();
+        let share = |file: &str, w: f64| {
+            let sets = vec![format!("fault.spall_width_m={w}")];
             let cfg = crate::config::RigConfig::from_file(&root.join(file), &sets)
                 .unwrap_or_else(|e| panic!("{file}: {e}"));
+            assert_eq!(
+                cfg.fault.ball_strike_probability,
+                crate::config::StrikeProbability::ContactShare,
+                "{file}"
+            );
             let g = crate::rig::BearingGeometry::from_config(&cfg.bearing);
-            let share = g.ball_strike_share(
-                crate::rig::bearing::bench_max_ball_load_n(&cfg),
-                cfg.fault.spall_width_m,
-            );
-            (share, cfg.fault.ball_strike_probability)
+            g.ball_strike_share(crate::rig::bearing::bench_max_ball_load_n(&cfg), w)
         };
-        for file in ["configs/cwru-drive-end.toml", "configs/cwru-fan-end.toml"] {
-            let (share, held) = rule(file, None);
+        let de = "configs/cwru-drive-end.toml";
+        for (file, w, want) in [
+            (de, 0.178e-3, 0.168),
+            (de, 0.356e-3, 0.190),
+            (de, 0.533e-3, 0.211),
+            ("configs/cwru-fan-end.toml", 0.178e-3, 0.190),
+        ] {
+            let got = share(file, w);
+            // the documents give three decimals
             assert!(
-                (share - held).abs() <= 0.005,
-                "{file}: {held} against {share}"
+                (got - want).abs() <= 5e-4,
+                "{file} at {w} m: {got} against {want}"
             );
-        }
-        for c in CWRU_DEVELOPMENT {
-            match (c.fault, c.ball_strike_probability) {
-                ("ball-localized", Some(p)) => {
-                    let (share, _) = rule(c.config_file(), Some(c.size_m));
-                    assert!(
-                        (share - p).abs() <= 0.005,
-                        "{}: {p} against {share}",
-                        c.record
-                    );
-                }
-                ("ball-localized", None) => panic!("{}: no strike probability", c.record),
-                (_, p) => assert!(p.is_none(), "{}", c.record),
-            }
         }
     }
 }

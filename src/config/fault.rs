@@ -96,6 +96,52 @@ fn is_default_spall_shape(s: &SpallShape) -> bool {
     *s == SpallShape::Slot
 }
 
+/// A ball spall's share of the ball's revolutions on which it meets the races
+/// (`fault.ball_strike_probability`): a number in (0, 1], or `"contact-share"`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "toml::Value", into = "toml::Value")]
+pub enum StrikeProbability {
+    /// this share of the revolutions (1: every one)
+    Share(f64),
+    /// the share of the ball's orientations that bring a round pit within reach of the
+    /// contact tracks, at its width and the most loaded ball's contact ellipse
+    /// (`rig::BearingGeometry::ball_strike_share`): follows `fault.spall_width_m` and the
+    /// bench's load. Needs `fault.spall_shape = "round-pit"`.
+    ContactShare,
+}
+
+/// The name of [`StrikeProbability::ContactShare`] in a configuration.
+pub const CONTACT_SHARE: &str = "contact-share";
+
+impl Default for StrikeProbability {
+    fn default() -> Self {
+        StrikeProbability::Share(1.0)
+    }
+}
+
+impl TryFrom<toml::Value> for StrikeProbability {
+    type Error = String;
+    fn try_from(v: toml::Value) -> Result<Self, String> {
+        match v {
+            toml::Value::Float(p) => Ok(StrikeProbability::Share(p)),
+            toml::Value::Integer(p) => Ok(StrikeProbability::Share(p as f64)),
+            toml::Value::String(s) if s == CONTACT_SHARE => Ok(StrikeProbability::ContactShare),
+            other => Err(format!(
+                "`{other}` is not a strike probability: give a share in (0, 1] or \"{CONTACT_SHARE}\""
+            )),
+        }
+    }
+}
+
+impl From<StrikeProbability> for toml::Value {
+    fn from(p: StrikeProbability) -> Self {
+        match p {
+            StrikeProbability::Share(p) => toml::Value::Float(p),
+            StrikeProbability::ContactShare => toml::Value::String(CONTACT_SHARE.into()),
+        }
+    }
+}
+
 /// A tooth crack's tip stays at least this fraction of the root half-thickness short of
 /// the tooth's centre line (the range of the cracked-tooth model, `rig::tooth`).
 pub const CRACK_TIP_MARGIN: f64 = 0.05;
@@ -132,14 +178,15 @@ pub struct FaultSection {
     #[serde(default, skip_serializing_if = "is_default_spall_shape")]
     pub spall_shape: SpallShape,
     /// ball-localized: the share of the ball's revolutions on which its spall meets the
-    /// races (0, 1], drawn per revolution from the seed: a deep-groove bearing's ball spins
-    /// about a wandering axis, so its spall crosses the contact tracks on some revolutions
-    /// only. 1 (the default): every revolution.
+    /// races, (0, 1] or `"contact-share"` (by its rule), drawn per revolution from the
+    /// seed: a deep-groove bearing's ball spins about a wandering axis, so its spall
+    /// crosses the contact tracks on some revolutions only. 1 (the default): every
+    /// revolution.
     #[serde(
         default = "default_ball_strike_probability",
         skip_serializing_if = "is_default_ball_strike_probability"
     )]
-    pub ball_strike_probability: f64,
+    pub ball_strike_probability: StrikeProbability,
     /// tooth faults: the gear that carries the faulty tooth
     #[serde(
         default = "default_gear_side",
@@ -212,8 +259,8 @@ defaulted!(
 defaulted!(
     default_ball_strike_probability,
     is_default_ball_strike_probability,
-    f64,
-    1.0
+    StrikeProbability,
+    StrikeProbability::Share(1.0)
 );
 // added for the extended fault's stepped floor: 0 (the smooth floor) records as before
 defaulted!(
@@ -264,12 +311,18 @@ impl RigConfig {
             0.0,
             1.0,
         );
-        if !(f.ball_strike_probability > 0.0 && f.ball_strike_probability <= 1.0) {
-            v.fail(
+        match f.ball_strike_probability {
+            StrikeProbability::Share(p) if !(p > 0.0 && p <= 1.0) => v.fail(
                 &field("ball_strike_probability"),
-                f.ball_strike_probability,
-                "must be in (0, 1]: the share of the ball's revolutions its spall strikes on",
-            );
+                p,
+                "must be in (0, 1] or \"contact-share\": the share of the ball's revolutions its spall strikes on",
+            ),
+            StrikeProbability::ContactShare if f.spall_shape != SpallShape::RoundPit => v.fail(
+                &field("ball_strike_probability"),
+                CONTACT_SHARE,
+                "needs fault.spall_shape = \"round-pit\": the share is the round pit's reach of the contact ellipse",
+            ),
+            _ => {}
         }
         if f.spall_shape == SpallShape::RoundPit {
             if self.rig.preset != Preset::BearingBench {
@@ -391,7 +444,10 @@ mod tests {
     fn spall_shape_and_strike_probability_are_defaulted_and_checked() {
         let c = RigConfig::default();
         assert_eq!(c.fault.spall_shape, SpallShape::Slot);
-        assert_eq!(c.fault.ball_strike_probability, 1.0);
+        assert_eq!(
+            c.fault.ball_strike_probability,
+            StrikeProbability::Share(1.0)
+        );
         let text = c.to_toml();
         assert!(!text.contains("spall_shape") && !text.contains("ball_strike_probability"));
         let bench = [
@@ -413,6 +469,37 @@ mod tests {
                 "{e}"
             );
         }
+        for bad in ["\"every\"", "true"] {
+            let e = error_of(&[&format!("fault.ball_strike_probability={bad}")]);
+            assert!(
+                e.contains("fault.ball_strike_probability") && e.contains("contact-share"),
+                "{e}"
+            );
+        }
+        // by its rule: kept by name through a recording, and only for a round pit
+        let mut rule = sets.clone();
+        rule.push("fault.ball_strike_probability=\"contact-share\"".into());
+        let c = RigConfig::from_layers(None, &rule).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(
+            c.fault.ball_strike_probability,
+            StrikeProbability::ContactShare
+        );
+        assert!(
+            c.to_toml()
+                .contains("ball_strike_probability = \"contact-share\"")
+        );
+        let back: RigConfig = toml::from_str(&c.to_toml()).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(c, back);
+        let e = error_of(&[
+            bench[0],
+            bench[1],
+            bench[2],
+            "fault.ball_strike_probability=\"contact-share\"",
+        ]);
+        assert!(
+            e.contains("fault.ball_strike_probability") && e.contains("round-pit"),
+            "{e}"
+        );
         let e = error_of(&["fault.spall_shape=\"round-pit\""]);
         assert!(
             e.contains("fault.spall_shape") && e.contains("bearing-bench"),

@@ -8,7 +8,7 @@
 
 use super::bearing::{BearingGeometry, ContactEllipse};
 use super::streams::{STREAM_BALL_STRIKES, STREAM_ROUGHNESS};
-use crate::config::{FaultKind, FaultSection, SpallShape};
+use crate::config::{FaultKind, FaultSection, SpallShape, StrikeProbability};
 use rand::Rng;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -596,7 +596,12 @@ impl BearingFault {
                 exit_edge_fraction: f.exit_edge_fraction,
                 position_rad: f.position_deg.to_radians(),
                 footprint: footprint(false).zip(footprint(true)).map(|(o, i)| [o, i]),
-                strike_probability: f.ball_strike_probability,
+                strike_probability: match f.ball_strike_probability {
+                    StrikeProbability::Share(p) => p,
+                    StrikeProbability::ContactShare => {
+                        geom.ball_strike_share(ball_load, f.spall_width_m)
+                    }
+                },
                 strike_seed: {
                     let mut rng = ChaCha8Rng::seed_from_u64(seed);
                     rng.set_stream(STREAM_BALL_STRIKES);
@@ -874,6 +879,36 @@ mod tests {
         }
         let share = struck as f64 / turns as f64;
         assert!((share - p).abs() < 4.0 * (p * (1.0 - p) / turns as f64).sqrt());
+    }
+
+    /// `"contact-share"` is the rule's share at the pit's width and the ball load the
+    /// bearing is built with, and follows the width; a number is taken as it is.
+    #[test]
+    fn a_contact_share_strike_probability_is_the_rule_at_the_pits_width() {
+        let g = BearingGeometry::skf_6205();
+        let load_n = 111.0;
+        let of = |p: StrikeProbability, w: f64| {
+            let f = FaultSection {
+                kind: FaultKind::BallLocalized,
+                spall_width_m: w,
+                spall_shape: SpallShape::RoundPit,
+                ball_strike_probability: p,
+                ..crate::config::RigConfig::default().fault
+            };
+            match BearingFault::from_config(&f, &g, 5, load_n).map(|b| b.shape) {
+                Some(FaultShape::Ball(s)) => s.strike_probability,
+                other => panic!("not a ball spall: {other:?}"),
+            }
+        };
+        let (small, large) = (0.178e-3, 0.533e-3);
+        for w in [small, large] {
+            let got = of(StrikeProbability::ContactShare, w);
+            assert_eq!(got, g.ball_strike_share(load_n, w));
+        }
+        assert!(
+            of(StrikeProbability::ContactShare, large) > of(StrikeProbability::ContactShare, small)
+        );
+        assert_eq!(of(StrikeProbability::Share(0.4), large), 0.4);
     }
 
     #[test]
