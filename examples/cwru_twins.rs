@@ -5,10 +5,13 @@
 //! folder are laid over every twin's configuration (the calibration's trials), and
 //! `figure=RECORD` draws docs/figures/cwru_twin_RECORD.png: the record beside its twin
 //! (waveform, PSD, envelope spectrum). `bands=1` also prints the rms in 1 kHz bands up to
-//! the Nyquist frequency, record and twin: where each one's content is.
+//! the Nyquist frequency, record and twin: where each one's content is. `files=A.mat,B.mat`
+//! takes those records of DIR instead of the development ones: any CWRU record, its
+//! condition read from its name (`rigsim::calibration::Condition::from_cwru_file_name`) and
+//! its measured speed.
 
 use plotters::prelude::*;
-use rigsim::calibration::{CWRU_DEVELOPMENT, Measures, measure};
+use rigsim::calibration::{Condition, Measures, cwru_development, measure};
 use rigsim::dsp::Plans;
 use std::path::{Path, PathBuf};
 
@@ -42,16 +45,24 @@ fn real_main() -> Result<(), Box<dyn std::error::Error>> {
         .map(|r| r.parse())
         .transpose()?;
     let bands = args.iter().any(|a| a == "bands=1");
+    let conditions = match args.iter().find_map(|a| a.strip_prefix("files=")) {
+        Some(list) => list
+            .split(',')
+            .map(Condition::from_cwru_file_name)
+            .collect::<Result<Vec<_>, _>>()?,
+        None => cwru_development(),
+    };
     let extra: Vec<String> = args
         .iter()
         .skip(2)
-        .filter(|a| !a.starts_with("figure=") && *a != "bands=1")
+        .filter(|a| !a.starts_with("figure=") && !a.starts_with("files=") && *a != "bands=1")
         .cloned()
         .collect();
     let mut plans = Plans::new();
-    for c in CWRU_DEVELOPMENT {
+    for c in conditions {
         let table =
-            rigsim::import::formats::read(&dir.join(c.file), rigsim::import::MAX_INPUT_BYTES)?;
+            rigsim::import::formats::read(&dir.join(&c.file), rigsim::import::MAX_INPUT_BYTES)?;
+        let c = c.clone().at_rpm(c.measured_rpm(&table));
         let Some(real) = table.channel(&c.channel()) else {
             return Err(format!("{}: no channel {}", c.file, c.channel()).into());
         };
@@ -60,7 +71,7 @@ fn real_main() -> Result<(), Box<dyn std::error::Error>> {
             .map(|v| v * rigsim::import::STANDARD_GRAVITY_M_S2)
             .collect();
         let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-        let (sim, cfg) = rigsim::calibration::twin_signal(c, seed, 10.0, root, &extra)?;
+        let (sim, cfg) = rigsim::calibration::twin_signal(&c, seed, 10.0, root, &extra)?;
         let orders = rigsim::rig::BearingGeometry::from_config(&cfg.bearing).orders();
         let f = c.fault_hz(&orders);
         let mr = measure(&mut plans, &real, c.sample_rate_hz, f);
@@ -78,7 +89,7 @@ fn real_main() -> Result<(), Box<dyn std::error::Error>> {
         }
         if figure == Some(c.record) {
             let path = root.join(format!("docs/figures/cwru_twin_{}.png", c.record));
-            draw(&path, c, &real, &sim, f, &mut plans)?;
+            draw(&path, &c, &real, &sim, f, &mut plans)?;
             eprintln!("wrote {}", path.display());
         }
     }

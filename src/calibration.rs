@@ -84,10 +84,10 @@ mod tests {
 }
 
 /// One recorded condition of the CWRU bench: the record and what its twin simulates.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Condition {
     pub record: u32,
-    pub file: &'static str,
+    pub file: String,
     /// `DE` or `FE`: the channel, the bearing under test and the twin's configuration
     pub end: &'static str,
     pub sample_rate_hz: f64,
@@ -95,9 +95,136 @@ pub struct Condition {
     /// a fault kind name (`none`, `inner-localized`, ...)
     pub fault: &'static str,
     pub size_m: f64,
+    /// an outer-race fault's place, as `fault.position_deg` (the load along -y: 6 o'clock
+    /// is 270 deg)
+    pub position_deg: Option<f64>,
 }
 
+/// Why a file name names no CWRU condition.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum ConditionError {
+    #[error(
+        "`{name}` is not a CWRU record's name: {rule} (e.g. 12k_Drive_End_IR007_1_106.mat, 12k_Fan_End_OR007@6_0_294.mat, normal_0_97.mat)"
+    )]
+    Name { name: String, rule: &'static str },
+    #[error(
+        "`{name}`: the 0.028 in faults were seeded in NTN bearings whose geometry is not published; no twin"
+    )]
+    NoGeometry { name: String },
+}
+
+/// The motor's speed at each load, 0-3 hp, rpm (CWRU's table): a twin's speed when its
+/// record holds no measured one.
+pub const CWRU_NOMINAL_RPM: [f64; 4] = [1797.0, 1772.0, 1750.0, 1730.0];
+
 impl Condition {
+    /// The condition a CWRU record's file name gives (`12k_Drive_End_IR007_1_106.mat`: 12
+    /// kHz, the drive end's bearing, an inner-race fault of 0.007 in, 1 hp, record 106;
+    /// `OR007@6`: an outer-race fault at 6 o'clock, `B`: a ball; `normal_0_97.mat`: healthy,
+    /// which the bench recorded at 48 kHz), at the nominal speed of its motor load (take
+    /// the record's measured speed with [`Condition::at_rpm`]).
+    pub fn from_cwru_file_name(file: &str) -> Result<Condition, ConditionError> {
+        let bad = |rule| ConditionError::Name {
+            name: file.to_string(),
+            rule,
+        };
+        let stem = file
+            .strip_suffix(".mat")
+            .ok_or_else(|| bad("it must end in .mat"))?;
+        let parts: Vec<&str> = stem.split('_').collect();
+        let number = |s: &str, rule| s.parse::<u32>().map_err(|_| bad(rule));
+        let (sample_rate_hz, end, code, load, record) = match parts.as_slice() {
+            ["normal", load, record] => (48_000.0, "DE", None, *load, *record),
+            [rate, side, "End", code, load, record] => {
+                let rate = match *rate {
+                    "12k" => 12_000.0,
+                    "48k" => 48_000.0,
+                    _ => return Err(bad("the sample rate is 12k or 48k")),
+                };
+                let end = match *side {
+                    "Drive" => "DE",
+                    "Fan" => "FE",
+                    _ => return Err(bad("the bearing is Drive_End or Fan_End")),
+                };
+                (rate, end, Some(*code), *load, *record)
+            }
+            _ => {
+                return Err(bad(
+                    "RATE_Drive_End|Fan_End_FAULT_LOAD_RECORD.mat or normal_LOAD_RECORD.mat",
+                ));
+            }
+        };
+        let load = number(load, "the motor load is 0-3 hp")? as usize;
+        let rpm = *CWRU_NOMINAL_RPM
+            .get(load)
+            .ok_or_else(|| bad("the motor load is 0-3 hp"))?;
+        let record = number(record, "the record is a number")?;
+        let (fault, size_m, position_deg) = match code {
+            None => ("none", 0.0, None),
+            Some(code) => {
+                let (kind, rest) = [
+                    ("IR", "inner-localized"),
+                    ("OR", "outer-localized"),
+                    ("B", "ball-localized"),
+                ]
+                .iter()
+                .find_map(|(p, k)| code.strip_prefix(p).map(|r| (*k, r)))
+                .ok_or_else(|| bad("the fault is IR, OR@CLOCK or B with its size in mils"))?;
+                let (mils, clock) = match rest.split_once('@') {
+                    Some((m, c)) => (m, Some(c)),
+                    None => (rest, None),
+                };
+                let position_deg = match (kind, clock) {
+                    // the load along -y: 6 o'clock at 270 deg, 3 o'clock at 0, 12 at 90
+                    ("outer-localized", Some("6")) => Some(270.0),
+                    ("outer-localized", Some("3")) => Some(0.0),
+                    ("outer-localized", Some("12")) => Some(90.0),
+                    ("outer-localized", _) => {
+                        return Err(bad("an outer-race fault is at @3, @6 or @12 o'clock"));
+                    }
+                    (_, None) => None,
+                    (_, Some(_)) => return Err(bad("only an outer-race fault has a clock place")),
+                };
+                let size_m = match mils {
+                    "007" => 0.178e-3,
+                    "014" => 0.356e-3,
+                    "021" => 0.533e-3,
+                    "028" => {
+                        return Err(ConditionError::NoGeometry {
+                            name: file.to_string(),
+                        });
+                    }
+                    _ => return Err(bad("the fault's size is 007, 014 or 021 (mils)")),
+                };
+                (kind, size_m, position_deg)
+            }
+        };
+        Ok(Condition {
+            record,
+            file: file.to_string(),
+            end,
+            sample_rate_hz,
+            rpm,
+            fault,
+            size_m,
+            position_deg,
+        })
+    }
+
+    /// This condition at a record's measured speed (its `XnnnRPM`), when the record holds
+    /// a plausible one (within 10 % of the nominal).
+    pub fn at_rpm(mut self, measured: Option<f64>) -> Condition {
+        if let Some(rpm) = measured.filter(|r| (r / self.rpm - 1.0).abs() <= 0.1) {
+            self.rpm = rpm;
+        }
+        self
+    }
+
+    /// The measured speed a record's table holds (`XnnnRPM`), rpm.
+    pub fn measured_rpm(&self, table: &crate::import::formats::Table) -> Option<f64> {
+        table.scalar(&format!("X{:03}RPM", self.record))
+    }
+
     /// The channel's variable in the record's file.
     pub fn channel(&self) -> String {
         format!("X{:03}_{}_time", self.record, self.end)
@@ -121,6 +248,9 @@ impl Condition {
         ];
         if self.size_m > 0.0 {
             v.push(format!("fault.spall_width_m={}", self.size_m));
+        }
+        if let Some(deg) = self.position_deg {
+            v.push(format!("fault.position_deg={deg}"));
         }
         v
     }
@@ -162,89 +292,25 @@ pub fn twin_signal(
 }
 
 /// The development records of the CWRU bench (the hold-out ones are not for tuning).
-pub const CWRU_DEVELOPMENT: &[Condition] = &[
-    Condition {
-        record: 97,
-        file: "normal_0_97.mat",
-        end: "DE",
-        sample_rate_hz: 48_000.0,
-        rpm: 1796.0,
-        fault: "none",
-        size_m: 0.0,
-    },
-    Condition {
-        record: 105,
-        file: "12k_Drive_End_IR007_0_105.mat",
-        end: "DE",
-        sample_rate_hz: 12_000.0,
-        rpm: 1797.0,
-        fault: "inner-localized",
-        size_m: 0.178e-3,
-    },
-    Condition {
-        record: 109,
-        file: "48k_Drive_End_IR007_0_109.mat",
-        end: "DE",
-        sample_rate_hz: 48_000.0,
-        rpm: 1796.0,
-        fault: "inner-localized",
-        size_m: 0.178e-3,
-    },
-    Condition {
-        record: 130,
-        file: "12k_Drive_End_OR007@6_0_130.mat",
-        end: "DE",
-        sample_rate_hz: 12_000.0,
-        rpm: 1796.0,
-        fault: "outer-localized",
-        size_m: 0.178e-3,
-    },
-    Condition {
-        record: 135,
-        file: "48k_Drive_End_OR007@6_0_135.mat",
-        end: "DE",
-        sample_rate_hz: 48_000.0,
-        rpm: 1796.0,
-        fault: "outer-localized",
-        size_m: 0.178e-3,
-    },
-    Condition {
-        record: 197,
-        file: "12k_Drive_End_OR014@6_0_197.mat",
-        end: "DE",
-        sample_rate_hz: 12_000.0,
-        rpm: 1796.0,
-        fault: "outer-localized",
-        size_m: 0.356e-3,
-    },
-    Condition {
-        record: 118,
-        file: "12k_Drive_End_B007_0_118.mat",
-        end: "DE",
-        sample_rate_hz: 12_000.0,
-        rpm: 1796.0,
-        fault: "ball-localized",
-        size_m: 0.178e-3,
-    },
-    Condition {
-        record: 223,
-        file: "12k_Drive_End_B021_1_223.mat",
-        end: "DE",
-        sample_rate_hz: 12_000.0,
-        rpm: 1774.0,
-        fault: "ball-localized",
-        size_m: 0.533e-3,
-    },
-    Condition {
-        record: 294,
-        file: "12k_Fan_End_OR007@6_0_294.mat",
-        end: "FE",
-        sample_rate_hz: 12_000.0,
-        rpm: 1797.0,
-        fault: "outer-localized",
-        size_m: 0.178e-3,
-    },
+pub const CWRU_DEVELOPMENT: &[&str] = &[
+    "normal_0_97.mat",
+    "12k_Drive_End_IR007_0_105.mat",
+    "48k_Drive_End_IR007_0_109.mat",
+    "12k_Drive_End_OR007@6_0_130.mat",
+    "48k_Drive_End_OR007@6_0_135.mat",
+    "12k_Drive_End_OR014@6_0_197.mat",
+    "12k_Drive_End_B007_0_118.mat",
+    "12k_Drive_End_B021_1_223.mat",
+    "12k_Fan_End_OR007@6_0_294.mat",
 ];
+
+/// The conditions of [`CWRU_DEVELOPMENT`], at their nominal speeds.
+pub fn cwru_development() -> Vec<Condition> {
+    CWRU_DEVELOPMENT
+        .iter()
+        .filter_map(|f| Condition::from_cwru_file_name(f).ok())
+        .collect()
+}
 
 #[cfg(test)]
 mod strike_tests {
@@ -281,5 +347,165 @@ mod strike_tests {
                 "{file} at {w} m: {got} against {want}"
             );
         }
+    }
+}
+
+#[cfg(test)]
+mod name_tests {
+    use super::*;
+
+    /// Each development record's name gives the condition of the shared data's table (its
+    /// README): fault, size, bearing, sample rate and motor load.
+    #[test]
+    fn a_cwru_file_name_gives_its_condition() {
+        let want = [
+            (97, "DE", 48_000.0, "none", 0.0, None, 1797.0),
+            (
+                105,
+                "DE",
+                12_000.0,
+                "inner-localized",
+                0.178e-3,
+                None,
+                1797.0,
+            ),
+            (
+                109,
+                "DE",
+                48_000.0,
+                "inner-localized",
+                0.178e-3,
+                None,
+                1797.0,
+            ),
+            (
+                130,
+                "DE",
+                12_000.0,
+                "outer-localized",
+                0.178e-3,
+                Some(270.0),
+                1797.0,
+            ),
+            (
+                135,
+                "DE",
+                48_000.0,
+                "outer-localized",
+                0.178e-3,
+                Some(270.0),
+                1797.0,
+            ),
+            (
+                197,
+                "DE",
+                12_000.0,
+                "outer-localized",
+                0.356e-3,
+                Some(270.0),
+                1797.0,
+            ),
+            (
+                118,
+                "DE",
+                12_000.0,
+                "ball-localized",
+                0.178e-3,
+                None,
+                1797.0,
+            ),
+            (
+                223,
+                "DE",
+                12_000.0,
+                "ball-localized",
+                0.533e-3,
+                None,
+                1772.0,
+            ),
+            (
+                294,
+                "FE",
+                12_000.0,
+                "outer-localized",
+                0.178e-3,
+                Some(270.0),
+                1797.0,
+            ),
+        ];
+        let got = cwru_development();
+        assert_eq!(got.len(), CWRU_DEVELOPMENT.len());
+        for (c, (record, end, fs, fault, size, pos, rpm)) in got.iter().zip(want) {
+            assert_eq!(
+                (
+                    c.record,
+                    c.end,
+                    c.sample_rate_hz,
+                    c.fault,
+                    c.size_m,
+                    c.position_deg,
+                    c.rpm
+                ),
+                (record, end, fs, fault, size, pos, rpm),
+                "{}",
+                c.file
+            );
+        }
+        let c = Condition::from_cwru_file_name("12k_Drive_End_OR021@3_2_246.mat")
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(
+            (c.position_deg, c.rpm, c.size_m),
+            (Some(0.0), 1750.0, 0.533e-3)
+        );
+        let c = Condition::from_cwru_file_name("12k_Drive_End_OR007@12_3_160.mat")
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!((c.position_deg, c.rpm), (Some(90.0), 1730.0));
+        assert_eq!(
+            c.overrides(1).last().map(String::as_str),
+            Some("fault.position_deg=90")
+        );
+    }
+
+    /// A name outside the grammar is refused with the rule it breaks, never guessed.
+    #[test]
+    fn a_name_that_is_no_cwru_condition_is_refused_with_its_rule() {
+        for (name, rule) in [
+            ("105.mat", "RATE_Drive_End"),
+            ("12k_Drive_End_IR007_0_105.csv", ".mat"),
+            ("24k_Drive_End_IR007_0_105.mat", "12k or 48k"),
+            ("12k_Base_End_IR007_0_105.mat", "Drive_End or Fan_End"),
+            ("12k_Drive_End_IR007_4_105.mat", "0-3 hp"),
+            ("12k_Drive_End_IR007_x_105.mat", "0-3 hp"),
+            ("12k_Drive_End_IR007_0_r.mat", "a number"),
+            ("12k_Drive_End_XX007_0_105.mat", "IR, OR@CLOCK or B"),
+            ("12k_Drive_End_OR007_0_130.mat", "@3, @6 or @12"),
+            ("12k_Drive_End_OR007@9_0_130.mat", "@3, @6 or @12"),
+            ("12k_Drive_End_IR007@6_0_105.mat", "only an outer-race"),
+            ("12k_Drive_End_IR010_0_105.mat", "007, 014 or 021"),
+        ] {
+            match Condition::from_cwru_file_name(name) {
+                Err(e @ ConditionError::Name { .. }) => {
+                    let text = e.to_string();
+                    assert!(text.contains(name) && text.contains(rule), "{text}");
+                }
+                other => panic!("{name}: {other:?}"),
+            }
+        }
+        assert!(matches!(
+            Condition::from_cwru_file_name("12k_Drive_End_IR028_0_3001.mat"),
+            Err(ConditionError::NoGeometry { .. })
+        ));
+    }
+
+    /// The record's measured speed is taken when it is the motor's (within 10 % of the
+    /// load's nominal speed), not a stray value.
+    #[test]
+    fn a_measured_speed_replaces_the_nominal_one_when_plausible() {
+        let c = Condition::from_cwru_file_name("12k_Drive_End_B021_1_223.mat")
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(c.clone().at_rpm(Some(1774.0)).rpm, 1774.0);
+        assert_eq!(c.clone().at_rpm(None).rpm, 1772.0);
+        assert_eq!(c.clone().at_rpm(Some(0.0)).rpm, 1772.0);
+        assert_eq!(c.at_rpm(Some(f64::NAN)).rpm, 1772.0);
     }
 }

@@ -153,7 +153,7 @@ fn undiagnosable_records_118_and_197_get_no_wrong_name() {
 /// within 30 %). The measures that do not hold yet are false here; the record says why.
 #[test]
 fn the_cwru_twins_look_like_their_records() {
-    use rigsim::calibration::{CWRU_DEVELOPMENT, measure, twin_signal};
+    use rigsim::calibration::{cwru_development, measure, twin_signal};
     let Some(dir) = records() else {
         return;
     };
@@ -171,19 +171,20 @@ fn the_cwru_twins_look_like_their_records() {
     ];
     let mut plans = rigsim::dsp::Plans::new();
     for (record, rms, kurt, line, psd) in holds {
-        let Some(c) = CWRU_DEVELOPMENT.iter().find(|c| c.record == record) else {
+        let Some(c) = cwru_development().into_iter().find(|c| c.record == record) else {
             panic!("{record} is no development record");
         };
         let table =
-            rigsim::import::formats::read(&dir.join(c.file), rigsim::import::MAX_INPUT_BYTES)
+            rigsim::import::formats::read(&dir.join(&c.file), rigsim::import::MAX_INPUT_BYTES)
                 .unwrap_or_else(|e| panic!("{e}"));
+        let c = c.clone().at_rpm(c.measured_rpm(&table));
         let real: Vec<f64> = table
             .channel(&c.channel())
             .unwrap_or_else(|| panic!("{record}: no {}", c.channel()))
             .iter()
             .map(|v| v * rigsim::import::STANDARD_GRAVITY_M_S2)
             .collect();
-        let (sim, cfg) = twin_signal(c, 9404, 10.0, common::root(), &[])
+        let (sim, cfg) = twin_signal(&c, 9404, 10.0, common::root(), &[])
             .unwrap_or_else(|e| panic!("{record}: {e}"));
         let f = c.fault_hz(&rigsim::rig::BearingGeometry::from_config(&cfg.bearing).orders());
         let (r, s) = (
@@ -221,7 +222,7 @@ fn the_cwru_twins_look_like_their_records() {
 /// never ran; it needs no record.
 #[test]
 fn the_cwru_twins_get_their_records_verdicts() {
-    use rigsim::calibration::CWRU_DEVELOPMENT;
+    use rigsim::calibration::cwru_development;
     for (record, want) in [
         (97, "good"),
         (105, "inner-localized"),
@@ -231,7 +232,7 @@ fn the_cwru_twins_get_their_records_verdicts() {
         (223, "ball-localized"),
         (294, "outer-localized"),
     ] {
-        let Some(c) = CWRU_DEVELOPMENT.iter().find(|c| c.record == record) else {
+        let Some(c) = cwru_development().into_iter().find(|c| c.record == record) else {
             panic!("{record} is no development record");
         };
         let tmp = temp_dir(&format!("twin{record}"));
