@@ -61,12 +61,23 @@ impl BackgroundSection {
                 return Some((k.into(), a, "must be 0 to 1e4 m/s^2".into()));
             }
         }
-        if self.shaft_harmonics_m_s2.len() > 64 || self.mains_harmonics_m_s2.len() > 64 {
-            return Some((
-                "background.*_harmonics_m_s2".into(),
-                65.0,
-                "at most 64 harmonics".into(),
-            ));
+        for (k, list) in [
+            (
+                "background.shaft_harmonics_m_s2",
+                &self.shaft_harmonics_m_s2,
+            ),
+            (
+                "background.mains_harmonics_m_s2",
+                &self.mains_harmonics_m_s2,
+            ),
+        ] {
+            if list.len() > MAX_HARMONICS {
+                return Some((
+                    k.into(),
+                    list.len() as f64,
+                    format!("holds that many harmonics: at most {MAX_HARMONICS}"),
+                ));
+            }
         }
         if !(self.mains_hz > 0.0 && self.mains_hz < 0.5 * fs) {
             return Some((
@@ -76,24 +87,42 @@ impl BackgroundSection {
             ));
         }
         let f = self.broadband_resonance_hz;
-        if !(f > 0.0 && f < 0.45 * fs) {
+        if !(f >= MIN_RESONANCE_HZ && f < 0.45 * fs) {
             return Some((
                 "background.broadband_resonance_hz".into(),
                 f,
-                "must be above 0 and below 0.45 x the sample rate".into(),
+                format!("must be {MIN_RESONANCE_HZ} Hz or more and below 0.45 x the sample rate"),
             ));
         }
         let z = self.broadband_damping_ratio;
-        if !(z > 0.0 && z <= 1.0) {
+        if !(MIN_DAMPING..=1.0).contains(&z) {
             return Some((
                 "background.broadband_damping_ratio".into(),
                 z,
-                "must be in (0, 1]".into(),
+                format!("must be in [{MIN_DAMPING}, 1]"),
             ));
         }
         None
     }
+
+    /// The broadband resonator at `fs`: y[n] = g x[n] + a1 y[n-1] + a2 y[n-2], and its
+    /// output's variance for unit white input (the AR(2) process's), so that its rms is
+    /// the set one.
+    fn resonator(&self, fs: f64) -> (f64, f64, f64) {
+        let w = TAU * self.broadband_resonance_hz / fs;
+        let r = (-self.broadband_damping_ratio * w).exp();
+        let (a1, a2) = (2.0 * r * w.cos(), -r * r);
+        let var = (1.0 - a2) / ((1.0 + a2) * ((1.0 - a2).powi(2) - a1 * a1));
+        (a1, a2, var)
+    }
 }
+
+/// The most harmonics a list holds.
+pub const MAX_HARMONICS: usize = 64;
+/// The lowest broadband resonance, Hz, and its lightest damping: the resonator's variance
+/// stays finite (a structure's modes lie far above, and ring with more damping).
+pub const MIN_RESONANCE_HZ: f64 = 10.0;
+pub const MIN_DAMPING: f64 = 1e-3;
 
 /// The background's generator for one sensor.
 #[derive(Debug, Clone)]
@@ -126,12 +155,7 @@ impl Background {
                 }
             }
         }
-        let w = TAU * b.broadband_resonance_hz / fs;
-        let r = (-b.broadband_damping_ratio * w).exp();
-        let (a1, a2) = (2.0 * r * w.cos(), -r * r);
-        // the resonator's output variance for unit white input, so its rms is the set one:
-        // sum of the squared impulse response (an AR(2) process)
-        let var = (1.0 - a2) / ((1.0 + a2) * ((1.0 - a2).powi(2) - a1 * a1));
+        let (a1, a2, var) = b.resonator(fs);
         let gain = if var > 0.0 {
             b.broadband_rms_m_s2 / var.sqrt()
         } else {
@@ -195,5 +219,64 @@ mod tests {
         assert!((rms - want).abs() < 0.02 * want, "{rms} against {want}");
         let m = crate::calibration::measure(&mut crate::dsp::Plans::new(), &x, fs, None);
         assert!((m.psd_peak_hz - 3_500.0).abs() < 60.0, "{m:?}");
+    }
+
+    /// A level the resonator cannot carry (a resonance near 0 Hz, a damping near 0: the
+    /// variance overflows and the level came out 0) is refused, naming the key; so is an
+    /// over-long harmonic list, by its own key and count. At the bounds the variance stays
+    /// finite; near them (1 kHz, damping 0.01) the rms is the set one within 6 %: 400k
+    /// samples of a 20 Hz-wide band hold some 1300 independent ones, the rms estimate's
+    /// deviation about 2 %.
+    #[test]
+    fn a_background_it_cannot_make_is_refused_by_key() {
+        let fs = 12_000.0;
+        let base = BackgroundSection {
+            shaft_harmonics_m_s2: vec![],
+            mains_hz: 60.0,
+            mains_harmonics_m_s2: vec![],
+            broadband_rms_m_s2: 1.0,
+            broadband_resonance_hz: 3_500.0,
+            broadband_damping_ratio: 0.05,
+        };
+        let key = |b: &BackgroundSection| b.problem(fs).map(|(k, v, _)| (k, v));
+        for (f, z, k) in [
+            (1e-300, 0.05, "background.broadband_resonance_hz"),
+            (5.0, 0.05, "background.broadband_resonance_hz"),
+            (3_500.0, 1e-300, "background.broadband_damping_ratio"),
+            (3_500.0, 1e-4, "background.broadband_damping_ratio"),
+        ] {
+            let b = BackgroundSection {
+                broadband_resonance_hz: f,
+                broadband_damping_ratio: z,
+                ..base.clone()
+            };
+            assert_eq!(key(&b).map(|(k, _)| k).as_deref(), Some(k), "{f} {z}");
+        }
+        let long = BackgroundSection {
+            mains_harmonics_m_s2: vec![0.01; 100],
+            ..base.clone()
+        };
+        assert_eq!(
+            key(&long),
+            Some(("background.mains_harmonics_m_s2".into(), 100.0))
+        );
+        let edge = BackgroundSection {
+            broadband_resonance_hz: MIN_RESONANCE_HZ * 100.0,
+            broadband_damping_ratio: MIN_DAMPING * 10.0,
+            ..base.clone()
+        };
+        assert_eq!(key(&edge), None);
+        let mut g = Background::new(&edge, fs, 29.95, ChaCha8Rng::seed_from_u64(4));
+        let n = 400_000;
+        let ms = (0..n).map(|_| g.next_sample().powi(2)).sum::<f64>() / n as f64;
+        assert!((ms.sqrt() - 1.0).abs() < 0.06, "{}", ms.sqrt());
+        let edge = BackgroundSection {
+            broadband_resonance_hz: MIN_RESONANCE_HZ,
+            broadband_damping_ratio: MIN_DAMPING,
+            ..base
+        };
+        assert_eq!(key(&edge), None);
+        let (_, _, var) = edge.resonator(crate::config::MAX_SAMPLE_RATE_HZ);
+        assert!(var.is_finite() && var > 0.0, "{var}");
     }
 }

@@ -70,7 +70,40 @@ pub enum DaqError {
         sample_index: u64,
         value: f32,
     },
+    #[error(
+        "rig.bench_radial_load_n = {} N with the shaft's weight ({weight_n} N) and the \
+         preload puts {} N on the most loaded ball, {} MPa at its contact: beyond the \
+         {MAX_CONTACT_PRESSURE_MPA} MPa at which a ball bearing's races yield (ISO 76's static \
+         load rating); lower the load, rig.gravity_m_s2 or bearing.preload_m",
+        crate::config::Shown(*.load_n),
+        crate::config::Shown(.ball_load_n.round()),
+        crate::config::Shown(.pressure_mpa.round())
+    )]
+    Overloaded {
+        load_n: f64,
+        weight_n: f64,
+        ball_load_n: f64,
+        pressure_mpa: f64,
+    },
+    #[error(
+        "{key} = {} m: a round pit must be narrower than the contact ellipse across the track, \
+         {across_m:.4e} m on the {race} race at the most loaded ball's {ball_load_n:.1} N; a \
+         wider spall is a slot ({at}.spall_shape = \"slot\")",
+        crate::config::Shown(*.width_m)
+    )]
+    PitWiderThanContact {
+        key: String,
+        at: String,
+        width_m: f64,
+        across_m: f64,
+        race: &'static str,
+        ball_load_n: f64,
+    },
 }
+
+/// ISO 76's static load rating of a ball bearing: the contact pressure, MPa, at which its
+/// races take a permanent dent of 1e-4 of the ball's diameter.
+pub const MAX_CONTACT_PRESSURE_MPA: f64 = 4_200.0;
 
 /// Upper edge of the anti-alias filter's passband, as a fraction of the output sample rate:
 /// above it the signal is the filter's transition band (typical DAQs: 0.40-0.45).
@@ -483,6 +516,62 @@ pub fn check_config(cfg: &RigConfig) -> Result<(), DaqError> {
     if dt > max {
         return Err(DaqError::StepTooLong { rate, dt, max });
     }
+    if cfg.rig.preset == crate::config::Preset::BearingBench {
+        check_bench_contacts(cfg)?;
+    }
+    Ok(())
+}
+
+/// The bench's bearing under its load, and its round pits in their contacts: the static
+/// contact pressure within the races' rating, a pit narrower than the ellipse it lies in.
+fn check_bench_contacts(cfg: &RigConfig) -> Result<(), DaqError> {
+    use crate::config::{FaultKind, SpallShape};
+    let g = crate::rig::BearingGeometry::from_config(&cfg.bearing);
+    let q = crate::rig::bearing::bench_max_ball_load_n(cfg);
+    let pressure_mpa = |inner: bool| {
+        let e = g.contact_ellipse(inner, q);
+        1.5 * q / (std::f64::consts::PI * e.half_across_m * e.half_along_m) * 1e-6
+    };
+    let p = pressure_mpa(true).max(pressure_mpa(false));
+    // NaN (an overflowing load) is refused too
+    if !(q.is_finite() && p <= MAX_CONTACT_PRESSURE_MPA) {
+        return Err(DaqError::Overloaded {
+            load_n: cfg.rig.bench_radial_load_n,
+            weight_n: cfg.bearing.shaft_mass_kg * cfg.rig.gravity_m_s2,
+            ball_load_n: q,
+            pressure_mpa: p,
+        });
+    }
+    let sections = std::iter::once(("fault".to_string(), &cfg.fault)).chain(
+        cfg.faults
+            .iter()
+            .enumerate()
+            .map(|(i, f)| (format!("faults[{i}]"), f)),
+    );
+    for (at, f) in sections {
+        if f.spall_shape != SpallShape::RoundPit {
+            continue;
+        }
+        let races: &[bool] = match f.kind {
+            FaultKind::InnerLocalized => &[true],
+            FaultKind::OuterLocalized => &[false],
+            FaultKind::BallLocalized => &[true, false],
+            _ => &[],
+        };
+        for &inner in races {
+            let across_m = 2.0 * g.contact_ellipse(inner, q).half_across_m;
+            if f.spall_width_m >= across_m {
+                return Err(DaqError::PitWiderThanContact {
+                    key: format!("{at}.spall_width_m"),
+                    at,
+                    width_m: f.spall_width_m,
+                    across_m,
+                    race: if inner { "inner" } else { "outer" },
+                    ball_load_n: q,
+                });
+            }
+        }
+    }
     Ok(())
 }
 
@@ -512,5 +601,97 @@ mod tests {
         assert_eq!(noise_stream(1, "bearing2"), noise_stream(3, "bearing2"));
         assert_ne!(noise_stream(1, "bearing2"), noise_stream(1, "bearing3"));
         assert_ne!(noise_stream(1, "x"), STREAM_NOISE);
+    }
+}
+
+#[cfg(test)]
+mod bench_contact_tests {
+    use super::*;
+
+    fn cwru(sets: &[&str]) -> RigConfig {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let file =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/cwru-drive-end.toml");
+        RigConfig::from_file(&file, &sets).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// The contact pressure limit is ISO 76's static rating: the 6205's published C0,
+    /// 7.8 kN (SKF), is where the bench starts to refuse a radial load (unpreloaded,
+    /// weightless, no clearance), within 5 % (Hamrock-Brewe's fits and Stribeck's 5 F_r / Z
+    /// against the standard's own factors). 1e300 N is refused too, not left to the statics.
+    #[test]
+    fn a_radial_load_beyond_the_bearings_static_rating_is_refused() {
+        let c0_n = 7_800.0;
+        let at = |load: f64| {
+            let l = format!("rig.bench_radial_load_n={load:e}");
+            let cfg = cwru(&[
+                &l,
+                "bearing.preload_m=0",
+                "rig.gravity_m_s2=0",
+                "bearing.clearance_m=0",
+            ]);
+            check_config(&cfg)
+        };
+        assert!(at(0.95 * c0_n).is_ok());
+        for load in [1.05 * c0_n, 1e9, 1e300] {
+            match at(load) {
+                Err(e @ DaqError::Overloaded { .. }) => {
+                    assert!(e.to_string().contains("rig.bench_radial_load_n"), "{e}")
+                }
+                other => panic!("{load} N: {other:?}"),
+            }
+        }
+        assert!(check_config(&cwru(&[])).is_ok());
+    }
+
+    /// A round pit wider than the contact ellipse it lies in is refused by its key (the
+    /// ellipse at the CWRU drive end's most loaded ball, 111 N: 1.04 mm across on the outer
+    /// race, 1.28 mm on the inner); a ball's pit meets both, so the narrower decides.
+    #[test]
+    fn a_round_pit_wider_than_its_contact_is_refused() {
+        let ok = |sets: &[&str]| check_config(&cwru(sets));
+        assert!(
+            ok(&[
+                "fault.kind=\"outer-localized\"",
+                "fault.spall_width_m=1.0e-3"
+            ])
+            .is_ok()
+        );
+        assert!(
+            ok(&[
+                "fault.kind=\"inner-localized\"",
+                "fault.spall_width_m=1.2e-3"
+            ])
+            .is_ok()
+        );
+        for (kind, w) in [
+            ("outer-localized", "1.1e-3"),
+            ("inner-localized", "1.3e-3"),
+            ("ball-localized", "1.1e-3"),
+        ] {
+            let (k, w) = (
+                format!("fault.kind=\"{kind}\""),
+                format!("fault.spall_width_m={w}"),
+            );
+            match ok(&[&k, &w]) {
+                Err(e @ DaqError::PitWiderThanContact { .. }) => {
+                    let text = e.to_string();
+                    assert!(
+                        text.contains("fault.spall_width_m") && text.contains("slot"),
+                        "{text}"
+                    );
+                }
+                other => panic!("{kind} {w}: {other:?}"),
+            }
+        }
+        // a slot of that width is the model's other shape
+        assert!(
+            ok(&[
+                "fault.kind=\"outer-localized\"",
+                "fault.spall_width_m=1.1e-3",
+                "fault.spall_shape=\"slot\""
+            ])
+            .is_ok()
+        );
     }
 }

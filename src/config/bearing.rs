@@ -184,5 +184,20 @@ mod tests {
             e.contains("bearing.cross_resonance_frequency_hz") && e.contains("between"),
             "{e}"
         );
+        // above the Nyquist frequency the mode would be filtered away unseen: the sample
+        // rate's rule names it
+        let e = error_of(&[
+            bench[0],
+            bench[1],
+            bench[2],
+            "daq.sample_rate_hz=12000",
+            "bearing.resonance_frequency_hz=3500",
+            "bearing.cross_resonance_frequency_hz=7000",
+        ]);
+        assert!(
+            e.contains("daq.sample_rate_hz")
+                && e.contains("bearing.cross_resonance_frequency_hz = 7000"),
+            "{e}"
+        );
     }
 }

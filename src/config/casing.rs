@@ -35,11 +35,29 @@ impl RigConfig {
         }
     }
 
-    /// The highest resonance the model is built to carry (sprung mass, casing modes).
-    pub fn highest_resonance_hz(&self) -> f64 {
-        self.casing
-            .iter()
-            .map(|c| c.frequency_hz)
-            .fold(self.bearing.resonance_frequency_hz, f64::max)
+    /// The highest resonance the model is built to carry (sprung mass, the bench's
+    /// horizontal mode, casing modes), Hz, and its key.
+    pub fn highest_resonance(&self) -> (f64, String) {
+        let mut top = (
+            self.bearing.resonance_frequency_hz,
+            "bearing.resonance_frequency_hz".to_string(),
+        );
+        let others = self
+            .bearing
+            .cross_resonance_frequency_hz
+            .map(|f| (f, "bearing.cross_resonance_frequency_hz".to_string()))
+            .into_iter()
+            .chain(
+                self.casing
+                    .iter()
+                    .enumerate()
+                    .map(|(i, c)| (c.frequency_hz, format!("casing[{i}].frequency_hz"))),
+            );
+        for (f, key) in others {
+            if f > top.0 {
+                top = (f, key);
+            }
+        }
+        top
     }
 }

@@ -37,13 +37,13 @@ impl RigConfig {
                 ),
             );
         }
-        let top = self.highest_resonance_hz();
+        let (top, key) = self.highest_resonance();
         if q.sample_rate_hz < 2.0 * top {
             v.fail(
                 "daq.sample_rate_hz",
                 q.sample_rate_hz,
                 &format!(
-                    "must be at least twice the highest modelled resonance ({top} Hz), i.e. >= {}",
+                    "must be at least twice the highest modelled resonance ({key} = {top} Hz), i.e. >= {}",
                     2.0 * top
                 ),
             );

@@ -82,13 +82,27 @@ impl FaultKind {
 
 /// The shape of a localized or a ball spall (`fault.spall_shape`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
+#[serde(rename_all = "kebab-case", try_from = "toml::Value")]
 pub enum SpallShape {
     /// a slot across the track: the ball drops to its geometric limit
     #[default]
     Slot,
     /// a round pit of diameter `spall_width_m`, which the contact ellipse spans
     RoundPit,
+}
+
+/// A spall shape is read by its name; anything else is refused with the names.
+impl TryFrom<toml::Value> for SpallShape {
+    type Error = String;
+    fn try_from(v: toml::Value) -> Result<Self, String> {
+        match v.as_str() {
+            Some("slot") => Ok(SpallShape::Slot),
+            Some("round-pit") => Ok(SpallShape::RoundPit),
+            _ => Err(format!(
+                "`{v}` is not a spall shape: give \"slot\" or \"round-pit\" (a quoted name)"
+            )),
+        }
+    }
 }
 
 #[allow(clippy::trivially_copy_pass_by_ref)]
@@ -317,11 +331,15 @@ impl RigConfig {
                 p,
                 "must be in (0, 1] or \"contact-share\": the share of the ball's revolutions its spall strikes on",
             ),
-            StrikeProbability::ContactShare if f.spall_shape != SpallShape::RoundPit => v.fail(
-                &field("ball_strike_probability"),
-                CONTACT_SHARE,
-                "needs fault.spall_shape = \"round-pit\": the share is the round pit's reach of the contact ellipse",
-            ),
+            StrikeProbability::ContactShare
+                if f.kind == FaultKind::BallLocalized && f.spall_shape != SpallShape::RoundPit =>
+            {
+                v.fail(
+                    &field("ball_strike_probability"),
+                    CONTACT_SHARE,
+                    "needs fault.spall_shape = \"round-pit\" for a ball spall: the share is the round pit's reach of the contact ellipse (give a number for a slot)",
+                )
+            }
             _ => {}
         }
         if f.spall_shape == SpallShape::RoundPit {
@@ -494,6 +512,7 @@ mod tests {
             bench[0],
             bench[1],
             bench[2],
+            "fault.kind=\"ball-localized\"",
             "fault.ball_strike_probability=\"contact-share\"",
         ]);
         assert!(

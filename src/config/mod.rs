@@ -8,6 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+pub use validate::Shown;
 use validate::Validator;
 
 /// The commented default configuration (the UNSW rig).

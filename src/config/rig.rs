@@ -39,6 +39,9 @@ fn is_zero(x: &f64) -> bool {
     *x == 0.0
 }
 
+/// The largest `rig.gravity_m_s2`, m/s² (some 100 g).
+pub const MAX_GRAVITY_M_S2: f64 = 1_000.0;
+
 /// The speeds the model is valid for, Hz (see docs/model.md, "Varying speed").
 pub const SPEED_RANGE_HZ: (f64, f64) = (1.0, 60.0);
 
@@ -48,7 +51,8 @@ impl RigConfig {
         let (lo_hz, hi_hz) = SPEED_RANGE_HZ;
         v.range("rig.shaft_speed_hz", r.shaft_speed_hz, lo_hz, hi_hz);
         v.non_negative("rig.load_torque_nm", r.load_torque_nm);
-        v.non_negative("rig.gravity_m_s2", r.gravity_m_s2);
+        // up to a centrifuge's, not a number the statics cannot carry
+        v.range("rig.gravity_m_s2", r.gravity_m_s2, 0.0, MAX_GRAVITY_M_S2);
         v.non_negative("rig.bench_radial_load_n", r.bench_radial_load_n);
     }
 
