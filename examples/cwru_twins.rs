@@ -62,7 +62,7 @@ fn real_main() -> Result<(), Box<dyn std::error::Error>> {
     for c in conditions {
         let table =
             rigsim::import::formats::read(&dir.join(&c.file), rigsim::import::MAX_INPUT_BYTES)?;
-        let c = c.clone().at_rpm(c.measured_rpm(&table));
+        let c = c.clone().at_rpm(table.scalar(&c.rpm_variable()));
         let Some(real) = table.channel(&c.channel()) else {
             return Err(format!("{}: no channel {}", c.file, c.channel()).into());
         };

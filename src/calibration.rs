@@ -220,9 +220,9 @@ impl Condition {
         self
     }
 
-    /// The measured speed a record's table holds (`XnnnRPM`), rpm.
-    pub fn measured_rpm(&self, table: &crate::import::formats::Table) -> Option<f64> {
-        table.scalar(&format!("X{:03}RPM", self.record))
+    /// The record's variable that holds its measured speed, rpm (`X105RPM`).
+    pub fn rpm_variable(&self) -> String {
+        format!("X{:03}RPM", self.record)
     }
 
     /// The channel's variable in the record's file.

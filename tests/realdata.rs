@@ -177,7 +177,7 @@ fn the_cwru_twins_look_like_their_records() {
         let table =
             rigsim::import::formats::read(&dir.join(&c.file), rigsim::import::MAX_INPUT_BYTES)
                 .unwrap_or_else(|e| panic!("{e}"));
-        let c = c.clone().at_rpm(c.measured_rpm(&table));
+        let c = c.clone().at_rpm(table.scalar(&c.rpm_variable()));
         let real: Vec<f64> = table
             .channel(&c.channel())
             .unwrap_or_else(|| panic!("{record}: no {}", c.channel()))
