@@ -499,3 +499,30 @@ fn single_files_carry_the_rosbag2_metadata_record_and_it_says_what_they_hold() {
         );
     }
 }
+
+/// `bag info` says what loads the rig: the gearbox's torque, the bearing bench's radial load
+/// (its torque setting is not applied there).
+#[test]
+fn bag_info_gives_the_bench_its_radial_load_and_the_gearbox_its_torque() {
+    let dir = temp_dir("info-load");
+    for (name, config, want) in [
+        ("gearbox.mcap", None, "load 100 N m"),
+        (
+            "bench.mcap",
+            Some(common::root().join("configs/cwru-drive-end.toml")),
+            "radial load 50 N",
+        ),
+    ] {
+        let bag = dir.path().join(name);
+        let mut sim = rigsim();
+        sim.args(["simulate", "--seconds", "0.2", "--out"])
+            .arg(&bag);
+        if let Some(c) = &config {
+            sim.arg("--config").arg(c);
+        }
+        run_ok(&mut sim);
+        let out = run_ok(rigsim().args(["bag", "info"]).arg(&bag));
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(text.contains(want), "{name}: {text}");
+    }
+}

@@ -84,14 +84,17 @@ fn info(bag: &Path) -> Result<()> {
         );
     }
     if let Some(s) = &rec.state {
+        // the bench carries a radial load, the gearbox a torque
+        let bench = toml::from_str::<rigsim::config::RigConfig>(&s.config_toml)
+            .ok()
+            .filter(|c| c.rig.preset == rigsim::config::Preset::BearingBench);
+        let load = match bench {
+            Some(c) => format!("radial load {} N", c.rig.bench_radial_load_n),
+            None => format!("load {} N m", s.load_torque_nm),
+        };
         println!(
-            "  rig: shaft {} Hz, load {} N m, fault {} on bearing {} (onset {} s), seed {}",
-            s.shaft_speed_hz,
-            s.load_torque_nm,
-            s.fault_kind,
-            s.fault_bearing,
-            s.fault_onset_s,
-            s.seed
+            "  rig: shaft {} Hz, {load}, fault {} on bearing {} (onset {} s), seed {}",
+            s.shaft_speed_hz, s.fault_kind, s.fault_bearing, s.fault_onset_s, s.seed
         );
     }
     if let Some(t) = &rec.truncated {

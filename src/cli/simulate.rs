@@ -13,7 +13,8 @@ use std::path::PathBuf;
 pub struct SimulateArgs {
     #[command(flatten)]
     pub rig: RigArgs,
-    /// Simulated seconds, rounded up to whole blocks (0.1 s by default).
+    /// Simulated seconds, rounded up to whole blocks (`daq.block_size` samples each: 0.1 s
+    /// at the defaults).
     #[arg(long, default_value_t = 10.0, value_parser = flags::seconds)]
     pub seconds: f64,
     /// Output MCAP file.
