@@ -71,19 +71,27 @@ pub enum DaqError {
         value: f32,
     },
     #[error(
-        "rig.bench_radial_load_n = {} N with the shaft's weight ({weight_n} N) and the \
-         preload puts {} N on the most loaded ball, {} MPa at its contact: beyond the \
-         {MAX_CONTACT_PRESSURE_MPA} MPa at which a ball bearing's races yield (ISO 76's static \
-         load rating); lower the load, rig.gravity_m_s2 or bearing.preload_m",
+        "rig.bench_radial_load_n = {} N with the shaft's weight ({weight_n} N){} puts {} N on \
+         the most loaded ball, {} MPa at its contact: beyond ISO 76's static load rating, \
+         {MAX_CONTACT_PRESSURE_MPA} MPa, at which the races take a permanent dent of 1e-4 of the \
+         ball's diameter; lower the load, rig.gravity_m_s2 or bearing.preload_m",
         crate::config::Shown(*.load_n),
+        if *.preloaded { " and the preload" } else { "" },
         crate::config::Shown(.ball_load_n.round()),
         crate::config::Shown(.pressure_mpa.round())
     )]
     Overloaded {
         load_n: f64,
         weight_n: f64,
+        preloaded: bool,
         ball_load_n: f64,
         pressure_mpa: f64,
+    },
+    #[error("{cause}: {source}")]
+    InChange {
+        cause: String,
+        #[source]
+        source: Box<DaqError>,
     },
     #[error(
         "{key} = {} m: a round pit must be narrower than the contact ellipse across the track, \
@@ -102,7 +110,10 @@ pub enum DaqError {
 }
 
 /// ISO 76's static load rating of a ball bearing: the contact pressure, MPa, at which its
-/// races take a permanent dent of 1e-4 of the ball's diameter.
+/// races take a permanent dent of 1e-4 of the ball's diameter. Unpreloaded, under Stribeck's
+/// 5 F_r / Z, the 6205 reaches it at 7.9 kN (its published C0: 7.8 kN); preloaded, the load
+/// is shared by the exact equilibrium, about 4.4 F_r / Z at heavy loads (9.2 kN with the
+/// CWRU bench's preload).
 pub const MAX_CONTACT_PRESSURE_MPA: f64 = 4_200.0;
 
 /// Upper edge of the anti-alias filter's passband, as a fraction of the output sample rate:
@@ -185,8 +196,15 @@ impl Daq {
         let rev = (fs / model.kinematics.shaft_speed_hz(0.0)).round() as i64;
         // a long timeline ends on a stop request, as the warm-up does
         let changes = crate::timeline::events_or_stop(cfg, &crate::stop::Stop::process())?
-            .ok_or(DaqError::Stopped)?
-            .into();
+            .ok_or(DaqError::Stopped)?;
+        // a change's configuration meets the same physical rules as the start's
+        for c in &changes {
+            check_config(&c.config).map_err(|e| DaqError::InChange {
+                cause: c.cause.to_string(),
+                source: Box::new(e),
+            })?;
+        }
+        let changes = changes.into();
         let rig = Rig::new(model, dt, -(warm_steps as f64) * dt, cfg.seed)?;
         let taps = (substeps > 1).then(|| {
             kaiser_lowpass(
@@ -532,12 +550,17 @@ fn check_bench_contacts(cfg: &RigConfig) -> Result<(), DaqError> {
         let e = g.contact_ellipse(inner, q);
         1.5 * q / (std::f64::consts::PI * e.half_across_m * e.half_along_m) * 1e-6
     };
-    let p = pressure_mpa(true).max(pressure_mpa(false));
-    // NaN (an overflowing load) is refused too
+    // an unloaded bench has no contact to press; NaN (an overflowing load) is refused
+    let p = if q == 0.0 {
+        0.0
+    } else {
+        pressure_mpa(true).max(pressure_mpa(false))
+    };
     if !(q.is_finite() && p <= MAX_CONTACT_PRESSURE_MPA) {
         return Err(DaqError::Overloaded {
             load_n: cfg.rig.bench_radial_load_n,
             weight_n: cfg.bearing.shaft_mass_kg * cfg.rig.gravity_m_s2,
+            preloaded: cfg.bearing.preload_m > 0.0,
             ball_load_n: q,
             pressure_mpa: p,
         });
@@ -558,18 +581,22 @@ fn check_bench_contacts(cfg: &RigConfig) -> Result<(), DaqError> {
             FaultKind::BallLocalized => &[true, false],
             _ => &[],
         };
-        for &inner in races {
-            let across_m = 2.0 * g.contact_ellipse(inner, q).half_across_m;
-            if f.spall_width_m >= across_m {
-                return Err(DaqError::PitWiderThanContact {
-                    key: format!("{at}.spall_width_m"),
-                    at,
-                    width_m: f.spall_width_m,
-                    across_m,
-                    race: if inner { "inner" } else { "outer" },
-                    ball_load_n: q,
-                });
-            }
+        // a ball's pit meets both races: the narrower contact decides
+        let narrowest = races
+            .iter()
+            .map(|&inner| (2.0 * g.contact_ellipse(inner, q).half_across_m, inner))
+            .min_by(|a, b| a.0.total_cmp(&b.0));
+        if let Some((across_m, inner)) = narrowest
+            && f.spall_width_m >= across_m
+        {
+            return Err(DaqError::PitWiderThanContact {
+                key: format!("{at}.spall_width_m"),
+                at,
+                width_m: f.spall_width_m,
+                across_m,
+                race: if inner { "inner" } else { "outer" },
+                ball_load_n: q,
+            });
         }
     }
     Ok(())
@@ -642,6 +669,20 @@ mod bench_contact_tests {
             }
         }
         assert!(check_config(&cwru(&[])).is_ok());
+        // an unloaded bench presses no contact
+        let idle = [
+            "rig.bench_radial_load_n=0",
+            "rig.gravity_m_s2=0",
+            "bearing.preload_m=0",
+        ];
+        assert!(check_config(&cwru(&idle)).is_ok());
+        // preloaded, the exact load sharing carries more: the shipped bench takes 9 kN and
+        // refuses 9.5 kN
+        assert!(check_config(&cwru(&["rig.bench_radial_load_n=9000"])).is_ok());
+        assert!(matches!(
+            check_config(&cwru(&["rig.bench_radial_load_n=9500"])),
+            Err(DaqError::Overloaded { .. })
+        ));
     }
 
     /// A round pit wider than the contact ellipse it lies in is refused by its key (the
@@ -674,15 +715,35 @@ mod bench_contact_tests {
                 format!("fault.spall_width_m={w}"),
             );
             match ok(&[&k, &w]) {
-                Err(e @ DaqError::PitWiderThanContact { .. }) => {
+                Err(e @ DaqError::PitWiderThanContact { race, .. }) => {
                     let text = e.to_string();
                     assert!(
                         text.contains("fault.spall_width_m") && text.contains("slot"),
                         "{text}"
                     );
+                    // the outer race's contact is the narrower one
+                    let want = if kind == "inner-localized" {
+                        "inner"
+                    } else {
+                        "outer"
+                    };
+                    assert_eq!(race, want, "{text}");
                 }
                 other => panic!("{kind} {w}: {other:?}"),
             }
+        }
+        // a change meets the rule as the start does
+        let event = "event=[{at_s = 0.5, set = {\"fault.kind\" = \"outer-localized\", \"fault.spall_width_m\" = 5e-3}}]";
+        match Daq::new(&cwru(&[event])) {
+            Err(e @ DaqError::InChange { .. }) => {
+                let text = e.to_string();
+                assert!(
+                    text.contains("event 0") && text.contains("fault.spall_width_m"),
+                    "{text}"
+                );
+            }
+            Err(other) => panic!("{other}"),
+            Ok(_) => panic!("a 5 mm round pit was taken in an event"),
         }
         // a slot of that width is the model's other shape
         assert!(

@@ -337,7 +337,10 @@ impl RigConfig {
                 v.fail(
                     &field("ball_strike_probability"),
                     CONTACT_SHARE,
-                    "needs fault.spall_shape = \"round-pit\" for a ball spall: the share is the round pit's reach of the contact ellipse (give a number for a slot)",
+                    &format!(
+                        "needs {at}.spall_shape = \"round-pit\" for a ball spall: the share is \
+                         the round pit's reach of the contact ellipse (give a number for a slot)"
+                    ),
                 )
             }
             _ => {}

@@ -11,7 +11,11 @@ impl std::fmt::Display for Shown {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let x = self.0;
         if x.is_finite() && x != 0.0 && !(1e-6..1e9).contains(&x.abs()) {
-            write!(f, "{x:e}")
+            // six significant digits, trailing zeros dropped: 4.87245e299, 1e300
+            let text = format!("{x:.5e}");
+            let (mantissa, exponent) = text.split_once('e').unwrap_or((&text, "0"));
+            let mantissa = mantissa.trim_end_matches('0').trim_end_matches('.');
+            write!(f, "{mantissa}e{exponent}")
         } else {
             write!(f, "{x}")
         }
@@ -56,6 +60,28 @@ impl Validator {
         match self.first {
             Some(e) => Err(e),
             None => Ok(()),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Shown;
+
+    #[test]
+    fn far_out_numbers_are_shown_in_exponent_form_with_six_digits() {
+        for (x, want) in [
+            (1e300, "1e300"),
+            (4.872453359576e299, "4.87245e299"),
+            (-2.5e-9, "-2.5e-9"),
+            (1e9, "1e9"),
+            (50.0, "50"),
+            (0.001, "0.001"),
+            (0.0, "0"),
+            (f64::NAN, "NaN"),
+            (f64::INFINITY, "inf"),
+        ] {
+            assert_eq!(Shown(x).to_string(), want, "{x}");
         }
     }
 }

@@ -105,8 +105,12 @@ fn check_unbounded(
     let cfg = shared
         .lock()
         .map_err(|_| "the rig's parameter state is unavailable".to_string())?;
-    cfg.with_changes(&[(key.to_string(), v)], "parameter")
-        .map_err(|e| e.to_string())
+    let changed = cfg
+        .with_changes(&[(key.to_string(), v)], "parameter")
+        .map_err(|e| e.to_string())?;
+    // the physical rules a run checks before it starts (the bench's contacts)
+    crate::daq::check_config(&changed).map_err(|e| format!("parameter {key}: {e}"))?;
+    Ok(changed)
 }
 
 /// `options` with every changeable key declared at its value in `cfg`, a validator that
@@ -234,6 +238,36 @@ mod tests {
         assert!(
             e.len() <= MAX_REASON_BYTES && e.contains("bytes in all"),
             "{e}"
+        );
+    }
+
+    /// A live change meets the bench's physical rules as a start does: a round pit wider
+    /// than its contact is refused by its key, a narrower one taken.
+    #[test]
+    fn a_live_change_meets_the_benchs_contact_rules() {
+        let file =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/cwru-drive-end.toml");
+        let sets = vec!["fault.kind=\"outer-localized\"".to_string()];
+        let cfg = RigConfig::from_file(&file, &sets).unwrap_or_else(|e| panic!("{e}"));
+        let shared = Arc::new(Mutex::new(cfg));
+        let e = check(
+            &shared,
+            "fault.spall_width_m",
+            &ParameterValue::Double(5e-3),
+        )
+        .err()
+        .unwrap_or_default();
+        assert!(
+            e.contains("fault.spall_width_m") && e.contains("round pit"),
+            "{e}"
+        );
+        assert!(
+            check(
+                &shared,
+                "fault.spall_width_m",
+                &ParameterValue::Double(0.5e-3)
+            )
+            .is_ok()
         );
     }
 }
