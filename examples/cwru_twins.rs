@@ -62,9 +62,18 @@ fn real_main() -> Result<(), Box<dyn std::error::Error>> {
     for c in conditions {
         let table =
             rigsim::import::formats::read(&dir.join(&c.file), rigsim::import::MAX_INPUT_BYTES)?;
-        let c = c.clone().at_rpm(table.scalar(&c.rpm_variable()));
-        let Some(real) = table.channel(&c.channel()) else {
-            return Err(format!("{}: no channel {}", c.file, c.channel()).into());
+        let Some((channel, rpm)) = c.variables(table.channel_names()) else {
+            return Err(format!(
+                "{}: no channel _{}_time of its own record among {:?}",
+                c.file,
+                c.end,
+                table.channel_names()
+            )
+            .into());
+        };
+        let c = c.clone().at_rpm(table.scalar(&rpm));
+        let Some(real) = table.channel(&channel) else {
+            return Err(format!("{}: no channel {channel}", c.file).into());
         };
         let real: Vec<f64> = real
             .iter()

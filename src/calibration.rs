@@ -220,14 +220,34 @@ impl Condition {
         self
     }
 
-    /// The record's variable that holds its measured speed, rpm (`X105RPM`).
-    pub fn rpm_variable(&self) -> String {
-        format!("X{:03}RPM", self.record)
-    }
-
-    /// The channel's variable in the record's file.
-    pub fn channel(&self) -> String {
-        format!("X{:03}_{}_time", self.record, self.end)
+    /// The record's channel among its file's variable names, and the variable of its
+    /// measured speed: `X105_DE_time` and `X105RPM`. A few CWRU files carry another
+    /// record's number (174's hold X173's variables, 276's X275's): then the file's only
+    /// channel of this end, and the speed of its number. None when neither is there, or
+    /// more than one such channel.
+    pub fn variables<'a>(
+        &self,
+        names: impl IntoIterator<Item = &'a str>,
+    ) -> Option<(String, String)> {
+        let suffix = format!("_{}_time", self.end);
+        let own = format!("X{:03}{suffix}", self.record);
+        let ours: Vec<&str> = names
+            .into_iter()
+            .filter(|n| {
+                n.strip_prefix('X')
+                    .and_then(|r| r.strip_suffix(&suffix))
+                    .is_some_and(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
+            })
+            .collect();
+        let channel = if ours.contains(&own.as_str()) {
+            own
+        } else if let [only] = ours.as_slice() {
+            only.to_string()
+        } else {
+            return None;
+        };
+        let rpm = format!("{}RPM", channel.strip_suffix(&suffix).unwrap_or(&channel));
+        Some((channel, rpm))
     }
     /// The twin's configuration file (relative to the repository).
     pub fn config_file(&self) -> &'static str {
@@ -495,6 +515,37 @@ mod name_tests {
             Condition::from_cwru_file_name("12k_Drive_End_IR028_0_3001.mat"),
             Err(ConditionError::NoGeometry { .. })
         ));
+    }
+
+    /// The channel is the record's own, or a file's only one of that end when its
+    /// variables carry another number (CWRU's 174 holds X173's); the speed follows it.
+    #[test]
+    fn a_records_channel_is_found_under_its_own_number_or_its_files_only_one() {
+        let c = Condition::from_cwru_file_name("12k_Drive_End_IR007_0_105.mat")
+            .unwrap_or_else(|e| panic!("{e}"));
+        let names = ["X105_BA_time", "X105_DE_time", "X105_FE_time"];
+        assert_eq!(
+            c.variables(names),
+            Some(("X105_DE_time".into(), "X105RPM".into()))
+        );
+        let c = Condition::from_cwru_file_name("48k_Drive_End_IR014_0_174.mat")
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(
+            c.variables(["X173_DE_time", "X173_FE_time"]),
+            Some(("X173_DE_time".into(), "X173RPM".into()))
+        );
+        // two candidates and none of them its own: no guess
+        assert_eq!(c.variables(["X173_DE_time", "X175_DE_time"]), None);
+        assert_eq!(
+            c.variables(["X174_FE_time", "Y174_DE_time", "X_DE_time"]),
+            None
+        );
+        let fe = Condition::from_cwru_file_name("12k_Fan_End_OR007@6_0_294.mat")
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(
+            fe.variables(["X294_DE_time", "X294_FE_time"]).map(|v| v.0),
+            Some("X294_FE_time".into())
+        );
     }
 
     /// The record's measured speed is taken when it is the motor's (within 10 % of the

@@ -177,10 +177,13 @@ fn the_cwru_twins_look_like_their_records() {
         let table =
             rigsim::import::formats::read(&dir.join(&c.file), rigsim::import::MAX_INPUT_BYTES)
                 .unwrap_or_else(|e| panic!("{e}"));
-        let c = c.clone().at_rpm(table.scalar(&c.rpm_variable()));
+        let (channel, rpm) = c
+            .variables(table.channel_names())
+            .unwrap_or_else(|| panic!("{record}: no channel of its own"));
+        let c = c.clone().at_rpm(table.scalar(&rpm));
         let real: Vec<f64> = table
-            .channel(&c.channel())
-            .unwrap_or_else(|| panic!("{record}: no {}", c.channel()))
+            .channel(&channel)
+            .unwrap_or_else(|| panic!("{record}: no {channel}"))
             .iter()
             .map(|v| v * rigsim::import::STANDARD_GRAVITY_M_S2)
             .collect();
