@@ -161,14 +161,29 @@ impl Background {
         } else {
             0.0
         };
+        let noise = ChaCha8Rng::from_rng(&mut rng);
+        // the resonator starts in its stationary state, not at rest: a lightly damped low
+        // one would take many seconds to reach its level. Two consecutive outputs: each of
+        // variance rms^2, correlated a1 / (1 - a2); drawn after the noise's stream is split
+        // off, so the noise is the same.
+        let (y1, y2) = if gain > 0.0 {
+            let sd = b.broadband_rms_m_s2;
+            let rho = (a1 / (1.0 - a2)).clamp(-1.0, 1.0);
+            let z1: f64 = StandardNormal.sample(&mut rng);
+            let z2: f64 = StandardNormal.sample(&mut rng);
+            let older = sd * z1;
+            (rho * older + sd * (1.0 - rho * rho).sqrt() * z2, older)
+        } else {
+            (0.0, 0.0)
+        };
         Background {
             tones,
-            rng: ChaCha8Rng::from_rng(&mut rng),
+            rng: noise,
             a1,
             a2,
             gain,
-            y1: 0.0,
-            y2: 0.0,
+            y1,
+            y2,
             n: 0,
         }
     }
@@ -270,6 +285,26 @@ mod tests {
         let n = 400_000;
         let ms = (0..n).map(|_| g.next_sample().powi(2)).sum::<f64>() / n as f64;
         assert!((ms.sqrt() - 1.0).abs() < 0.06, "{}", ms.sqrt());
+        // at the lowest, slowest bounds (10 Hz, damping 1e-3: 16 s to settle from rest) the
+        // level holds from the first sample: over 2000 seeds the mean square of sample 100
+        // is the set one within 15 % (its estimate's deviation: sqrt(2 / 2000) = 3.2 %)
+        let slow = BackgroundSection {
+            broadband_resonance_hz: MIN_RESONANCE_HZ,
+            broadband_damping_ratio: MIN_DAMPING,
+            ..base.clone()
+        };
+        let seeds = 2000;
+        let ms = (0..seeds)
+            .map(|s| {
+                let mut g = Background::new(&slow, fs, 29.95, ChaCha8Rng::seed_from_u64(s));
+                (0..100).for_each(|_| {
+                    g.next_sample();
+                });
+                g.next_sample().powi(2)
+            })
+            .sum::<f64>()
+            / seeds as f64;
+        assert!((ms - 1.0).abs() < 0.15, "{ms}");
         let edge = BackgroundSection {
             broadband_resonance_hz: MIN_RESONANCE_HZ,
             broadband_damping_ratio: MIN_DAMPING,
