@@ -89,7 +89,11 @@ fn info(bag: &Path) -> Result<()> {
             .ok()
             .filter(|c| c.rig.preset == rigsim::config::Preset::BearingBench);
         let load = match bench {
-            Some(c) => format!("radial load {} N", c.rig.bench_radial_load_n),
+            Some(c) => format!(
+                "radial load {} N ({:.1} N with the shaft's weight)",
+                c.rig.bench_radial_load_n,
+                c.rig.bench_radial_load_n + c.bearing.shaft_mass_kg * c.rig.gravity_m_s2
+            ),
             None => format!("load {} N m", s.load_torque_nm),
         };
         println!(
