@@ -71,14 +71,16 @@ pub enum DaqError {
         value: f32,
     },
     #[error(
-        "rig.bench_radial_load_n = {} N with the shaft's weight ({weight_n} N){} puts {} N on \
-         the most loaded ball, {} MPa at its contact: beyond ISO 76's static load rating, \
+        "rig.bench_radial_load_n = {} N with the shaft's weight ({} N){} puts {} N on the most \
+         loaded ball, {} MPa at its contact: beyond ISO 76's static load rating, \
          {MAX_CONTACT_PRESSURE_MPA} MPa, at which the races take a permanent dent of 1e-4 of the \
-         ball's diameter; lower the load, rig.gravity_m_s2 or bearing.preload_m",
+         ball's diameter; lower the load, rig.gravity_m_s2 or bearing.shaft_mass_kg{}",
         crate::config::Shown(*.load_n),
+        crate::config::Shown(*.weight_n),
         if *.preloaded { " and the preload" } else { "" },
         crate::config::Shown(.ball_load_n.round()),
-        crate::config::Shown(.pressure_mpa.round())
+        crate::config::Shown(.pressure_mpa.round()),
+        if *.preloaded { " (or bearing.preload_m)" } else { "" }
     )]
     Overloaded {
         load_n: f64,
@@ -94,10 +96,17 @@ pub enum DaqError {
         source: Box<DaqError>,
     },
     #[error(
+        "{at}.spall_shape = \"round-pit\" on an unloaded bench (no radial load, weight or \
+         preload): a round pit takes its share of a contact, and no ball is in contact; load \
+         the bench or use a slot"
+    )]
+    PitWithoutContact { at: String },
+    #[error(
         "{key} = {} m: a round pit must be narrower than the contact ellipse across the track, \
-         {across_m:.4e} m on the {race} race at the most loaded ball's {ball_load_n:.1} N; a \
-         wider spall is a slot ({at}.spall_shape = \"slot\")",
-        crate::config::Shown(*.width_m)
+         {:.3} mm on the {race} race at the most loaded ball's {ball_load_n:.1} N; a wider \
+         spall is a slot ({at}.spall_shape = \"slot\")",
+        crate::config::Shown(*.width_m),
+        .across_m * 1e3
     )]
     PitWiderThanContact {
         key: String,
@@ -197,13 +206,7 @@ impl Daq {
         // a long timeline ends on a stop request, as the warm-up does
         let changes = crate::timeline::events_or_stop(cfg, &crate::stop::Stop::process())?
             .ok_or(DaqError::Stopped)?;
-        // a change's configuration meets the same physical rules as the start's
-        for c in &changes {
-            check_config(&c.config).map_err(|e| DaqError::InChange {
-                cause: c.cause.to_string(),
-                source: Box::new(e),
-            })?;
-        }
+        check_changes(&changes)?;
         let changes = changes.into();
         let rig = Rig::new(model, dt, -(warm_steps as f64) * dt, cfg.seed)?;
         let taps = (substeps > 1).then(|| {
@@ -409,15 +412,34 @@ impl Daq {
             0 => &self.in_force,
             k => &self.changes[k - 1].config,
         };
-        let change = crate::timeline::change(before, set, index, Cause::Parameter)?;
-        // the later ones, rebuilt in order on the new state
+        let checked = |c: crate::timeline::Change| -> Result<_, DaqError> {
+            check_config(&c.config).map_err(|e| DaqError::InChange {
+                cause: c.cause.to_string(),
+                source: Box::new(e),
+            })?;
+            Ok(c)
+        };
+        let change = checked(crate::timeline::change(
+            before,
+            set,
+            index,
+            Cause::Parameter,
+        )?)?;
+        // the later ones, rebuilt in order on the new state, each meeting the rules; the
+        // timeline is replaced only when all do, so a refused set loses no event
         let mut prev = change.config.clone();
         let mut later = Vec::new();
-        for c in self.changes.drain(at..) {
-            let next = crate::timeline::change(&prev, c.set, c.sample_index, c.cause)?;
+        for c in self.changes.iter().skip(at) {
+            let next = checked(crate::timeline::change(
+                &prev,
+                c.set.clone(),
+                c.sample_index,
+                c.cause.clone(),
+            )?)?;
             prev = next.config.clone();
             later.push(next);
         }
+        self.changes.truncate(at);
         self.changes.push_back(change.clone());
         self.changes.extend(later);
         Ok(change)
@@ -540,6 +562,26 @@ pub fn check_config(cfg: &RigConfig) -> Result<(), DaqError> {
     Ok(())
 }
 
+/// Each change's configuration meets the same physical rules as the start's.
+fn check_changes(changes: &[Change]) -> Result<(), DaqError> {
+    for c in changes {
+        check_config(&c.config).map_err(|e| DaqError::InChange {
+            cause: c.cause.to_string(),
+            source: Box::new(e),
+        })?;
+    }
+    Ok(())
+}
+
+/// [`check_config`] of a run's start and of every `[[event]]` change: what [`Daq::new`]
+/// checks before it simulates, for a tool that plans runs (a dataset).
+pub fn check_run(cfg: &RigConfig) -> Result<(), DaqError> {
+    check_config(cfg)?;
+    let changes = crate::timeline::events_or_stop(cfg, &crate::stop::Stop::process())?
+        .ok_or(DaqError::Stopped)?;
+    check_changes(&changes)
+}
+
 /// The bench's bearing under its load, and its round pits in their contacts: the static
 /// contact pressure within the races' rating, a pit narrower than the ellipse it lies in.
 fn check_bench_contacts(cfg: &RigConfig) -> Result<(), DaqError> {
@@ -548,7 +590,13 @@ fn check_bench_contacts(cfg: &RigConfig) -> Result<(), DaqError> {
     let q = crate::rig::bearing::bench_max_ball_load_n(cfg);
     let pressure_mpa = |inner: bool| {
         let e = g.contact_ellipse(inner, q);
-        1.5 * q / (std::f64::consts::PI * e.half_across_m * e.half_along_m) * 1e-6
+        let p = 1.5 * q / (std::f64::consts::PI * e.half_across_m * e.half_along_m) * 1e-6;
+        // an ellipse that overflowed is no contact this model can carry
+        if e.half_across_m.is_finite() && e.half_along_m.is_finite() {
+            p
+        } else {
+            f64::INFINITY
+        }
     };
     // an unloaded bench has no contact to press; NaN (an overflowing load) is refused
     let p = if q == 0.0 {
@@ -582,6 +630,9 @@ fn check_bench_contacts(cfg: &RigConfig) -> Result<(), DaqError> {
             _ => &[],
         };
         // a ball's pit meets both races: the narrower contact decides
+        if q == 0.0 && !races.is_empty() {
+            return Err(DaqError::PitWithoutContact { at });
+        }
         let narrowest = races
             .iter()
             .map(|&inner| (2.0 * g.contact_ellipse(inner, q).half_across_m, inner))
@@ -660,7 +711,7 @@ mod bench_contact_tests {
             check_config(&cfg)
         };
         assert!(at(0.95 * c0_n).is_ok());
-        for load in [1.05 * c0_n, 1e9, 1e300] {
+        for load in [1.05 * c0_n, 5e6] {
             match at(load) {
                 Err(e @ DaqError::Overloaded { .. }) => {
                     assert!(e.to_string().contains("rig.bench_radial_load_n"), "{e}")
@@ -669,6 +720,20 @@ mod bench_contact_tests {
             }
         }
         assert!(check_config(&cwru(&[])).is_ok());
+        // beyond 1e7 N the configuration refuses it, short of where the statics overflow
+        let file =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/cwru-drive-end.toml");
+        for load in ["1e9", "1e300"] {
+            let sets = vec![format!("rig.bench_radial_load_n={load}")];
+            let e = RigConfig::from_file(&file, &sets)
+                .err()
+                .map(|e| e.to_string());
+            assert!(
+                e.as_deref()
+                    .is_some_and(|e| e.contains("rig.bench_radial_load_n")),
+                "{load}: {e:?}"
+            );
+        }
         // an unloaded bench presses no contact
         let idle = [
             "rig.bench_radial_load_n=0",
@@ -745,6 +810,38 @@ mod bench_contact_tests {
             Err(other) => panic!("{other}"),
             Ok(_) => panic!("a 5 mm round pit was taken in an event"),
         }
+        // an unloaded bench has no contact for a pit to take a share of
+        let idle = [
+            "fault.kind=\"outer-localized\"",
+            "rig.bench_radial_load_n=0",
+            "rig.gravity_m_s2=0",
+            "bearing.preload_m=0",
+        ];
+        assert!(matches!(ok(&idle), Err(DaqError::PitWithoutContact { .. })));
+        // a live set that would make a later event's state break the rule is refused whole:
+        // the timeline keeps its event
+        let event = "event=[{at_s = 5.0, set = {\"fault.kind\" = \"outer-localized\"}}]";
+        let mut daq = Daq::new(&cwru(&[event])).unwrap_or_else(|e| panic!("{e}"));
+        let wide = vec![("fault.spall_width_m".to_string(), toml::Value::Float(5e-3))];
+        match daq.schedule_live(wide) {
+            Err(e @ DaqError::InChange { .. }) => {
+                assert!(e.to_string().contains("event 0"), "{e}")
+            }
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(daq.changes.len(), 1);
+        assert_eq!(daq.changes[0].sample_index, 60_000);
+        let narrow = vec![(
+            "fault.spall_width_m".to_string(),
+            toml::Value::Float(0.5e-3),
+        )];
+        assert!(daq.schedule_live(narrow).is_ok());
+        assert_eq!(daq.changes.len(), 2);
+        // a dataset's planning checks the events as a run does
+        assert!(matches!(
+            check_run(&cwru(&[event, "fault.spall_width_m=5e-3"])),
+            Err(DaqError::InChange { .. })
+        ));
         // a slot of that width is the model's other shape
         assert!(
             ok(&[

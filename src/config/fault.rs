@@ -345,7 +345,12 @@ impl RigConfig {
             }
             _ => {}
         }
-        if f.spall_shape == SpallShape::RoundPit {
+        // the shape is a localized or a ball spall's; other kinds leave it unused
+        let spalled = matches!(
+            f.kind,
+            FaultKind::InnerLocalized | FaultKind::OuterLocalized | FaultKind::BallLocalized
+        );
+        if f.spall_shape == SpallShape::RoundPit && spalled {
             if self.rig.preset != Preset::BearingBench {
                 v.fail(
                     &field("spall_shape"),
@@ -522,16 +527,28 @@ mod tests {
             e.contains("fault.ball_strike_probability") && e.contains("round-pit"),
             "{e}"
         );
-        let e = error_of(&["fault.spall_shape=\"round-pit\""]);
+        let e = error_of(&[
+            "fault.kind=\"inner-localized\"",
+            "fault.spall_shape=\"round-pit\"",
+        ]);
         assert!(
             e.contains("fault.spall_shape") && e.contains("bearing-bench"),
             "{e}"
         );
+        // unused by the other kinds: an extended fault grows under a configuration that
+        // names a round pit for its localized spalls
+        let mut grows = sets.clone();
+        grows.extend([
+            "fault.kind=\"inner-extended\"".to_string(),
+            "fault.growth_per_s=0.1".to_string(),
+        ]);
+        assert!(RigConfig::from_layers(None, &grows).is_ok());
         let e = error_of(&[
             bench[0],
             bench[1],
             bench[2],
             bench[3],
+            "fault.kind=\"inner-localized\"",
             "fault.growth_per_s=0.1",
         ]);
         assert!(

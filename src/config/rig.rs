@@ -39,6 +39,9 @@ fn is_zero(x: &f64) -> bool {
     *x == 0.0
 }
 
+/// The largest `rig.bench_radial_load_n`, N.
+pub const MAX_BENCH_RADIAL_LOAD_N: f64 = 1e7;
+
 /// The largest `rig.gravity_m_s2`, m/s² (some 100 g).
 pub const MAX_GRAVITY_M_S2: f64 = 1_000.0;
 
@@ -53,7 +56,14 @@ impl RigConfig {
         v.non_negative("rig.load_torque_nm", r.load_torque_nm);
         // up to a centrifuge's, not a number the statics cannot carry
         v.range("rig.gravity_m_s2", r.gravity_m_s2, 0.0, MAX_GRAVITY_M_S2);
-        v.non_negative("rig.bench_radial_load_n", r.bench_radial_load_n);
+        // far beyond any bench bearing's rating (the run's own check holds the contacts to
+        // ISO 76), short of where the statics overflow
+        v.range(
+            "rig.bench_radial_load_n",
+            r.bench_radial_load_n,
+            0.0,
+            MAX_BENCH_RADIAL_LOAD_N,
+        );
     }
 
     /// The speed and load as profiles (a constant one where no profile is given).

@@ -30,9 +30,15 @@ pub(super) struct Validator {
 impl Validator {
     pub(super) fn fail(&mut self, field: &str, value: impl std::fmt::Display, allowed: &str) {
         if self.first.is_none() {
+            // a number is shown as `Shown` shows it, whichever rule found it
+            let text = value.to_string();
+            let text = match text.parse::<f64>() {
+                Ok(x) => Shown(x).to_string(),
+                Err(_) => text,
+            };
             self.first = Some(ConfigError::Invalid {
                 field: field.to_string(),
-                value: value.to_string(),
+                value: text,
                 allowed: allowed.to_string(),
             });
         }

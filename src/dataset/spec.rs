@@ -540,7 +540,7 @@ fn build_item(
     }
     let cfg =
         RigConfig::from_keyed(base_config, &layers).map_err(|e| (what.clone(), e.to_string()))?;
-    crate::daq::check_config(&cfg).map_err(|e| (what.clone(), e.to_string()))?;
+    crate::daq::check_run(&cfg).map_err(|e| (what.clone(), e.to_string()))?;
     let toml_text = cfg.to_toml();
     let config_sha256 = sha256_hex(toml_text.as_bytes());
     let id = sha256_hex(
