@@ -290,22 +290,29 @@ fn a_late_client_gets_the_latched_state_and_every_block_after() {
 /// many of each as the diag recorded, the same.
 #[test]
 fn diag_serves_every_output_and_its_views() {
-    let (dbag, out, derr, serr) = (
+    let (dbag, out, derr, serr, ready) = (
         tmp("diag.mcap"),
         tmp("diag.json"),
         tmp("diag.err"),
         tmp("diag-sim.err"),
+        tmp("diag.ready"),
     );
+    let _ = std::fs::remove_file(&ready);
+    // the sim starts once the client has subscribed: the views of every block the diag
+    // receives reach it (a view is sent to whoever looks, and a loaded machine can connect
+    // the client after the first blocks)
     let script = format!(
         "{b} diag --foxglove --window 3 --hop 1 --seconds 8 --record {dbag} --force > /dev/null 2> {derr} & D=$!; \
          {p} > {out} & P=$!; \
+         i=0; while [ ! -e {ready} ] && [ $i -lt 300 ]; do sleep 0.1; i=$((i+1)); done; \
          {b} sim --seconds 9 --fault inner-extended --wait-for-subscriber 20 2> {serr}; wait $D; wait $P",
         b = bin(),
         dbag = dbag.display(),
         derr = derr.display(),
         serr = serr.display(),
         out = out.display(),
-        p = peer(""),
+        ready = ready.display(),
+        p = peer(&format!("--ready {}", ready.display())),
     );
     let (ok, _, e) = in_netns(&script);
     let diag_err = std::fs::read_to_string(&derr).unwrap_or_default();

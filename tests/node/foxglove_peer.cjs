@@ -7,12 +7,15 @@
 //
 // Usage: node foxglove_peer.cjs --url ws://127.0.0.1:8765 [--seconds S] [--stall S]
 //   --stall S: after subscribing, read nothing for S seconds (a stalled client), then go on.
+//   --ready FILE: write FILE once subscribed to the first channels advertised (a test then
+//   starts the data, so that no message comes before the subscriptions).
 "use strict";
 
 const { FoxgloveClient } = require("@foxglove/ws-protocol");
 const { parse } = require("@foxglove/rosmsg");
 const { MessageReader } = require("@foxglove/rosmsg2-serialization");
 const WebSocket = require("ws");
+const fs = require("fs");
 
 function arg(name, dflt) {
   const i = process.argv.indexOf(name);
@@ -22,6 +25,7 @@ function arg(name, dflt) {
 const url = arg("--url", "ws://127.0.0.1:8765");
 const seconds = Number(arg("--seconds", "60"));
 const stallS = Number(arg("--stall", "0"));
+const readyFile = arg("--ready", null);
 const started = Date.now();
 const channels = new Map(); // channel id -> state
 const bySubscription = new Map(); // subscription id -> channel state
@@ -160,6 +164,7 @@ function connect() {
       channels.set(ch.id, state);
       bySubscription.set(client.subscribe(ch.id), state);
     }
+    if (readyFile && !fs.existsSync(readyFile)) fs.writeFileSync(readyFile, "subscribed\n");
   });
   client.on("message", (ev) => {
     const c = bySubscription.get(ev.subscriptionId);
