@@ -494,6 +494,56 @@ fn a_jazzy_client_sets_the_fault_of_the_running_rig() {
     );
 }
 
+/// The parameters follow the rig's timeline: an `[[event]]` that changes the fault at 6 s
+/// shows in a stock client's `get_parameters` (before it, the start's value) and on
+/// /parameter_events from the simulator node, as a live set does.
+#[test]
+fn a_jazzy_client_sees_the_parameters_follow_the_rigs_events() {
+    let out = scratch("param_follow.json");
+    let event = "event=[{at_s = 6.0, set = {\"fault.kind\" = \"outer-localized\"}}]";
+    let script = format!(
+        "{b} sim --seconds 30 --set '{event}' >/dev/null 2>&1 & S=$!; \
+         {env} {py} {peer} /rig/rigsim_sim fault.kind 14 > {o}; \
+         kill $S; wait $S",
+        b = bin(),
+        env = root().join("scripts/ros2-env").display(),
+        py = ros_ready().join("bin/python").display(),
+        peer = root().join("tests/py/rclpy_param_follow.py").display(),
+        o = out.display(),
+    );
+    let (ok, _, err) = in_netns(&script);
+    assert!(ok, "{err}");
+    let v = read_json(&out);
+    let values: Vec<&str> = v["values"]
+        .as_array()
+        .unwrap_or_else(|| panic!("{v}"))
+        .iter()
+        .filter_map(|x| x[1].as_str())
+        .collect();
+    let first = values.iter().position(|x| *x == "outer-localized");
+    assert!(
+        values.first() == Some(&"none") && first.is_some(),
+        "the start's value, then the event's: {v}"
+    );
+    // once changed it stays changed
+    assert!(
+        values[first.unwrap_or(0)..]
+            .iter()
+            .all(|x| *x == "outer-localized"),
+        "{v}"
+    );
+    assert!(
+        v["parameter_events"]
+            .as_array()
+            .is_some_and(|e| e.iter().any(|x| x["name"] == "fault.kind"
+                && x["string"] == "outer-localized"
+                && x["node"]
+                    .as_str()
+                    .is_some_and(|n| n.ends_with("rigsim_sim")))),
+        "{v}"
+    );
+}
+
 /// Replies at and over the size of one UDP datagram reach a stock client, and so does every
 /// reply after them: `get_parameters` answers for 1362 names (65 384 bytes, which with the
 /// reply's 60 bytes of inline QoS, its related sample identity, no longer fit one datagram)

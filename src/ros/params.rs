@@ -113,10 +113,20 @@ fn check_unbounded(
     Ok(changed)
 }
 
-/// `options` with every changeable key declared at its value in `cfg`, a validator that
+/// The configuration the parameters stand for, shared by the node's set requests and the
+/// loop that publishes the rig: the start's, each accepted set, and each change as it takes
+/// effect ([`follow`]).
+pub type Shared = Arc<Mutex<RigConfig>>;
+
+/// `options` with every changeable key declared at its value in `shared`, a validator that
 /// applies the config's rules and a set action that sends each accepted change to `tx`.
-pub fn declare(options: NodeOptions, cfg: &RigConfig, tx: Sender<LiveSet>) -> NodeOptions {
-    let shared = Arc::new(Mutex::new(cfg.clone()));
+pub fn declare(options: NodeOptions, shared: &Shared, tx: Sender<LiveSet>) -> NodeOptions {
+    let shared = shared.clone();
+    let cfg = match shared.lock() {
+        Ok(c) => c.clone(),
+        Err(p) => p.into_inner().clone(),
+    };
+    let cfg = &cfg;
     let mut options = options;
     for key in CHANGEABLE_KEYS {
         if let Some(v) = current(cfg, key) {
@@ -145,6 +155,28 @@ pub fn declare(options: NodeOptions, cfg: &RigConfig, tx: Sender<LiveSet>) -> No
                 .send(vec![(key.to_string(), v)])
                 .map_err(|_| "the rig has stopped".to_string())
         }))
+}
+
+/// A change took effect: the parameters stand for its configuration from now on, so a
+/// later set is checked against it, and the keys a timeline event changed take their new
+/// values on the node (`ros2 param get` shows them; /parameter_events announces them). A
+/// live set's own key is already the node's.
+pub fn follow(node: &ros2_client::Node, shared: &Shared, change: &crate::timeline::Change) {
+    let before = match shared.lock() {
+        Ok(mut now) => std::mem::replace(&mut *now, change.config.clone()),
+        Err(_) => return,
+    };
+    for key in CHANGEABLE_KEYS {
+        let (Some(was), Some(is)) = (current(&before, key), current(&change.config, key)) else {
+            continue;
+        };
+        if was != is && node.get_parameter(key).as_ref() != Some(&is) {
+            // the set action finds the value in force and sends nothing back to the rig
+            if let Err(e) = node.set_parameter(key, is) {
+                eprintln!("rigsim sim: WARNING: parameter {key} not updated to the rig's: {e}");
+            }
+        }
+    }
 }
 
 #[cfg(test)]

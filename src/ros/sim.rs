@@ -264,7 +264,8 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
         ..opts.ros.clone()
     };
     let (param_tx, param_rx) = mpsc::channel::<super::params::LiveSet>();
-    let mut n = super::node_with(&ctx, &ros, |o| super::params::declare(o, cfg, param_tx))?;
+    let params: super::params::Shared = std::sync::Arc::new(std::sync::Mutex::new(cfg.clone()));
+    let mut n = super::node_with(&ctx, &ros, |o| super::params::declare(o, &params, param_tx))?;
     let pubs = Publishers::create(&mut n, cfg, &opts.ros, sim_time)?;
     spin(&mut n)?;
     if let Some(w) = opts.wait_for_subscriber {
@@ -300,6 +301,9 @@ pub fn run(cfg: &RigConfig, opts: &SimOptions, stop: &Stop) -> Result<SimStats, 
             let k = stats.blocks;
             publish_block(cfg, anchor, &p.block, k, &pubs, &mut out, opts.rate, stop)?;
             announce_changes(&p.block, anchor, &pubs, &mut out, &n, stop)?;
+            for c in &p.block.changes {
+                super::params::follow(&n, &params, c);
+            }
             stats.blocks += 1;
         }
         Ok(())
