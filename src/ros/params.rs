@@ -158,19 +158,22 @@ pub fn declare(options: NodeOptions, shared: &Shared, tx: Sender<LiveSet>) -> No
 }
 
 /// A change took effect: the parameters stand for its configuration from now on, so a
-/// later set is checked against it, and the keys a timeline event changed take their new
+/// later set is checked against it, and the keys a timeline event set take their new
 /// values on the node (`ros2 param get` shows them; /parameter_events announces them). A
-/// live set's own key is already the node's.
+/// live set's key is already the node's; and only the event's own keys are set, so a live
+/// set accepted but not yet in force (the model runs a few blocks ahead) keeps its value.
 pub fn follow(node: &ros2_client::Node, shared: &Shared, change: &crate::timeline::Change) {
-    let before = match shared.lock() {
-        Ok(mut now) => std::mem::replace(&mut *now, change.config.clone()),
-        Err(_) => return,
-    };
-    for key in CHANGEABLE_KEYS {
-        let (Some(was), Some(is)) = (current(&before, key), current(&change.config, key)) else {
+    if let Ok(mut now) = shared.lock() {
+        *now = change.config.clone();
+    }
+    if !matches!(change.cause, crate::timeline::Cause::Event(_)) {
+        return;
+    }
+    for (key, _) in &change.set {
+        let Some(is) = current(&change.config, key) else {
             continue;
         };
-        if was != is && node.get_parameter(key).as_ref() != Some(&is) {
+        if node.get_parameter(key).as_ref() != Some(&is) {
             // the set action finds the value in force and sends nothing back to the rig
             if let Err(e) = node.set_parameter(key, is) {
                 eprintln!("rigsim sim: WARNING: parameter {key} not updated to the rig's: {e}");
