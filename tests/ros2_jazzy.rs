@@ -26,12 +26,30 @@ fn scratch(name: &str) -> PathBuf {
 
 /// `scripts/ros2-env python tests/py/rclpy_peer.py ARGS`, as a shell command.
 fn peer(args: &str) -> String {
+    py_peer("rclpy_peer.py", args)
+}
+
+/// `scripts/ros2-env python tests/py/SCRIPT ARGS`, as a shell command.
+fn py_peer(script: &str, args: &str) -> String {
     format!(
         "{env} {py} {peer} {args}",
         env = root().join("scripts/ros2-env").display(),
         py = ros_ready().join("bin/python").display(),
-        peer = root().join("tests/py/rclpy_peer.py").display(),
+        peer = root().join("tests/py").join(script).display(),
     )
+}
+
+/// `/parameter_events` (as the peers record it) announced KEY = VALUE from the simulator.
+fn sim_announced(v: &Value, key: &str, value: &str) -> bool {
+    v["parameter_events"].as_array().is_some_and(|e| {
+        e.iter().any(|x| {
+            x["name"] == key
+                && x["string"] == value
+                && x["node"]
+                    .as_str()
+                    .is_some_and(|n| n.ends_with("rigsim_sim"))
+        })
+    })
 }
 
 fn read_json(p: &PathBuf) -> Value {
@@ -418,12 +436,10 @@ fn a_jazzy_client_sets_the_fault_of_the_running_rig() {
     let script = format!(
         "{b} sim --seconds 40 >/dev/null 2>&1 & S=$!; \
          {b} diag --seconds 38 --idle-timeout 10 >/dev/null 2>&1 & D=$!; \
-         {env} {py} {peer} /rig /rig/rigsim_sim outer-localized 25 > {o}; \
+         {p} > {o}; \
          kill $S $D; wait $S $D",
         b = bin(),
-        env = root().join("scripts/ros2-env").display(),
-        py = ros_ready().join("bin/python").display(),
-        peer = root().join("tests/py/rclpy_param.py").display(),
+        p = py_peer("rclpy_param.py", "/rig /rig/rigsim_sim outer-localized 25"),
         o = out.display(),
     );
     let (ok, _, err) = in_netns(&script);
@@ -476,16 +492,7 @@ fn a_jazzy_client_sets_the_fault_of_the_running_rig() {
         "alarm after {alarm_s} s: {v}"
     );
     // the change is on /parameter_events, from the simulator node
-    assert!(
-        v["parameter_events"]
-            .as_array()
-            .is_some_and(|e| e.iter().any(|x| x["name"] == "fault.kind"
-                && x["string"] == "outer-localized"
-                && x["node"]
-                    .as_str()
-                    .is_some_and(|n| n.ends_with("rigsim_sim")))),
-        "{v}"
-    );
+    assert!(sim_announced(&v, "fault.kind", "outer-localized"), "{v}");
     // nothing else changed: the speed set point was refused
     assert!(
         states
@@ -503,12 +510,10 @@ fn a_jazzy_client_sees_the_parameters_follow_the_rigs_events() {
     let event = "event=[{at_s = 6.0, set = {\"fault.kind\" = \"outer-localized\"}}]";
     let script = format!(
         "{b} sim --seconds 30 --set '{event}' >/dev/null 2>&1 & S=$!; \
-         {env} {py} {peer} /rig/rigsim_sim fault.kind 14 > {o}; \
+         {p} > {o}; \
          kill $S; wait $S",
         b = bin(),
-        env = root().join("scripts/ros2-env").display(),
-        py = ros_ready().join("bin/python").display(),
-        peer = root().join("tests/py/rclpy_param_follow.py").display(),
+        p = py_peer("rclpy_param_follow.py", "/rig/rigsim_sim fault.kind 14"),
         o = out.display(),
     );
     let (ok, _, err) = in_netns(&script);
@@ -532,16 +537,7 @@ fn a_jazzy_client_sees_the_parameters_follow_the_rigs_events() {
             .all(|x| *x == "outer-localized"),
         "{v}"
     );
-    assert!(
-        v["parameter_events"]
-            .as_array()
-            .is_some_and(|e| e.iter().any(|x| x["name"] == "fault.kind"
-                && x["string"] == "outer-localized"
-                && x["node"]
-                    .as_str()
-                    .is_some_and(|n| n.ends_with("rigsim_sim")))),
-        "{v}"
-    );
+    assert!(sim_announced(&v, "fault.kind", "outer-localized"), "{v}");
 }
 
 /// Replies at and over the size of one UDP datagram reach a stock client, and so does every
