@@ -128,14 +128,7 @@ impl RigConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn error_of(sets: &[&str]) -> String {
-        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-        RigConfig::from_layers(None, &sets)
-            .err()
-            .map(|e| e.to_string())
-            .unwrap_or_default()
-    }
+    use crate::config::error_of;
 
     /// The preload and the cross resonance: off by default and left out of a recorded
     /// configuration, checked by name and rule.

@@ -455,14 +455,7 @@ impl RigConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn error_of(sets: &[&str]) -> String {
-        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-        RigConfig::from_layers(None, &sets)
-            .err()
-            .map(|e| e.to_string())
-            .unwrap_or_default()
-    }
+    use crate::config::error_of;
 
     /// The spall's shape and a ball spall's strike probability: today's behaviour by
     /// default and left out of a recorded configuration, checked by name and rule.

@@ -9,6 +9,17 @@
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 pub use validate::Shown;
+
+/// The error a configuration of these `--set` overrides over the defaults gets ("" if
+/// none): what the config tests assert on.
+#[cfg(test)]
+pub(crate) fn error_of(sets: &[&str]) -> String {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    RigConfig::from_layers(None, &sets)
+        .err()
+        .map(|e| e.to_string())
+        .unwrap_or_default()
+}
 use validate::Validator;
 
 /// The commented default configuration (the UNSW rig).

@@ -698,6 +698,26 @@ impl ExtendedFault {
 mod tests {
     use super::*;
 
+    /// A 0.5 mm slot on ball 0 at `position_rad`, striking on a share `p` of its
+    /// revolutions drawn from `seed`.
+    fn ball_spall(position_rad: f64, p: f64, seed: u64) -> BearingFault {
+        BearingFault {
+            shape: FaultShape::Ball(BallSpall {
+                ball: 0,
+                width_m: 0.5e-3,
+                depth_m: 1e-3,
+                edge_fraction: 0.2,
+                exit_edge_fraction: 0.03,
+                position_rad,
+                footprint: None,
+                strike_probability: p,
+                strike_seed: seed,
+            }),
+            onset_s: 0.0,
+            growth_per_s: 0.0,
+        }
+    }
+
     /// A ball's spall meets the outer race, then the inner, once each per revolution of
     /// the ball: as the ball travels at the cage's speed, the entries alternate between the
     /// races and are 1 / (2 BSF) apart (the SKF 6205: BSF = 2.3568 x shaft). No other ball
@@ -705,21 +725,7 @@ mod tests {
     #[test]
     fn a_ball_spall_strikes_each_race_once_per_ball_revolution() {
         let g = BearingGeometry::skf_6205();
-        let f = BearingFault {
-            shape: FaultShape::Ball(BallSpall {
-                ball: 0,
-                width_m: 0.5e-3,
-                depth_m: 1e-3,
-                edge_fraction: 0.2,
-                exit_edge_fraction: 0.03,
-                position_rad: 0.3,
-                footprint: None,
-                strike_probability: 1.0,
-                strike_seed: 0,
-            }),
-            onset_s: 0.0,
-            growth_per_s: 0.0,
-        };
+        let f = ball_spall(0.3, 1.0, 0);
         let shaft_hz = 30.0;
         let cage_rad_s = g.cage_speed_rad_s(2.0 * PI * shaft_hz);
         let bsf_hz = g.orders().bsf * shaft_hz;
@@ -850,21 +856,7 @@ mod tests {
         // in the model: the entries of a spalled ball (outer, inner, outer, ...) come in
         // pairs of one revolution, either both or neither
         let g = BearingGeometry::koyo_1205();
-        let f = BearingFault {
-            shape: FaultShape::Ball(BallSpall {
-                ball: 0,
-                width_m: 0.5e-3,
-                depth_m: 1e-3,
-                edge_fraction: 0.2,
-                exit_edge_fraction: 0.03,
-                position_rad: 0.0,
-                footprint: None,
-                strike_probability: p,
-                strike_seed: 77,
-            }),
-            onset_s: 0.0,
-            growth_per_s: 0.0,
-        };
+        let f = ball_spall(0.0, p, 77);
         let now = f.at(&g, 0.0, 0.0);
         let turns = 2000;
         let mut struck = 0;
