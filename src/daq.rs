@@ -120,8 +120,9 @@ pub enum DaqError {
 
 /// ISO 76's static load rating of a ball bearing: the contact pressure, MPa, at which its
 /// races take a permanent dent of 1e-4 of the ball's diameter. Unpreloaded, under Stribeck's
-/// 5 F_r / Z, the 6205 reaches it at 7.9 kN (its published C0: 7.8 kN); preloaded, the load
-/// is shared by the exact equilibrium, about 4.4 F_r / Z at heavy loads (9.2 kN with the
+/// 5 F_r / Z, the 6205 reaches it between 7.9 and 8.0 kN (its published C0: 7.8 kN);
+/// preloaded, the load is shared by the exact equilibrium, about 4.3 F_r / Z at heavy loads
+/// (between 9.2 and 9.3 kN with the
 /// CWRU bench's preload).
 pub const MAX_CONTACT_PRESSURE_MPA: f64 = 4_200.0;
 
